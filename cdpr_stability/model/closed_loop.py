@@ -1,0 +1,208 @@
+"""Closed-loop vector field of the CDPR under PD or PID control, with analytic Jacobians.
+
+State: PD (x, y, ẋ, ẏ); PID (x, y, ẋ, ẏ, I_x, I_y) with İ = q − q_r.
+  q̈ = M(q)⁻¹ (−I Jᵀ(J̇ q̇) − b q̇ − J(q)ᵀ Γ),   Γ = Γ_c + Kd q̇ + Kp q + Kr q_r (+ Ki I).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .controllers import ControllerDesign, ControllerKind, Gains
+from .errors import EquilibriumNotFoundError
+from .parameters import CDPRParams
+from .plant import _solve_mass
+
+_EYE2 = np.eye(2)
+
+
+def torques_raw(state: np.ndarray, q_ref: np.ndarray, g: Gains) -> np.ndarray:
+    """Γ = Γ_c + Kd q̇ + Kp q + Kr q_r (+ Ki I), broadcasting over leading dimensions."""
+    gam = g.gamma_c + state[..., 0:2] @ g.Kp.T + state[..., 2:4] @ g.Kd.T + np.asarray(q_ref) @ g.Kr.T
+    if g.Ki is not None:
+        gam = gam + state[..., 4:6] @ g.Ki.T
+    return gam
+
+
+def rhs_raw(state, q_ref, g: Gains, m, inertia, radius, b, winders, unilateral: bool = False) -> np.ndarray:
+    """Closed-loop f(state, q_r) for scalar (possibly complex) parameters; broadcasts.
+
+    ``unilateral``: the plant sees max(Γ_k, 0) (a slack cable cannot push). Not complex-step safe.
+    """
+    state = np.asarray(state)
+    q_ref = np.asarray(q_ref)
+    q, v = state[..., 0:2], state[..., 2:4]
+    gam = torques_raw(state, q_ref, g)
+    if unilateral:
+        gam = np.maximum(gam, 0.0)
+    diff = q[..., None, :] - winders
+    d = np.sqrt(np.sum(diff * diff, axis=-1))
+    u = diff / d[..., None]
+    uv = np.sum(u * v[..., None, :], axis=-1)
+    c = (np.sum(v * v, axis=-1)[..., None] - uv * uv) / (radius * d)
+    J = u / radius
+    h = -np.sum(J * (inertia * c + gam)[..., None], axis=-2) - b * v
+    a = _solve_mass(m, inertia, J, h)
+    parts = [v, a]
+    if g.Ki is not None:
+        parts.append(q - q_ref)
+    return np.concatenate(parts, axis=-1)
+
+
+def jacobians_raw(state, q_ref, g: Gains, m, inertia, radius, b, winders) -> tuple[np.ndarray, np.ndarray]:
+    """Analytic (∂f/∂state, ∂f/∂q_r) at one state.
+
+    With P_k = I₂ − u_k u_kᵀ (∂u_k/∂q = P_k/d_k), c_k = q̇ᵀP_k q̇/(R d_k):
+      ∂c_k/∂q = −(2 (u_k·q̇) P_k q̇ + (q̇ᵀP_k q̇) u_k)/(R d_k²),   ∂c_k/∂q̇ = 2 P_k q̇/(R d_k),
+      ∂(JᵀΓ)/∂q = Σ Γ_k P_k/(R d_k) + Jᵀ Kp,  ∂(M a)/∂q|_a = (I/R²) Σ [(u_k·a) P_k + u_k (P_k a)ᵀ]/d_k,
+      ∂q̈/∂z = M⁻¹ (∂h/∂z − ∂(M a)/∂z|_a),  h = −I Jᵀc − b q̇ − JᵀΓ.
+    """
+    state = np.asarray(state)
+    q_ref = np.asarray(q_ref)
+    q, v = state[0:2], state[2:4]
+    gam = torques_raw(state, q_ref, g)
+    diff = q[None, :] - winders
+    d = np.sqrt(np.sum(diff * diff, axis=-1))
+    u = diff / d[:, None]
+    J = u / radius
+    Pk = _EYE2[None, :, :] - u[:, :, None] * u[:, None, :]
+    uv = u @ v
+    Pv = v[None, :] - uv[:, None] * u
+    vPv = v @ v - uv * uv
+    c = vPv / (radius * d)
+    dc_dq = -(2.0 * uv[:, None] * Pv + vPv[:, None] * u) / (radius * d * d)[:, None]
+    dc_dv = 2.0 * Pv / (radius * d)[:, None]
+    h = -J.T @ (inertia * c + gam) - b * v
+    M = m * _EYE2 + inertia * (J.T @ J)
+    Minv = np.linalg.inv(M)
+    a = Minv @ h
+    dJtc_dq = (np.einsum("kij,k->ij", Pk, c / d) + u.T @ dc_dq) / radius
+    dJtc_dv = (u.T @ dc_dv) / radius
+    dJtG_dq = np.einsum("kij,k->ij", Pk, gam / (radius * d)) + J.T @ g.Kp
+    ua = u @ a
+    Pa = a[None, :] - ua[:, None] * u
+    dMa_dq = (inertia / radius**2) * (np.einsum("kij,k->ij", Pk, ua / d) + (u / d[:, None]).T @ Pa)
+    da_dq = Minv @ (-inertia * dJtc_dq - dJtG_dq - dMa_dq)
+    da_dv = Minv @ (-inertia * dJtc_dv - b * _EYE2 - J.T @ g.Kd)
+    da_dr = Minv @ (-(J.T @ g.Kr))
+    n = state.shape[0]
+    dtype = np.result_type(da_dq, da_dv)
+    A = np.zeros((n, n), dtype=dtype)
+    B = np.zeros((n, 2), dtype=np.result_type(dtype, da_dr))
+    A[0:2, 2:4] = _EYE2
+    A[2:4, 0:2] = da_dq
+    A[2:4, 2:4] = da_dv
+    B[2:4, :] = da_dr
+    if g.Ki is not None:
+        A[2:4, 4:6] = Minv @ (-(J.T @ g.Ki))
+        A[4:6, 0:2] = _EYE2
+        B[4:6, :] = -_EYE2
+    return A, B
+
+
+class ClosedLoop:
+    """The CDPR under a PD or PID controller designed for ω0 (MODEL.md).
+
+    ``rhs``/``jacobian_*`` accept a state of length :attr:`n_states` and q_ref of length 2;
+    ``rhs`` and ``winding_torques`` also broadcast over leading dimensions.
+    """
+
+    def __init__(self, params: CDPRParams, kind: ControllerKind | str, omega0: float) -> None:
+        self.design = ControllerDesign.synthesise(params, kind, omega0)
+        self.params = params
+        self.kind = self.design.kind
+        self.omega0 = self.design.omega0
+        self._winders = params.winders_array
+        self._phys = (params.m, params.inertia, params.radius, params.b)
+        scale = float(np.max(np.sqrt(np.sum(self._winders**2, axis=1))))
+        self._max_newton_step = 0.25 * scale
+        self._max_equilibrium_radius = 10.0 * scale
+
+    @property
+    def n_states(self) -> int:
+        return self.kind.n_states
+
+    @property
+    def winders(self) -> np.ndarray:
+        return self._winders
+
+    def rhs(self, state: np.ndarray, q_ref: np.ndarray, *, unilateral: bool = False) -> np.ndarray:
+        """ẋ = f(x, q_r); ``unilateral`` applies max(Γ_k, 0) in the plant (slack cables)."""
+        return rhs_raw(state, q_ref, self.design.gains, *self._phys, self._winders, unilateral)
+
+    def jacobian_state(self, state: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+        """Analytic ∂f/∂x, shape (n, n)."""
+        return jacobians_raw(state, q_ref, self.design.gains, *self._phys, self._winders)[0]
+
+    def jacobian_reference(self, state: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+        """Analytic ∂f/∂q_r, shape (n, 2)."""
+        return jacobians_raw(state, q_ref, self.design.gains, *self._phys, self._winders)[1]
+
+    def jacobians(self, state: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(∂f/∂x, ∂f/∂q_r) in one pass."""
+        return jacobians_raw(state, q_ref, self.design.gains, *self._phys, self._winders)
+
+    def winding_torques(self, state: np.ndarray, q_ref: np.ndarray, *, unilateral: bool = False) -> np.ndarray:
+        """Commanded winding torques Γ = Γ_p + C_moy·1 [N m], shape (..., 3)."""
+        gam = torques_raw(np.asarray(state, dtype=float), np.asarray(q_ref, dtype=float), self.design.gains)
+        return np.maximum(gam, 0.0) if unilateral else gam
+
+    def cable_tensions(self, state: np.ndarray, q_ref: np.ndarray, *, unilateral: bool = False) -> np.ndarray:
+        """Cable tensions T_k = Γ_k / R [N] (negative = the cable would have to push)."""
+        return self.winding_torques(state, q_ref, unilateral=unilateral) / self.params.radius
+
+    def equilibrium_guess(self, q_ref: np.ndarray) -> np.ndarray:
+        """PID: the exact equilibrium (q = q_r, q̇ = 0, I solving J(q_r)ᵀ Γ = 0).
+        PD: (q_r, 0), only a starting point for :meth:`solve_equilibrium` (the PD has a static error).
+        """
+        q_ref = np.asarray(q_ref, dtype=float)
+        x = np.zeros(self.n_states)
+        x[0:2] = q_ref
+        if self.kind is ControllerKind.PID:
+            g = self.design.gains
+            diff = q_ref[None, :] - self._winders
+            J = diff / (np.sqrt(np.sum(diff * diff, axis=-1)) * self.params.radius)[:, None]
+            # q̈ = 0  <=>  Jᵀ (Γ_c + (Kp + Kr) q_r + Ki I) = 0, a 2×2 linear system in I.
+            rhs = -J.T @ (g.gamma_c + (g.Kp + g.Kr) @ q_ref)
+            try:
+                x[4:6] = np.linalg.solve(J.T @ g.Ki, rhs)
+            except np.linalg.LinAlgError as exc:
+                raise EquilibriumNotFoundError(f"no PID equilibrium at q_ref={q_ref}: Jᵀ Ki singular") from exc
+        return x
+
+    def solve_equilibrium(self, q_ref: np.ndarray, guess: np.ndarray | None = None, *, tol: float = 1e-12,
+                          max_iter: int = 50) -> np.ndarray:
+        """Newton on f(x, q_r) = 0 with the analytic Jacobian; raises :class:`EquilibriumNotFoundError`."""
+        q_ref = np.asarray(q_ref, dtype=float)
+        x = self.equilibrium_guess(q_ref) if guess is None else np.array(guess, dtype=float)
+        res = np.inf
+        for _ in range(max_iter):
+            f = self.rhs(x, q_ref)
+            res = float(np.sqrt(np.sum(f * f)))
+            if not np.isfinite(res):
+                break
+            if res <= tol:
+                break
+            try:
+                dx = np.linalg.solve(self.jacobian_state(x, q_ref), -f)
+            except np.linalg.LinAlgError:
+                break
+            # Limit the position step: far from the basin a full Newton step can fly off to a
+            # spurious "equilibrium" at infinity, where all cables become parallel.
+            step = float(np.sqrt(dx[0] ** 2 + dx[1] ** 2))
+            if step > self._max_newton_step:
+                dx = dx * (self._max_newton_step / step)
+            x = x + dx
+            if np.sqrt(np.sum(dx * dx)) <= tol * (1.0 + np.sqrt(np.sum(x * x))):
+                f = self.rhs(x, q_ref)
+                res = float(np.sqrt(np.sum(f * f)))
+                if res <= 1e3 * tol:
+                    break
+        if res <= 1e3 * tol and float(np.sqrt(x[0] ** 2 + x[1] ** 2)) <= self._max_equilibrium_radius:
+            return x
+        raise EquilibriumNotFoundError(f"Newton failed for q_ref={q_ref.tolist()} (|f|={res:.3g})",
+                                       last_state=x, residual_norm=res)
+
+    def eigenvalues(self, state: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+        """Eigenvalues of ∂f/∂x at (state, q_r)."""
+        return np.linalg.eigvals(self.jacobian_state(state, q_ref))
