@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import os
 import random
+import sys
 
 import pytest
 
 from cdpr_stability.rosenv import child_environment, ensure_localhost
 
 ensure_localhost()
+# The venv is the ament prefix (share/ament_index, lib/<pkg>): ros2 run and ament_index look there.
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 # One domain per test session (and per xdist worker) so parallel runs never see each other.
 os.environ["ROS_DOMAIN_ID"] = os.environ.get("CDPR_TEST_DOMAIN_ID") or str(random.Random(os.getpid()).randint(1, 100))
 os.environ.setdefault("ROS_LOG_DIR", "/tmp/cdpr_stability_test_ros_logs")
@@ -21,3 +24,82 @@ def ros_env(tmp_path) -> dict[str, str]:
     log_dir = tmp_path / "ros_log"
     log_dir.mkdir()
     return child_environment(int(os.environ["ROS_DOMAIN_ID"]), str(log_dir))
+
+
+class RosProcesses:
+    """Starts child processes with the loopback ROS environment; stops them all at teardown."""
+
+    def __init__(self, env: dict[str, str], log_dir) -> None:
+        self.env = env
+        self.log_dir = log_dir
+        self.processes: list = []
+
+    def start(self, argv: list[str], name: str, extra_env: dict[str, str] | None = None, **kwargs):
+        import subprocess
+
+        env = dict(self.env, **(extra_env or {}))
+        out = open(self.log_dir / f"{name}.log", "w")
+        proc = subprocess.Popen(argv, env=env, stdout=out, stderr=subprocess.STDOUT, **kwargs)
+        proc.log_path = self.log_dir / f"{name}.log"
+        self.processes.append(proc)
+        return proc
+
+    def stop_all(self) -> None:
+        import signal
+        import subprocess
+
+        for proc in self.processes:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in self.processes:
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=10)
+
+
+@pytest.fixture
+def ros_processes(ros_env, tmp_path):
+    """Factory of ROS child processes (separate processes, real DDS on loopback)."""
+    procs = RosProcesses(ros_env, tmp_path)
+    yield procs
+    procs.stop_all()
+
+
+class SpinningNode:
+    """An rclpy node in the test process, with a helper that spins until a condition holds."""
+
+    def __init__(self, name: str) -> None:
+        import rclpy
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, condition, timeout: float) -> bool:
+        import time
+
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return bool(condition())
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.fixture
+def test_node(request):
+    """An rclpy node living in the test process (the other end of the DDS link)."""
+    node = SpinningNode("test_" + request.node.name.replace("[", "_").replace("]", "_").replace("-", "_")[:40])
+    yield node
+    node.close()
