@@ -1,6 +1,17 @@
 """Pure-Python physics core of the planar 3-cable CDPR (MODEL.md): parameters, geometry, PD/PID
 controller synthesis, closed-loop vector field with analytic Jacobians, tension feasibility,
-a fixed-step RK4 simulator and offline ``solve_ivp`` simulations. No ROS imports here."""
+a fixed-step RK4 simulator and offline ``solve_ivp`` simulations. No ROS imports here.
+
+Corrections to the paper (StabCont, sections III-IV) implemented here, per MODEL.md:
+1. Plant force is −J(q)ᵀΓ (cables pull toward their winders), not +J(q, q̇)ᵀΓ.
+2. PD proportional gain uses K0 (the tension stiffness 1.5 C_moy/R I₂), not an undefined K.
+3. PID derivative gain uses a2 (not a1).
+4. PID integral gain is −P a0 M0 with İ = q − q_r (the printed J0ᵀ† a0 J0ᵀ† M0 has impossible shapes).
+5. PID a1 = ω0² + 2ξω0γ (the printed ω0(2ξγ + ω0²) is dimensionally wrong).
+6. The nominal poles' real part is −ξω0.
+The paper's headline numbers (Hopf at 0.234, PD fold at 0.144) are not reproduced by this model:
+here PID loses stability by Hopf at x_r ≈ 0.127 and the PD folds at x_r ≈ 0.126 on the +x ray.
+"""
 
 from .closed_loop import ClosedLoop
 from .controllers import ControllerDesign, ControllerKind, Gains, design_controller, synthesise_gains

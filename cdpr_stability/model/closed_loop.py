@@ -12,6 +12,7 @@ from .controllers import ControllerDesign, ControllerKind, Gains
 from .errors import EquilibriumNotFoundError
 from .parameters import CDPRParams
 from .plant import _solve_mass
+from .tensions import tension_feasible
 
 _EYE2 = np.eye(2)
 
@@ -150,6 +151,10 @@ class ClosedLoop:
     def cable_tensions(self, state: np.ndarray, q_ref: np.ndarray, *, unilateral: bool = False) -> np.ndarray:
         """Cable tensions T_k = Γ_k / R [N] (negative = the cable would have to push)."""
         return self.winding_torques(state, q_ref, unilateral=unilateral) / self.params.radius
+
+    def tension_feasible(self, state: np.ndarray, q_ref: np.ndarray, gamma_min: float = 0.0) -> bool | np.ndarray:
+        """Γ_k ≥ Γ_min for all three cables at (state, q_r)."""
+        return tension_feasible(self.winding_torques(state, q_ref), gamma_min)
 
     def equilibrium_guess(self, q_ref: np.ndarray) -> np.ndarray:
         """PID: the exact equilibrium (q = q_r, q̇ = 0, I solving J(q_r)ᵀ Γ = 0).

@@ -125,10 +125,8 @@ class ControllerDesign:
         PD: −ξω0 ± jω0√(1−ξ²);  PID: those and −γ = −ξω0.
         """
         xi, w = self.params.xi, self.omega0
-        pair = [complex(-xi * w, w * np.sqrt(1 - xi * xi + 0j).real), complex(-xi * w, -w * np.sqrt(1 - xi * xi + 0j).real)]
-        if xi >= 1.0:
-            s = w * np.sqrt(xi * xi - 1.0)
-            pair = [complex(-xi * w + s), complex(-xi * w - s)]
+        root = w * np.sqrt(complex(xi * xi - 1.0))  # imaginary for ξ < 1 (the paper's case)
+        pair = [-xi * w + root, -xi * w - root]
         poles = pair * 2
         if self.kind is ControllerKind.PID:
             poles += [complex(-xi * w)] * 2

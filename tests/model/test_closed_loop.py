@@ -171,3 +171,30 @@ def test_solve_equilibrium_failure_is_typed():
     with pytest.raises(EquilibriumNotFoundError) as exc:
         cl.solve_equilibrium((0.3, 0.0), max_iter=3)
     assert exc.value.last_state is not None
+
+
+def test_pid_loses_stability_by_hopf_on_the_x_ray():
+    """MODEL.md: first loss of stability at |q_r| ≈ 0.1–0.14, by a Hopf (complex pair) for the PID."""
+    cl = ClosedLoop(P, "pid", 0.5)
+    stable = cl.eigenvalues(cl.equilibrium_guess((0.1, 0.0)), (0.1, 0.0))
+    unstable = cl.eigenvalues(cl.equilibrium_guess((0.14, 0.0)), (0.14, 0.0))
+    assert np.max(stable.real) < 0
+    lead = unstable[np.argmax(unstable.real)]
+    assert lead.real > 0 and abs(lead.imag) > 0.1
+
+
+def test_pd_equilibrium_branch_folds_on_the_x_ray():
+    """Following the PD equilibrium along +x, it stays stable up to 0.1 and ceases to exist (fold)
+    before 0.14: natural-parameter Newton continuation cannot pass it."""
+    cl = ClosedLoop(P, "pd", 0.8)
+    x = np.zeros(4)
+    last_ok = 0.0
+    for xr in np.arange(0.002, 0.14, 0.002):
+        try:
+            x = cl.solve_equilibrium((xr, 0.0), x)
+        except EquilibriumNotFoundError:
+            break
+        if xr <= 0.1:
+            assert np.max(cl.eigenvalues(x, (xr, 0.0)).real) < 0
+        last_ok = xr
+    assert 0.1 < last_ok < 0.138
