@@ -30,6 +30,7 @@ def run_node(make_node: Callable[[], object], usage: str, argv: Sequence[str] | 
         return 0
     ensure_localhost()
     import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
     from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=argv)
@@ -39,6 +40,10 @@ def run_node(make_node: Callable[[], object], usage: str, argv: Sequence[str] | 
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # SIGTERM invalidates the context while a callback is publishing: that is a clean stop.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -1,14 +1,210 @@
-"""Placeholder: the plant node is being written (issue 6)."""
+"""``plant`` node: the CDPR with its PD/PID controller, integrated in real time.
 
+Subscribes ``reference`` (geometry_msgs/PointStamped, the reference in force, latched by the
+monitor); publishes ``state`` (PlantState) and ``pose`` (PoseStamped) at ``rate_hz``, and
+``configuration`` (PlantConfiguration, transient local). Service ``reset`` (std_srvs/Trigger)
+puts the platform back at the centre at rest. Model parameters can be changed at run time;
+invalid values are refused with the model's reason and the running model is kept.
+"""
+
+from __future__ import annotations
+
+import math
 import sys
 
-from cdpr_stability.nodes.common import run_node
+import numpy as np
+from cdpr_stability_msgs.msg import PlantConfiguration, PlantState
+from geometry_msgs.msg import PointStamped, PoseStamped
+from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_srvs.srv import Trigger
 
-USAGE = "plant: not implemented yet"
+from cdpr_stability.model import ClosedLoop, ControllerKind, FixedStepIntegrator, IntegratorStatus, ModelError
+from cdpr_stability.model.parameters import CDPRParams
+from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
+from cdpr_stability.nodes.conversions import configuration_message
+from cdpr_stability.nodes.descriptors import declare_float, declare_value
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+# ROS parameter name -> CDPRParams field
+MODEL_PARAMETERS = {
+    "mass": "m",
+    "inertia": "inertia",
+    "radius": "radius",
+    "friction": "b",
+    "damping_ratio": "xi",
+    "mean_torque": "c_moy",
+}
+DYNAMIC_PARAMETERS = {"controller", "omega0", "unilateral_cables", *MODEL_PARAMETERS}
+
+STATUS_CODES = {
+    IntegratorStatus.OK: PlantState.STATUS_OK,
+    IntegratorStatus.WINDER_REACHED: PlantState.STATUS_WINDER_REACHED,
+    IntegratorStatus.LEFT_WORKSPACE: PlantState.STATUS_LEFT_WORKSPACE,
+    IntegratorStatus.NON_FINITE: PlantState.STATUS_NON_FINITE,
+}
+
+USAGE = """plant: simulates the 3-cable CDPR with its PD or PID controller in real time.
+
+  ros2 run cdpr_stability plant --ros-args -r __ns:=/cdpr -p controller:=pid -p omega0:=0.5
+
+Topics: sub reference (PointStamped); pub state (PlantState), pose (PoseStamped),
+configuration (PlantConfiguration, transient local). Service: reset (std_srvs/Trigger).
+Parameters: controller, omega0, mass, inertia, radius, friction, damping_ratio, mean_torque,
+unilateral_cables, rate_hz, step_s, time_scale, winders (read-only), frame_id (read-only)."""
+
+
+class PlantNode(Node):
+    def __init__(self) -> None:
+        super().__init__("plant")
+        defaults = CDPRParams()
+        declare_value(self, "controller", "pid", ParameterType.PARAMETER_STRING,
+                      "Controller designed at the centre: 'pd' (4 states) or 'pid' (6 states).",
+                      constraints="one of: pd, pid")
+        declare_float(self, "omega0", 0.5, 0.01, 20.0, "Desired closed-loop natural frequency ω0 [rad/s].")
+        declare_float(self, "mass", defaults.m, 1e-3, 1e3, "Platform mass m [kg].")
+        declare_float(self, "inertia", defaults.inertia, 1e-9, 1.0, "Winder inertia I [kg m^2].")
+        declare_float(self, "radius", defaults.radius, 1e-3, 1.0, "Winder radius R [m].")
+        declare_float(self, "friction", defaults.b, 0.0, 1e3, "Viscous friction b [N/(m/s)].")
+        declare_float(self, "damping_ratio", defaults.xi, 1e-3, 10.0, "Desired damping ratio ξ [-].")
+        declare_float(self, "mean_torque", defaults.c_moy, -10.0, 10.0,
+                      "Constant winding torque C_moy added to every cable [N m].")
+        declare_value(self, "unilateral_cables", False, ParameterType.PARAMETER_BOOL,
+                      "A slack cable carries zero tension instead of pushing.")
+        declare_value(self, "winders", [float(c) for p in defaults.winders for c in p],
+                      ParameterType.PARAMETER_DOUBLE_ARRAY,
+                      "Winder positions [x1, y1, x2, y2, x3, y3] [m].", read_only=True,
+                      constraints="6 values; a non-degenerate triangle around the origin")
+        declare_value(self, "frame_id", WORKSPACE_FRAME, ParameterType.PARAMETER_STRING,
+                      "Frame of positions and references.", read_only=True)
+        self.rate_hz = declare_float(self, "rate_hz", 100.0, 1.0, 1000.0, "State publication rate [Hz].",
+                                     read_only=True)
+        self.step_s = declare_float(self, "step_s", 1e-3, 1e-5, 1e-2, "RK4 integration step [s].", read_only=True)
+        self.time_scale = declare_float(self, "time_scale", 1.0, 0.1, 100.0,
+                                        "Simulated seconds per wall-clock second.", read_only=True)
+        self.frame_id = self.get_parameter("frame_id").value
+
+        self.state_pub = self.create_publisher(PlantState, "state", 10)
+        self.pose_pub = self.create_publisher(PoseStamped, "pose", 10)
+        self.config_pub = self.create_publisher(PlantConfiguration, "configuration", LATCHED)
+        self.create_subscription(PointStamped, "reference", self._on_reference, LATCHED)
+        self.create_service(Trigger, "reset", self._on_reset)
+
+        self.integrator = self._build_integrator(self._current_values(), state=None)
+        self._reported_status = IntegratorStatus.OK
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self._publish_configuration()
+        self.create_timer(1.0 / self.rate_hz, self._tick)
+        self.get_logger().info(f"plant running {self.controller.value.upper()} ω0={self.omega0} at {self.rate_hz} Hz")
+
+    # -- configuration -------------------------------------------------------------------
+    def _current_values(self) -> dict:
+        names = ["controller", "omega0", "unilateral_cables", "winders", *MODEL_PARAMETERS]
+        return {name: self.get_parameter(name).value for name in names}
+
+    @staticmethod
+    def _closed_loop(values: dict) -> ClosedLoop:
+        """Validated model from parameter values (raises ModelError / ValueError with the reason)."""
+        winders = list(values["winders"])
+        params = CDPRParams(**{field: values[name] for name, field in MODEL_PARAMETERS.items()},
+                            winders=tuple(zip(winders[0::2], winders[1::2])))
+        return ClosedLoop(params, ControllerKind(values["controller"]), values["omega0"])
+
+    def _build_integrator(self, values: dict, state: np.ndarray | None) -> FixedStepIntegrator:
+        closed_loop = self._closed_loop(values)
+        previous_reference = self.integrator.q_ref if hasattr(self, "integrator") else (0.0, 0.0)
+        integrator = FixedStepIntegrator(closed_loop, q_ref=previous_reference,
+                                         unilateral_cables=values["unilateral_cables"])
+        if state is not None:
+            integrator.reset(_resized_state(state, closed_loop.n_states), time=self.integrator.time)
+        self.params, self.controller = closed_loop.params, ControllerKind(values["controller"])
+        self.omega0 = float(values["omega0"])
+        return integrator
+
+    def _validate_parameters(self, parameters) -> SetParametersResult:
+        values = self._current_values()
+        for parameter in parameters:
+            values[parameter.name] = parameter.value
+        try:
+            self._closed_loop(values)
+        except (ModelError, ValueError) as error:
+            return SetParametersResult(successful=False, reason=f"refused: {error}")
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters) -> None:
+        if not any(p.name in DYNAMIC_PARAMETERS for p in parameters):
+            return
+        self.integrator = self._build_integrator(self._current_values(), state=np.array(self.integrator.state))
+        self._publish_configuration()
+        self.get_logger().info(f"reconfigured: {self.controller.value.upper()} ω0={self.omega0}")
+
+    def _publish_configuration(self) -> None:
+        self.config_pub.publish(configuration_message(
+            self.params, self.controller, self.omega0, unilateral=self.integrator.unilateral_cables,
+            rate_hz=self.rate_hz, step_s=self.step_s, stamp=self.get_clock().now().to_msg(), frame_id=self.frame_id))
+
+    # -- I/O -----------------------------------------------------------------------------
+    def _on_reference(self, msg: PointStamped) -> None:
+        # The monitor only forwards gated references; a non-finite one is still refused here.
+        if not (math.isfinite(msg.point.x) and math.isfinite(msg.point.y)):
+            self.get_logger().error("ignored a non-finite reference")
+            return
+        self.integrator.set_reference((msg.point.x, msg.point.y))
+
+    def _on_reset(self, _request, response: Trigger.Response) -> Trigger.Response:
+        self.integrator.reset(None)
+        self._reported_status = IntegratorStatus.OK
+        response.success = True
+        response.message = "plant reset to the centre at rest"
+        return response
+
+    def _tick(self) -> None:
+        status = self.integrator.advance(self.time_scale / self.rate_hz, self.step_s)
+        if status is not IntegratorStatus.OK and status is not self._reported_status:
+            self.get_logger().error(f"integration stopped: {status.value} at q={self.integrator.state[:2]}")
+        self._reported_status = status
+        self._publish_state(status)
+
+    def _publish_state(self, status: IntegratorStatus) -> None:
+        x = self.integrator.state
+        q_ref = self.integrator.q_ref
+        stamp = self.get_clock().now().to_msg()
+        msg = PlantState()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.frame_id
+        msg.position.x, msg.position.y = float(x[0]), float(x[1])
+        msg.velocity.x, msg.velocity.y = float(x[2]), float(x[3])
+        if x.size == 6:
+            msg.integral.x, msg.integral.y = float(x[4]), float(x[5])
+        tensions = self.integrator.tensions()
+        msg.cable_tensions = [float(t) for t in tensions]
+        msg.winding_torques = [float(t * self.params.radius) for t in tensions]
+        msg.reference.x, msg.reference.y = float(q_ref[0]), float(q_ref[1])
+        msg.controller = self.controller.value
+        msg.omega0 = self.omega0
+        msg.sim_time = float(self.integrator.time)
+        msg.status = STATUS_CODES[status]
+        msg.status_text = status.value
+        self.state_pub.publish(msg)
+        pose = PoseStamped()
+        pose.header = msg.header
+        pose.pose.position.x, pose.pose.position.y = msg.position.x, msg.position.y
+        pose.pose.orientation.w = 1.0
+        self.pose_pub.publish(pose)
+
+
+def _resized_state(state: np.ndarray, n_states: int) -> np.ndarray:
+    """Keep position and velocity across a PD <-> PID switch; a new integral starts at zero."""
+    resized = np.zeros(n_states)
+    resized[: min(n_states, state.size)] = state[: min(n_states, state.size)]
+    return resized
 
 
 def main() -> int:
-    return run_node(lambda: (_ for _ in ()).throw(NotImplementedError("plant node")), USAGE)
+    return run_node(PlantNode, USAGE)
 
 
 if __name__ == "__main__":
