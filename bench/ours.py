@@ -1,0 +1,186 @@
+"""The "ours" side of bench/compare_auto.py: one small adapter per model around
+cdpr_stability.continuation (our engine).
+
+Each adapter returns ``{quantity_id: (value, seconds, n_points)}`` using the same quantity ids as
+the AUTO side (see compare_auto.py), where seconds / n_points are those of the run that produced
+the value.  Raise EngineUnavailable (with the reason) when the engine cannot do it yet; the table
+then says "ours: engine not available".
+
+WRITTEN AGAINST THE ENGINE'S ANNOUNCED API (cdpr_stability/continuation: ContinuationProblem,
+ContinuationSettings, Branch / SpecialPoint / PointKind). The run entry points were not published
+when this was written, so ``_entry`` looks them up under the MatCont-like names below; adjust
+_ENTRY_NAMES (or the two call sites in _eq / _codim2) once the engine lands.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+import models
+
+
+class EngineUnavailable(RuntimeError):
+    pass
+
+
+# candidate names of the engine's run functions, first match wins
+_ENTRY_NAMES = {
+    "equilibria": ("continue_equilibria", "continue_equilibrium", "equilibrium_branch", "follow_equilibria",
+                   "run_equilibria"),
+    "LP": ("continue_fold", "continue_lp", "fold_curve", "continue_codim2", "continue_curve"),
+    "H": ("continue_hopf", "continue_h", "hopf_curve", "continue_codim2", "continue_curve"),
+}
+
+
+def _engine():
+    try:
+        import cdpr_stability.continuation as cont
+    except Exception as exc:
+        raise EngineUnavailable(f"import cdpr_stability.continuation failed: {exc!r}") from exc
+    for name in ("ContinuationProblem", "ContinuationSettings"):
+        if not hasattr(cont, name):
+            try:  # announced modules, not yet re-exported by the package __init__
+                from cdpr_stability.continuation import problem, settings  # noqa: F401
+                cont.ContinuationProblem = problem.ContinuationProblem
+                cont.ContinuationSettings = settings.ContinuationSettings
+            except Exception as exc:
+                raise EngineUnavailable(f"cdpr_stability.continuation has no {name}: {exc!r}") from exc
+    return cont
+
+
+def _entry(cont, what: str):
+    for name in _ENTRY_NAMES[what]:
+        fn = getattr(cont, name, None)
+        if callable(fn):
+            return fn
+    raise EngineUnavailable(f"no {what} continuation entry point yet (looked for {', '.join(_ENTRY_NAMES[what])})")
+
+
+def _problem(cont, m: models.Model, free):
+    return cont.ContinuationProblem(m.f, m.x0, m.p0, param_names=m.param_names, free=free,
+                                    jac_x=m.jac_x, jac_p=m.jac_p, name=m.name)
+
+
+def _kind(sp) -> str:
+    k = getattr(sp, "kind", "")
+    return getattr(k, "value", str(k))
+
+
+def _eq(m: models.Model, free: str, bounds: tuple[float, float], stop_kinds=(), **settings):
+    """One-parameter equilibrium run: (branch, seconds)."""
+    cont = _engine()
+    run = _entry(cont, "equilibria")
+    s = cont.ContinuationSettings(bounds={free: bounds}, locate_tol=1e-12, fun_tol=1e-10, var_tol=1e-10,
+                                  **settings)
+    prob = _problem(cont, m, free)
+    t0 = time.perf_counter()
+    branch = run(prob, settings=s)
+    return branch, time.perf_counter() - t0
+
+
+def _first(branch, kind: str):
+    for sp in branch.special_points:
+        if _kind(sp) == kind:
+            return sp
+    raise EngineUnavailable(f"engine found no {kind} on the branch ({[_kind(s) for s in branch.special_points]})")
+
+
+def _codim2(m: models.Model, start_branch, start_point, kind: str, free=("x_r", "y_r"), **settings):
+    """Fold (kind 'LP') or Hopf ('H') curve in two parameters from a located point: (branch, seconds)."""
+    cont = _engine()
+    run = _entry(cont, kind)
+    s = cont.ContinuationSettings(locate_tol=1e-12, fun_tol=1e-10, var_tol=1e-10, **settings)
+    prob = _problem(cont, m, list(free))
+    t0 = time.perf_counter()
+    try:
+        branch = run(prob, start_point, free=tuple(free), settings=s)
+    except TypeError:
+        branch = run(prob, start_point, kind=kind, free=tuple(free), settings=s)
+    return branch, time.perf_counter() - t0
+
+
+def _ray_radius(branch, theta_deg: float, ix: int, iy: int) -> float | None:
+    """|q_r| where the two-parameter curve crosses the ray at theta (cubic through 4 points)."""
+    p = branch.p
+    xr, yr = p[:, ix], p[:, iy]
+    c, s = math.cos(math.radians(theta_deg)), math.sin(math.radians(theta_deg))
+    g = -s * xr + c * yr          # signed distance to the line of the ray
+    along = c * xr + s * yr
+    for i in range(len(g) - 1):
+        if g[i] == 0.0 and along[i] > 0:
+            return float(math.hypot(xr[i], yr[i]))
+        if g[i] * g[i + 1] < 0 and along[i] > 0:
+            lo, hi = max(0, i - 1), min(len(g), i + 3)
+            t = np.arange(lo, hi, dtype=float)
+            deg = min(3, len(t) - 1)
+            cg, ca = np.polyfit(t, g[lo:hi], deg), np.polyfit(t, along[lo:hi], deg)
+            roots = [r.real for r in np.roots(cg) if abs(r.imag) < 1e-12 and i - 1e-9 <= r.real <= i + 1 + 1e-9]
+            if roots:
+                return float(np.polyval(ca, roots[0]))
+    return None
+
+
+# ----------------------------------------------------------------------------- adapters
+def ours_brusselator(ids):
+    m = models.brusselator()
+    br, t = _eq(m, "b", (0.0, 3.0), max_step=0.05, init_step=0.01)
+    return {"HB b": (float(_first(br, "H").p[0]), t, len(br))}
+
+
+def ours_lorenz(ids):
+    m = models.lorenz()
+    br, t = _eq(m, "r", (-1.0, 5.0), max_step=0.5, init_step=0.05)
+    bp = _first(br, "BP")
+    out = {"BP r": (float(bp.p[0]), t, len(br))}
+    # nontrivial branch: start on it (x = y = sqrt(beta (r-1)), z = r - 1) at r = 2
+    r0, beta = 2.0, 8.0 / 3.0
+    c = math.sqrt(beta * (r0 - 1.0))
+    m2 = models.Model("lorenz_nontrivial", m.f, m.jac_x, m.jac_p, [c, c, r0 - 1.0], [r0, 10.0, beta], m.param_names)
+    br2, t2 = _eq(m2, "r", (-1.0, 30.0), max_step=0.5, init_step=0.05, max_points=400)
+    out["HB r"] = (float(_first(br2, "H").p[0]), t2, len(br2))
+    return out
+
+
+def _ours_cdpr(kind: str, ids):
+    m = models.cdpr(kind)
+    ix, iy = m.param_names.index("x_r"), m.param_names.index("y_r")
+    first = "H" if kind == "pid" else "LP"
+    out = {}
+    br, t = _eq(m, "x_r", (-0.1, 0.3), max_step=0.01, init_step=0.002)
+    sp = _first(br, first)
+    out[f"{'HB' if first == 'H' else 'LP'} x_r (+x ray)"] = (float(sp.p[ix]), t, len(br))
+    bry, ty = _eq(m, "y_r", (-0.1, 0.5), max_step=0.01, init_step=0.002)
+    yk = "H" if kind == "pid" else "BP"
+    out[f"{'HB' if yk == 'H' else 'BP'} y_r (+y ray)"] = (float(_first(bry, yk).p[iy]), ty, len(bry))
+    curve, tc = _codim2(m, br, sp, first, max_step=0.005, init_step=0.002, max_points=4000)
+    for qid in ids:
+        if qid.startswith("|q_r| at "):
+            theta = float(qid.split()[2].rstrip("deg"))
+            r = _ray_radius(curve, theta, ix, iy)
+            if r is not None:
+                out[qid] = (r, tc, len(curve))
+    for qid in ids:   # codimension-2 points on the curve (CP for the fold curve, GH for the Hopf curve)
+        for k in ("CP", "GH"):
+            if qid.startswith(k + " "):
+                pts = [s for s in curve.special_points if _kind(s) == k]
+                want = ids[qid]["angle"]
+                best = min(pts, key=lambda s: abs(math.remainder(math.degrees(math.atan2(s.p[iy], s.p[ix])) - want,
+                                                                    360.0)), default=None)
+                if best is not None:
+                    out[qid] = (float(best.p[ix] if qid.endswith("x_r") else best.p[iy]), tc, len(curve))
+    return out
+
+
+def ours_cdpr_pid(ids):
+    return _ours_cdpr("pid", ids)
+
+
+def ours_cdpr_pd(ids):
+    return _ours_cdpr("pd", ids)
+
+
+ADAPTERS = {"brusselator": ours_brusselator, "lorenz": ours_lorenz, "cdpr_pid": ours_cdpr_pid,
+            "cdpr_pd": ours_cdpr_pd}
