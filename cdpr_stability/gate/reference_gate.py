@@ -1,0 +1,155 @@
+"""Decide whether a requested reference q_r may be forwarded to the plant.
+
+A request is accepted iff it is finite, in the workspace frame, fresh, a domain matching the
+plant is ready, and its signed margin to the usable-domain boundary is at least the safety
+margin:  margin(q_r) >= safety_margin.  Otherwise it is rejected with the first failing reason
+and the reference in force is unchanged (or, in clamp mode, moved to the nearest safe point).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+class Reason(enum.IntEnum):
+    """Values equal the ReferenceVerdict.REASON_* constants."""
+
+    ACCEPTED = 0
+    OUTSIDE_STABLE_DOMAIN = 1
+    TENSION_INFEASIBLE = 2
+    OUTSIDE_WORKSPACE = 3
+    NOT_FINITE = 4
+    WRONG_FRAME = 5
+    STALE_STAMP = 6
+    DOMAIN_NOT_READY = 7
+    BELOW_SAFETY_MARGIN = 8
+
+
+# BoundaryKind codes (cdpr_stability.domain / BoundaryKind.msg) -> reason for a reference beyond them.
+_KIND_NAMES = {0: "none", 1: "fold", 2: "Hopf", 3: "branch point", 4: "tension", 5: "workspace"}
+_REASON_OF_KIND = {1: Reason.OUTSIDE_STABLE_DOMAIN, 2: Reason.OUTSIDE_STABLE_DOMAIN,
+                   3: Reason.OUTSIDE_STABLE_DOMAIN, 4: Reason.TENSION_INFEASIBLE, 5: Reason.OUTSIDE_WORKSPACE}
+
+
+class DomainView(Protocol):
+    """What the gate needs of a StabilityDomain."""
+
+    domain_id: str
+
+    def margin(self, q_refs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+@dataclass(frozen=True)
+class GatePolicy:
+    safety_margin: float = 0.01  # m: accepted references are at least this far inside
+    frame_id: str = "cdpr_base"
+    max_age_s: float = 0.0  # s: older stamps are stale; 0 disables the check
+    clamp: bool = False  # move a refused finite request to the nearest safe point instead
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.safety_margin) and self.safety_margin >= 0.0):
+            raise ValueError(f"safety_margin must be finite and >= 0, got {self.safety_margin!r}")
+        if not (math.isfinite(self.max_age_s) and self.max_age_s >= 0.0):
+            raise ValueError(f"max_age_s must be finite and >= 0, got {self.max_age_s!r}")
+
+
+@dataclass(frozen=True)
+class Decision:
+    accepted: bool
+    reason: Reason
+    text: str
+    margin: float  # m, signed margin of the request (NaN when not evaluated)
+    boundary_kind: int  # BoundaryKind code of the nearest boundary
+    nearest_point: tuple[float, float]
+    reference_in_force: tuple[float, float]
+    clamped: bool = False
+    domain_id: str = ""
+
+
+class ReferenceGate:
+    """Holds the reference in force; ``evaluate`` decides, ``submit`` decides and applies."""
+
+    def __init__(self, policy: GatePolicy, initial_reference: tuple[float, float] = (0.0, 0.0)) -> None:
+        self.policy = policy
+        self.reference_in_force = (float(initial_reference[0]), float(initial_reference[1]))
+        self.domain: DomainView | None = None
+
+    def set_domain(self, domain: DomainView | None) -> None:
+        """None while no domain matching the plant is ready: every request is then refused."""
+        self.domain = domain
+
+    def submit(self, x: float, y: float, frame_id: str, age_s: float) -> Decision:
+        decision = self.evaluate(x, y, frame_id, age_s)
+        if decision.accepted or decision.clamped:
+            self.reference_in_force = decision.reference_in_force
+        return decision
+
+    def evaluate(self, x: float, y: float, frame_id: str, age_s: float) -> Decision:
+        """The decision on a request, without changing the reference in force."""
+        domain_id = self.domain.domain_id if self.domain is not None else ""
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return self._refuse(Reason.NOT_FINITE, f"non-finite reference ({x}, {y})", domain_id)
+        if frame_id != self.policy.frame_id:
+            return self._refuse(Reason.WRONG_FRAME, f"frame '{frame_id}' is not '{self.policy.frame_id}'", domain_id)
+        if self.policy.max_age_s > 0.0 and not (-self.policy.max_age_s <= age_s <= self.policy.max_age_s):
+            return self._refuse(Reason.STALE_STAMP,
+                                f"stamp is {age_s:.3f} s old (allowed {self.policy.max_age_s} s)", domain_id)
+        if self.domain is None:
+            return self._refuse(Reason.DOMAIN_NOT_READY, "no stability domain for the plant's configuration yet",
+                                domain_id)
+        margin, kind, nearest = self._margin(x, y)
+        if margin >= self.policy.safety_margin:
+            return Decision(True, Reason.ACCEPTED, f"accepted, margin {margin:.4f} m", margin, kind, nearest,
+                            (float(x), float(y)), domain_id=domain_id)
+        if margin > 0.0:
+            reason = Reason.BELOW_SAFETY_MARGIN
+            text = (f"inside, but {margin:.4f} m from the {_KIND_NAMES[kind]} boundary "
+                    f"(safety margin {self.policy.safety_margin} m)")
+        else:
+            reason = _REASON_OF_KIND.get(kind, Reason.OUTSIDE_STABLE_DOMAIN)
+            text = f"outside the usable domain by {-margin:.4f} m beyond the {_KIND_NAMES[kind]} boundary"
+        if self.policy.clamp:
+            safe = self._nearest_safe_point(np.array([x, y]), np.array(nearest))
+            if safe is not None:
+                return Decision(False, reason, text + "; clamped to the nearest safe point", margin, kind, nearest,
+                                safe, clamped=True, domain_id=domain_id)
+        return Decision(False, reason, text, margin, kind, nearest, self.reference_in_force, domain_id=domain_id)
+
+    def _margin(self, x: float, y: float) -> tuple[float, int, tuple[float, float]]:
+        distance, kinds, nearest = self.domain.margin(np.array([[x, y]]))
+        return float(distance[0]), int(kinds[0]), (float(nearest[0, 0]), float(nearest[0, 1]))
+
+    def _nearest_safe_point(self, request: np.ndarray, nearest: np.ndarray) -> tuple[float, float] | None:
+        """The boundary's nearest point moved inward by the safety margin, q_s = p_b + s·n_in.
+
+        The inward normal is taken toward the reference in force (known safe); bisection on
+        the segment [q_s, reference in force] guarantees margin(q) >= safety margin.
+        """
+        target = self.policy.safety_margin * 1.05 + 1e-6
+        inward = np.array(self.reference_in_force) - nearest
+        norm = float(np.hypot(*inward))
+        if norm == 0.0:
+            return None
+        candidate = nearest + inward / norm * min(target, norm)
+        safe = np.array(self.reference_in_force)
+        if self._margin(*candidate)[0] >= self.policy.safety_margin:
+            return (float(candidate[0]), float(candidate[1]))
+        lo, hi = candidate, safe  # margin(hi) >= safety margin by construction
+        if self._margin(*hi)[0] < self.policy.safety_margin:
+            return None
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if self._margin(*mid)[0] >= self.policy.safety_margin:
+                hi = mid
+            else:
+                lo = mid
+        return (float(hi[0]), float(hi[1]))
+
+    def _refuse(self, reason: Reason, text: str, domain_id: str) -> Decision:
+        return Decision(False, reason, text, float("nan"), 0, (float("nan"), float("nan")), self.reference_in_force,
+                        domain_id=domain_id)

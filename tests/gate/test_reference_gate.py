@@ -1,0 +1,111 @@
+"""Reference gate policy on an analytic domain: a disc of radius 0.1 m (fold) cut by x <= 0.08 (tension)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cdpr_stability.gate import GatePolicy, Reason, ReferenceGate
+
+FOLD, TENSION = 1, 4
+
+
+class DiscDomain:
+    """Usable set {|q| <= 0.1} ∩ {x <= 0.08}; exact signed distance to its boundary."""
+
+    domain_id = "disc"
+
+    def margin(self, q_refs):
+        q = np.atleast_2d(q_refs)
+        r = np.hypot(q[:, 0], q[:, 1])
+        to_circle = 0.1 - r
+        to_line = 0.08 - q[:, 0]
+        circle_point = q / np.where(r > 0, r, 1.0)[:, None] * 0.1
+        line_point = np.column_stack([np.full(len(q), 0.08), q[:, 1]])
+        use_line = to_line < to_circle
+        distance = np.where(use_line, to_line, to_circle)
+        kinds = np.where(use_line, TENSION, FOLD)
+        nearest = np.where(use_line[:, None], line_point, circle_point)
+        return distance, kinds, nearest
+
+
+def gate(**policy) -> ReferenceGate:
+    g = ReferenceGate(GatePolicy(**policy))
+    g.set_domain(DiscDomain())
+    return g
+
+
+def test_inside_request_is_accepted_and_applied():
+    g = gate(safety_margin=0.01)
+    decision = g.submit(0.03, 0.02, "cdpr_base", 0.0)
+    assert decision.accepted and decision.reason is Reason.ACCEPTED
+    assert decision.margin == pytest.approx(min(0.1 - math.hypot(0.03, 0.02), 0.08 - 0.03))
+    assert g.reference_in_force == (0.03, 0.02)
+
+
+@pytest.mark.parametrize(
+    "x, y, frame, age, reason",
+    [
+        (math.nan, 0.0, "cdpr_base", 0.0, Reason.NOT_FINITE),
+        (0.0, math.inf, "cdpr_base", 0.0, Reason.NOT_FINITE),
+        (0.01, 0.0, "world", 0.0, Reason.WRONG_FRAME),
+        (0.01, 0.0, "", 0.0, Reason.WRONG_FRAME),
+        (0.01, 0.0, "cdpr_base", 5.0, Reason.STALE_STAMP),
+        (0.01, 0.0, "cdpr_base", -5.0, Reason.STALE_STAMP),
+        (0.0, 0.2, "cdpr_base", 0.0, Reason.OUTSIDE_STABLE_DOMAIN),
+        (0.09, 0.0, "cdpr_base", 0.0, Reason.TENSION_INFEASIBLE),
+        (0.0, 0.095, "cdpr_base", 0.0, Reason.BELOW_SAFETY_MARGIN),
+    ],
+)
+def test_each_rejection_reason_keeps_the_last_accepted_reference(x, y, frame, age, reason):
+    g = gate(safety_margin=0.01, max_age_s=1.0)
+    assert g.submit(0.02, 0.0, "cdpr_base", 0.0).accepted
+    decision = g.submit(x, y, frame, age)
+    assert not decision.accepted
+    assert decision.reason is reason, decision.text
+    assert decision.text
+    assert g.reference_in_force == (0.02, 0.0)
+    assert decision.reference_in_force == (0.02, 0.0)
+
+
+def test_no_domain_rejects_everything():
+    g = ReferenceGate(GatePolicy())
+    decision = g.submit(0.0, 0.0, "cdpr_base", 0.0)
+    assert decision.reason is Reason.DOMAIN_NOT_READY and not decision.accepted
+
+
+def test_evaluate_does_not_apply():
+    g = gate()
+    assert g.evaluate(0.03, 0.0, "cdpr_base", 0.0).accepted
+    assert g.reference_in_force == (0.0, 0.0)
+
+
+def test_boundary_kind_of_the_rejection():
+    g = gate()
+    assert g.evaluate(0.0, -0.3, "cdpr_base", 0.0).boundary_kind == FOLD
+    assert g.evaluate(0.09, 0.01, "cdpr_base", 0.0).boundary_kind == TENSION
+
+
+@pytest.mark.parametrize("request_point", [(0.0, 0.3), (0.2, 0.0), (0.085, 0.02), (-0.07, -0.07)])
+def test_clamp_moves_to_a_safe_point_near_the_boundary(request_point):
+    g = gate(safety_margin=0.01, clamp=True)
+    decision = g.submit(*request_point, "cdpr_base", 0.0)
+    assert decision.clamped and not decision.accepted
+    safe = np.array(decision.reference_in_force)
+    distance = DiscDomain().margin(safe[None])[0][0]
+    assert 0.01 <= distance <= 0.0125, distance
+    assert g.reference_in_force == decision.reference_in_force
+
+
+def test_clamp_never_applies_a_non_finite_request():
+    g = gate(clamp=True)
+    decision = g.submit(math.nan, 0.0, "cdpr_base", 0.0)
+    assert not decision.clamped and g.reference_in_force == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("field, value", [("safety_margin", -0.1), ("safety_margin", math.nan), ("max_age_s", -1.0)])
+def test_bad_policy_is_refused(field, value):
+    with pytest.raises(ValueError, match=field):
+        GatePolicy(**{field: value})
