@@ -1,0 +1,314 @@
+"""Recorder node: subscribes (raw CDR) to the suite's topics and writes a rosbag2 MCAP bag.
+
+A thin rclpy adapter over :class:`cdpr_stability.bag.BagWriter`: topic discovery, QoS
+matching and the node lifecycle live here, everything about files lives in ``bag/``.
+
+Run::
+
+    python -m cdpr_stability.nodes.recorder --ros-args -r __ns:=/cdpr -p output_dir:=bags/
+
+SIGINT / SIGTERM finalise the bag (summary, footer, ``metadata.yaml``) and exit 0. An
+unwritable output directory or a write error (disk full) logs the reason and exits 1,
+leaving the bag as of its last flush (readable). Invalid parameters exit 2.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+import time
+import traceback
+from collections.abc import Sequence
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from cdpr_stability.bag.qos import qos_profile
+from cdpr_stability.bag.writer import COMPRESSIONS, BagWriteError, BagWriter
+from cdpr_stability.rosenv import ensure_localhost
+
+USAGE = """usage: python -m cdpr_stability.nodes.recorder [--ros-args -r __ns:=/cdpr -p NAME:=VALUE ...]
+
+Records the suite's topics into a rosbag2 MCAP bag directory <output_dir>/<bag_name>.
+Parameters: output_dir (default bags/), bag_name (default: a timestamp), topics (default []:
+every topic on the graph, discovered periodically), flush_period_s (0.5), max_bag_size_mb (100),
+compression (zstd|lz4|none). Stop with Ctrl-C / SIGTERM."""
+
+DIAGNOSTICS_TOPIC = "/diagnostics"
+EXCLUDED_BY_DEFAULT = ("/rosout", "/parameter_events")
+EXIT_OK, EXIT_WRITE_ERROR, EXIT_BAD_PARAMETER = 0, 1, 2
+
+
+def import_message_class(type_name: str) -> Any:
+    """``pkg/msg/Type`` -> the rosidl Python class (``rosidl_runtime_py`` is not on PyPI)."""
+    parts = type_name.split("/")
+    if len(parts) != 3 or parts[1] != "msg":
+        raise ImportError(f"not a message type: {type_name!r}")
+    module = importlib.import_module(f"{parts[0]}.msg")
+    return getattr(module, parts[2])
+
+
+def profile_to_dict(qos: Any) -> dict[str, Any]:
+    """An rclpy ``QoSProfile`` -> the rosbag2 (metadata v9) dict of :mod:`cdpr_stability.bag.qos`."""
+    return qos_profile(
+        history=qos.history,
+        depth=qos.depth,
+        reliability=qos.reliability,
+        durability=qos.durability,
+        deadline_ns=qos.deadline.nanoseconds,
+        lifespan_ns=qos.lifespan.nanoseconds,
+        liveliness=qos.liveliness,
+        liveliness_lease_duration_ns=qos.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions,
+    )
+
+
+def default_bag_name() -> str:
+    return datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+
+
+def _make_node_class():  # rclpy is imported only once ensure_localhost() ran
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+    from rclpy.exceptions import ParameterUninitializedException
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    def subscription_qos(publishers: Sequence[Any]) -> QoSProfile:
+        """rosbag2's ``adapt_request_to_offers``: what to request given the offers."""
+        if not publishers:
+            return QoSProfile(depth=10)
+        offers = [p.qos_profile for p in publishers]
+        depth = max(int(q.depth) for q in offers)
+        if depth > 1:
+            profile = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth)
+        else:
+            profile = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000)
+        reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offers)
+        profile.reliability = ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT
+        latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offers)
+        profile.durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
+        return profile
+
+    class Recorder(Node):
+        """Records topics into a :class:`BagWriter`; see the module docstring."""
+
+        def __init__(self) -> None:
+            super().__init__("recorder")
+            self.declare_parameter(
+                "output_dir",
+                "bags/",
+                ParameterDescriptor(
+                    type=ParameterType.PARAMETER_STRING,
+                    description="Directory that receives the bag directory <output_dir>/<bag_name>.",
+                    read_only=True,
+                ),
+            )
+            self.declare_parameter(
+                "bag_name",
+                "",
+                ParameterDescriptor(
+                    type=ParameterType.PARAMETER_STRING,
+                    description="Name of the bag directory (and its files <bag_name>_N.mcap); "
+                    "empty: rosbag2_YYYY_MM_DD-HH_MM_SS of the start time.",
+                    read_only=True,
+                ),
+            )
+            self.declare_parameter(
+                "topics",
+                Parameter.Type.STRING_ARRAY,  # unset = [] (an empty list literal would be a byte array)
+                ParameterDescriptor(
+                    type=ParameterType.PARAMETER_STRING_ARRAY,
+                    description="Topics to record (relative names resolve in the node namespace), "
+                    "/diagnostics is always added. Empty: every topic on the graph (except "
+                    "/rosout and /parameter_events), discovered periodically.",
+                    read_only=True,
+                ),
+            )
+            self.declare_parameter(
+                "flush_period_s",
+                0.5,
+                ParameterDescriptor(
+                    type=ParameterType.PARAMETER_DOUBLE,
+                    description="Period (s) of chunk close + fsync + metadata.yaml rewrite: "
+                    "a crash loses at most this much data.",
+                    floating_point_range=[FloatingPointRange(from_value=0.05, to_value=10.0, step=0.0)],
+                    read_only=True,
+                ),
+            )
+            self.declare_parameter(
+                "max_bag_size_mb",
+                100,
+                ParameterDescriptor(
+                    type=ParameterType.PARAMETER_INTEGER,
+                    description="Split into a new .mcap file when the current one would exceed this size (MiB).",
+                    integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)],
+                    read_only=True,
+                ),
+            )
+            self.declare_parameter(
+                "compression",
+                "zstd",
+                ParameterDescriptor(
+                    type=ParameterType.PARAMETER_STRING,
+                    description="MCAP chunk compression: zstd, lz4 or none.",
+                    additional_constraints="one of: zstd, lz4, none",
+                    read_only=True,
+                ),
+            )
+            self.declare_parameter(
+                "discovery_period_s",
+                0.5,
+                ParameterDescriptor(
+                    type=ParameterType.PARAMETER_DOUBLE,
+                    description="Period (s) of the graph scan that subscribes to new topics.",
+                    floating_point_range=[FloatingPointRange(from_value=0.05, to_value=60.0, step=0.0)],
+                    read_only=True,
+                ),
+            )
+
+            compression = self.get_parameter("compression").value
+            if compression not in COMPRESSIONS or compression == "":
+                raise ValueError(f"parameter compression must be zstd, lz4 or none, got {compression!r}")
+            try:
+                wanted = [t for t in self.get_parameter("topics").value if t]
+            except ParameterUninitializedException:
+                wanted = []
+            self._wanted: set[str] | None = None
+            if wanted:
+                self._wanted = {self.resolve_topic_name(t) for t in wanted} | {DIAGNOSTICS_TOPIC}
+            output_dir = Path(self.get_parameter("output_dir").value)
+            bag_name = self.get_parameter("bag_name").value or default_bag_name()
+            self.bag_path = output_dir / bag_name
+
+            self.writer = BagWriter(
+                self.bag_path,
+                compression=compression,
+                max_bag_size=int(self.get_parameter("max_bag_size_mb").value) * 1024 * 1024,
+                flush_period_s=float(self.get_parameter("flush_period_s").value),
+            )
+            self._recorded: dict[str, Any] = {}
+            self._skipped: set[str] = set()
+            self._last_log_ns = 0
+            self.get_logger().info(
+                f"recording {'all topics' if self._wanted is None else sorted(self._wanted)} "
+                f"to {self.bag_path} ({compression}, flush every {self.writer.flush_period_s} s)"
+            )
+            self._discover()
+            self._timer = self.create_timer(float(self.get_parameter("discovery_period_s").value), self._discover)
+
+        # ------------------------------------------------------------ discovery
+        def _selected(self, name: str) -> bool:
+            if self._wanted is not None:
+                return name in self._wanted
+            if name in EXCLUDED_BY_DEFAULT:
+                return False
+            return not any(part.startswith("_") for part in name.split("/"))  # hidden topics
+
+        def _discover(self) -> None:
+            if self.writer.error is not None:
+                raise self.writer.error
+            for name, types in self.get_topic_names_and_types():
+                if name in self._recorded or name in self._skipped or not self._selected(name):
+                    continue
+                self._subscribe(name, types)
+
+        def _subscribe(self, name: str, types: Sequence[str]) -> None:
+            msg_type = types[0]
+            if len(types) > 1:
+                self.get_logger().warning(f"topic {name} has several types {list(types)}; recording {msg_type}")
+            try:
+                msg_class = import_message_class(msg_type)
+            except (ImportError, AttributeError) as exc:
+                self.get_logger().warning(f"not recording {name}: cannot import {msg_type} ({exc})")
+                self._skipped.add(name)
+                return
+            publishers = self.get_publishers_info_by_topic(name)
+            offered = [profile_to_dict(p.qos_profile) for p in publishers]
+            self.writer.add_topic(name, msg_type, offered, allow_missing_schema=True)
+            qos = subscription_qos(publishers)
+
+            def on_message(data: bytes, info: dict[str, Any], topic: str = name) -> None:
+                self._record(topic, data, info)
+
+            self._recorded[name] = self.create_subscription(msg_class, name, on_message, qos, raw=True)
+            self.get_logger().info(
+                f"recording {name} [{msg_type}] ({qos.reliability.name.lower()}, {qos.durability.name.lower()})"
+            )
+
+        def _record(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
+            # log time = receive time; kept non-decreasing so a bag killed before close
+            # (no MCAP summary, read in file order) is still in log-time order.
+            now = max(time.time_ns(), self._last_log_ns)
+            self._last_log_ns = now
+            publish = info.get("source_timestamp") if isinstance(info, dict) else None
+            self.writer.write(topic, data, now, publish or now)
+
+        # ------------------------------------------------------------ shutdown
+        @property
+        def failed(self) -> BagWriteError | None:
+            return self.writer.error
+
+        def close_bag(self) -> None:
+            """Finalise the bag (idempotent)."""
+            if not self.writer.closed:
+                self.writer.close()
+
+    return Recorder
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point (``ros2 run cdpr_stability recorder`` / ``python -m ...``)."""
+    argv = list(sys.argv if argv is None else argv)
+    user_args = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if "-h" in user_args or "--help" in user_args:
+        print(USAGE)
+        return EXIT_OK
+    ensure_localhost()
+    import rclpy
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=argv)
+    node = None
+    code = EXIT_OK
+    try:
+        node = _make_node_class()()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and node.failed is None:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except BagWriteError as exc:
+        print(f"recorder: {exc}", file=sys.stderr)
+        code = EXIT_WRITE_ERROR
+    except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
+        print(f"recorder: invalid parameter: {exc}", file=sys.stderr)
+        code = EXIT_BAD_PARAMETER
+    except Exception:  # a bug: still finalise the bag below, and fail loudly
+        traceback.print_exc()
+        code = EXIT_WRITE_ERROR
+    finally:
+        if node is not None:
+            if node.failed is not None and code == EXIT_OK:
+                print(f"recorder: {node.failed}", file=sys.stderr)
+                code = EXIT_WRITE_ERROR
+            try:
+                node.close_bag()
+                print(
+                    f"recorder: wrote {node.writer.message_count} messages on {len(node.writer.topics)} "
+                    f"topics to {node.bag_path}",
+                    file=sys.stderr,
+                )
+            except BagWriteError as exc:
+                print(f"recorder: {exc}", file=sys.stderr)
+                code = EXIT_WRITE_ERROR
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
