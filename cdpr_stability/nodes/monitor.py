@@ -1,14 +1,318 @@
-"""Placeholder: the monitor node is being written (issue 6)."""
+"""``monitor`` node: stability domain of the plant's configuration, reference gate, margin, diagnostics.
 
+Subscribes ``configuration`` (PlantConfiguration, latched), ``state`` (PlantState) and
+``reference_request`` (PointStamped). Publishes ``reference`` (the reference in force, latched),
+``verdict`` (ReferenceVerdict, one per request), ``margin`` (StabilityMargin, at ``margin_rate_hz``
+and on every change), ``domain`` (DomainDescription, latched) and ``/diagnostics``. Service
+``check_reference`` (CheckReference) evaluates a reference without applying it.
+Until a domain matching the plant's configuration is ready, every request is refused.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
 import sys
+import time
+from dataclasses import replace
 
-from cdpr_stability.nodes.common import run_node
+import numpy as np
+from cdpr_stability_msgs.msg import (
+    BoundaryKind,
+    BoundaryPolyline,
+    DomainDescription,
+    PlantConfiguration,
+    PlantState,
+    ReferenceVerdict,
+    StabilityMargin,
+)
+from cdpr_stability_msgs.srv import CheckReference
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, PointStamped
+from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
 
-USAGE = "monitor: not implemented yet"
+from cdpr_stability import __version__
+from cdpr_stability.domain import load_or_compute
+from cdpr_stability.gate import Decision, GatePolicy, ReferenceGate
+from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
+from cdpr_stability.nodes.conversions import params_from_configuration
+from cdpr_stability.nodes.descriptors import declare_float, declare_value
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+GATE_PARAMETERS = {"safety_margin", "clamp", "max_reference_age_s"}
+
+USAGE = """monitor: stability domain of the plant's configuration, reference gate and margin.
+
+  ros2 run cdpr_stability monitor --ros-args -r __ns:=/cdpr -p safety_margin:=0.01
+
+Topics: sub configuration, state, reference_request (PointStamped); pub reference (latched),
+verdict, margin, domain (latched), /diagnostics. Service: check_reference (CheckReference).
+Parameters: safety_margin, clamp, max_reference_age_s, min_tension, warn_margin, stale_timeout_s,
+margin_rate_hz (read-only), frame_id (read-only), cache_dir (read-only)."""
+
+
+class MonitorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("monitor")
+        declare_float(self, "safety_margin", 0.01, 0.0, 0.5,
+                      "Accepted references are at least this far inside the usable domain [m].")
+        declare_value(self, "clamp", False, ParameterType.PARAMETER_BOOL,
+                      "Move a refused request to the nearest safe point instead of keeping the last one.")
+        declare_float(self, "max_reference_age_s", 1.0, 0.0, 3600.0,
+                      "Requests stamped older (or further in the future) than this are stale [s]; 0 disables.")
+        declare_float(self, "min_tension", 0.0, -100.0, 1000.0,
+                      "Minimum admissible cable tension Γ_k/R [N]; changing it recomputes the domain.")
+        declare_float(self, "warn_margin", 0.02, 0.0, 1.0, "Diagnostics WARN below this margin [m].")
+        declare_float(self, "stale_timeout_s", 1.0, 0.05, 600.0,
+                      "Diagnostics STALE when no plant state arrived for this long [s].")
+        margin_rate = declare_float(self, "margin_rate_hz", 10.0, 0.1, 200.0,
+                                    "Rate of margin and diagnostics publication [Hz].", read_only=True)
+        self.frame_id = declare_value(self, "frame_id", WORKSPACE_FRAME, ParameterType.PARAMETER_STRING,
+                                      "Frame references must be expressed in.", read_only=True)
+        cache_dir = declare_value(self, "cache_dir", "", ParameterType.PARAMETER_STRING,
+                                  "Domain cache folder ('' = ~/.cache/cdpr_stability).", read_only=True)
+        self.cache_dir = cache_dir or None
+
+        self.gate = ReferenceGate(self._policy())
+        self.reference_pub = self.create_publisher(PointStamped, "reference", LATCHED)
+        self.verdict_pub = self.create_publisher(ReferenceVerdict, "verdict", 10)
+        self.margin_pub = self.create_publisher(StabilityMargin, "margin", 10)
+        self.domain_pub = self.create_publisher(DomainDescription, "domain", LATCHED)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(PlantConfiguration, "configuration", self._on_configuration, LATCHED)
+        self.create_subscription(PlantState, "state", self._on_state, 10)
+        self.create_subscription(PointStamped, "reference_request", self._on_request, 10)
+        self.create_service(CheckReference, "check_reference", self._on_check)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self._executor = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="domain")
+        self._pending: tuple[tuple, concurrent.futures.Future, float] | None = None
+        self._wanted_key: tuple | None = None
+        self._configuration: PlantConfiguration | None = None
+        self._domain_error = ""
+        self._last_state: PlantState | None = None
+        self._last_state_time: float | None = None
+        self.counts = {"accepted": 0, "rejected": 0}
+        self._publish_reference()
+        self.create_timer(1.0 / margin_rate, self._on_timer)
+        self.create_timer(0.05, self._collect_domain)
+
+    # -- domain lifecycle ------------------------------------------------------------------
+    def _on_configuration(self, msg: PlantConfiguration) -> None:
+        self._configuration = msg
+        self._request_domain()
+
+    def _request_domain(self) -> None:
+        if self._configuration is None:
+            return
+        key = (self._configuration.config_hash, float(self.get_parameter("min_tension").value))
+        current = self.gate.domain
+        if key == self._wanted_key and (current is not None or self._pending is not None):
+            return
+        self._wanted_key = key
+        self.gate.set_domain(None)  # fail-safe: nothing is accepted until the matching domain is ready
+        try:
+            params, controller, omega0 = params_from_configuration(self._configuration)
+        except ValueError as error:
+            self._domain_error = f"invalid plant configuration: {error}"
+            self.get_logger().error(self._domain_error)
+            return
+        self.get_logger().info(f"loading or computing the domain for {controller.value.upper()} ω0={omega0}")
+        future = self._executor.submit(load_or_compute, params, controller, omega0,
+                                       min_tension=key[1], cache_dir=self.cache_dir)
+        self._pending = (key, future, time.monotonic())
+
+    def _collect_domain(self) -> None:
+        if self._pending is None or not self._pending[1].done():
+            return
+        key, future, started = self._pending
+        self._pending = None
+        if key != self._wanted_key:
+            self._request_domain()  # the configuration changed while computing
+            return
+        try:
+            domain = future.result()
+        except Exception as error:  # a failed continuation is reported, the node stays up and refuses
+            self._domain_error = f"domain computation failed: {type(error).__name__}: {error}"
+            self.get_logger().error(self._domain_error)
+            return
+        self._domain_error = ""
+        self.gate.set_domain(domain)
+        self.get_logger().info(f"domain {domain.domain_id} ready in {time.monotonic() - started:.2f} s "
+                               f"(area {domain.area:.4f} m^2)")
+        self._publish_domain(domain)
+        self._publish_margin()
+
+    def _publish_domain(self, domain) -> None:
+        msg = DomainDescription()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.frame_id
+        msg.domain_id = domain.domain_id
+        msg.controller = self._configuration.controller
+        msg.omega0 = self._configuration.omega0
+        names, values = domain.parameters_flat()
+        msg.parameter_names = list(names)
+        msg.parameter_values = [float(v) for v in values]
+        for vertices, kinds, closed in domain.polylines:
+            msg.boundaries.append(BoundaryPolyline(
+                vertices=[Point(x=float(x), y=float(y)) for x, y in np.asarray(vertices)],
+                kinds=[int(k) for k in kinds], closed=bool(closed)))
+        msg.area = float(domain.area)
+        certification = domain.certification
+        msg.interior_certified = bool(certification.certified)
+        msg.interior_min_decay_rate = float(certification.min_decay_rate)
+        msg.interior_samples = int(certification.samples)
+        msg.code_version = __version__
+        self.domain_pub.publish(msg)
+
+    # -- reference gate ----------------------------------------------------------------------
+    def _policy(self) -> GatePolicy:
+        return GatePolicy(
+            safety_margin=float(self.get_parameter("safety_margin").value),
+            frame_id=self.frame_id,
+            max_age_s=float(self.get_parameter("max_reference_age_s").value),
+            clamp=bool(self.get_parameter("clamp").value),
+        )
+
+    def _age_s(self, request: PointStamped) -> float:
+        stamp = Time.from_msg(request.header.stamp, clock_type=self.get_clock().clock_type)
+        return (self.get_clock().now() - stamp).nanoseconds * 1e-9
+
+    def _on_request(self, request: PointStamped) -> None:
+        before = self.gate.reference_in_force
+        decision = self.gate.submit(request.point.x, request.point.y, request.header.frame_id, self._age_s(request))
+        self.counts["accepted" if decision.accepted else "rejected"] += 1
+        self.verdict_pub.publish(self._verdict(request, decision))
+        if self.gate.reference_in_force != before or decision.accepted:
+            self._publish_reference()
+            self._publish_margin()
+        if not decision.accepted:
+            self.get_logger().warn(f"rejected ({request.point.x:.4f}, {request.point.y:.4f}): {decision.text}")
+
+    def _on_check(self, request: CheckReference.Request, response: CheckReference.Response):
+        decision = self.gate.evaluate(request.reference.point.x, request.reference.point.y,
+                                      request.reference.header.frame_id, self._age_s(request.reference))
+        response.verdict = self._verdict(request.reference, decision)
+        response.verdict.reference_in_force = _point(self.gate.reference_in_force)
+        response.margin = self._margin_message((request.reference.point.x, request.reference.point.y))
+        return response
+
+    def _verdict(self, request: PointStamped, decision: Decision) -> ReferenceVerdict:
+        msg = ReferenceVerdict()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.frame_id
+        msg.request = request
+        msg.accepted = decision.accepted
+        msg.clamped = decision.clamped
+        msg.reason = int(decision.reason)
+        msg.reason_text = decision.text
+        msg.boundary_kind = BoundaryKind(value=int(decision.boundary_kind))
+        msg.margin = float(decision.margin)
+        msg.reference_in_force = _point(decision.reference_in_force)
+        msg.domain_id = decision.domain_id
+        return msg
+
+    def _publish_reference(self) -> None:
+        msg = PointStamped()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.frame_id
+        msg.point = _point(self.gate.reference_in_force)
+        self.reference_pub.publish(msg)
+
+    # -- margin and diagnostics --------------------------------------------------------------
+    def _margin_message(self, q_ref: tuple[float, float]) -> StabilityMargin:
+        msg = StabilityMargin()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.frame_id
+        msg.reference = _point(q_ref)
+        domain = self.gate.domain
+        if domain is None or not np.all(np.isfinite(q_ref)):
+            msg.margin = float("nan")
+            msg.nearest_kind = BoundaryKind(value=BoundaryKind.NONE)
+            msg.nearest_point = Point(x=float("nan"), y=float("nan"))
+            return msg
+        distance, kinds, nearest = domain.margin(np.array([q_ref], dtype=float))
+        msg.margin = float(distance[0])
+        msg.inside = bool(distance[0] > 0.0)
+        msg.nearest_kind = BoundaryKind(value=int(kinds[0]))
+        msg.nearest_point = Point(x=float(nearest[0, 0]), y=float(nearest[0, 1]))
+        msg.domain_id = domain.domain_id
+        return msg
+
+    def _publish_margin(self) -> StabilityMargin:
+        msg = self._margin_message(self.gate.reference_in_force)
+        self.margin_pub.publish(msg)
+        return msg
+
+    def _on_state(self, msg: PlantState) -> None:
+        self._last_state = msg
+        self._last_state_time = time.monotonic()
+
+    def _on_timer(self) -> None:
+        margin = self._publish_margin()
+        self.diagnostics_pub.publish(self._diagnostics(margin))
+
+    def _diagnostics(self, margin: StabilityMargin) -> DiagnosticArray:
+        status = DiagnosticStatus(name="cdpr_stability: monitor", hardware_id="cdpr")
+        stale_after = float(self.get_parameter("stale_timeout_s").value)
+        if self._last_state_time is None or time.monotonic() - self._last_state_time > stale_after:
+            status.level, status.message = DiagnosticStatus.STALE, f"no plant state for more than {stale_after} s"
+        elif self._domain_error:
+            status.level, status.message = DiagnosticStatus.ERROR, self._domain_error
+        elif self._last_state.status != PlantState.STATUS_OK:
+            status.level, status.message = DiagnosticStatus.ERROR, f"plant stopped: {self._last_state.status_text}"
+        elif self.gate.domain is None:
+            status.level, status.message = DiagnosticStatus.WARN, "stability domain not ready: refusing references"
+        elif margin.margin < 0.0:
+            status.level, status.message = DiagnosticStatus.ERROR, "reference in force is outside the usable domain"
+        elif margin.margin < float(self.get_parameter("warn_margin").value):
+            status.level, status.message = DiagnosticStatus.WARN, f"margin {margin.margin:.4f} m below warn_margin"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, f"margin {margin.margin:.4f} m"
+        status.values = [
+            KeyValue(key="margin_m", value=f"{margin.margin:.6f}"),
+            KeyValue(key="nearest_kind", value=str(margin.nearest_kind.value)),
+            KeyValue(key="domain_id", value=margin.domain_id),
+            KeyValue(key="accepted", value=str(self.counts["accepted"])),
+            KeyValue(key="rejected", value=str(self.counts["rejected"])),
+        ]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        return array
+
+    # -- parameters ----------------------------------------------------------------------------
+    def _validate_parameters(self, parameters) -> SetParametersResult:
+        try:
+            policy = self._policy()
+            replace(policy, **{_POLICY_FIELDS[p.name]: p.value for p in parameters if p.name in _POLICY_FIELDS})
+        except (TypeError, ValueError) as error:
+            return SetParametersResult(successful=False, reason=f"refused: {error}")
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters) -> None:
+        names = {p.name for p in parameters}
+        if names & GATE_PARAMETERS:
+            self.gate.policy = self._policy()
+        if "min_tension" in names:
+            self._request_domain()
+
+    def destroy_node(self) -> None:
+        self._executor.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
+
+
+_POLICY_FIELDS = {"safety_margin": "safety_margin", "clamp": "clamp", "max_reference_age_s": "max_age_s"}
+
+
+def _point(xy: tuple[float, float]) -> Point:
+    return Point(x=float(xy[0]), y=float(xy[1]))
 
 
 def main() -> int:
-    return run_node(lambda: (_ for _ in ()).throw(NotImplementedError("monitor node")), USAGE)
+    return run_node(MonitorNode, USAGE)
 
 
 if __name__ == "__main__":
