@@ -122,6 +122,28 @@ def auto_cdpr(kind: str, tmp):
     return am, cases, {"closure_distance": closure, "curve_points": both.n_points, "codim2_found": codim2}
 
 
+def bifpy_python_api_brusselator() -> tuple[float, float]:
+    """The same Brusselator run through bifpy's own Python API (auto.run, ctypes callbacks)."""
+    from bifpy import auto
+
+    def equation(u, p):
+        b, a = p[0], p[1]
+        return [a - (b + 1) * u[0] + u[0] ** 2 * u[1], b * u[0] - u[0] ** 2 * u[1]]
+
+    def stpnt(u, p, t):
+        p[0], p[1] = 0.5, 1.0
+        u[0], u[1] = 1.0, 0.5
+
+    settings = dict(ips=auto.IPS_EQUILIBRIUM, ndim=2, npar=2, nmx=200, ntst=20, ncol=4, iad=3, ilp=1, isp=1, iads=1,
+                    itmx=8, itnw=7, nwtn=3, jac=0, ds=0.01, dsmin=1e-5, dsmax=0.05, rl0=0.0, rl1=3.0, a0=0.0,
+                    a1=100.0, epsl=1e-10, epsu=1e-10, epss=1e-8)
+    t0 = time.perf_counter()
+    res = auto.run(equation, stpnt, settings, icu=[1])
+    dt = time.perf_counter() - t0
+    hb = [pt for pt in res.branches[0].points if pt.label and pt.point_type_code == 3]
+    return float(hb[0].parameters[0]), dt
+
+
 # ============================================================================ model check
 def check_fortran_vs_python(am: autorun.AutoModel, kind: str, n_states: int, samples: int = 5) -> dict:
     """Evaluate cdpr.f90's FUNC (with Jacobians) and the Python model at random states."""
@@ -228,6 +250,14 @@ def main(argv=None) -> int:
                          " -- AUTO's CP/GH detection is direction-dependent and incomplete here (the dihedral symmetry"
                          " implies 3 CP on the PD fold curve at 90/-30/-150 deg and 6 GH on the PID Hopf curve); the +y"
                          " ray rows give the 90 deg one")
+        if name == "brusselator":
+            try:
+                v, dt = bifpy_python_api_brusselator()
+                entry["bifpy_python_api_HB_b"] = v
+                notes.append(f"brusselator: same run through bifpy's Python API (auto.run, Python callbacks, FD Jacobian):"
+                             f" HB b = {v:.10f} in {1e3 * dt:.1f} ms")
+            except Exception as exc:
+                notes.append(f"brusselator: bifpy Python-API cross-check failed: {exc!r}")
         report["models"][name] = entry
 
     # ------------------------------------------------------------ ours
