@@ -1,1 +1,49 @@
+"""Generic numerical continuation of equilibria and their bifurcations (numpy/scipy only).
 
+Knows nothing of robots: a problem is a vector field ``f(x, p)`` with named parameters.
+
+Pieces (BifurcationKit.jl style): :mod:`.problem` (f and its derivatives), :mod:`.settings`
+(MatCont-like settings), :mod:`.predictor` / :mod:`.corrector` (pseudo-arclength, Moore-Penrose),
+:mod:`.engine` (generic curve tracer with step control, events, bounds, closed curves),
+:mod:`.events` (test functions), :mod:`.equilibrium` (1-parameter equilibrium curves),
+:mod:`.normal_forms` (l1 at H, fold coefficient at LP), :mod:`.branch_switch` (switching at BP),
+:mod:`.codim2` (fold and Hopf curves in two parameters with CP/BT/ZH/HH/GH), :mod:`.results`
+(Branch / BranchPoint / SpecialPoint, JSON and npz), :mod:`.errors` (typed errors).
+
+Worked example -- the Brusselator ``x' = a - (b+1) x + x^2 y``, ``y' = b x - x^2 y``, equilibrium
+``(a, b/a)``, Hopf at ``b = 1 + a^2``::
+
+    import numpy as np
+    from cdpr_stability.continuation import (ContinuationProblem, ContinuationSettings,
+                                             continue_equilibrium, continue_hopf_curve)
+
+    def brusselator(u, p):
+        x, y = u
+        a, b = p
+        return np.array([a - (b + 1) * x + x * x * y, b * x - x * x * y])
+
+    pb = ContinuationProblem(brusselator, x0=[2.0, 0.5], p0=[2.0, 1.0], param_names=["a", "b"])
+    eq = continue_equilibrium(pb, free="b", settings=ContinuationSettings(max_points=200))
+    hopf = eq.special("H")[0]          # b = 5 = 1 + a^2, omega = a = 2, l1 < 0 (supercritical)
+    print(hopf.p, hopf.data["omega"], hopf.data["l1"])
+    # the Hopf curve b = 1 + a^2 in the (a, b) plane
+    hc = continue_hopf_curve(pb, hopf, free=("a", "b"),
+                             settings=ContinuationSettings(max_points=100, bounds={"a": (0.2, 3.0)}))
+    print(hc.param("a")[:5], hc.param("b")[:5])
+"""
+
+from .errors import (ContinuationError, LocationError, NoConvergenceError, ProblemDefinitionError,
+                     SingularSystemError, StepSizeTooSmallError)
+from .settings import ContinuationSettings
+from .problem import ContinuationProblem
+from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason
+from .engine import Analysis, CurveSystem, CurveTracer, merge_directions
+from .equilibrium import EquilibriumSystem, continue_equilibrium, equilibrium_run
+from .normal_forms import first_lyapunov, fold_coefficient
+
+__all__ = [
+    "ContinuationError", "LocationError", "NoConvergenceError", "ProblemDefinitionError", "SingularSystemError",
+    "StepSizeTooSmallError", "ContinuationSettings", "ContinuationProblem", "Branch", "BranchPoint", "PointKind",
+    "SpecialPoint", "TerminationReason", "Analysis", "CurveSystem", "CurveTracer", "merge_directions",
+    "EquilibriumSystem", "continue_equilibrium", "equilibrium_run", "first_lyapunov", "fold_coefficient",
+]

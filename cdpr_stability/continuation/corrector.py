@@ -1,0 +1,139 @@
+r"""Correctors: Moore-Penrose (MatCont) and hyperplane-constrained Newton.
+
+**Moore-Penrose corrector** (MatCont's ``newtcorr``): from the prediction ``z`` and the tangent ``v``
+iterate
+
+.. math::  \begin{pmatrix} F_z(z) \\ v^T \end{pmatrix} \begin{pmatrix} \Delta z & \Delta v \end{pmatrix}
+           = \begin{pmatrix} F(z) & F_z(z) v \\ 0 & 0 \end{pmatrix}, \quad
+           z \leftarrow z - \Delta z,\; v \leftarrow (v - \Delta v)/\|v - \Delta v\|,
+
+which converges to the point of the curve nearest to the prediction (minimum-norm correction) and
+updates the tangent at the same time.  The first ``max_newton_iters`` iterations use a fresh
+Jacobian, later ones reuse it (Newton-chord).  Converged when ``|dz| < var_tol`` and
+``|F| < fun_tol``.
+
+**Hyperplane corrector** (used to locate special points): Newton on
+``F(z) = 0, d^T (z - z_pred) = 0`` for a fixed direction ``d``, so that a scalar ``s`` along a chord
+parametrises the curve between two computed points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+ResJac = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+Res = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass
+class Correction:
+    """Result of a corrector call."""
+
+    ok: bool
+    z: np.ndarray
+    F: np.ndarray | None = None
+    J: np.ndarray | None = None
+    v: np.ndarray | None = None
+    iterations: int = 0
+    reason: str = ""
+
+
+def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_tol: float, var_tol: float,
+                  max_iters: int, max_newton_iters: int) -> Correction:
+    """Moore-Penrose corrector from prediction ``z`` with tangent guess ``v`` (see module docstring)."""
+    z = z.copy()
+    v = v.copy()
+    J = None
+    dz_norm = np.inf
+    prev = np.inf
+    N = z.size
+    for it in range(max_iters + 1):
+        fresh = J is None or it < max_newton_iters
+        if fresh:
+            F, J = resjac(z)
+        else:
+            F = res(z)
+        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(J))):
+            return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
+        fn = float(np.linalg.norm(F))
+        if it > 0 and dz_norm < var_tol and fn < fun_tol:
+            if not fresh:
+                F, J = resjac(z)
+            return Correction(True, z, F, J, v, it)
+        if it == max_iters:
+            break
+        A = np.vstack([J, v[None, :]])
+        R = np.zeros((N, 2))
+        R[:-1, 0] = F
+        R[:-1, 1] = J @ v
+        try:
+            sol = np.linalg.solve(A, R)
+        except np.linalg.LinAlgError:
+            return Correction(False, z, iterations=it, reason="singular corrector matrix")
+        z -= sol[:, 0]
+        v = v - sol[:, 1]
+        v /= np.linalg.norm(v)
+        dz_norm = float(np.linalg.norm(sol[:, 0]))
+        if it >= 2 and dz_norm > 2.0 * prev:
+            return Correction(False, z, iterations=it + 1, reason=f"corrector diverging (|dz| = {dz_norm:.2e})")
+        prev = dz_norm
+    return Correction(False, z, iterations=max_iters,
+                      reason=f"no convergence in {max_iters} corrector iterations (|F| = {fn:.2e}, |dz| = {dz_norm:.2e})")
+
+
+def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: float = 1e-12,
+                      max_iters: int = 20, accept_tol: float = 1e-7) -> Correction:
+    """Newton on ``F(z) = 0, d.(z - z_pred) = 0`` to tight tolerance.
+
+    Stops when ``|dz| < tol (1 + |z|)``; if the iteration stalls (e.g. finite-difference Jacobians)
+    the point is still accepted when ``|F| < accept_tol``.
+    """
+    z = z_pred.copy()
+    N = z.size
+    rhs = np.zeros(N)
+    best = None
+    for it in range(max_iters):
+        F, J = resjac(z)
+        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(J))):
+            break
+        fn = float(np.linalg.norm(F))
+        if best is None or fn < best[0]:
+            best = (fn, z.copy(), F, J)
+        A = np.vstack([J, d[None, :]])
+        rhs[:-1] = F
+        rhs[-1] = d @ (z - z_pred)
+        try:
+            dz = np.linalg.solve(A, rhs)
+        except np.linalg.LinAlgError:
+            dz = np.linalg.lstsq(A, rhs, rcond=None)[0]
+        z = z - dz
+        if np.linalg.norm(dz) < tol * (1.0 + np.linalg.norm(z)):
+            F, J = resjac(z)
+            return Correction(True, z, F, J, None, it + 1)
+    if best is not None and best[0] < accept_tol:
+        return Correction(True, best[1], best[2], best[3], None, max_iters)
+    return Correction(False, z, iterations=max_iters, reason="hyperplane Newton did not converge")
+
+
+def gauss_newton(resjac: ResJac, z: np.ndarray, tol: float, max_iters: int) -> Correction:
+    """Minimum-norm Newton (``dz = lstsq(F_z, F)``) for an under-determined start point correction."""
+    z = z.copy()
+    fn = np.inf
+    for it in range(max_iters):
+        F, J = resjac(z)
+        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(J))):
+            return Correction(False, z, iterations=it, reason="non-finite residual")
+        fn = float(np.linalg.norm(F))
+        dz = np.linalg.lstsq(J, F, rcond=None)[0]
+        z = z - dz
+        if fn < tol and np.linalg.norm(dz) < tol * (1 + np.linalg.norm(z)):
+            F, J = resjac(z)
+            return Correction(True, z, F, J, None, it + 1)
+    F, J = resjac(z)
+    fn = float(np.linalg.norm(F))
+    if fn < tol:
+        return Correction(True, z, F, J, None, max_iters)
+    return Correction(False, z, F, J, None, max_iters, reason=f"|F| = {fn:.2e}")

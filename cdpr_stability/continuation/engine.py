@@ -1,0 +1,320 @@
+"""Generic pseudo-arclength driver for an implicit curve ``G(z) = 0`` (``G: R^N -> R^(N-1)``).
+
+Knows nothing of equilibria, folds or Hopf points: a :class:`CurveSystem` supplies the residual,
+its Jacobian, the per-point analysis (eigenvalues, test-function values) and the confirmation /
+normal-form computation of located special points.  The driver does
+
+* tangent predictor + Moore-Penrose corrector (:mod:`.corrector`), step control: grow by
+  ``step_increase`` when the corrector needed ``<= easy_iters`` iterations, multiply by
+  ``step_decrease`` on failure or when the tangent turned by more than ``arccos(min_tangent_cos)``;
+* **termination** (``Branch.termination``): ``max_points``; ``parameter_bound`` (EP located exactly
+  on the bound); ``closed_curve`` (the chord of a step passes within ``closed_tol`` of the start point
+  with the start tangent's orientation after having left its neighbourhood; the start point is
+  appended again so the loop is closed); ``step_too_small``.  **Failure policy**: if the step falls
+  below ``min_step`` (or ``max_retries`` corrections failed) before the first step was accepted, a
+  :class:`~.errors.StepSizeTooSmallError` is raised (no usable branch); later, the branch ends with
+  ``TerminationReason.STEP_TOO_SMALL`` and the error text (where and why) in ``Branch.message`` and
+  on the last point (label EP) -- unless ``settings.raise_on_failure`` asks for the exception;
+* **special points**: a sign change of test function ``psi_k`` between two accepted points is
+  located by Brent's method on ``s -> psi_k(z(s))``, where ``z(s)`` is the curve point on the
+  hyperplane ``d.(z - z_A - s d) = 0`` (``d`` the unit chord), corrected by Newton to ~1e-12.  The
+  system then confirms the point (e.g. rejects neutral saddles for H) and computes its data.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Callable, Iterator
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .corrector import Correction, hyperplane_newton, moore_penrose
+from .errors import LocationError, StepSizeTooSmallError
+from .predictor import tangent
+from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason
+from .settings import ContinuationSettings
+
+
+@dataclass
+class Analysis:
+    """Per-point quantities computed by a :class:`CurveSystem`."""
+
+    eigenvalues: np.ndarray
+    n_unstable: int
+    tests: dict[str, float] = field(default_factory=dict)
+    data: dict[str, float] = field(default_factory=dict)
+
+
+class CurveSystem(ABC):
+    """Interface of a curve to be traced by :class:`CurveTracer`."""
+
+    kind: str = "?"
+    N: int
+    free: tuple[str, ...]
+    param_names: tuple[str, ...]
+    test_kinds: tuple[str, ...] = ()
+
+    @abstractmethod
+    def residual(self, z: np.ndarray) -> np.ndarray: ...
+
+    @abstractmethod
+    def residual_jacobian(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+    @abstractmethod
+    def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(x, full parameter vector)`` of a curve point."""
+
+    @abstractmethod
+    def free_values(self, z: np.ndarray) -> np.ndarray: ...
+
+    @abstractmethod
+    def analyse(self, z: np.ndarray, J: np.ndarray, t: np.ndarray) -> Analysis: ...
+
+    def accept(self, z: np.ndarray, J: np.ndarray, t: np.ndarray, an: Analysis) -> None:
+        """Hook after a point is accepted (update borders / orientation references)."""
+
+    def confirm(self, kind: str, z: np.ndarray, J: np.ndarray, t: np.ndarray, an: Analysis
+                ) -> tuple[bool, dict, np.ndarray | None]:
+        """Is the located zero of ``psi_kind`` a genuine special point?  Returns ``(ok, data, z_refined)``."""
+        return True, {}, None
+
+
+class CurveTracer:
+    """Iterable continuation run; ``for pt in tracer`` yields :class:`BranchPoint` as they are computed
+    (located special points included, with ``pt.label`` set); ``tracer.branch`` collects them."""
+
+    def __init__(self, system: CurveSystem, z0: np.ndarray, t0: np.ndarray, settings: ContinuationSettings,
+                 branch_kind: str = "EQ") -> None:
+        self.system = system
+        self.z0 = np.asarray(z0, dtype=float).copy()
+        self.t0 = np.asarray(t0, dtype=float) / np.linalg.norm(t0)
+        self.settings = settings
+        self.branch = Branch(kind=branch_kind, free=tuple(system.free), param_names=tuple(system.param_names))
+        self._done = False
+
+    def __iter__(self) -> Iterator[BranchPoint]:
+        if self._done:
+            return iter(self.branch.points)
+        return self._run()
+
+    def run(self) -> Branch:
+        """Consume the iterator and return the branch."""
+        for _ in self:
+            pass
+        return self.branch
+
+    # ---------------------------------------------------------------- helpers
+    def _point(self, z, an: Analysis, s: float, label: str | None = None, extra: dict | None = None) -> BranchPoint:
+        x, p = self.system.split(z)
+        data = dict(an.data)
+        if extra:
+            data.update(extra)
+        return BranchPoint(x=x.copy(), p=p.copy(), eigenvalues=an.eigenvalues.copy(), n_unstable=an.n_unstable,
+                           s=float(s), label=label, data=data)
+
+    def _add(self, pt: BranchPoint, kind: str | None = None, data: dict | None = None, message: str = "") -> BranchPoint:
+        self.branch.points.append(pt)
+        if kind is not None:
+            self.branch.special_points.append(SpecialPoint(kind=PointKind(kind), index=len(self.branch.points) - 1,
+                                                           x=pt.x, p=pt.p, eigenvalues=pt.eigenvalues,
+                                                           data=dict(data or {}), message=message))
+        return pt
+
+    def _chord_point(self, zA, d, s):
+        sys = self.system
+        st = self.settings
+        corr = hyperplane_newton(sys.residual_jacobian, zA + s * d, d, tol=1e-13, max_iters=12,
+                                 accept_tol=max(1e-9, 1e-3 * st.fun_tol))
+        if not corr.ok:
+            raise LocationError(f"cannot correct the curve point at chord parameter {s:.3e}: {corr.reason}")
+        t = tangent(corr.J, d)
+        return corr.z, corr.J, t
+
+    def _locate(self, g: Callable, zA, zB, gA: float, gB: float):
+        """Zero of ``g(z, J, t)`` between the accepted points ``zA`` and ``zB``; returns (s, z, J, t)."""
+        L = float(np.linalg.norm(zB - zA))
+        d = (zB - zA) / L
+        cache: dict[float, tuple] = {}
+
+        def fun(s):
+            if s <= 0.0:
+                return gA
+            if s >= L:
+                return gB
+            pt = self._chord_point(zA, d, s)
+            cache[s] = pt
+            return g(*pt)
+
+        s_star = brentq(fun, 0.0, L, xtol=self.settings.locate_tol * max(1.0, L), rtol=4 * np.finfo(float).eps,
+                        maxiter=100)
+        s_star = min(max(s_star, 1e-15 * L), L * (1 - 1e-15))
+        pt = cache.get(s_star) or self._chord_point(zA, d, s_star)
+        return (s_star, *pt)
+
+    # -------------------------------------------------------------------- run
+    def _run(self) -> Iterator[BranchPoint]:
+        sys, st = self.system, self.settings
+        br = self.branch
+        z = self.z0
+        F, J = sys.residual_jacobian(z)
+        t = tangent(J, self.t0)
+        an = sys.analyse(z, J, t)
+        sys.accept(z, J, t, an)
+        first = self._add(self._point(z, an, 0.0, label="EP"))
+        yield first
+        z_start, t_start = z.copy(), t.copy()
+        h = st.init_step
+        arclen = 0.0
+        max_chord = 0.0
+        left_start = False
+        n_regular = 1
+        bounds = [(k, lo, hi) for k, nm in enumerate(sys.free) for (lo, hi) in [st.bounds.get(nm, (-np.inf, np.inf))]]
+        try:
+            while n_regular < st.max_points:
+                # ------------------------------------------------ one step
+                tries = 0
+                reason = ""
+                while True:
+                    corr = moore_penrose(sys.residual_jacobian, sys.residual, z + h * t, t, st.fun_tol, st.var_tol,
+                                         st.max_corr_iters, st.max_newton_iters)
+                    if corr.ok:
+                        tn = tangent(corr.J, t)
+                        chord = float(np.linalg.norm(corr.z - z))
+                        if tn @ t < st.min_tangent_cos:
+                            reason = f"tangent turned by {np.degrees(np.arccos(np.clip(tn @ t, -1, 1))):.1f} deg"
+                        elif chord > 2.0 * h + 10 * st.var_tol:
+                            reason = f"corrected point jumped {chord:.2e} for step {h:.2e}"
+                        else:
+                            break
+                    else:
+                        reason = corr.reason
+                    tries += 1
+                    h *= st.step_decrease
+                    if h < st.min_step or tries > st.max_retries:
+                        x, p = sys.split(z)
+                        err = StepSizeTooSmallError(x=x, p=p, step=h, free_value=sys.free_values(z),
+                                                    reason=f"{reason} (after {tries} attempts)")
+                        if n_regular <= 1 or st.raise_on_failure:
+                            raise err
+                        br.termination = TerminationReason.STEP_TOO_SMALL
+                        br.message = str(err)
+                        br.points[-1].label = "EP"
+                        return
+                zB, JB = corr.z, corr.J
+                anB = sys.analyse(zB, JB, tn)
+                L = float(np.linalg.norm(zB - z))
+                # ------------------------------------- special points in (z, zB]
+                events = []
+                for kind in sys.test_kinds:
+                    if not st.detects(kind):
+                        continue
+                    gA, gB = an.tests.get(kind, np.nan), anB.tests.get(kind, np.nan)
+                    if not (np.isfinite(gA) and np.isfinite(gB)) or gA * gB >= 0:
+                        continue
+                    try:
+                        s_star, zs, Js, ts = self._locate(
+                            lambda zz, JJ, tt, kind=kind: sys.analyse(zz, JJ, tt).tests[kind], z, zB, gA, gB)
+                    except (LocationError, ValueError, RuntimeError):
+                        continue
+                    ans = sys.analyse(zs, Js, ts)
+                    ok, data, zref = sys.confirm(kind, zs, Js, ts, ans)
+                    if not ok:
+                        continue
+                    if zref is not None:
+                        _, Js = sys.residual_jacobian(zref)
+                        zs, ts = zref, tangent(Js, ts)
+                        ans = sys.analyse(zs, Js, ts)
+                    events.append((s_star, kind, zs, ans, data))
+                # ------------------------------------------------ bounds
+                stop_bound = None
+                fvA, fvB = sys.free_values(z), sys.free_values(zB)
+                for k, lo, hi in bounds:
+                    for bnd in (lo, hi):
+                        if np.isfinite(bnd) and (fvA[k] - bnd) * (fvB[k] - bnd) <= 0 and fvB[k] != fvA[k]:
+                            try:
+                                s_b, zb, Jb, tb = self._locate(lambda zz, JJ, tt, k=k, bnd=bnd: sys.free_values(zz)[k] - bnd,
+                                                               z, zB, fvA[k] - bnd, fvB[k] - bnd)
+                            except (LocationError, ValueError, RuntimeError):
+                                s_b, zb, Jb, tb = L, zB, JB, tn
+                            if stop_bound is None or s_b < stop_bound[0]:
+                                stop_bound = (s_b, zb, Jb, tb, sys.free[k], bnd)
+                # ------------------------------------------- closed curve
+                stop_closed = None
+                if st.detect_closed and left_start and t_start @ tn > 0:
+                    seg = zB - z
+                    tau = float(np.clip((z_start - z) @ seg / (seg @ seg), 0.0, 1.0))
+                    dist = float(np.linalg.norm(z + tau * seg - z_start))
+                    tol = st.closed_tol if st.closed_tol is not None else 0.25 * L + 10 * st.var_tol
+                    if dist < tol:
+                        stop_closed = tau * L
+                limit = min(stop_bound[0] if stop_bound else np.inf, stop_closed if stop_closed is not None else np.inf)
+                events.sort(key=lambda e: e[0])
+                for s_star, kind, zs, ans, data in events:
+                    if s_star >= limit:
+                        continue
+                    pt = self._add(self._point(zs, ans, arclen + s_star, label=kind, extra=data), kind, data)
+                    yield pt
+                if stop_bound is not None and stop_bound[0] <= (stop_closed if stop_closed is not None else np.inf):
+                    s_b, zb, Jb, tb, name, bnd = stop_bound
+                    anb = sys.analyse(zb, Jb, tb)
+                    pt = self._add(self._point(zb, anb, arclen + s_b, label="EP"), "EP", {"bound": name, "value": bnd},
+                                   message=f"parameter {name} reached its bound {bnd}")
+                    br.termination = TerminationReason.BOUNDARY
+                    br.message = f"parameter {name} reached its bound {bnd:g}"
+                    yield pt
+                    return
+                if stop_closed is not None:
+                    pt = BranchPoint(x=first.x.copy(), p=first.p.copy(), eigenvalues=first.eigenvalues.copy(),
+                                     n_unstable=first.n_unstable, s=arclen + stop_closed, label="EP", data=dict(first.data))
+                    self._add(pt)
+                    br.termination = TerminationReason.CLOSED
+                    br.closed = True
+                    br.message = f"closed curve: returned to the start point after arclength {arclen + stop_closed:.6g}"
+                    yield pt
+                    return
+                arclen += L
+                pt = self._add(self._point(zB, anB, arclen))
+                n_regular += 1
+                sys.accept(zB, JB, tn, anB)
+                z, t, J, an = zB, tn, JB, anB
+                max_chord = max(max_chord, L)
+                if not left_start and np.linalg.norm(z - z_start) > 3.0 * max_chord:
+                    left_start = True
+                if corr.iterations <= st.easy_iters:
+                    h = min(h * st.step_increase, st.max_step)
+                yield pt
+            br.termination = TerminationReason.MAX_POINTS
+            br.message = f"maximum number of points ({st.max_points}) reached"
+            br.points[-1].label = "EP"
+        except GeneratorExit:
+            br.termination = TerminationReason.STOPPED
+            br.message = "stopped by the caller"
+            raise
+        finally:
+            self._done = True
+
+
+def merge_directions(forward: Branch, backward: Branch | None) -> Branch:
+    """One branch from a backward run (reversed, arclength negated) followed by a forward run
+    sharing the same start point."""
+    if backward is None or len(backward.points) <= 1:
+        return forward
+    out = Branch(kind=forward.kind, free=forward.free, param_names=forward.param_names, closed=forward.closed)
+    nb = len(backward.points)
+    for pt in reversed(backward.points[1:]):
+        pt.s = -pt.s
+        out.points.append(pt)
+    out.points.extend(forward.points)
+    out.points[nb - 1].label = None   # the start point is interior now
+    for sp in reversed(backward.special_points):
+        sp.index = nb - 1 - sp.index
+        out.special_points.append(sp)
+    for sp in forward.special_points:
+        sp.index += nb - 1
+        out.special_points.append(sp)
+    out.termination = forward.termination
+    out.message = (f"forward: {forward.termination.value if forward.termination else '?'} ({forward.message}); "
+                   f"backward: {backward.termination.value if backward.termination else '?'} ({backward.message})")
+    return out

@@ -1,0 +1,208 @@
+r"""Equilibrium curves ``f(x, alpha) = 0`` in one free parameter.
+
+Unknowns ``z = (x, alpha)`` (``N = n + 1``), residual ``f(x, p(alpha))``, Jacobian ``[f_x  f_alpha]``.
+At every point the eigenvalues of ``f_x`` and the number of unstable ones are stored; LP, BP and H
+are detected by the test functions of :mod:`.events`.  Data of located points:
+
+* LP: ``a`` (fold coefficient, :func:`~.normal_forms.fold_coefficient`), ``b = <p, f_alpha>``;
+* H: ``omega``, ``l1`` (:func:`~.normal_forms.first_lyapunov`; negative = supercritical);
+* BP: refined by Newton on the regular augmented system
+  ``f + beta psi = 0, [f_x f_alpha]^T psi = 0, psi^T psi = 1`` (unknowns ``x, alpha, beta, psi``).
+
+The starting point is first corrected by Newton at fixed parameters (at most
+``settings.max_start_iters`` iterations); if that fails (or ``f_x`` is singular) a minimum-norm Newton
+with ``alpha`` free is tried; if both fail :class:`~.errors.NoConvergenceError` is raised.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from .corrector import gauss_newton
+from .engine import Analysis, CurveSystem, CurveTracer, merge_directions
+from .errors import NoConvergenceError
+from .events import imaginary_pair, n_unstable, pair_sum_test
+from .normal_forms import first_lyapunov, fold_coefficient
+from .predictor import initial_tangent
+from .problem import ContinuationProblem
+from .results import Branch
+from .settings import ContinuationSettings
+
+
+class EquilibriumSystem(CurveSystem):
+    """``f(x, alpha) = 0`` with ``alpha = p[free]``; see the module docstring."""
+
+    kind = "EQ"
+    test_kinds = ("LP", "BP", "H")
+
+    def __init__(self, problem: ContinuationProblem, free_index: int, p: np.ndarray,
+                 settings: ContinuationSettings) -> None:
+        self.problem = problem
+        self.i = int(free_index)
+        self.p = np.asarray(p, dtype=float).copy()
+        self.n = problem.n
+        self.N = self.n + 1
+        self.free = (problem.param_names[self.i],)
+        self.param_names = problem.param_names
+        self.settings = settings
+
+    def split(self, z):
+        p = self.p.copy()
+        p[self.i] = z[-1]
+        return z[:-1], p
+
+    def free_values(self, z):
+        return z[-1:]
+
+    def residual(self, z):
+        x, p = self.split(z)
+        return self.problem.rhs(x, p)
+
+    def residual_jacobian(self, z):
+        x, p = self.split(z)
+        f, A, P = self.problem.f_and_jacobians(x, p, [self.i])
+        return f, np.hstack([A, P])
+
+    def analyse(self, z, J, t):
+        eig = np.linalg.eigvals(J[:, : self.n])
+        tests = {"LP": float(t[-1]), "BP": float(np.linalg.det(np.vstack([J, t[None, :]]))),
+                 "H": pair_sum_test(eig)}
+        return Analysis(eig, n_unstable(eig), tests)
+
+    def confirm(self, kind, z, J, t, an):
+        x, p = self.split(z)
+        st = self.settings
+        if kind == "H":
+            omega = imaginary_pair(an.eigenvalues, st.test_tol)
+            if omega is None:
+                return False, {}, None      # neutral saddle
+            data = {"omega": omega}
+            if st.compute_normal_forms:
+                try:
+                    data["l1"] = first_lyapunov(self.problem, x, p, omega, A=J[:, : self.n])["l1"]
+                except (np.linalg.LinAlgError, ValueError):
+                    data["l1"] = float("nan")
+            return True, data, None
+        if kind == "LP":
+            data = {}
+            if st.compute_normal_forms:
+                nf = fold_coefficient(self.problem, x, p, self.i)
+                data = {"a": nf["a"], "b": nf.get("b", float("nan"))}
+            return True, data, None
+        if kind == "BP":
+            zr = self.refine_bp(z, t)
+            return True, {}, zr
+        return True, {}, None
+
+    def refine_bp(self, z, t) -> np.ndarray | None:
+        """Newton on the augmented BP system; ``None`` if it does not converge near ``z``."""
+        n = self.n
+        J = self.residual_jacobian(z)[1]
+        U, _, _ = np.linalg.svd(J)
+        psi = U[:, -1]
+
+        def G(u):
+            zz, beta, ps = u[: n + 1], u[n + 1], u[n + 2:]
+            F, JJ = self.residual_jacobian(zz)
+            return np.concatenate([F + beta * ps, JJ.T @ ps, [ps @ ps - 1.0]])
+
+        u = np.concatenate([z, [0.0], psi])
+        for _ in range(8):
+            g = G(u)
+            if np.linalg.norm(g) < 1e-13:
+                break
+            M = np.empty((u.size, u.size))
+            for k in range(u.size):
+                hk = 1e-7 * max(1.0, abs(u[k]))
+                e = np.zeros(u.size)
+                e[k] = hk
+                M[:, k] = (G(u + e) - G(u - e)) / (2 * hk)
+            try:
+                du = np.linalg.solve(M, g)
+            except np.linalg.LinAlgError:
+                return None
+            u = u - du
+            if np.linalg.norm(du) < 1e-13 * (1 + np.linalg.norm(u)):
+                break
+        if not np.all(np.isfinite(u)) or np.linalg.norm(G(u)) > 1e-9 or np.linalg.norm(u[: n + 1] - z) > 1e-3 * (1 + np.linalg.norm(z)):
+            return None
+        return u[: n + 1]
+
+
+def correct_start(problem: ContinuationProblem, x0: np.ndarray, p0: np.ndarray, free_index: int,
+                  settings: ContinuationSettings) -> np.ndarray:
+    """Corrected start ``z0 = (x, alpha)``: Newton at fixed ``p``, then minimum-norm Newton with
+    ``alpha`` free; raises :class:`NoConvergenceError` (with residual and location) on failure."""
+    x = np.asarray(x0, dtype=float).copy()
+    p = np.asarray(p0, dtype=float)
+    fn = np.inf
+    tol = min(settings.fun_tol, 1e-10)
+    it = 0
+    with np.errstate(all="ignore"):
+        for it in range(1, settings.max_start_iters + 1):
+            f, A, _ = problem.f_and_jacobians(x, p, ())
+            fn = float(np.linalg.norm(f))
+            if not np.isfinite(fn):
+                break
+            try:
+                dx = np.linalg.solve(A, f)
+            except np.linalg.LinAlgError:
+                break
+            x = x - dx
+            if np.linalg.norm(dx) < 1e-12 * (1 + np.linalg.norm(x)) or fn < 1e-14:
+                f = problem.rhs(x, p)
+                fn = float(np.linalg.norm(f))
+                if fn < tol:
+                    return np.append(x, p[free_index])
+                break
+        else:
+            f = problem.rhs(x, p)
+            fn = float(np.linalg.norm(f))
+            if fn < tol:
+                return np.append(x, p[free_index])
+        sys = EquilibriumSystem(problem, free_index, p, settings)
+        z0 = np.append(np.asarray(x0, dtype=float), p[free_index])
+        corr = gauss_newton(sys.residual_jacobian, z0, tol, settings.max_start_iters)
+    if corr.ok:
+        return corr.z
+    raise NoConvergenceError("initial equilibrium", x=x, p=p, residual=fn, iterations=it,
+                             detail=f"Newton at fixed parameters and with {problem.param_names[free_index]} free both failed")
+
+
+def equilibrium_run(problem: ContinuationProblem, free: str | None = None,
+                    settings: ContinuationSettings | None = None, x0: Sequence[float] | None = None,
+                    p0: Sequence[float] | None = None, backward: bool | None = None) -> CurveTracer:
+    """A lazy equilibrium continuation in parameter ``free`` (iterate it to compute points).
+
+    ``for pt in equilibrium_run(pb, 'b'): ...`` yields :class:`~.results.BranchPoint` objects as
+    they are computed (special points included, ``pt.label`` set); ``run.branch`` holds the result.
+    The start is corrected first (raises :class:`~.errors.NoConvergenceError` immediately).
+    """
+    st = settings or ContinuationSettings()
+    i = problem.free_indices(free, 1)[0]
+    x0 = problem.x0 if x0 is None else np.asarray(x0, dtype=float)
+    p0 = problem.p0 if p0 is None else np.asarray(p0, dtype=float)
+    z0 = correct_start(problem, x0, p0, i, st)
+    sys = EquilibriumSystem(problem, i, p0, st)
+    J = sys.residual_jacobian(z0)[1]
+    bwd = st.backward if backward is None else backward
+    t0 = initial_tangent(J, index=problem.n, sign=-1.0 if bwd else 1.0)
+    return CurveTracer(sys, z0, t0, st, "EQ")
+
+
+def continue_equilibrium(problem: ContinuationProblem, free: str | None = None,
+                         settings: ContinuationSettings | None = None, x0: Sequence[float] | None = None,
+                         p0: Sequence[float] | None = None, both_directions: bool = False) -> Branch:
+    """Equilibrium curve in ``free`` as a :class:`~.results.Branch`.
+
+    ``both_directions=True`` runs backward too and merges (backward part reversed first) unless the
+    forward run closed the curve.
+    """
+    st = settings or ContinuationSettings()
+    fwd = equilibrium_run(problem, free, st, x0, p0).run()
+    if not both_directions or fwd.closed:
+        return fwd
+    bwd = equilibrium_run(problem, free, st, x0, p0, backward=not st.backward).run()
+    return merge_directions(fwd, bwd)

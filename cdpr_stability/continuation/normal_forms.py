@@ -1,0 +1,98 @@
+r"""Normal-form coefficients of codim-1 equilibrium bifurcations (Kuznetsov, *Elements of Applied
+Bifurcation Theory*, 3rd ed., Sects. 3.5, 5.4 and 8.7; MatCont's ``nf_LP`` / ``nf_H``).
+
+``B(u, v)`` and ``C(u, v, w)`` are the 2nd and 3rd derivatives of f in x (multilinear forms), taken
+by central differences of the directional derivative ``f_x u`` (see :class:`~.problem.ContinuationProblem`).
+
+**Fold (LP).**  ``A q = 0``, ``A^T p = 0``, ``|q| = 1``, ``<p, q> = 1``; the restriction to the centre
+manifold is ``eta' = b (alpha - alpha_0) + a eta^2 + ...`` with
+
+.. math::  a = \tfrac12 \langle p, B(q, q)\rangle, \qquad b = \langle p, f_\alpha \rangle .
+
+The sign of ``a`` depends on the orientation of ``q`` (``q -> -q`` flips it); we orient ``q`` so
+that its largest-magnitude entry is positive.  For ``x' = mu - x^2``: ``q = p = 1``, ``a = -1``.
+
+**Hopf (H).**  ``A q = i w q``, ``A^T p = -i w p``, ``<q, q> = 1``, ``<p, q> = 1`` with
+``<u, v> = conj(u)^T v``.  The first Lyapunov coefficient is (Kuznetsov eq. (3.20)/(5.62))
+
+.. math::  l_1 = \frac{1}{2\omega}\,\mathrm{Re}\Big(\langle p, C(q,q,\bar q)\rangle
+           - 2\langle p, B(q, A^{-1}B(q,\bar q))\rangle
+           + \langle p, B(\bar q, (2i\omega I - A)^{-1}B(q,q))\rangle\Big).
+
+``l1 < 0``: supercritical (stable cycles), ``l1 > 0``: subcritical.  **Normalisation**: ``l1`` scales
+with ``|q|^2``; with ``<q,q> = 1`` the Cartesian form of ``r' = mu r + s r^3, theta' = omega``
+(i.e. ``x' = mu x - omega y + s x (x^2+y^2)``, ...) gives ``l1 = 2 s / omega`` (the complex
+coordinate is ``z = <p, x>`` with ``|x|^2 = 2 |z|^2``).  Multiply by ``1/2`` to get the coefficient
+``s/omega`` of the normal form written in the coordinate ``z = x + i y``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .problem import ContinuationProblem
+
+
+def _orient(v: np.ndarray) -> np.ndarray:
+    k = int(np.argmax(np.abs(v)))
+    return v if v[k] >= 0 else -v
+
+
+def fold_coefficient(problem: ContinuationProblem, x: np.ndarray, p: np.ndarray, free: int | None = None) -> dict:
+    """Fold normal-form coefficient ``a = 1/2 <p, B(q,q)>`` (and ``b = <p, f_alpha>`` when ``free``
+    is the index of the bifurcation parameter).  Returns ``{'a', 'b', 'q', 'p'}``."""
+    A = problem.jac_x(x, p)
+    U, sv, Vt = np.linalg.svd(A)
+    q = _orient(Vt[-1].copy())
+    w = U[:, -1].copy()
+    wq = w @ q
+    if abs(wq) < 1e-10:   # Bogdanov-Takens: <p, q> = 0, the fold normal form is degenerate
+        return {"a": float("nan"), "b": float("nan"), "q": q, "p": w}
+    w /= wq
+    a = 0.5 * float(w @ problem.B(x, p, q, q))
+    out = {"a": a, "q": q, "p": w}
+    if free is not None:
+        out["b"] = float(w @ problem.jac_p(x, p, [free])[:, 0])
+    return out
+
+
+def hopf_vectors(A: np.ndarray, omega: float | None = None) -> tuple[float, np.ndarray, np.ndarray]:
+    """``(omega, q, p)`` with ``A q = i w q``, ``A^T p = -i w p``, ``<q,q> = 1``, ``<p,q> = 1``.
+
+    ``omega`` defaults to the imaginary part of the eigenvalue (with Im > 0) closest to the imaginary axis.
+    """
+    n = A.shape[0]
+    if omega is None:
+        ev = np.linalg.eigvals(A)
+        cand = ev[ev.imag > 0]
+        if cand.size == 0:
+            raise ValueError("no complex eigenvalue pair: not a Hopf point")
+        omega = float(cand[np.argmin(np.abs(cand.real))].imag)
+    I = np.eye(n)
+    _, _, Vh = np.linalg.svd(A - 1j * omega * I)
+    q = Vh[-1].conj()
+    _, _, Vh = np.linalg.svd(A.T + 1j * omega * I)
+    pv = Vh[-1].conj()
+    q = q / np.linalg.norm(q)
+    pv = pv / np.conj(np.vdot(pv, q))
+    return float(omega), q, pv
+
+
+def first_lyapunov(problem: ContinuationProblem, x: np.ndarray, p: np.ndarray, omega: float | None = None,
+                   A: np.ndarray | None = None) -> dict:
+    """First Lyapunov coefficient at a Hopf point (formula and normalisation in the module docstring).
+
+    Returns ``{'l1', 'omega', 'q', 'p'}``.
+    """
+    if A is None:
+        A = problem.jac_x(x, p)
+    omega, q, pv = hopf_vectors(A, omega)
+    n = A.shape[0]
+    qb = q.conj()
+    Bqqb = problem.B(x, p, q, qb).real          # B(q, qbar) is real
+    h11 = -np.linalg.solve(A, Bqqb)
+    Bqq = problem.B(x, p, q, q)
+    h20 = np.linalg.solve(2j * omega * np.eye(n) - A, Bqq)
+    c = (np.vdot(pv, problem.C(x, p, q, q, qb)) + 2 * np.vdot(pv, problem.B(x, p, q, h11))
+         + np.vdot(pv, problem.B(x, p, qb, h20)))
+    return {"l1": float(c.real / (2 * omega)), "omega": omega, "q": q, "p": pv}

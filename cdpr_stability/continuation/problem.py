@@ -1,0 +1,271 @@
+"""Problem definition: ``dx/dt = f(x, p)`` with derivatives.
+
+Derivatives, best available first:
+
+1. user-supplied ``jac_x(x, p)`` (n x n) and ``jac_p(x, p)`` (n x n_params);
+2. complex step, ``f_x e_j = Im f(x + i h e_j, p) / h`` with ``h = 1e-20`` (exact to rounding), used
+   when f is *complex-safe*.  This is detected once at construction by comparing a complex-step
+   directional derivative with a central difference (functions using ``abs``, ``max``, ``np.real``...
+   fail this check or raise, and then fall back);
+3. central finite differences with ``h = eps^(1/3) max(1, |x_j|)``.
+
+Higher derivatives (the multilinear forms ``B(u, v) = D^2 f[u, v]`` and ``C(u, v, w) = D^3 f[u, v, w]``
+needed by the normal forms and branch switching) are central differences of the exact(ish)
+directional derivative ``D f(x, p)[u]``.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .errors import ProblemDefinitionError
+
+ArrayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+_EPS = np.finfo(float).eps
+_CS_H = 1e-20
+
+
+class ContinuationProblem:
+    """An autonomous vector field ``f(x, p)`` with a starting point and named parameters.
+
+    Parameters
+    ----------
+    f : callable ``f(x, p) -> array (n,)``; ``p`` is the full parameter vector.
+    x0, p0 : starting state (approximate equilibrium) and full parameter vector.
+    param_names : names of the entries of ``p`` (default ``p0, p1, ...``).
+    free : name (or names, for codim-2 curves) of the free parameter(s); can be overridden per run.
+    jac_x, jac_p : optional analytic Jacobians ``(n, n)`` and ``(n, n_params)``.
+    diff : ``'auto'`` (default: analytic > complex step > finite differences), ``'complex'`` or ``'fd'``.
+    """
+
+    def __init__(self, f: ArrayFn, x0: Sequence[float], p0: Sequence[float], param_names: Sequence[str] | None = None,
+                 free: str | Sequence[str] | None = None, jac_x: ArrayFn | None = None,
+                 jac_p: ArrayFn | None = None, diff: str = "auto", name: str = "") -> None:
+        self.f = f
+        self.x0 = np.atleast_1d(np.asarray(x0, dtype=float)).copy()
+        self.p0 = np.atleast_1d(np.asarray(p0, dtype=float)).copy()
+        self.n = self.x0.size
+        self.param_names = tuple(param_names) if param_names is not None else tuple(f"p{i}" for i in range(self.p0.size))
+        if len(self.param_names) != self.p0.size:
+            raise ProblemDefinitionError(f"{len(self.param_names)} parameter names for {self.p0.size} parameters")
+        self.free = free
+        self.name = name
+        self._jac_x, self._jac_p = jac_x, jac_p
+        self.n_evals = 0
+        f0 = self.rhs(self.x0, self.p0)
+        if f0.shape != (self.n,):
+            raise ProblemDefinitionError(f"f(x0, p0) has shape {f0.shape}, expected ({self.n},)")
+        if not np.all(np.isfinite(f0)):
+            raise ProblemDefinitionError(f"f(x0, p0) is not finite: {f0}")
+        if diff not in ("auto", "complex", "fd"):
+            raise ProblemDefinitionError(f"diff must be 'auto', 'complex' or 'fd', not {diff!r}")
+        self.complex_safe = self._check_complex_safe() if diff in ("auto", "complex") else False
+        if diff == "complex" and not self.complex_safe:
+            raise ProblemDefinitionError("diff='complex' requested but f is not complex-step safe")
+
+    # ------------------------------------------------------------------ basics
+    def index(self, name: str) -> int:
+        """Index of parameter ``name`` in ``p``."""
+        try:
+            return self.param_names.index(name)
+        except ValueError:
+            raise ProblemDefinitionError(f"unknown parameter {name!r}; known: {self.param_names}") from None
+
+    def free_indices(self, free: str | Sequence[str] | None, count: int) -> list[int]:
+        """Indices of the free parameter(s), checking that ``count`` of them are given."""
+        free = self.free if free is None else free
+        if free is None:
+            if len(self.param_names) == count:
+                free = self.param_names
+            else:
+                raise ProblemDefinitionError(f"choose {count} free parameter(s) among {self.param_names}")
+        names = [free] if isinstance(free, str) else list(free)
+        if len(names) < count:
+            raise ProblemDefinitionError(f"need {count} free parameters, got {names}")
+        return [self.index(nm) for nm in names[:count]]
+
+    def rhs(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """``f(x, p)`` as a float array."""
+        self.n_evals += 1
+        return np.asarray(self.f(x, p), dtype=float).reshape(-1)
+
+    def _rhs_c(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        self.n_evals += 1
+        return np.asarray(self.f(x, p), dtype=complex).reshape(-1)
+
+    def _check_complex_safe(self) -> bool:
+        rng = np.random.default_rng(12345)
+        ux = rng.standard_normal(self.n)
+        up = rng.standard_normal(self.p0.size)
+        x, p = self.x0, self.p0
+        try:
+            with np.errstate(all="ignore"):
+                fc = self._rhs_c(x + 1j * _CS_H * ux, p + 1j * _CS_H * up)
+        except Exception:
+            return False
+        if not np.all(np.isfinite(fc)):
+            return False
+        d_cs = fc.imag / _CS_H
+        h = 1e-6 * max(1.0, float(np.linalg.norm(x)), float(np.linalg.norm(p)))
+        d_fd = (self.rhs(x + h * ux, p + h * up) - self.rhs(x - h * ux, p - h * up)) / (2 * h)
+        scale = 1.0 + np.abs(d_fd) + np.abs(d_cs)
+        return bool(np.all(np.abs(d_cs - d_fd) <= 1e-5 * scale))
+
+    # -------------------------------------------------------------- Jacobians
+    def jac_x(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """``f_x(x, p)``, shape (n, n)."""
+        return self.f_and_jacobians(x, p, ())[1]
+
+    def jac_p(self, x: np.ndarray, p: np.ndarray, idx: Sequence[int] | None = None) -> np.ndarray:
+        """``f_p(x, p)`` restricted to the parameter indices ``idx`` (default all), shape (n, len(idx))."""
+        idx = list(range(p.size)) if idx is None else list(idx)
+        return self.f_and_jacobians(x, p, idx)[2]
+
+    def f_and_jacobians(self, x: np.ndarray, p: np.ndarray, idx: Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(f, f_x, f_p[:, idx])`` at one point, computing f only once where possible."""
+        x = np.asarray(x, dtype=float)
+        p = np.asarray(p, dtype=float)
+        idx = list(idx)
+        n = self.n
+        if self._jac_x is not None:
+            f0 = self.rhs(x, p)
+            A = np.asarray(self._jac_x(x, p), dtype=float).reshape(n, n)
+            if idx:
+                if self._jac_p is not None:
+                    P = np.asarray(self._jac_p(x, p), dtype=float).reshape(n, -1)[:, idx]
+                else:
+                    P = self._fd_p(x, p, idx)
+            else:
+                P = np.zeros((n, 0))
+            return f0, A, P
+        if self.complex_safe:
+            J = np.empty((n, n + len(idx)))
+            xc = x.astype(complex)
+            f0 = None
+            for j in range(n):   # one complex evaluation per column (f is not assumed vectorised)
+                xc[j] += 1j * _CS_H
+                fc = self._rhs_c(xc, p)
+                xc[j] = x[j]
+                J[:, j] = fc.imag / _CS_H
+                if f0 is None:
+                    f0 = fc.real.copy()
+            pc = p.astype(complex)
+            for k, i in enumerate(idx):
+                pc[i] += 1j * _CS_H
+                fc = self._rhs_c(x, pc)
+                pc[i] = p[i]
+                J[:, n + k] = fc.imag / _CS_H
+            if f0 is None:
+                f0 = self.rhs(x, p)
+            if self._jac_p is not None and idx:
+                J[:, n:] = np.asarray(self._jac_p(x, p), dtype=float).reshape(n, -1)[:, idx]
+            return f0, J[:, :n], J[:, n:]
+        f0 = self.rhs(x, p)
+        A = np.empty((n, n))
+        for j in range(n):
+            h = _EPS ** (1 / 3) * max(1.0, abs(x[j]))
+            e = np.zeros(n)
+            e[j] = h
+            A[:, j] = (self.rhs(x + e, p) - self.rhs(x - e, p)) / (2 * h)
+        if idx and self._jac_p is not None:
+            P = np.asarray(self._jac_p(x, p), dtype=float).reshape(n, -1)[:, idx]
+        else:
+            P = self._fd_p(x, p, idx)
+        return f0, A, P
+
+    def _fd_p(self, x, p, idx) -> np.ndarray:
+        P = np.empty((self.n, len(idx)))
+        for k, i in enumerate(idx):
+            if self.complex_safe:
+                pc = p.astype(complex)
+                pc[i] += 1j * _CS_H
+                P[:, k] = self._rhs_c(x, pc).imag / _CS_H
+                continue
+            h = _EPS ** (1 / 3) * max(1.0, abs(p[i]))
+            e = np.zeros(p.size)
+            e[i] = h
+            P[:, k] = (self.rhs(x, p + e) - self.rhs(x, p - e)) / (2 * h)
+        return P
+
+    # ------------------------------------------------- directional derivatives
+    def ddir(self, x: np.ndarray, p: np.ndarray, ux: np.ndarray, up: np.ndarray | None = None) -> np.ndarray:
+        """Directional derivative ``f_x(x,p) ux + f_p(x,p) up`` for real directions (one evaluation
+        with complex step)."""
+        ux = np.asarray(ux, dtype=float)
+        if self._jac_x is not None:
+            r = np.asarray(self._jac_x(x, p), dtype=float).reshape(self.n, self.n) @ ux
+            if up is not None and np.any(up):
+                r = r + self.jac_p(x, p) @ up
+            return r
+        if self.complex_safe:
+            pc = p if up is None else p + 1j * _CS_H * np.asarray(up, dtype=float)
+            return self._rhs_c(x + 1j * _CS_H * ux, pc).imag / _CS_H
+        nu = float(np.linalg.norm(ux)) + (0.0 if up is None else float(np.linalg.norm(up)))
+        if nu == 0.0:
+            return np.zeros(self.n)
+        h = _EPS ** (1 / 3) * max(1.0, float(np.linalg.norm(x))) / nu
+        dp = 0.0 if up is None else h * np.asarray(up, dtype=float)
+        return (self.rhs(x + h * ux, p + dp) - self.rhs(x - h * ux, p - dp)) / (2 * h)
+
+    def _ddir_c(self, x, p, u, up=None) -> np.ndarray:
+        """Directional derivative for a complex direction (by linearity)."""
+        u = np.asarray(u)
+        if np.iscomplexobj(u):
+            upr = None if up is None else np.real(up)
+            upi = None if up is None else np.imag(up)
+            return self.ddir(x, p, u.real, upr) + 1j * self.ddir(x, p, u.imag, upi)
+        return self.ddir(x, p, u, up)
+
+    def _step(self, x, order: int) -> float:
+        # central differences of an exact derivative: optimal h ~ eps^(1/3) (order 2), eps^(1/4) (order 3)
+        return (_EPS ** (1 / 3) if order == 2 else _EPS ** (1 / 4)) * max(1.0, float(np.linalg.norm(x)) ** 0.5)
+
+    def B(self, x: np.ndarray, p: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Bilinear form ``B(u, v) = sum_jk d2f/dx_j dx_k u_j v_k`` (complex u, v allowed)."""
+        v = np.asarray(v)
+        if np.iscomplexobj(v):
+            return self.B(x, p, u, v.real) + 1j * self.B(x, p, u, v.imag)
+        nv = float(np.linalg.norm(v))
+        if nv == 0.0:
+            return np.zeros(self.n, dtype=complex if np.iscomplexobj(u) else float)
+        h = self._step(x, 2) / nv
+        return (self._ddir_c(x + h * v, p, u) - self._ddir_c(x - h * v, p, u)) / (2 * h)
+
+    def C(self, x: np.ndarray, p: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Trilinear form ``C(u, v, w)`` (third derivative of f in x), complex arguments allowed."""
+        v, w = np.asarray(v), np.asarray(w)
+        if np.iscomplexobj(v):
+            return self.C(x, p, u, v.real, w) + 1j * self.C(x, p, u, v.imag, w)
+        if np.iscomplexobj(w):
+            return self.C(x, p, u, v, w.real) + 1j * self.C(x, p, u, v, w.imag)
+        nv, nw = float(np.linalg.norm(v)), float(np.linalg.norm(w))
+        if nv == 0.0 or nw == 0.0:
+            return np.zeros(self.n, dtype=complex if np.iscomplexobj(u) else float)
+        h = self._step(x, 3)
+        a, b = h * v / nv, h * w / nw
+        d = (self._ddir_c(x + a + b, p, u) - self._ddir_c(x + a - b, p, u)
+             - self._ddir_c(x - a + b, p, u) + self._ddir_c(x - a - b, p, u))
+        return d * (nv * nw / (4 * h * h))
+
+    def B_full(self, y: np.ndarray, idx: Sequence[int], p: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Second derivative in the extended space ``y = (x, p[idx])`` (real u, v), for branch switching."""
+        n = self.n
+        idx = list(idx)
+
+        def split(yy):
+            pp = p.copy()
+            pp[idx] = yy[n:]
+            return yy[:n], pp
+
+        def dd(yy, uu):
+            xx, pp = split(yy)
+            up = np.zeros(p.size)
+            up[idx] = uu[n:]
+            return self.ddir(xx, pp, uu[:n], up)
+
+        nv = float(np.linalg.norm(v))
+        h = self._step(y[:n], 2) / max(nv, 1e-300)
+        return (dd(y + h * v, u) - dd(y - h * v, u)) / (2 * h)
