@@ -270,6 +270,8 @@ def main(argv=None) -> int:
         ids = {c.qid: c.info for c in cases if c.model == name}
         try:
             ours_vals[name] = ours.ADAPTERS[name](ids)
+            if "_unavailable" in ours_vals[name]:
+                ours_err[name] = ours_vals[name].pop("_unavailable")
         except ours.EngineUnavailable as exc:
             ours_err[name] = f"engine not available: {exc}"
         except Exception as exc:  # an engine failure must not hide the AUTO side

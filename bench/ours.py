@@ -4,7 +4,8 @@ cdpr_stability.continuation (our engine).
 Each adapter returns ``{quantity_id: (value, seconds, n_points)}`` using the same quantity ids as
 the AUTO side (see compare_auto.py), where seconds / n_points are those of the run that produced
 the value.  Raise EngineUnavailable (with the reason) when the engine cannot do it yet; the table
-then says "ours: engine not available".
+then says "ours: engine not available". An adapter that can do only part returns what it has plus
+``"_unavailable": reason``.
 
 WRITTEN AGAINST THE ENGINE'S ANNOUNCED API (cdpr_stability/continuation: ContinuationProblem,
 ContinuationSettings, Branch / SpecialPoint / PointKind). The run entry points were not published
@@ -51,11 +52,23 @@ def _engine():
     return cont
 
 
+_SUBMODULES = ("equilibrium", "fold", "hopf", "codim2", "curves", "bifurcation")
+
+
 def _entry(cont, what: str):
+    import importlib
+
+    spaces = [cont]
+    for sub in _SUBMODULES:   # entry points not (yet) re-exported by the package __init__
+        try:
+            spaces.append(importlib.import_module(f"{cont.__name__}.{sub}"))
+        except ImportError:
+            pass
     for name in _ENTRY_NAMES[what]:
-        fn = getattr(cont, name, None)
-        if callable(fn):
-            return fn
+        for ns in spaces:
+            fn = getattr(ns, name, None)
+            if callable(fn):
+                return fn
     raise EngineUnavailable(f"no {what} continuation entry point yet (looked for {', '.join(_ENTRY_NAMES[what])})")
 
 
@@ -155,7 +168,11 @@ def _ours_cdpr(kind: str, ids):
     bry, ty = _eq(m, "y_r", (-0.1, 0.5), max_step=0.01, init_step=0.002)
     yk = "H" if kind == "pid" else "BP"
     out[f"{'HB' if yk == 'H' else 'BP'} y_r (+y ray)"] = (float(_first(bry, yk).p[iy]), ty, len(bry))
-    curve, tc = _codim2(m, br, sp, first, max_step=0.005, init_step=0.002, max_points=4000)
+    try:
+        curve, tc = _codim2(m, br, sp, first, max_step=0.005, init_step=0.002, max_points=4000)
+    except EngineUnavailable as exc:   # keep the one-parameter rows
+        out["_unavailable"] = f"two-parameter curve: engine not available: {exc}"
+        return out
     for qid in ids:
         if qid.startswith("|q_r| at "):
             theta = float(qid.split()[2].rstrip("deg"))
