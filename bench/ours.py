@@ -7,10 +7,13 @@ the value.  Raise EngineUnavailable (with the reason) when the engine cannot do 
 then says "ours: engine not available". An adapter that can do only part returns what it has plus
 ``"_unavailable": reason``.
 
-WRITTEN AGAINST THE ENGINE'S ANNOUNCED API (cdpr_stability/continuation: ContinuationProblem,
-ContinuationSettings, Branch / SpecialPoint / PointKind). The run entry points were not published
-when this was written, so ``_entry`` looks them up under the MatCont-like names below; adjust
-_ENTRY_NAMES (or the two call sites in _eq / _codim2) once the engine lands.
+WRITTEN AGAINST THE ENGINE'S ANNOUNCED API (cdpr_stability/continuation/__init__.py docstring):
+ContinuationProblem, ContinuationSettings, continue_equilibrium(pb, free=, settings=) -> Branch,
+continue_hopf_curve(pb, hopf_point, free=(a, b), settings=) (and, by analogy, continue_fold_curve),
+Branch / SpecialPoint / PointKind. ``_entry`` looks the run functions up by these names (plus a few
+MatCont-like fallbacks) in the package and its submodules (.equilibrium, .codim2, ...): adjust
+_ENTRY_NAMES (or the call sites in _eq / _codim2) if the engine's names differ.
+Lorenz: "ours" starts directly on the nontrivial branch at r = 2 (AUTO switches at the BP, ISW = -1).
 """
 
 from __future__ import annotations
@@ -31,8 +34,8 @@ class EngineUnavailable(RuntimeError):
 _ENTRY_NAMES = {
     "equilibria": ("continue_equilibria", "continue_equilibrium", "equilibrium_branch", "follow_equilibria",
                    "run_equilibria"),
-    "LP": ("continue_fold", "continue_lp", "fold_curve", "continue_codim2", "continue_curve"),
-    "H": ("continue_hopf", "continue_h", "hopf_curve", "continue_codim2", "continue_curve"),
+    "LP": ("continue_fold_curve", "continue_fold", "continue_lp", "fold_curve", "continue_codim2", "continue_curve"),
+    "H": ("continue_hopf_curve", "continue_hopf", "continue_h", "hopf_curve", "continue_codim2", "continue_curve"),
 }
 
 
