@@ -1,1 +1,1 @@
-
+"""CDPR stability domain (layer above ``model`` and ``continuation``)."""

@@ -1,0 +1,197 @@
+"""Rays from the stable centre, q_r = r (cos φ, sin φ), r ≥ 0.
+
+Two independent computations of where the equilibrium connected to the centre loses stability:
+
+* :func:`ray_oracle` — follows the equilibrium by small steps with ``ClosedLoop.solve_equilibrium``
+  (Newton, analytic Jacobian) and bisects on the sign of max Re λ(∂f/∂x).  No continuation engine, no
+  test function: used by the tests and by the certification as ground truth.
+* :func:`continue_ray` — pseudo-arclength continuation in r with the engine
+  (:mod:`cdpr_stability.continuation`): the whole branch, its stability, and every special point
+  (LP, H with l1, BP) on the way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..model import ClosedLoop, EquilibriumNotFoundError
+from .kinds import BoundaryKind, ray_direction
+
+#: |Im λ| below which the critical eigenvalue is taken as real (fold / branch point), [rad/s].
+REAL_EIG_TOL = 1e-6
+
+
+@dataclass
+class RayCrossing:
+    """First loss of stability along one ray (result of :func:`ray_oracle`).
+
+    ``r`` is bracketed in [r_stable, r_stable + tol]; ``state`` the (stable) equilibrium at r_stable;
+    ``kind`` FOLD (branch ends), BRANCH_POINT (branch continues, a real eigenvalue crossed 0) or HOPF
+    (complex pair, ``omega`` its frequency); NONE if stable up to ``r_max``.
+    """
+
+    phi: float
+    r: float
+    kind: BoundaryKind
+    state: np.ndarray
+    q_ref: np.ndarray
+    omega: float
+    eigenvalues: np.ndarray
+    n_steps: int = 0
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def _max_real(cl: ClosedLoop, x: np.ndarray, q: np.ndarray) -> tuple[float, complex, np.ndarray]:
+    ev = cl.eigenvalues(x, q)
+    k = int(np.argmax(ev.real))
+    return float(ev[k].real), complex(ev[k]), ev
+
+
+def _step_to(cl: ClosedLoop, x_prev: np.ndarray, q: np.ndarray, jump: float) -> np.ndarray | None:
+    """Equilibrium at q by Newton from x_prev; None if Newton fails or lands on another branch
+    (|Δposition| > jump): beyond a fold the connected branch does not exist."""
+    try:
+        x = cl.solve_equilibrium(q, guess=x_prev)
+    except EquilibriumNotFoundError:
+        return None
+    if float(np.hypot(*(x[0:2] - x_prev[0:2]))) > jump:
+        return None
+    return x
+
+
+def ray_oracle(cl: ClosedLoop, phi: float, *, r_max: float = 1.0, dr: float = 0.002, tol: float = 1e-10,
+               r_start: float = 0.0, x_start: np.ndarray | None = None) -> RayCrossing:
+    """r* = inf{r : the centre-connected equilibrium x(r) of f(x, r e(φ)) = 0 has max Re λ ≥ 0 or ends}.
+
+    March r_k = k·dr with Newton from x(r_{k−1}); at the first failure (max Re λ ≥ 0, Newton failure or a
+    jump of more than 20·dr in position) bisect [r_lo, r_hi] to ``tol``, always restarting Newton from
+    the last stable x(r_lo): near a fold x(r) − x_f ~ √(r_f − r), and Newton from the stable side
+    converges to the stable root, never to its unstable sibling.
+    """
+    e = ray_direction(phi)
+    x = np.zeros(cl.n_states) if x_start is None else np.asarray(x_start, dtype=float)
+    jump = 20.0 * dr
+    r_lo, x_lo = r_start, x
+    mr, lam, ev = _max_real(cl, x, r_lo * e)
+    if mr >= 0.0:
+        raise ValueError(f"the start point r={r_start} on φ={phi} is not stable (max Re λ = {mr:.3g})")
+    n = 0
+    r_hi = None
+    while r_lo < r_max:
+        r = min(r_lo + dr, r_max)
+        n += 1
+        xn = _step_to(cl, x_lo, r * e, jump)
+        if xn is None or _max_real(cl, xn, r * e)[0] >= 0.0:
+            r_hi = r
+            break
+        r_lo, x_lo = r, xn
+    if r_hi is None:
+        mr, lam, ev = _max_real(cl, x_lo, r_lo * e)
+        return RayCrossing(float(phi), float(r_lo), BoundaryKind.NONE, x_lo, r_lo * e, 0.0, ev, n)
+    while r_hi - r_lo > tol:
+        r = 0.5 * (r_lo + r_hi)
+        n += 1
+        xn = _step_to(cl, x_lo, r * e, jump)
+        if xn is None or _max_real(cl, xn, r * e)[0] >= 0.0:
+            r_hi = r
+        else:
+            r_lo, x_lo = r, xn
+    mr, lam, ev = _max_real(cl, x_lo, r_lo * e)
+    if abs(lam.imag) > REAL_EIG_TOL:
+        kind = BoundaryKind.HOPF
+    else:
+        # A real eigenvalue reached 0: a fold if the branch ends, a branch point if it goes on.
+        x_after = _step_to(cl, x_lo, (r_lo + 1e-6) * e, 1e-3)
+        kind = BoundaryKind.FOLD if x_after is None else BoundaryKind.BRANCH_POINT
+    return RayCrossing(float(phi), float(0.5 * (r_lo + r_hi)), kind, x_lo, r_lo * e, abs(lam.imag), ev, n,
+                       {"r_stable": float(r_lo), "r_unstable": float(r_hi), "max_real": mr})
+
+
+# ----------------------------------------------------------------------------- engine-based rays
+RAY_PARAM_NAMES: tuple[str, ...] = ("r", "phi", "omega0", "m", "inertia", "radius", "b", "xi", "c_moy")
+
+
+def ray_problem(cl: ClosedLoop, phi: float, r0: float = 0.0, x0: np.ndarray | None = None):
+    """Continuation problem f(x, p) with p = (r, φ, ω0, m, I, R, b, ξ, C_moy) and q_r = r(cos φ, sin φ).
+
+    Chain rule for ∂f/∂p: ∂f/∂r = B e(φ), ∂f/∂φ = B r e(φ)^⊥ (B = ∂f/∂q_r, analytic); the physical
+    parameters' columns come from :class:`CDPRVectorField.jac_p` (complex step through the synthesis).
+    """
+    from ..continuation import ContinuationProblem
+    from ..model import vector_field
+
+    from ..model.closed_loop import rhs_raw
+    from ..model.controllers import synthesise_gains
+
+    vf = vector_field(cl.kind, cl.params)
+    winders = cl.winders
+
+    def full(p):
+        r, ph = p[0], p[1]
+        return np.concatenate([[r * np.cos(ph), r * np.sin(ph)], p[2:]])
+
+    def f(x, p):
+        # Complex-step safe in x and p (the engine then differentiates exactly).
+        p = np.asarray(p)
+        if np.iscomplexobj(p) and np.any(p[2:].imag != 0):
+            g = synthesise_gains(cl.kind, *p[2:9], winders)
+        else:
+            g = vf._gains(np.real(p).astype(float))
+        q = p[0] * np.array([np.cos(p[1]), np.sin(p[1])])
+        return rhs_raw(np.asarray(x), q, g, p[3], p[4], p[5], p[6], winders)
+
+    def jac_x(x, p):
+        return vf.jac_x(x, full(p))
+
+    def jac_p(x, p):
+        r, ph = p[0], p[1]
+        jp = vf.jac_p(x, full(p))
+        e, ep = np.array([np.cos(ph), np.sin(ph)]), np.array([-np.sin(ph), np.cos(ph)])
+        return np.column_stack([jp[:, 0:2] @ e, jp[:, 0:2] @ (r * ep), jp[:, 2:]])
+
+    p0 = np.array([r0, phi, cl.omega0, *cl.params.physical_tuple()])
+    x0 = np.zeros(cl.n_states) if x0 is None else x0
+    return ContinuationProblem(f, x0=x0, p0=p0, param_names=RAY_PARAM_NAMES, free="r", jac_x=jac_x, jac_p=jac_p,
+                               name=f"cdpr-{cl.kind.value}-ray")
+
+
+@dataclass
+class RayBranch:
+    """Engine continuation along one ray: the branch, its special points, the first loss of stability."""
+
+    phi: float
+    branch: Any                      # continuation.Branch
+    special_points: list             # continuation.SpecialPoint, in order along the branch
+    first_loss: Any | None           # the first SpecialPoint after which the branch is unstable
+    first_loss_kind: BoundaryKind
+    first_loss_r: float
+
+
+def continue_ray(cl: ClosedLoop, phi: float, *, r_max: float = 0.6, settings=None) -> RayBranch:
+    """Pseudo-arclength continuation of the centre equilibrium in r ∈ [0, r_max] along φ (engine).
+
+    First loss of stability: the first special point (LP, H or BP) where ``n_unstable`` becomes > 0.
+    """
+    from ..continuation import ContinuationSettings, continue_equilibrium
+
+    st = settings or ContinuationSettings(init_step=0.005, max_step=0.01, max_points=400,
+                                          bounds={"r": (-1e-9, r_max)})
+    pb = ray_problem(cl, phi)
+    br = continue_equilibrium(pb, free="r", settings=st)
+    sps = sorted(br.special_points, key=lambda sp: sp.index)
+    first, kind, r_first = None, BoundaryKind.NONE, float("nan")
+    nun = br.n_unstable
+    for sp in sps:
+        if sp.kind.value not in ("LP", "H", "BP"):
+            continue
+        after = nun[min(sp.index + 1, len(nun) - 1)]
+        before = nun[max(sp.index - 1, 0)]
+        if before == 0 and after > 0 or (before == 0 and sp.kind.value == "LP"):
+            first = sp
+            kind = {"LP": BoundaryKind.FOLD, "H": BoundaryKind.HOPF, "BP": BoundaryKind.BRANCH_POINT}[sp.kind.value]
+            r_first = float(sp.p[0])
+            break
+    return RayBranch(float(phi), br, sps, first, kind, r_first)
