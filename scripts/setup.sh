@@ -27,7 +27,14 @@ if [ ! -x "$py" ]; then
   "$base_python" -c 'import sys; assert sys.version_info[:2] == (3, 11), sys.version' \
     || { log "Python 3.11 is required (the ROS 2 Jazzy wheels are cp311); set PYTHON=python3.11"; exit 1; }
   for tool in cmake gcc g++; do
-    command -v "$tool" >/dev/null || { log "$tool is required to build msg_defs (apt-get install cmake build-essential)"; exit 1; }
+    if ! command -v "$tool" >/dev/null; then
+      if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        log "installing the interface build tools (cmake, g++) from Debian"
+        apt-get update -qq && apt-get install -y -qq cmake g++ >/dev/null
+      else
+        log "$tool is required to build msg_defs: apt-get install cmake g++"; exit 1
+      fi
+    fi
   done
   log "creating $venv"
   "$base_python" -m venv "$venv"
