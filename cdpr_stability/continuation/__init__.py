@@ -47,3 +47,7 @@ __all__ = [
     "SpecialPoint", "TerminationReason", "Analysis", "CurveSystem", "CurveTracer", "merge_directions",
     "EquilibriumSystem", "continue_equilibrium", "equilibrium_run", "first_lyapunov", "fold_coefficient",
 ]
+
+from .branch_switch import branch_tangents, switch_branch  # noqa: E402
+
+__all__ += ["branch_tangents", "switch_branch"]
