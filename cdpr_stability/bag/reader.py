@@ -152,11 +152,13 @@ class BagReader:
     def _iter_file(self, path: Path, topics: list[str] | None, start_ns: int | None, stop_ns: int | None) -> Iterator[BagMessage]:
         stream = self._stack.enter_context(path.open("rb"))
         reader = make_reader(stream)
+        # With a summary the chunk index gives log-time order cheaply. A file whose writer
+        # was killed has none: stream it in file order instead of sorting it in memory
+        # (our writers append in log-time order, see BagWriter).
+        indexed = reader.get_summary() is not None
         for schema, channel, message in reader.iter_messages(
-            topics=topics, start_time=start_ns, end_time=stop_ns, log_time_order=True
+            topics=topics, starting_at=start_ns, ending_before=stop_ns, log_time_order=indexed
         ):
-            if stop_ns is not None and message.log_time >= stop_ns:
-                continue
             yield BagMessage(
                 topic=channel.topic,
                 type=schema.name if schema is not None else self.topics.get(channel.topic, TopicInfo("", "")).type,

@@ -2,7 +2,7 @@
 
 usage: publisher_script.py N_STRINGS M_POSES [--namespace /cdpr]
 
-Publishes on <ns>/chatter (std_msgs/String, reliable volatile depth 10), <ns>/pose
+Publishes on <ns>/chatter (std_msgs/String, reliable volatile depth 100), <ns>/pose
 (geometry_msgs/PoseStamped, reliable volatile depth 50) and a latched <ns>/config
 (std_msgs/String, transient_local depth 1, published once *before* any subscriber).
 Waits for a subscription on each volatile topic, publishes, then waits for the
@@ -30,7 +30,7 @@ def main() -> int:
         String, f"{ns}/config", QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                            reliability=ReliabilityPolicy.RELIABLE))
     latched.publish(String(data="latched-config"))
-    chatter = node.create_publisher(String, f"{ns}/chatter", 10)
+    chatter = node.create_publisher(String, f"{ns}/chatter", 100)
     pose = node.create_publisher(PoseStamped, f"{ns}/pose", 50)
     print("READY", flush=True)
     deadline = time.monotonic() + 20
