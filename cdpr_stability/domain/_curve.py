@@ -133,13 +133,15 @@ def correct(sys: CurveSystem, z_pred: np.ndarray, t: np.ndarray, *, tol: float =
     """Newton on (G(z), tᵀW(z − z_pred)) = 0; None if it does not converge."""
     z = z_pred.copy()
     W = sys.weights
+    # Newton-chord: one Jacobian at the predictor (the ψ-gradient row is the costly part).
+    D = np.vstack([sys.DG(z), (W * t)[None, :]])
+    try:
+        lu = np.linalg.inv(D)
+    except np.linalg.LinAlgError:
+        return None
     for _ in range(max_iter):
         g = np.concatenate([sys.G(z), [t @ (W * (z - z_pred))]])
-        D = np.vstack([sys.DG(z), (W * t)[None, :]])
-        try:
-            dz = np.linalg.solve(D, -g)
-        except np.linalg.LinAlgError:
-            return None
+        dz = -lu @ g
         z = z + dz
         if not np.all(np.isfinite(z)):
             return None
