@@ -51,3 +51,7 @@ __all__ = [
 from .branch_switch import branch_tangents, switch_branch  # noqa: E402
 
 __all__ += ["branch_tangents", "switch_branch"]
+
+from .codim2 import FoldCurveSystem, HopfCurveSystem, continue_fold_curve, continue_hopf_curve  # noqa: E402
+
+__all__ += ["FoldCurveSystem", "HopfCurveSystem", "continue_fold_curve", "continue_hopf_curve"]

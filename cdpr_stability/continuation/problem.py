@@ -220,11 +220,14 @@ class ContinuationProblem:
         return self.ddir(x, p, u, up)
 
     def _step(self, x, order: int) -> float:
-        # central differences of an exact derivative: optimal h ~ eps^(1/3) (order 2), eps^(1/4) (order 3)
-        return (_EPS ** (1 / 3) if order == 2 else _EPS ** (1 / 4)) * max(1.0, float(np.linalg.norm(x)) ** 0.5)
+        # central differences of an exact derivative with one Richardson extrapolation (error O(h^4)):
+        # optimal h ~ eps^(1/5) for B, eps^(1/6) for C
+        return (_EPS ** (1 / 5) if order == 2 else _EPS ** (1 / 6)) * max(1.0, float(np.linalg.norm(x)) ** 0.5)
 
     def B(self, x: np.ndarray, p: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Bilinear form ``B(u, v) = sum_jk d2f/dx_j dx_k u_j v_k`` (complex u, v allowed)."""
+        """Bilinear form ``B(u, v) = sum_jk d2f/dx_j dx_k u_j v_k`` (complex u, v allowed).
+
+        Central difference of ``f_x u`` along ``v`` with Richardson extrapolation (h, 2h)."""
         v = np.asarray(v)
         if np.iscomplexobj(v):
             return self.B(x, p, u, v.real) + 1j * self.B(x, p, u, v.imag)
@@ -232,10 +235,15 @@ class ContinuationProblem:
         if nv == 0.0:
             return np.zeros(self.n, dtype=complex if np.iscomplexobj(u) else float)
         h = self._step(x, 2) / nv
-        return (self._ddir_c(x + h * v, p, u) - self._ddir_c(x - h * v, p, u)) / (2 * h)
+
+        def d(hh):
+            return (self._ddir_c(x + hh * v, p, u) - self._ddir_c(x - hh * v, p, u)) / (2 * hh)
+        return (4 * d(h) - d(2 * h)) / 3
 
     def C(self, x: np.ndarray, p: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """Trilinear form ``C(u, v, w)`` (third derivative of f in x), complex arguments allowed."""
+        """Trilinear form ``C(u, v, w)`` (third derivative of f in x), complex arguments allowed.
+
+        Mixed central difference of ``f_x u`` along ``v`` and ``w`` with Richardson extrapolation."""
         v, w = np.asarray(v), np.asarray(w)
         if np.iscomplexobj(v):
             return self.C(x, p, u, v.real, w) + 1j * self.C(x, p, u, v.imag, w)
@@ -244,11 +252,14 @@ class ContinuationProblem:
         nv, nw = float(np.linalg.norm(v)), float(np.linalg.norm(w))
         if nv == 0.0 or nw == 0.0:
             return np.zeros(self.n, dtype=complex if np.iscomplexobj(u) else float)
+        vv, ww = v / nv, w / nw
+
+        def d(h):
+            a, b = h * vv, h * ww
+            return (self._ddir_c(x + a + b, p, u) - self._ddir_c(x + a - b, p, u)
+                    - self._ddir_c(x - a + b, p, u) + self._ddir_c(x - a - b, p, u)) / (4 * h * h)
         h = self._step(x, 3)
-        a, b = h * v / nv, h * w / nw
-        d = (self._ddir_c(x + a + b, p, u) - self._ddir_c(x + a - b, p, u)
-             - self._ddir_c(x - a + b, p, u) + self._ddir_c(x - a - b, p, u))
-        return d * (nv * nw / (4 * h * h))
+        return (4 * d(h) - d(2 * h)) / 3 * (nv * nw)
 
     def B_full(self, y: np.ndarray, idx: Sequence[int], p: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Second derivative in the extended space ``y = (x, p[idx])`` (real u, v), for branch switching."""
