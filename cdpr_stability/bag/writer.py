@@ -405,7 +405,7 @@ class BagWriter:
             reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
             self._error = BagWriteError(f"cannot write bag {str(self.directory)!r}: {reason}")
             self._error.__cause__ = exc
-            _LOG.error("%s", self._error)
+            _LOG.debug("%s", self._error)
             if self.on_error is not None:
                 try:
                     self.on_error(self._error)

@@ -273,6 +273,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     rclpy.init(args=argv)
     node = None
     code = EXIT_OK
+
+    def report(message: str) -> None:
+        if node is not None:
+            node.get_logger().fatal(message)
+        else:
+            print(f"[FATAL] [recorder]: {message}", file=sys.stderr)
+
     try:
         node = _make_node_class()()
         executor = SingleThreadedExecutor()
@@ -281,30 +288,35 @@ def main(argv: Sequence[str] | None = None) -> int:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except BagWriteError as exc:
-        print(f"recorder: {exc}", file=sys.stderr)
-        code = EXIT_WRITE_ERROR
+    except BagWriteError:
+        code = EXIT_WRITE_ERROR  # reported below (node.failed) or right here
+        if node is None:
+            report(str(sys.exc_info()[1]))
     except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
-        print(f"recorder: invalid parameter: {exc}", file=sys.stderr)
+        report(f"invalid parameter: {exc}")
         code = EXIT_BAD_PARAMETER
     except Exception:  # a bug: still finalise the bag below, and fail loudly
         traceback.print_exc()
         code = EXIT_WRITE_ERROR
     finally:
         if node is not None:
-            if node.failed is not None and code == EXIT_OK:
-                print(f"recorder: {node.failed}", file=sys.stderr)
+            if node.failed is not None:
+                report(f"{node.failed}; the bag keeps what was flushed before the error")
                 code = EXIT_WRITE_ERROR
+            else:
+                try:
+                    node.close_bag()
+                    node.get_logger().info(
+                        f"wrote {node.writer.message_count} messages on {len(node.writer.topics)} topics "
+                        f"to {node.bag_path}"
+                    )
+                except BagWriteError as exc:
+                    report(str(exc))
+                    code = EXIT_WRITE_ERROR
             try:
                 node.close_bag()
-                print(
-                    f"recorder: wrote {node.writer.message_count} messages on {len(node.writer.topics)} "
-                    f"topics to {node.bag_path}",
-                    file=sys.stderr,
-                )
-            except BagWriteError as exc:
-                print(f"recorder: {exc}", file=sys.stderr)
-                code = EXIT_WRITE_ERROR
+            except BagWriteError:
+                pass  # already reported
             node.destroy_node()
         rclpy.try_shutdown()
     return code

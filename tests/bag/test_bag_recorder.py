@@ -149,3 +149,50 @@ def test_help_needs_no_ros(ros_env):
                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     out, _ = proc.communicate(timeout=20)
     assert proc.returncode == 0 and "output_dir" in out
+
+
+BIG_PUBLISHER = """
+import time, rclpy
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node("big_publisher")
+pub = node.create_publisher(String, "/cdpr/big", 100)
+end = time.monotonic() + 20
+while pub.get_subscription_count() == 0 and time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.05)
+for i in range(150):
+    pub.publish(String(data=f"{i:05d}" + "abcdefghij" * 1000))
+    time.sleep(0.02)
+print("DONE", flush=True)
+"""
+
+
+def _limit_file_size():  # runs in the child: a "disk" that is full after 300 kB per file
+    import resource
+
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # get EFBIG instead of being killed
+    resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
+
+
+@pytest.mark.timeout(60)
+def test_disk_full_exits_non_zero_and_keeps_a_readable_bag(tmp_path, ros_env):
+    env = python_env(ros_env)
+    args = ["-m", "cdpr_stability.nodes.recorder", "--ros-args", "-p", f"output_dir:={tmp_path}",
+            "-p", "bag_name:=full", "-p", "compression:=none", "-p", "flush_period_s:=0.1",
+            "-p", "discovery_period_s:=0.2"]
+    # Fast DDS cannot create its shared-memory segments under the limit and falls back to
+    # UDP, which LOCALHOST keeps on the loopback interface.
+    recorder = run_python(args, env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          preexec_fn=_limit_file_size)
+    publisher = run_python(["-c", BIG_PUBLISHER], env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        out, _ = recorder.communicate(timeout=30)
+    finally:
+        stop(publisher)
+        if recorder.poll() is None:
+            stop(recorder)
+    assert recorder.returncode == 1, out
+    assert "cannot write bag" in out and "File too large" in out, out
+    _, messages, _ = read_with_rosbags(tmp_path / "full")
+    indices = [int(m[3].data[:5]) for m in messages]
+    assert indices and indices == list(range(len(indices)))
