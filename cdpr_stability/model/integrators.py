@@ -1,4 +1,4 @@
-"""Fixed-step RK4 plant simulator for a real-time node (cheap, allocation-light, never emits NaN)."""
+"""Fixed-step RK4 plant simulator for a real-time node (cheap, allocation-free, never emits NaN)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,10 @@ import enum
 
 import numpy as np
 
-from .closed_loop import ClosedLoop, rhs_raw
+from math import isfinite
+
+from .closed_loop import ClosedLoop
+from .scalar_rhs import scalar_field
 
 #: Default radius around a winder [m] below which the platform is considered to have reached it.
 DEFAULT_WINDER_RADIUS = 0.02
@@ -37,25 +40,20 @@ class FixedStepIntegrator:
         self.unilateral_cables = bool(unilateral_cables)
         self.winder_radius = float(winder_radius)
         self.workspace_margin = float(workspace_margin)
-        n = closed_loop.n_states
-        self._x = np.zeros(n)
-        self._tmp = np.empty(n)
-        self._k = np.empty((4, n))
-        self._q_ref = np.zeros(2)
-        self._args = (closed_loop.design.gains, *closed_loop._phys, closed_loop.winders)
+        self._n = closed_loop.n_states
         w = closed_loop.winders
+        self._winders = tuple(tuple(map(float, p)) for p in w)
         # Edge k: inward unit normal n_k and offset o_k, distance = n_k·q − o_k (precomputed: cheap check).
-        normals, offsets = [], []
+        edges = []
         for k in range(3):
             a, b, c = w[k], w[(k + 1) % 3], w[(k + 2) % 3]
             e = c - b
             nrm = np.array([-e[1], e[0]]) / np.hypot(e[0], e[1])
             if np.dot(a - b, nrm) < 0:
                 nrm = -nrm
-            normals.append(nrm)
-            offsets.append(np.dot(nrm, b))
-        self._normals = np.array(normals)
-        self._offsets = np.array(offsets)
+            edges.append((float(nrm[0]), float(nrm[1]), float(np.dot(nrm, b))))
+        self._edges = tuple(edges)
+        self._s = (0.0,) * 6
         self.time = 0.0
         self.status = IntegratorStatus.OK
         self.set_reference(q_ref)
@@ -63,71 +61,71 @@ class FixedStepIntegrator:
 
     @property
     def state(self) -> np.ndarray:
-        """Current state (read-only view; use :meth:`reset` to change it)."""
-        v = self._x.view()
+        """Current state (a read-only copy; use :meth:`reset` to change it)."""
+        v = np.array(self._s[: self._n])
         v.flags.writeable = False
         return v
 
     @property
     def q_ref(self) -> np.ndarray:
-        return self._q_ref.copy()
+        return np.array(self._q_ref)
 
     def set_reference(self, q_ref) -> None:
         """Change the reference q_r (takes effect at the next step)."""
-        self._q_ref[:] = np.asarray(q_ref, dtype=float)
+        q = np.asarray(q_ref, dtype=float)
+        self._q_ref = (float(q[0]), float(q[1]))
+        self._f = scalar_field(self.closed_loop, self._q_ref, self.unilateral_cables)
 
     def reset(self, state: np.ndarray | None = None, time: float = 0.0) -> None:
         """Set the state (default: centre at rest) and time, and clear the status."""
-        if state is None:
-            self._x[:] = 0.0
-        else:
-            self._x[:] = np.asarray(state, dtype=float)
+        values = [0.0] * 6
+        if state is not None:
+            values[: self._n] = [float(v) for v in np.asarray(state, dtype=float)[: self._n]]
+        self._s = tuple(values)
         self.time = float(time)
-        self.status = IntegratorStatus.OK
-        self.status = self._check(self._x)
+        self.status = self._check(self._s)
 
-    def _f(self, x: np.ndarray) -> np.ndarray:
-        return rhs_raw(x, self._q_ref, *self._args, self.unilateral_cables)
-
-    def _check(self, x: np.ndarray) -> IntegratorStatus:
-        if not np.all(np.isfinite(x)):
+    def _check(self, s: tuple) -> IntegratorStatus:
+        if not all(map(isfinite, s)):
             return IntegratorStatus.NON_FINITE
-        q = x[0:2]
-        diff = q - self._args[-1]
-        if np.min(diff[:, 0] ** 2 + diff[:, 1] ** 2) < self.winder_radius**2:
-            return IntegratorStatus.WINDER_REACHED
-        if np.min(self._normals @ q - self._offsets) < self.workspace_margin:
-            return IntegratorStatus.LEFT_WORKSPACE
+        x, y = s[0], s[1]
+        r2 = self.winder_radius * self.winder_radius
+        for ax, ay in self._winders:
+            if (x - ax) * (x - ax) + (y - ay) * (y - ay) < r2:
+                return IntegratorStatus.WINDER_REACHED
+        for nx, ny, offset in self._edges:
+            if nx * x + ny * y - offset < self.workspace_margin:
+                return IntegratorStatus.LEFT_WORKSPACE
         return IntegratorStatus.OK
 
+    def _rk4(self, s: tuple, h: float) -> tuple:
+        """x_{n+1} = x_n + h/6 (k1 + 2k2 + 2k3 + k4), on a 6-tuple of floats."""
+        f = self._f
+        x0, x1, x2, x3, x4, x5 = s
+        h2 = 0.5 * h
+        a0, a1, a2, a3, a4, a5 = f(x0, x1, x2, x3, x4, x5)
+        b0, b1, b2, b3, b4, b5 = f(x0 + h2 * a0, x1 + h2 * a1, x2 + h2 * a2, x3 + h2 * a3, x4 + h2 * a4, x5 + h2 * a5)
+        c0, c1, c2, c3, c4, c5 = f(x0 + h2 * b0, x1 + h2 * b1, x2 + h2 * b2, x3 + h2 * b3, x4 + h2 * b4, x5 + h2 * b5)
+        d0, d1, d2, d3, d4, d5 = f(x0 + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3, x4 + h * c4, x5 + h * c5)
+        h6 = h / 6.0
+        return (x0 + h6 * (a0 + 2.0 * (b0 + c0) + d0), x1 + h6 * (a1 + 2.0 * (b1 + c1) + d1),
+                x2 + h6 * (a2 + 2.0 * (b2 + c2) + d2), x3 + h6 * (a3 + 2.0 * (b3 + c3) + d3),
+                x4 + h6 * (a4 + 2.0 * (b4 + c4) + d4), x5 + h6 * (a5 + 2.0 * (b5 + c5) + d5))
+
     def step(self, dt: float) -> IntegratorStatus:
-        """Advance the state by one RK4 step of ``dt`` [s] in place; returns the status."""
+        """Advance the state by one RK4 step of ``dt`` [s]; returns the status."""
         if self.status is not IntegratorStatus.OK:
             return self.status
-        x, k, tmp = self._x, self._k, self._tmp
-        with np.errstate(all="ignore"):
-            k[0] = self._f(x)
-            np.multiply(k[0], 0.5 * dt, out=tmp)
-            tmp += x
-            k[1] = self._f(tmp)
-            np.multiply(k[1], 0.5 * dt, out=tmp)
-            tmp += x
-            k[2] = self._f(tmp)
-            np.multiply(k[2], dt, out=tmp)
-            tmp += x
-            k[3] = self._f(tmp)
-            # tmp = x + dt/6 (k1 + 2 k2 + 2 k3 + k4)
-            np.add(k[1], k[2], out=tmp)
-            tmp *= 2.0
-            tmp += k[0]
-            tmp += k[3]
-            tmp *= dt / 6.0
-            tmp += x
-        status = self._check(tmp)
+        try:
+            candidate = self._rk4(self._s, dt)
+        except (ZeroDivisionError, OverflowError):  # a cable length of exactly 0, or a blow-up
+            self.status = IntegratorStatus.NON_FINITE
+            return self.status
+        status = self._check(candidate)
         if status is IntegratorStatus.NON_FINITE:
             self.status = status
             return status
-        x[:] = tmp
+        self._s = candidate
         self.time += dt
         self.status = status
         return status
@@ -143,4 +141,4 @@ class FixedStepIntegrator:
 
     def tensions(self) -> np.ndarray:
         """Cable tensions [N] at the current state as the plant sees them (clipped if unilateral)."""
-        return self.closed_loop.cable_tensions(self._x, self._q_ref, unilateral=self.unilateral_cables)
+        return self.closed_loop.cable_tensions(self.state, np.array(self._q_ref), unilateral=self.unilateral_cables)
