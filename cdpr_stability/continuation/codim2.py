@@ -29,7 +29,7 @@ smallest singular value of ``f_x`` at the last accepted point (sign-continuous).
 through a BT point (``kappa = 0``) onto the neutral-saddle curve.  The borders ``B, C`` (``n x 2``)
 span the left/right singular subspaces of the two smallest singular values (rotated continuously,
 orthogonal Procrustes); the two entries of the 2x2 ``G`` giving the best-conditioned Jacobian are
-chosen once at the start.  Test functions:
+re-chosen every 10 points.  Test functions:
 
 * BT:  ``kappa``;
 * ZH:  product of the eigenvalues other than the Hopf pair (a real eigenvalue crosses 0);
@@ -191,6 +191,7 @@ class HopfCurveSystem(_Codim2):
         A = problem.jac_x(*self.split(z0))
         self.Bb, self.Cb = self._borders(A, kappa0)
         self.pair = (0, 3)
+        self._since_choice = 0
         self.choose_pair(z0)
 
     def _borders(self, A, kappa):
@@ -260,6 +261,12 @@ class HopfCurveSystem(_Codim2):
     def accept(self, z, J, t, an):
         B, C = self._borders(J[: self.n, : self.n], float(z[-1]))
         self.Bb, self.Cb = _align(B, self.Bb), _align(C, self.Cb)
+        # the Hopf test functions do not depend on which G entries are used, so the pair can be
+        # re-chosen now and then to keep the Jacobian well conditioned along long (closed) curves
+        self._since_choice += 1
+        if self._since_choice >= 10:
+            self._since_choice = 0
+            self.choose_pair(z)
 
     def confirm(self, kind, z, J, t, an):
         kappa = float(z[-1])
