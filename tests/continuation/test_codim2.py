@@ -142,3 +142,14 @@ def test_brusselator_hopf_curve():
     assert np.allclose([pt.data["omega"] for pt in hc], hc.param("a"), atol=1e-8)
     assert hc.param("a").min() == pytest.approx(0.2) and hc.param("a").max() == pytest.approx(3.0)
     assert all(pt.data["l1"] < 0 for pt in hc)
+
+
+def test_branch_point_of_fold_curve():
+    # x' = x^2 - b1^2 + b2^2: folds on the two lines b1 = +-b2, crossing at the origin (BP of the curve)
+    f = lambda u, p: np.array([u[0] ** 2 - p[0] ** 2 + p[1] ** 2])  # noqa: E731
+    pb = ContinuationProblem(f, [1.0], [1.0, 0.5], ["b1", "b2"])
+    lp = _eq(pb, "b1", -2, 2, backward=True).special("LP")[0]
+    fc = continue_fold_curve(pb, lp, ("b1", "b2"), ContinuationSettings(max_points=200, bounds={"b1": (-1, 1)}))
+    bps = fc.special("BP")
+    assert len(bps) == 1 and np.all(np.abs(bps[0].p) < 1e-8)
+    assert np.allclose(fc.param("b1"), fc.param("b2"), atol=1e-9)    # went straight through the BP
