@@ -274,11 +274,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     node = None
     code = EXIT_OK
 
-    def report(message: str) -> None:
-        if node is not None:
-            node.get_logger().fatal(message)
+    def say(message: str, fatal: bool = True) -> None:
+        # after SIGINT/SIGTERM the context is gone and logging to /rosout would fail
+        if node is not None and rclpy.ok():
+            (node.get_logger().fatal if fatal else node.get_logger().info)(message)
         else:
-            print(f"[FATAL] [recorder]: {message}", file=sys.stderr)
+            print(f"[{'FATAL' if fatal else 'INFO'}] [recorder]: {message}", file=sys.stderr)
+
+    report = say
 
     try:
         node = _make_node_class()()
@@ -306,9 +309,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             else:
                 try:
                     node.close_bag()
-                    node.get_logger().info(
+                    say(
                         f"wrote {node.writer.message_count} messages on {len(node.writer.topics)} topics "
-                        f"to {node.bag_path}"
+                        f"to {node.bag_path}",
+                        fatal=False,
                     )
                 except BagWriteError as exc:
                     report(str(exc))

@@ -43,16 +43,22 @@ def publish(env, n=N_STRINGS, m=M_POSES):
 
 
 @pytest.mark.timeout(90)
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["SIGINT", "SIGTERM", "SIGKILL"])
 def test_recorder_records_everything_and_closes_cleanly(tmp_path, ros_env, sig):
+    """SIGINT/SIGTERM: clean close, exit 0. SIGKILL (0.5 s after the last message, flush
+    period 0.2 s): the bag is still complete and readable, only the summary is missing."""
     env = python_env(ros_env)
     recorder = start_recorder(env, tmp_path, "bag_name:=run")
     try:
         publish(env)
-        time.sleep(0.3)
+        time.sleep(0.5)
     finally:
         out = stop(recorder, sig)
-    assert recorder.returncode == 0, out
+    if sig == signal.SIGKILL:
+        assert recorder.returncode == -signal.SIGKILL, out
+    else:
+        assert recorder.returncode == 0, out
+        assert f"wrote {N_STRINGS + M_POSES + 1} messages on 3 topics" in out, out
     bag = tmp_path / "run"
 
     connections, messages, meta = read_with_rosbags(bag)
