@@ -1,16 +1,260 @@
-"""Suite commands: ``demo`` (the README's main job)."""
+"""Suite commands: ``up`` (start the nodes), ``demo`` (the README's main job), ``replay`` (a bag).
+
+Every process is started with :func:`cdpr_stability.rosenv.child_environment` (loopback
+discovery, the chosen ROS_DOMAIN_ID, a temporary ROS_LOG_DIR).
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import random
+import shutil
+import sys
+from pathlib import Path
+
+DEMO_RUNS = (("pid", 0.5), ("pd", 0.8))
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
+    return value
+
+
+def _domain_id(text: str) -> int:
+    value = int(text)
+    if not 0 <= value <= 101:
+        raise argparse.ArgumentTypeError(f"must be in [0, 101], got {text!r}")
+    return value
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    demo = subparsers.add_parser("demo", help="run the node suite on the demo scenario (both controllers)")
+    up = subparsers.add_parser(
+        "up", help="start plant, monitor and recorder (and a scenario player) as separate processes",
+        description="Start the node suite in namespace /cdpr; stop with Ctrl-C, after --duration, or when "
+                    "the --scenario is done. Exit status 1 if a node crashed.")
+    up.add_argument("--params", type=Path, help="ROS params YAML (default: the shipped config/params.yaml)")
+    up.add_argument("--scenario", type=Path, help="scenario YAML to play (e.g. config/demo_scenario.yaml)")
+    up.add_argument("--controller", choices=("pd", "pid"), help="plant controller (default from --params)")
+    up.add_argument("--omega0", type=_positive_float, help="controller natural frequency [rad/s]")
+    up.add_argument("--bag-dir", type=Path, help="bag directory to record (default bags/<timestamp>)")
+    up.add_argument("--no-record", action="store_true", help="do not start the recorder")
+    up.add_argument("--no-monitor", action="store_true", help="do not start the monitor")
+    up.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
+    up.add_argument("--duration", type=float, default=0.0, help="stop after S wall seconds (0: no limit)")
+    up.add_argument("--time-scale", type=_positive_float, help="simulated seconds per wall-clock second")
+    up.add_argument("--summary", type=Path, help="scenario summary JSON (default <log dir>/summary.json)")
+    up.add_argument("--log-dir", type=Path, help="node logs (default: a new temporary directory)")
+    up.add_argument("-v", "--verbose", action="store_true", help="also print every node's output")
+    up.set_defaults(handler=run_up_command)
+
+    demo = subparsers.add_parser(
+        "demo", help="run the suite on the demo scenario for both controllers; bags, PNGs and a table",
+        description="For PID (ω0=0.5) and PD (ω0=0.8): `up` with the demo scenario, a bag per run under "
+                    "--out, a PNG per run, then a summary table.")
+    demo.add_argument("--out", type=Path, default=Path("bags"), help="output folder (default bags/)")
+    demo.add_argument("--scenario", type=Path, help="scenario YAML (default: the shipped demo_scenario.yaml)")
+    demo.add_argument("--time-scale", type=_positive_float, default=5.0, help="simulated s per wall s (default 5)")
+    demo.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: a random one per run)")
+    demo.add_argument("--params", type=Path, help="ROS params YAML (default: the shipped config/params.yaml)")
+    demo.add_argument("-v", "--verbose", action="store_true", help="also print every node's output")
     demo.set_defaults(handler=run_demo)
 
+    replay = subparsers.add_parser("replay", help="republish a bag with its original timing and QoS")
+    replay.add_argument("bag", type=Path, help="bag directory (or .mcap file)")
+    replay.add_argument("--rate", type=_positive_float, default=1.0, help="playback speed (default 1)")
+    replay.add_argument("--topics", nargs="+", help="topics to replay (default: all)")
+    replay.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
+    replay.set_defaults(handler=run_replay)
 
+
+# ----------------------------------------------------------------------------------- up
+def run_up_command(args: argparse.Namespace) -> int:
+    from cdpr_stability.suite.launcher import UpOptions, default_domain_id, run_up
+
+    options = UpOptions(
+        params_file=args.params, scenario=args.scenario, controller=args.controller, omega0=args.omega0,
+        bag_dir=args.bag_dir, domain_id=default_domain_id() if args.domain_id is None else args.domain_id,
+        duration_s=args.duration, time_scale=args.time_scale, summary_file=args.summary, log_dir=args.log_dir,
+        monitor=not args.no_monitor, recorder=not args.no_record, verbose=args.verbose)
+    for path in (options.params_file, options.scenario):
+        if path is not None and not path.is_file():
+            print(f"up: no such file: {path}", file=sys.stderr)
+            return 2
+    if options.scenario is not None:
+        from cdpr_stability.suite.scenario import ScenarioError, load_scenario
+
+        try:
+            load_scenario(options.scenario)
+        except ScenarioError as error:
+            print(f"up: {error}", file=sys.stderr)
+            return 2
+    print(f"up: domain {options.domain_id}, namespace /cdpr" + ("" if options.scenario is None else
+                                                                 f", scenario {options.scenario}"), flush=True)
+    result = run_up(options)
+    codes = ", ".join(f"{name} {code}" for name, code in result.exit_codes.items())
+    print(f"up: stopped ({codes}); logs in {result.log_dir}", flush=True)
+    if result.summary_file is not None and result.summary_file.is_file():
+        print(f"up: summary {result.summary_file}", flush=True)
+    return result.returncode
+
+
+# --------------------------------------------------------------------------------- demo
 def run_demo(args: argparse.Namespace) -> int:
-    from cdpr_stability.cli.smoke import run_smoke
+    import tempfile
 
-    return run_smoke()
+    import numpy as np
+
+    from cdpr_stability.suite.launcher import UpOptions, find_config, run_up
+    from cdpr_stability.suite.plot import format_table, plot_run
+
+    scenario = args.scenario or find_config("demo_scenario.yaml")
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    rows, status = [], 0
+    for controller, omega0 in DEMO_RUNS:
+        name = f"demo_{controller}"
+        bag_dir, png = out / name, out / f"{name}.png"
+        _remove_bag(bag_dir)
+        log_dir = Path(tempfile.mkdtemp(prefix=f"cdpr_{name}_"))
+        domain_id = args.domain_id if args.domain_id is not None else random.randint(1, 100)
+        print(f"\n=== {controller.upper()} ω0={omega0}: scenario {scenario}, x{args.time_scale}, "
+              f"domain {domain_id}, bag {bag_dir} ===", flush=True)
+        result = run_up(UpOptions(
+            params_file=args.params, scenario=scenario, controller=controller, omega0=omega0, bag_dir=bag_dir,
+            domain_id=domain_id, time_scale=args.time_scale, summary_file=log_dir / "summary.json",
+            log_dir=log_dir, verbose=args.verbose, duration_s=900.0, player_prefix=f"  {controller:>3} "))
+        summary = _read_json(result.summary_file)
+        row = {"controller": f"{controller.upper()} ω0={omega0}", "returncode": result.returncode,
+               "bag": str(bag_dir), "png": ""}
+        if summary:
+            by_reason = dict(summary.get("by_reason", {}))
+            row["accepted"] = by_reason.pop("ACCEPTED", 0)
+            row["rejected_by_reason"] = by_reason
+        if bag_dir.is_dir():
+            try:
+                data = load_run_data(bag_dir, title=f"{controller.upper()} ω0={omega0} — {Path(scenario).name} "
+                                                     f"(time scale x{args.time_scale:g})")
+                plot_run(data, png)
+                row["png"] = str(png)
+                row["min_margin"] = float(data.margin[np.isfinite(data.margin)].min()) \
+                    if np.isfinite(data.margin).any() else None
+                if len(data.position):
+                    row["final_position"] = [float(c) for c in data.position[-1]]
+            except Exception as error:  # noqa: BLE001 - the run is reported, the demo goes on
+                print(f"demo: cannot plot {bag_dir}: {type(error).__name__}: {error}", file=sys.stderr)
+                status = 1
+        if summary and row.get("min_margin") is None:
+            row["min_margin"] = summary.get("min_margin")
+        if summary and "final_position" not in row:
+            row["final_position"] = summary.get("final_position")
+        rows.append(row)
+        if result.returncode != 0:
+            status = 1
+            print(f"demo: {name} failed (exit {result.returncode}); logs in {result.log_dir}", file=sys.stderr)
+    print("\n" + format_table(rows), flush=True)
+    return status
+
+
+def _remove_bag(path: Path) -> None:
+    """Delete a previous demo bag (only if it looks like a bag directory)."""
+    if path.is_dir() and all(p.name == "metadata.yaml" or p.suffix == ".mcap" or p.name.endswith(".tmp")
+                             for p in path.iterdir()):
+        shutil.rmtree(path)
+    elif path.exists():
+        raise FileExistsError(f"{path} exists and is not a bag directory: not overwriting it")
+
+
+def _read_json(path: Path | None) -> dict | None:
+    if path is None or not path.is_file():
+        return None
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def load_run_data(bag_dir: Path, title: str = ""):
+    """Deserialise a run's bag into :class:`cdpr_stability.suite.plot.RunData`."""
+    import numpy as np
+    from rclpy.serialization import deserialize_message
+
+    from cdpr_stability.bag import BagReader
+    from cdpr_stability.nodes.recorder import import_message_class
+    from cdpr_stability.suite.plot import RunData
+
+    data = RunData(title=title)
+    t_state, position, reference, tensions, t_margin, margin, requests, accepted = ([] for _ in range(8))
+    t0 = None
+    with BagReader(bag_dir) as bag:
+        classes = {}
+        for name, info in bag.topics.items():
+            try:
+                classes[name] = import_message_class(info.type)
+            except (ImportError, AttributeError):
+                continue
+        for message in bag.messages():
+            if message.topic not in classes:
+                continue
+            t0 = message.log_time_ns if t0 is None else t0
+            t = (message.log_time_ns - t0) * 1e-9
+            leaf = message.topic.rsplit("/", 1)[-1]
+            kind = message.type.rsplit("/", 1)[-1]
+            if kind == "PlantState":
+                msg = deserialize_message(message.data, classes[message.topic])
+                t_state.append(t)
+                position.append((msg.position.x, msg.position.y))
+                reference.append((msg.reference.x, msg.reference.y))
+                tensions.append(tuple(msg.cable_tensions))
+            elif kind == "StabilityMargin":
+                msg = deserialize_message(message.data, classes[message.topic])
+                t_margin.append(t)
+                margin.append(msg.margin)
+            elif kind == "DomainDescription":
+                msg = deserialize_message(message.data, classes[message.topic])
+                data.boundaries = [(np.array([(p.x, p.y) for p in b.vertices], dtype=float).reshape(-1, 2),
+                                    np.array(list(b.kinds), dtype=int), bool(b.closed)) for b in msg.boundaries]
+            elif kind == "ReferenceVerdict":
+                msg = deserialize_message(message.data, classes[message.topic])
+                x, y = msg.request.point.x, msg.request.point.y
+                if math.isfinite(x) and math.isfinite(y):
+                    requests.append((x, y))
+                    accepted.append(bool(msg.accepted))
+            elif kind == "PlantConfiguration" and leaf == "configuration":
+                msg = deserialize_message(message.data, classes[message.topic])
+                data.winders = np.array([(p.x, p.y) for p in msg.winders], dtype=float)
+    data.t_state = np.array(t_state, dtype=float)
+    data.position = np.array(position, dtype=float).reshape(-1, 2)
+    data.reference = np.array(reference, dtype=float).reshape(-1, 2)
+    data.tensions = np.array(tensions, dtype=float).reshape(-1, 3)
+    data.t_margin = np.array(t_margin, dtype=float)
+    data.margin = np.array(margin, dtype=float)
+    data.requests = np.array(requests, dtype=float).reshape(-1, 2)
+    data.accepted = np.array(accepted, dtype=bool)
+    return data
+
+
+# ------------------------------------------------------------------------------- replay
+def run_replay(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from cdpr_stability.suite.launcher import Supervisor, default_domain_id, node_command
+
+    if not args.bag.exists():
+        print(f"replay: no bag at {args.bag}", file=sys.stderr)
+        return 2
+    domain_id = default_domain_id() if args.domain_id is None else args.domain_id
+    parameters = {"bag": str(args.bag.resolve()), "rate": float(args.rate)}
+    if args.topics:
+        parameters["topics"] = list(args.topics)
+    supervisor = Supervisor(domain_id, tempfile.mkdtemp(prefix="cdpr_replay_"))
+    print(f"replay: {args.bag} at x{args.rate:g} on domain {domain_id}", flush=True)
+    managed = supervisor.start("replay", node_command("cdpr_stability.nodes.replay", parameters=parameters),
+                               stream=True, expected_exit=True)
+    try:
+        managed.process.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        code = supervisor.stop(managed)
+    return 0 if code in (0, -2) else code

@@ -1,0 +1,1 @@
+"""Suite logic that needs no rclpy: scenarios, process supervision, plots and reports."""
