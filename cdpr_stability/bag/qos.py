@@ -19,7 +19,7 @@ from typing import Any
 
 import yaml
 
-__all__ = ["QosDict", "dump_qos_profiles", "parse_qos_profiles", "qos_profile", "time_dict"]
+__all__ = ["QosDict", "dump_qos_profiles", "parse_qos_profiles", "playback_qos_profile", "qos_profile", "time_dict"]
 
 QosDict = dict[str, Any]
 
@@ -123,3 +123,23 @@ def dump_qos_profiles(profiles: Sequence[Mapping[str, Any]]) -> str:
     if not items:
         return ""
     return yaml.safe_dump(items, sort_keys=False, default_flow_style=False)
+
+
+def playback_qos_profile(profiles: str | Sequence[Mapping[str, Any]] | None, depth: int = 10) -> QosDict:
+    """The profile a replay publisher should offer (rosbag2's ``adapt_offer_to_recorded_offers``).
+
+    If every recorded publisher offered the same compatibility-relevant policies
+    (reliability, durability, deadline, liveliness, lease duration), offer that profile
+    with ``keep_last(depth)`` history; otherwise (or with no record) the default profile
+    (reliable, volatile, keep_last 10). Latched topics thus replay latched.
+    """
+    items = parse_qos_profiles(profiles)
+    if not items:
+        return qos_profile(depth=depth)
+    keys = ("reliability", "durability", "deadline", "liveliness", "liveliness_lease_duration")
+    first = items[0]
+    if all(all(p[k] == first[k] for k in keys) for p in items[1:]):
+        out = dict(first)
+        out["history"], out["depth"] = "keep_last", int(depth)
+        return out
+    return qos_profile(depth=depth)
