@@ -1,1 +1,27 @@
-"""CDPR stability domain (layer above ``model`` and ``continuation``)."""
+"""CDPR stability domain: rays, stability boundary (fold/Hopf curve continuation), tension and workspace
+feasibility, usable domain, interior certification, margin, cached artefact (layer above ``model`` and
+``continuation``; no ROS here).
+
+Monitor API: ``load_or_compute(params, kind, omega0, *, min_tension=0.0, settings=None, cache_dir=None)``
+→ :class:`StabilityDomain` with ``domain_id``, ``margin(q_refs)``, ``classify(q_ref)``, ``polylines``,
+``area``, ``certification``, ``parameters_flat()``.
+"""
+
+from .artifact import (COMPUTE_CALLS, DEFAULT_SETTINGS, StabilityDomain, canonical_inputs, compute_domain,
+                       default_cache_dir, domain_hash, load_or_compute)
+from .boundary import Codim2Point, StabilityBoundary, compute_stability_boundary, polyline_radial, ray_crossings
+from .certify import Certification, certify_interior, connected_equilibria
+from .feasibility import RadialScan, scan_feasibility
+from .kinds import BoundaryKind
+from .margin import MarginIndex
+from .rays import RayBranch, RayCrossing, continue_ray, ray_oracle, ray_problem
+from .usable import UsableDomain, compute_usable, polygon_area
+
+__all__ = [
+    "BoundaryKind", "StabilityDomain", "load_or_compute", "compute_domain", "domain_hash", "canonical_inputs",
+    "default_cache_dir", "DEFAULT_SETTINGS", "COMPUTE_CALLS",
+    "StabilityBoundary", "Codim2Point", "compute_stability_boundary", "polyline_radial", "ray_crossings",
+    "Certification", "certify_interior", "connected_equilibria", "RadialScan", "scan_feasibility",
+    "MarginIndex", "RayBranch", "RayCrossing", "continue_ray", "ray_oracle", "ray_problem",
+    "UsableDomain", "compute_usable", "polygon_area",
+]

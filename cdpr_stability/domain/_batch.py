@@ -24,7 +24,8 @@ def batch_jacobian(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """A_i = ∂f/∂x (x_i, q_i), shape (N, n, n), by complex step: A e_j = Im f(x + i h e_j, q)/h."""
     n = X.shape[-1]
     Xc = X[:, None, :] + 1j * _H * np.eye(n)[None, :, :]
-    F = rhs_raw(Xc, Q[:, None, :], cl.design.gains, *cl._phys, cl.winders)
+    # through cl.rhs (complex-step safe) so that a wrapped/modified closed loop is honoured
+    F = cl.rhs(Xc, np.broadcast_to(Q[:, None, :], Xc.shape[:-1] + (2,)))
     return np.swapaxes(F.imag / _H, -1, -2)
 
 
