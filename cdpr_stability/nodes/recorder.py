@@ -15,7 +15,6 @@ leaving the bag as of its last flush (readable). Invalid parameters exit 2.
 from __future__ import annotations
 
 import importlib
-import os
 import sys
 import time
 import traceback
