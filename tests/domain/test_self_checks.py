@@ -1,0 +1,36 @@
+"""MODEL.md self-checks on rays, with the engine's one-parameter continuation and the oracle."""
+
+import numpy as np
+
+from cdpr_stability.domain import BoundaryKind, continue_ray, ray_oracle, scan_feasibility
+
+
+def test_first_instability_semi_axes(loops):
+    for kind, cl in loops.items():
+        for phi in (0.0, np.pi, np.pi / 2, -np.pi / 2):
+            rb = continue_ray(cl, phi)
+            orc = ray_oracle(cl, phi, tol=1e-9)
+            assert abs(rb.first_loss_r - orc.r) < 1e-6
+            assert rb.first_loss_kind is orc.kind
+            if kind == "pd" and phi == np.pi / 2:
+                assert orc.kind is BoundaryKind.BRANCH_POINT and 0.28 < orc.r < 0.33
+            else:
+                assert 0.1 < orc.r < 0.14, (kind, phi, orc.r)
+                assert orc.kind is (BoundaryKind.HOPF if kind == "pid" else BoundaryKind.FOLD)
+
+
+def test_pid_hopf_supercritical_on_x_axis(loops):
+    rb = continue_ray(loops["pid"], 0.0)
+    assert rb.first_loss.kind.value == "H" and rb.first_loss.data["l1"] < 0
+
+
+def test_pd_equilibrium_bends_toward_nearer_winder(loops):
+    orc = ray_oracle(loops["pd"], 0.0, tol=1e-8)
+    x, y = orc.state[:2]
+    # on +x the nearer winder is A1 = (√3/2, 1/2): the equilibrium is pulled up and out
+    assert y > 0.05 and x > orc.r
+
+
+def test_pid_tension_zero_on_triangle_edge(loops):
+    s = scan_feasibility(loops["pid"], np.array([0.0]), r_cap=0.7)
+    assert abs(s.r_tension[0] - 1 / np.sqrt(3)) < 1e-8
