@@ -280,7 +280,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             print(f"[{'FATAL' if fatal else 'INFO'}] [recorder]: {message}", file=sys.stderr)
 
-    report = say
 
     try:
         node = _make_node_class()()
@@ -293,9 +292,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BagWriteError:
         code = EXIT_WRITE_ERROR  # reported below (node.failed) or right here
         if node is None:
-            report(str(sys.exc_info()[1]))
+            say(str(sys.exc_info()[1]))
     except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
-        report(f"invalid parameter: {exc}")
+        say(f"invalid parameter: {exc}")
         code = EXIT_BAD_PARAMETER
     except Exception:  # a bug: still finalise the bag below, and fail loudly
         traceback.print_exc()
@@ -303,7 +302,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if node is not None:
             if node.failed is not None:
-                report(f"{node.failed}; the bag keeps what was flushed before the error")
+                say(f"{node.failed}; the bag keeps what was flushed before the error")
                 code = EXIT_WRITE_ERROR
             else:
                 try:
@@ -314,7 +313,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                         fatal=False,
                     )
                 except BagWriteError as exc:
-                    report(str(exc))
+                    say(str(exc))
                     code = EXIT_WRITE_ERROR
             try:
                 node.close_bag()
