@@ -22,6 +22,11 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 
+from cdpr_stability.rosenv import child_environment
+
+# AUTO and gfortran use no DDS, but every process the project starts gets the loopback environment.
+_TOOL_ENV = child_environment(0)
+
 AUTO_DIR = pathlib.Path(__file__).resolve().parent / "auto"
 
 # AUTO-07p's ATYPES table (auto/src/support.f90), indexed by MOD(ITP, 10).
@@ -134,7 +139,7 @@ class AutoModel:
         if restart_from is not None:
             shutil.copy(self.runs[restart_from].workdir / "fort.8", wd / "fort.3")
         t0 = time.perf_counter()
-        proc = subprocess.run([str(self.exe)], cwd=wd, capture_output=True, text=True)
+        proc = subprocess.run([str(self.exe)], cwd=wd, capture_output=True, text=True, env=_TOOL_ENV)
         wall = time.perf_counter() - t0
         if proc.returncode != 0:
             raise RuntimeError(f"AUTO run c.{constants} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
@@ -152,7 +157,7 @@ class AutoModel:
 
 
 def _check(cmd: list[str], cwd: pathlib.Path) -> None:
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, env=_TOOL_ENV)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{proc.stdout}\n{proc.stderr}")
 
@@ -165,7 +170,7 @@ def evaluate_func(model: AutoModel, ndim: int, u, par) -> tuple[list[float], lis
         _check(["gfortran", "-O2", "-o", str(exe), str(model.dir / "check_func.f90"), str(model.object)], model.dir)
     npar = len(par)
     text = f"{ndim} {npar}\n" + " ".join(repr(float(v)) for v in u) + "\n" + " ".join(repr(float(v)) for v in par) + "\n"
-    proc = subprocess.run([str(exe)], input=text, capture_output=True, text=True, cwd=model.dir)
+    proc = subprocess.run([str(exe)], input=text, capture_output=True, text=True, cwd=model.dir, env=_TOOL_ENV)
     if proc.returncode != 0:
         raise RuntimeError(f"check_func failed: {proc.stderr}")
     nums = [float(v) for v in proc.stdout.split()]

@@ -341,7 +341,7 @@ def _version(pkg):
 
 def _gfortran():
     try:
-        return subprocess.run(["gfortran", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+        return subprocess.run(["gfortran", "--version"], capture_output=True, text=True, env=autorun._TOOL_ENV).stdout.splitlines()[0]
     except Exception:
         return None
 

@@ -30,10 +30,10 @@ class Reason(enum.IntEnum):
     BELOW_SAFETY_MARGIN = 8
 
 
-# BoundaryKind codes (cdpr_stability.domain / BoundaryKind.msg) -> reason for a reference beyond them.
+# BoundaryKind codes (cdpr_stability.domain / BoundaryKind.msg).
 _KIND_NAMES = {0: "none", 1: "fold", 2: "Hopf", 3: "branch point", 4: "tension", 5: "workspace"}
-_REASON_OF_KIND = {1: Reason.OUTSIDE_STABLE_DOMAIN, 2: Reason.OUTSIDE_STABLE_DOMAIN,
-                   3: Reason.OUTSIDE_STABLE_DOMAIN, 4: Reason.TENSION_INFEASIBLE, 5: Reason.OUTSIDE_WORKSPACE}
+# StabilityDomain.classify reasons -> verdict reasons (anything "outside_stable:<kind>" is unstable).
+_REASON_OF_CLASS = {"tension_infeasible": Reason.TENSION_INFEASIBLE, "outside_workspace": Reason.OUTSIDE_WORKSPACE}
 
 
 class DomainView(Protocol):
@@ -42,6 +42,8 @@ class DomainView(Protocol):
     domain_id: str
 
     def margin(self, q_refs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+    def classify(self, q_ref: np.ndarray) -> tuple[bool, str]: ...
 
 
 @dataclass(frozen=True)
@@ -111,8 +113,10 @@ class ReferenceGate:
             text = (f"inside, but {margin:.4f} m from the {_KIND_NAMES[kind]} boundary "
                     f"(safety margin {self.policy.safety_margin} m)")
         else:
-            reason = _REASON_OF_KIND.get(kind, Reason.OUTSIDE_STABLE_DOMAIN)
-            text = f"outside the usable domain by {-margin:.4f} m beyond the {_KIND_NAMES[kind]} boundary"
+            _, violated = self.domain.classify(np.array([x, y]))
+            reason = _REASON_OF_CLASS.get(violated, Reason.OUTSIDE_STABLE_DOMAIN)
+            text = (f"{violated.replace('_', ' ').replace(':', ': ')}; {-margin:.4f} m outside the usable domain, "
+                    f"nearest boundary: {_KIND_NAMES[kind]}")
         if self.policy.clamp:
             safe = self._nearest_safe_point(np.array([x, y]), np.array(nearest))
             if safe is not None:

@@ -30,6 +30,14 @@ class DiscDomain:
         nearest = np.where(use_line[:, None], line_point, circle_point)
         return distance, kinds, nearest
 
+    def classify(self, q_ref):
+        x, y = q_ref
+        if x > 0.08:
+            return False, "tension_infeasible"
+        if abs(x) > 0.5 or abs(y) > 0.5:
+            return False, "outside_workspace"
+        return bool(np.hypot(x, y) < 0.1), "inside" if np.hypot(x, y) < 0.1 else "outside_stable:fold"
+
 
 def gate(**policy) -> ReferenceGate:
     g = ReferenceGate(GatePolicy(**policy))
@@ -56,6 +64,7 @@ def test_inside_request_is_accepted_and_applied():
         (0.01, 0.0, "cdpr_base", -5.0, Reason.STALE_STAMP),
         (0.0, 0.2, "cdpr_base", 0.0, Reason.OUTSIDE_STABLE_DOMAIN),
         (0.09, 0.0, "cdpr_base", 0.0, Reason.TENSION_INFEASIBLE),
+        (0.0, 0.7, "cdpr_base", 0.0, Reason.OUTSIDE_WORKSPACE),
         (0.0, 0.095, "cdpr_base", 0.0, Reason.BELOW_SAFETY_MARGIN),
     ],
 )
