@@ -138,8 +138,8 @@ def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: floa
     cl = ClosedLoop(params, kind, omega0)
     b = compute_stability_boundary(cl, h_max=st["h_max"], detect_gh=st["detect_gh"])
     t1 = time.perf_counter()
-    u, _scan = compute_usable(cl, b, n_theta=st["n_theta"], gamma_min=min_tension * params.radius
-                              if False else min_tension, dr=st["dr"])
+    u, _scan = compute_usable(cl, b, n_theta=st["n_theta"], gamma_min=min_tension * params.radius,  # N -> N m
+                              dr=st["dr"])
     t2 = time.perf_counter()
     cert = certify_interior(cl, u.vertices, n_rays=st["certify_rays"], n_radial=st["certify_radial"],
                             grid_step=st["certify_grid"])
