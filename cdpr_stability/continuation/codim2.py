@@ -97,7 +97,8 @@ class _Codim2(CurveSystem):
         f, A, _ = self.problem.f_and_jacobians(x, p, ())
         return np.concatenate([f, self.g(z, A)])
 
-    def _g_grad(self, z) -> np.ndarray:
+    def _g_grad_fd(self, z) -> np.ndarray:
+        """Rows of ``g`` by central differences (reference for the analytic gradients; not used)."""
         N = self.N
         cols = []
         for k in range(N):
@@ -110,8 +111,17 @@ class _Codim2(CurveSystem):
     def residual_jacobian(self, z):
         x, p = self.split(z)
         f, A, P = self.problem.f_and_jacobians(x, p, self.idx)
-        Jf = np.hstack([A, P, np.zeros((self.n, self.n_extra))])
-        return np.concatenate([f, self.g(z, A)]), np.vstack([Jf, self._g_grad(z)])
+        n = self.n
+        F = np.empty(self.N - 1)
+        J = np.zeros((self.N - 1, self.N))
+        F[:n] = f
+        J[:n, :n] = A
+        J[:n, n: n + 2] = P
+        F[n:], J[n:] = self._g_and_grad(x, p, A, P)
+        return F, J
+
+    def _g_and_grad(self, x, p, A, P) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
 
 
 class FoldCurveSystem(_Codim2):
@@ -127,18 +137,38 @@ class FoldCurveSystem(_Codim2):
         self.c = Vt[-1].copy()
         self.b = U[:, -1].copy()
 
+    def _bordered(self, A):
+        n = self.n
+        M = np.empty((n + 1, n + 1))
+        M[:n, :n] = A
+        M[:n, n] = self.b
+        M[n, :n] = self.c
+        M[n, n] = 0.0
+        return M
+
     def g(self, z, A=None):
         if A is None:
             x, p = self.split(z)
             A = self.problem.jac_x(x, p)
+        rhs = np.zeros(self.n + 1)
+        rhs[-1] = 1.0
+        return np.linalg.solve(self._bordered(A), rhs)[self.n:]
+
+    def _g_and_grad(self, x, p, A, P):
+        """``g`` and its gradient ``dg/dz = -w^T (dA/dz) v`` (``v``, ``w`` from the bordered system and
+        its transpose): one directional derivative of ``[f_x f_a]`` along ``v`` (2 Jacobian calls)."""
         n = self.n
-        M = np.zeros((n + 1, n + 1))
-        M[:n, :n] = A
-        M[:n, n] = self.b
-        M[n, :n] = self.c
+        M = self._bordered(A)
         rhs = np.zeros(n + 1)
-        rhs[n] = 1.0
-        return np.linalg.solve(M, rhs)[n:]
+        rhs[-1] = 1.0
+        sol = np.linalg.solve(M, rhs)
+        w = np.linalg.solve(M.T, rhs)[:n]
+        DA, DP = self.problem.jac_dir(x, p, sol[:n], self.idx)
+        row = np.empty((1, self.N))
+        row[0, :n] = w @ DA
+        row[0, n:] = w @ DP
+        row *= -1.0
+        return sol[n:], row
 
     def _null(self, A):
         U, _, Vt = np.linalg.svd(A)
@@ -199,36 +229,73 @@ class HopfCurveSystem(_Codim2):
         U, _, Vt = np.linalg.svd(M)
         return U[:, -2:].copy(), Vt[-2:].T.copy()
 
+    def _bordered(self, A, kappa):
+        n = self.n
+        M = np.empty((n + 2, n + 2))
+        M[:n, :n] = A @ A
+        M[:n, :n].flat[:: n + 1] += kappa
+        M[:n, n:] = self.Bb
+        M[n:, :n] = self.Cb.T
+        M[n:, n:] = 0.0
+        return M
+
+    def _rhs2(self):
+        rhs = np.zeros((self.n + 2, 2))
+        rhs[self.n, 0] = rhs[self.n + 1, 1] = 1.0
+        return rhs
+
     def _G(self, z, A=None):
         x, p = self.split(z)
         if A is None:
             A = self.problem.jac_x(x, p)
-        n = self.n
-        M = np.zeros((n + 2, n + 2))
-        M[:n, :n] = A @ A + z[-1] * np.eye(n)
-        M[:n, n:] = self.Bb
-        M[n:, :n] = self.Cb.T
-        rhs = np.zeros((n + 2, 2))
-        rhs[n:, :] = np.eye(2)
-        return np.linalg.solve(M, rhs)[n:, :].ravel()
+        return np.linalg.solve(self._bordered(A, z[-1]), self._rhs2())[self.n:, :].ravel()
 
     def g(self, z, A=None):
         G = self._G(z, A)
         return G[list(self.pair)]
+
+    def _G_grads(self, x, p, A, P, kappa, entries):
+        """Entries ``k`` of ``G`` (raveled 2x2) and their gradients in ``z = (x, a1, a2, kappa)``.
+
+        With ``M [V; G] = [0; I]`` and ``M^T [W; .] = [0; I]``:
+        ``dG_rc = -W_r^T d(A^2 + kappa I) V_c = -(W_r^T dA (A V_c) + (A^T W_r)^T dA V_c) - W_r^T V_c dkappa``;
+        ``a^T (dA/dz) b`` for all z at once is ``a^T D_b [f_x f_a]`` (directional derivative along b),
+        so each column c used costs two directional derivatives (4 Jacobian calls)."""
+        n = self.n
+        M = self._bordered(A, kappa)
+        E = self._rhs2()
+        X = np.linalg.solve(M, E)
+        Y = np.linalg.solve(M.T, E)
+        V, W = X[:n], Y[:n]
+        AtW = A.T @ W
+        dirs = {}
+        pj = self.problem.jac_dir
+        rows = np.empty((len(entries), self.N))
+        Gv = X[n:, :].ravel()
+        for i, k in enumerate(entries):
+            r, c = divmod(k, 2)
+            if c not in dirs:
+                dirs[c] = (pj(x, p, A @ V[:, c], self.idx), pj(x, p, V[:, c], self.idx))
+            (DA1, DP1), (DA2, DP2) = dirs[c]
+            rows[i, :n] = W[:, r] @ DA1 + AtW[:, r] @ DA2
+            rows[i, n: n + 2] = W[:, r] @ DP1 + AtW[:, r] @ DP2
+            rows[i, n + 2] = W[:, r] @ V[:, c]
+        rows *= -1.0
+        return Gv[list(entries)], rows
+
+    def _g_and_grad(self, x, p, A, P):
+        return self._G_grads(x, p, A, P, self._kappa, self.pair)
+
+    def residual_jacobian(self, z):
+        self._kappa = float(z[-1])
+        return super().residual_jacobian(z)
 
     def choose_pair(self, z):
         """Pick the two entries of G whose gradients give the best-conditioned Jacobian."""
         x, p = self.split(z)
         _, A, P = self.problem.f_and_jacobians(x, p, self.idx)
         Jf = np.hstack([A, P, np.zeros((self.n, 1))])
-        N = self.N
-        grads = []
-        for k in range(N):
-            h = 1e-6 * max(1.0, abs(z[k]))
-            e = np.zeros(N)
-            e[k] = h
-            grads.append((self._G(z + e) - self._G(z - e)) / (2 * h))
-        grads = np.array(grads).T   # 4 x N
+        grads = self._G_grads(x, p, A, P, float(z[-1]), (0, 1, 2, 3))[1]   # 4 x N
         best, best_s = None, -1.0
         for pr in combinations(range(4), 2):
             sv = np.linalg.svd(np.vstack([Jf, grads[list(pr)]]), compute_uv=False)

@@ -89,6 +89,18 @@ def first_lyapunov(problem: ContinuationProblem, x: np.ndarray, p: np.ndarray, o
     omega, q, pv = hopf_vectors(A, omega)
     n = A.shape[0]
     qb = q.conj()
+    if problem._jac_x is not None:
+        # analytic f_x: the multilinear forms from directional derivatives of the Jacobian, as
+        # matrices (D_q = D_Re q + i D_Im q; C(q, q, qbar) = (D_rr + D_ii) q since the mixed terms
+        # cancel): 16 Jacobian evaluations instead of ~130 for the vector-by-vector B and C
+        Dr, Di = problem.dA(x, p, q.real), problem.dA(x, p, q.imag)
+        Dq, Dqb = Dr + 1j * Di, Dr - 1j * Di
+        h11 = -np.linalg.solve(A, (Dqb @ q).real)
+        h20 = np.linalg.solve(2j * omega * np.eye(n) - A, Dq @ q)
+        A0 = problem.jac_x(x, p)
+        Cqqqb = (problem.d2A(x, p, q.real, q.real, A0=A0) + problem.d2A(x, p, q.imag, q.imag, A0=A0)) @ q
+        c = np.vdot(pv, Cqqqb) + 2 * np.vdot(pv, Dq @ h11) + np.vdot(pv, Dqb @ h20)
+        return {"l1": float(c.real / (2 * omega)), "omega": omega, "q": q, "p": pv}
     Bqqb = problem.B(x, p, q, qb).real          # B(q, qbar) is real
     h11 = -np.linalg.solve(A, Bqqb)
     Bqq = problem.B(x, p, q, q)

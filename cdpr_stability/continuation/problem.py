@@ -16,6 +16,7 @@ directional derivative ``D f(x, p)[u]``.
 
 from __future__ import annotations
 
+import inspect
 from typing import Callable, Sequence
 
 import numpy as np
@@ -28,6 +29,22 @@ _EPS = np.finfo(float).eps
 _CS_H = 1e-20
 
 
+def _accepts_free(fn) -> bool:
+    """Whether ``fn(x, p, free=indices)`` is supported (a keyword ``free`` or ``**kwargs``)."""
+    if fn is None:
+        return False
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):
+        return False
+    for prm in sig.parameters.values():
+        if prm.kind is inspect.Parameter.VAR_KEYWORD:
+            return True
+        if prm.name == "free" and prm.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY):
+            return True
+    return False
+
+
 class ContinuationProblem:
     """An autonomous vector field ``f(x, p)`` with a starting point and named parameters.
 
@@ -37,7 +54,9 @@ class ContinuationProblem:
     x0, p0 : starting state (approximate equilibrium) and full parameter vector.
     param_names : names of the entries of ``p`` (default ``p0, p1, ...``).
     free : name (or names, for codim-2 curves) of the free parameter(s); can be overridden per run.
-    jac_x, jac_p : optional analytic Jacobians ``(n, n)`` and ``(n, n_params)``.
+    jac_x, jac_p : optional analytic Jacobians ``(n, n)`` and ``(n, n_params)``.  If ``jac_p`` accepts a
+        keyword ``free`` (``jac_p(x, p, free=indices) -> (n, len(indices))``, detected once), only the
+        columns of the free parameters are requested.
     diff : ``'auto'`` (default: analytic > complex step > finite differences), ``'complex'`` or ``'fd'``.
     """
 
@@ -54,6 +73,7 @@ class ContinuationProblem:
         self.free = free
         self.name = name
         self._jac_x, self._jac_p = jac_x, jac_p
+        self._jac_p_free = _accepts_free(jac_p)
         self.n_evals = 0
         f0 = self.rhs(self.x0, self.p0)
         if f0.shape != (self.n,):
@@ -62,7 +82,10 @@ class ContinuationProblem:
             raise ProblemDefinitionError(f"f(x0, p0) is not finite: {f0}")
         if diff not in ("auto", "complex", "fd"):
             raise ProblemDefinitionError(f"diff must be 'auto', 'complex' or 'fd', not {diff!r}")
-        self.complex_safe = self._check_complex_safe() if diff in ("auto", "complex") else False
+        # with both Jacobians supplied nothing is differentiated by complex step: skip the check
+        # (it would evaluate f at complex arguments the user's f may not accept)
+        need_cs = diff == "complex" or (diff == "auto" and (jac_x is None or jac_p is None))
+        self.complex_safe = self._check_complex_safe() if need_cs else False
         if diff == "complex" and not self.complex_safe:
             raise ProblemDefinitionError("diff='complex' requested but f is not complex-step safe")
 
@@ -117,11 +140,17 @@ class ContinuationProblem:
     # -------------------------------------------------------------- Jacobians
     def jac_x(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """``f_x(x, p)``, shape (n, n)."""
+        if self._jac_x is not None:
+            return np.asarray(self._jac_x(x, p), dtype=float).reshape(self.n, self.n)
         return self.f_and_jacobians(x, p, ())[1]
 
     def jac_p(self, x: np.ndarray, p: np.ndarray, idx: Sequence[int] | None = None) -> np.ndarray:
         """``f_p(x, p)`` restricted to the parameter indices ``idx`` (default all), shape (n, len(idx))."""
         idx = list(range(p.size)) if idx is None else list(idx)
+        if self._jac_p is not None:
+            return self._user_jac_p(x, p, idx)
+        if self._jac_x is not None:
+            return self._fd_p(np.asarray(x, dtype=float), np.asarray(p, dtype=float), idx)
         return self.f_and_jacobians(x, p, idx)[2]
 
     def f_and_jacobians(self, x: np.ndarray, p: np.ndarray, idx: Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -135,7 +164,7 @@ class ContinuationProblem:
             A = np.asarray(self._jac_x(x, p), dtype=float).reshape(n, n)
             if idx:
                 if self._jac_p is not None:
-                    P = np.asarray(self._jac_p(x, p), dtype=float).reshape(n, -1)[:, idx]
+                    P = self._user_jac_p(x, p, idx)
                 else:
                     P = self._fd_p(x, p, idx)
             else:
@@ -161,7 +190,7 @@ class ContinuationProblem:
             if f0 is None:
                 f0 = self.rhs(x, p)
             if self._jac_p is not None and idx:
-                J[:, n:] = np.asarray(self._jac_p(x, p), dtype=float).reshape(n, -1)[:, idx]
+                J[:, n:] = self._user_jac_p(x, p, idx)
             return f0, J[:, :n], J[:, n:]
         f0 = self.rhs(x, p)
         A = np.empty((n, n))
@@ -171,10 +200,47 @@ class ContinuationProblem:
             e[j] = h
             A[:, j] = (self.rhs(x + e, p) - self.rhs(x - e, p)) / (2 * h)
         if idx and self._jac_p is not None:
-            P = np.asarray(self._jac_p(x, p), dtype=float).reshape(n, -1)[:, idx]
+            P = self._user_jac_p(x, p, idx)
         else:
             P = self._fd_p(x, p, idx)
         return f0, A, P
+
+    def _user_jac_p(self, x, p, idx) -> np.ndarray:
+        """Columns ``idx`` of the user's ``jac_p`` (only those are requested when it takes ``free=``)."""
+        if self._jac_p_free:
+            return np.asarray(self._jac_p(x, p, free=list(idx)), dtype=float).reshape(self.n, len(idx))
+        return np.asarray(self._jac_p(x, p), dtype=float).reshape(self.n, -1)[:, idx]
+
+    def jacobians(self, x: np.ndarray, p: np.ndarray, idx: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+        """``(f_x, f_p[:, idx])`` (f itself is not needed: with an analytic ``jac_x`` it is not evaluated)."""
+        if self._jac_x is not None:
+            A = np.asarray(self._jac_x(x, p), dtype=float).reshape(self.n, self.n)
+            if not idx:
+                return A, np.zeros((self.n, 0))
+            if self._jac_p is not None:
+                return A, self._user_jac_p(x, p, idx)
+            return A, self._fd_p(np.asarray(x, dtype=float), np.asarray(p, dtype=float), list(idx))
+        return self.f_and_jacobians(x, p, idx)[1:]
+
+    def _exact_jacobians(self) -> bool:
+        return self._jac_x is not None or self.complex_safe
+
+    def jac_dir(self, x: np.ndarray, p: np.ndarray, b: np.ndarray, idx: Sequence[int]
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Directional derivative of ``(f_x, f_p[:, idx])`` along the state direction ``b`` (real),
+        ``(d/de) (f_x, f_p)(x + e b, p)``, by one central difference (two Jacobian evaluations).
+
+        With it, ``a^T (d f_x / d z_k) b = (a^T D_b [f_x f_p])_k`` for all unknowns ``z_k`` at once
+        (symmetry of second derivatives) -- the gradient of a bilinear form of the Jacobian."""
+        nb = float(np.linalg.norm(b))
+        if nb == 0.0:
+            return np.zeros((self.n, self.n)), np.zeros((self.n, len(idx)))
+        base = _EPS ** (1 / 3) if self._exact_jacobians() else 1e-4
+        h = base * max(1.0, float(np.linalg.norm(x))) / nb
+        Ap, Pp = self.jacobians(x + h * b, p, idx)
+        Am, Pm = self.jacobians(x - h * b, p, idx)
+        s = 0.5 / h
+        return (Ap - Am) * s, (Pp - Pm) * s
 
     def _fd_p(self, x, p, idx) -> np.ndarray:
         P = np.empty((self.n, len(idx)))
@@ -234,11 +300,52 @@ class ContinuationProblem:
         nv = float(np.linalg.norm(v))
         if nv == 0.0:
             return np.zeros(self.n, dtype=complex if np.iscomplexobj(u) else float)
+        if self._jac_x is not None:
+            return self.dA(x, p, v) @ u
         h = self._step(x, 2) / nv
 
         def d(hh):
             return (self._ddir_c(x + hh * v, p, u) - self._ddir_c(x - hh * v, p, u)) / (2 * hh)
         return (4 * d(h) - d(2 * h)) / 3
+
+    def dA(self, x: np.ndarray, p: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``D_v f_x = (d/de) f_x(x + e v, p)`` (real ``v``), so that ``B(u, v) = dA(v) u`` for any u:
+        the central difference of the Jacobian with Richardson extrapolation (h, 2h) that :meth:`B`
+        uses, as a matrix (4 Jacobian evaluations serve every ``u``, complex ones included)."""
+        v = np.asarray(v, dtype=float)
+        nv = float(np.linalg.norm(v))
+        if nv == 0.0:
+            return np.zeros((self.n, self.n))
+        h = self._step(x, 2) / nv
+        jx = self.jac_x
+
+        def d(hh):
+            return (jx(x + hh * v, p) - jx(x - hh * v, p)) / (2 * hh)
+        return (4 * d(h) - d(2 * h)) / 3
+
+    def d2A(self, x: np.ndarray, p: np.ndarray, v: np.ndarray, w: np.ndarray, A0: np.ndarray | None = None) -> np.ndarray:
+        """``D_v D_w f_x`` (real ``v, w``) so that ``C(u, v, w) = d2A(v, w) u``: the mixed central
+        difference of the Jacobian with Richardson extrapolation that :meth:`C` uses.  For ``v = w``
+        the two middle evaluations are ``f_x(x)`` (pass it as ``A0`` to save them)."""
+        v, w = np.asarray(v, dtype=float), np.asarray(w, dtype=float)
+        nv, nw = float(np.linalg.norm(v)), float(np.linalg.norm(w))
+        if nv == 0.0 or nw == 0.0:
+            return np.zeros((self.n, self.n))
+        vv, ww = v / nv, w / nw
+        jx = self.jac_x
+        same = bool(np.array_equal(vv, ww))
+        if same and A0 is None:
+            A0 = jx(x, p)
+
+        def d(h):
+            a, b = h * vv, h * ww
+            if same:
+                mid = 2.0 * A0
+            else:
+                mid = jx(x + a - b, p) + jx(x - a + b, p)
+            return (jx(x + a + b, p) - mid + jx(x - a - b, p)) / (4 * h * h)
+        h = self._step(x, 3)
+        return (4 * d(h) - d(2 * h)) / 3 * (nv * nw)
 
     def C(self, x: np.ndarray, p: np.ndarray, u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
         """Trilinear form ``C(u, v, w)`` (third derivative of f in x), complex arguments allowed.
@@ -252,6 +359,8 @@ class ContinuationProblem:
         nv, nw = float(np.linalg.norm(v)), float(np.linalg.norm(w))
         if nv == 0.0 or nw == 0.0:
             return np.zeros(self.n, dtype=complex if np.iscomplexobj(u) else float)
+        if self._jac_x is not None:
+            return self.d2A(x, p, v, w) @ u
         vv, ww = v / nv, w / nw
 
         def d(h):
