@@ -4,6 +4,12 @@ p = (x_r, y_r, omega0, m, inertia, radius, b, xi, c_moy); the winder layout come
 f(x, p) is the closed-loop rhs, jac_x its analytic state Jacobian, jac_p the parameter Jacobian:
 analytic for (x_r, y_r), complex-step (h = 1e-30, exact to rounding) for the others, since the gain
 synthesis is holomorphic in them.
+
+Cost: ``jac_p(x, p, free=indices)`` computes only the requested columns (the continuation engine
+asks for the free parameters only); the complex-step gain designs depend on p alone and are cached
+per (parameter tuple, column), so a physical-parameter column costs one complex rhs evaluation.
+``jac_x`` and the (x_r, y_r) columns come from one ``jacobians_raw`` call, remembered for the last
+(x, p) so that ``jac_x`` followed by ``jac_p`` at the same point evaluates it once.
 """
 
 from __future__ import annotations
@@ -32,6 +38,9 @@ class CDPRVectorField:
         self.base_params = base_params if base_params is not None else CDPRParams()
         self._winders = self.base_params.winders_array
         self._cache: OrderedDict[tuple, Gains] = OrderedDict()
+        self._cplx_cache: OrderedDict[tuple, tuple[np.ndarray, Gains]] = OrderedDict()
+        self._last_key: bytes | None = None
+        self._last_jac: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def n_states(self) -> int:
@@ -72,24 +81,53 @@ class CDPRVectorField:
         p = np.asarray(p, dtype=float)
         return self._eval(np.asarray(x, dtype=float), p, self._gains(p))
 
+    def _jacobians(self, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(∂f/∂x, ∂f/∂(x_r, y_r)) from one ``jacobians_raw`` call, remembered for the last (x, p)."""
+        key = x.tobytes() + p.tobytes()
+        if key != self._last_key:
+            self._last_jac = jacobians_raw(x, p[0:2], self._gains(p), p[3], p[4], p[5], p[6], self._winders)
+            self._last_key = key
+        return self._last_jac
+
     def jac_x(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Analytic ∂f/∂x, shape (n, n)."""
-        p = np.asarray(p, dtype=float)
-        return jacobians_raw(np.asarray(x, dtype=float), p[0:2], self._gains(p), p[3], p[4], p[5], p[6],
-                             self._winders)[0]
+        return self._jacobians(np.asarray(x, dtype=float), np.asarray(p, dtype=float))[0].copy()
 
-    def jac_p(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """∂f/∂p, shape (n, 9): analytic for (x_r, y_r), complex-step for the rest."""
-        x = np.asarray(x, dtype=float)
-        p = np.asarray(p, dtype=float)
-        out = np.empty((self.n_states, len(PARAM_NAMES)))
-        out[:, 0:2] = jacobians_raw(x, p[0:2], self._gains(p), p[3], p[4], p[5], p[6], self._winders)[1]
-        for j in range(2, len(PARAM_NAMES)):
+    def _complex_design(self, p: np.ndarray, j: int) -> tuple[np.ndarray, Gains]:
+        """(p + i h e_j, gains designed for it), cached per (p[2:9], j): the design does not depend on x."""
+        key = (j, *p[2:9].tolist())
+        hit = self._cplx_cache.get(key)
+        if hit is None:
             pc = p.astype(complex)
             pc[j] += 1j * _COMPLEX_STEP
-            # Complex designs are not cached: each is used once.
-            g = synthesise_gains(self.kind, *pc[2:9], self._winders)
-            out[:, j] = self._eval(x, pc, g).imag / _COMPLEX_STEP
+            hit = (pc, synthesise_gains(self.kind, *pc[2:9], self._winders))
+            self._cplx_cache[key] = hit
+            if len(self._cplx_cache) > _CACHE_SIZE * 7:
+                self._cplx_cache.popitem(last=False)
+        else:
+            self._cplx_cache.move_to_end(key)
+        return hit
+
+    def jac_p(self, x: np.ndarray, p: np.ndarray, free: Sequence[int] | None = None) -> np.ndarray:
+        """∂f/∂p: analytic for (x_r, y_r), complex-step for the rest.
+
+        Shape (n, 9), or (n, len(free)) with the columns ``free`` only (indices into p)."""
+        x = np.asarray(x, dtype=float)
+        p = np.asarray(p, dtype=float)
+        cols = range(len(PARAM_NAMES)) if free is None else [int(j) for j in free]
+        out = np.empty((self.n_states, len(cols)))
+        Jr = None
+        for k, j in enumerate(cols):
+            if j < 2:
+                if Jr is None:
+                    Jr = self._jacobians(x, p)[1]
+                out[:, k] = Jr[:, j]
+            else:
+                pc, g = self._complex_design(p, j)
+                # x_r, y_r enter pc as copies of p at design time: take them from the current p
+                pc = pc.copy()
+                pc[0:2] = p[0:2]
+                out[:, k] = self._eval(x, pc, g).imag / _COMPLEX_STEP
         return out
 
 

@@ -67,3 +67,27 @@ def test_design_is_cached_per_parameter_tuple():
     assert vf._gains(p2) is g
     p2[2] = 0.5
     assert vf._gains(p2) is not g
+
+
+@pytest.mark.parametrize("kind", list(ControllerKind))
+def test_jac_p_free_columns_equal_full(kind):
+    vf = vector_field(kind)
+    rng = np.random.default_rng(5)
+    x = rng.uniform(-0.2, 0.2, vf.n_states)
+    p = vf.param_vector((0.05, -0.08), 0.7)
+    full = vf.jac_p(x, p)
+    for free in ([0, 1], [2], [1, 5, 8], [8, 0]):
+        np.testing.assert_array_equal(vf.jac_p(x, p, free=free), full[:, free])
+    # cached designs stay valid at another state / reference (only p[2:] keys the design)
+    x2, p2 = x + 0.01, p.copy()
+    p2[0:2] = (0.1, 0.1)
+    np.testing.assert_allclose(vf.jac_p(x2, p2, free=[2, 4]), vector_field(kind).jac_p(x2, p2)[:, [2, 4]],
+                               rtol=1e-13, atol=1e-13)
+
+
+def test_jac_x_is_a_fresh_array():
+    vf = vector_field("pid")
+    x, p = np.full(6, 0.01), vf.param_vector((0.1, 0.0), 0.5)
+    A = vf.jac_x(x, p)
+    A[:] = 0.0
+    assert np.any(vf.jac_x(x, p) != 0.0)
