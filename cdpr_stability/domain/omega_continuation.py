@@ -1,0 +1,302 @@
+"""(ω0, r) two-parameter continuation of the first loss of stability along fixed directions φ.
+
+For a direction φ the reference is q_r = r (cos φ, sin φ).  At the start frequency ω0* the first
+instability on the ray is found by :func:`.rays.ray_oracle`; from there the engine continues the
+codim-1 curve in the (ω0, r) plane with the minimally augmented systems of
+:mod:`cdpr_stability.continuation.codim2`:
+
+* PID (Hopf): :func:`~cdpr_stability.continuation.continue_hopf_curve`, tests BT, ZH, HH, GH;
+* PD (fold):  :func:`~cdpr_stability.continuation.continue_fold_curve`, tests CP, BT, ZH (BP).
+
+The continuation problem is :func:`.rays.ray_problem`: parameters (r, φ, ω0, m, I, R, b, ξ, C_moy), free
+("omega0", "r").  On the three symmetric rays of the PD (toward the triangle's edge midpoints, e.g. +y)
+the first instability is a symmetry-breaking pitchfork for every ω0: the curve {f = 0, det f_x = 0} is
+then a line of pitchforks, on which the fold coefficient vanishes identically (by the mirror symmetry),
+so the CP and BP test functions are only rounding noise.  There CP/BP detection is switched off and the
+curve is reported as ``branch_point`` (in the (x_r, y_r) plane these pitchforks are the cusp tips of the
+fold curve, at every ω0 -- see :mod:`.boundary`).
+
+Also reported, for the paper's claim ("at (x, y) = (0, 0) MatCont detects a double Hopf point (HH) for the
+PID and a cusp (CP) for the PD at the lowest ω0"): the codim-2 test quantities at the low-ω0 end of each
+curve (the real part of the non-critical eigenvalues relative to ω0 -- zero at HH/BT/ZH -- and the fold
+coefficient -- zero at CP) and the power-law r ≈ c ω0^k of the curve's approach to the centre.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..model import CDPRParams, ClosedLoop
+from .kinds import BoundaryKind, ray_direction
+from .rays import ray_oracle, ray_problem
+
+#: The paper's ω0 ranges (Section IV.B).
+PAPER_OMEGA0_RANGE = {"pid": (0.2, 0.65), "pd": (0.1, 1.0)}
+#: The paper's study frequencies (start points of the curves).
+STUDY_OMEGA0 = {"pid": 0.5, "pd": 0.8}
+#: Directions of the default study: 0° (between winder and edge), 30° (toward winder A1), 90° (toward the
+#: midpoint of edge A1A2).  By the dihedral symmetry every direction is equivalent to one in [30°, 90°].
+DEFAULT_PHIS_DEG = (0.0, 30.0, 90.0)
+CODIM2_KINDS = ("CP", "BT", "ZH", "HH", "GH", "BP")
+
+
+@dataclass
+class OmegaCodim2:
+    """A codim-2 point met on an (ω0, r) curve."""
+
+    kind: str
+    omega0: float
+    r: float
+    q_ref: np.ndarray
+    state: np.ndarray
+    data: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "omega0": self.omega0, "r": self.r, "q_ref": self.q_ref.tolist(),
+                "position": self.state[:2].tolist(),
+                "data": {k: float(v) for k, v in self.data.items() if isinstance(v, (int, float, np.floating))}}
+
+
+@dataclass
+class OmegaCurve:
+    """The first-instability curve r*(ω0) on the ray φ (engine continuation in (ω0, r))."""
+
+    phi: float
+    controller: str
+    curve_kind: str                      # 'hopf', 'fold' or 'branch_point' (line of symmetric pitchforks)
+    start: dict                          # the oracle's start point: omega0, r, kind
+    omega0: np.ndarray                   # (N,) along the curve, increasing
+    r: np.ndarray                        # (N,)
+    states: np.ndarray                   # (N, n)
+    eigenvalues: np.ndarray              # (N, n) complex
+    codim2: list[OmegaCodim2]
+    termination: str
+    branch: Any = None                   # the engine's continuation.Branch (ω0 order as computed)
+    problem: Any = None                  # the ContinuationProblem (ray_problem at this φ)
+    systems: Any = None                  # builder of the engine curve system at a curve point
+    elapsed_s: float = 0.0
+    _low_end: dict | None = None
+
+    # ---------------------------------------------------------------- queries
+    @property
+    def q_ref(self) -> np.ndarray:
+        return self.r[:, None] * ray_direction(self.phi)
+
+    def point_at(self, omega0: float) -> tuple[float, np.ndarray]:
+        """(r, state) of the curve at ``omega0``, Newton-corrected on the engine's augmented system with
+        ω0 fixed (from the nearest computed point), so exact to the Newton tolerance."""
+        lo, hi = float(self.omega0[0]), float(self.omega0[-1])
+        if not lo - 1e-12 <= omega0 <= hi + 1e-12:
+            raise ValueError(f"ω0 = {omega0} is outside the computed curve [{lo:.6g}, {hi:.6g}]")
+        k = int(np.argmin(np.abs(self.omega0 - omega0)))
+        z = self._z(k)
+        sys = self.systems(z)
+        n = self.problem.n
+        # tangent predictor from the computed point to the ω0 level, then Newton with ω0 fixed
+        t = np.linalg.svd(sys.residual_jacobian(z)[1])[2][-1]
+        if abs(t[n]) > 1e-12:
+            z = z + t * (omega0 - z[n]) / t[n]
+        z[n] = omega0
+        for _ in range(30):
+            F, J = sys.residual_jacobian(z)
+            row = np.zeros(z.size)
+            row[n] = 1.0
+            dz = np.linalg.solve(np.vstack([J, row]), -np.concatenate([F, [z[n] - omega0]]))
+            z = z + dz
+            if np.max(np.abs(dz)) < 1e-14 * (1.0 + np.max(np.abs(z))):
+                break
+        return float(z[n + 1]), z[:n].copy()
+
+    def r_at(self, omega0: float) -> float:
+        return self.point_at(omega0)[0]
+
+    def _z(self, k: int) -> np.ndarray:
+        z = np.concatenate([self.states[k], [self.omega0[k], self.r[k]]])
+        if self.curve_kind == "hopf":
+            ev = self.eigenvalues[k]
+            z = np.append(z, float(np.max(np.abs(ev[np.argsort(np.abs(ev.real))[:2]].imag))) ** 2)
+        return z
+
+    def low_end(self) -> dict:
+        """Codim-2 test quantities at the lowest ω0 of the curve and the power law r ≈ c ω0^k there."""
+        if self._low_end is None:
+            self._low_end = self._compute_low_end()
+        return self._low_end
+
+    def _compute_low_end(self) -> dict:
+        i = 0
+        ev = self.eigenvalues[i]
+        w = float(self.omega0[i])
+        ncrit = 2 if self.curve_kind == "hopf" else 1
+        order = np.argsort(np.abs(ev.real))
+        rest = ev[order[ncrit:]]
+        out = {"omega0": w, "r": float(self.r[i]), "position": self.states[i][:2].tolist(),
+               "critical_eigenvalues": [[float(e.real), float(e.imag)] for e in ev[order[:ncrit]]],
+               "noncritical_max_real": float(np.max(rest.real)),
+               "noncritical_max_real_over_omega0": float(np.max(rest.real) / w),
+               # HH needs a second pair ±iω2: the largest real part among the other complex eigenvalues
+               "second_pair_max_real_over_omega0": (float(np.max(rest[np.abs(rest.imag) > 1e-9].real) / w)
+                                                    if np.any(np.abs(rest.imag) > 1e-9) else None),
+               "eigenvalues_over_omega0": [[float(e.real / w), float(e.imag / w)] for e in ev]}
+        m = min(len(self.omega0), 6)
+        if m >= 2 and np.all(self.r[:m] > 0):
+            k, logc = np.polyfit(np.log(self.omega0[:m]), np.log(self.r[:m]), 1)
+            out["power_law"] = {"k": float(k), "c": float(math.exp(logc))}
+        if self.curve_kind != "hopf":
+            from ..continuation import fold_coefficient
+            p = self.problem.p0.copy()
+            p[2], p[0] = w, self.r[i]
+            try:
+                out["fold_coefficient_a"] = float(fold_coefficient(self.problem, self.states[i], p, 0)["a"])
+            except Exception:            # noqa: BLE001 - diagnostic only
+                out["fold_coefficient_a"] = float("nan")
+        return out
+
+    def to_dict(self, *, points: bool = True) -> dict:
+        d = {"phi": self.phi, "phi_deg": math.degrees(self.phi), "controller": self.controller,
+             "curve_kind": self.curve_kind, "start": self.start, "termination": self.termination,
+             "omega0_range": [float(self.omega0[0]), float(self.omega0[-1])],
+             "r_range": [float(self.r.min()), float(self.r.max())], "n_points": int(len(self.r)),
+             "codim2": [c.to_dict() for c in self.codim2], "low_end": self.low_end(),
+             "elapsed_s": self.elapsed_s}
+        if points:
+            d["omega0"] = self.omega0.tolist()
+            d["r"] = self.r.tolist()
+        return d
+
+
+def _settings(lo: float, hi: float, detect=None):
+    from ..continuation import ContinuationSettings
+
+    return ContinuationSettings(init_step=0.005, max_step=0.02, max_points=400, detect=detect,
+                                bounds={"omega0": (lo, hi), "r": (1e-9, 2.0)})
+
+
+def continue_omega_ray(params: CDPRParams, kind: str, phi: float, *, omega0_range: Sequence[float] | None = None,
+                       omega0_start: float | None = None) -> OmegaCurve:
+    """Continue the first instability on the ray φ in (ω0, r) over ``omega0_range`` (default: the paper's)
+    from ``omega0_start`` (default: the study ω0, clipped into the range)."""
+    import time
+
+    from ..continuation import (FoldCurveSystem, HopfCurveSystem, continue_fold_curve, continue_hopf_curve)
+
+    kind = str(getattr(kind, "value", kind))
+    lo, hi = map(float, omega0_range or PAPER_OMEGA0_RANGE[kind])
+    if not 0 < lo < hi:
+        raise ValueError(f"need 0 < ω0_min < ω0_max, got [{lo}, {hi}]")
+    w_start = float(np.clip(STUDY_OMEGA0[kind] if omega0_start is None else omega0_start, lo, hi))
+    t0 = time.perf_counter()
+    cl = ClosedLoop(params, kind, w_start)
+    o = ray_oracle(cl, phi, tol=1e-12, r_max=2.0)
+    if o.kind is BoundaryKind.NONE:
+        raise RuntimeError(f"no loss of stability on the ray φ={math.degrees(phi):.3g}° at ω0={w_start}")
+    pb = ray_problem(cl, phi, r0=o.r, x0=o.state)
+    free = ("omega0", "r")
+    idx = pb.free_indices(free, 2)
+    if o.kind is BoundaryKind.HOPF:
+        curve_kind = "hopf"
+        st = _settings(lo, hi)
+        br = continue_hopf_curve(pb, (o.state, pb.p0), free=free, settings=st, omega=o.omega)
+
+        def systems(z):
+            p = pb.p0.copy()
+            p[idx] = z[pb.n:pb.n + 2]
+            return HopfCurveSystem(pb, idx, p, st, z[:pb.n], float(z[-1]))
+    else:
+        curve_kind = "fold" if o.kind is BoundaryKind.FOLD else "branch_point"
+        st = _settings(lo, hi, None if curve_kind == "fold" else frozenset({"BT", "ZH"}))
+        br = continue_fold_curve(pb, (o.state, pb.p0), free=free, settings=st)
+
+        def systems(z):
+            p = pb.p0.copy()
+            p[idx] = z[pb.n:pb.n + 2]
+            return FoldCurveSystem(pb, idx, p, st, z[:pb.n])
+    W, R = br.param("omega0"), br.param("r")
+    order = np.argsort(W, kind="stable")
+    X = br.x[order]
+    ev = br.eigenvalues[order]
+    sps = []
+    for sp in br.special_points:
+        if sp.kind.value not in CODIM2_KINDS:
+            continue
+        r, w = float(sp.p[0]), float(sp.p[2])
+        data = {k: v for k, v in sp.data.items() if isinstance(v, (int, float, np.floating))}
+        sps.append(OmegaCodim2(sp.kind.value, w, r, r * ray_direction(phi), np.asarray(sp.x, float), data))
+    sps.sort(key=lambda c: c.omega0)
+    start = {"omega0": w_start, "r": float(o.r), "kind": o.kind.name.lower(), "omega": float(o.omega)}
+    return OmegaCurve(float(phi), kind, curve_kind, start, W[order], R[order], X, ev, sps,
+                      br.termination.value if br.termination else "", br, pb, systems, time.perf_counter() - t0)
+
+
+def _one_direction(args) -> OmegaCurve:
+    params_dict, kind, phi, rng = args
+    cur = continue_omega_ray(CDPRParams.from_dict(params_dict), kind, phi, omega0_range=rng)
+    cur.low_end()                                     # needs the problem: computed before it is dropped
+    cur.branch = cur.problem = cur.systems = None     # not picklable (closures); the arrays are kept
+    return cur
+
+
+def omega_study(params: CDPRParams, kind: str, phis: Sequence[float] | None = None, *,
+                omega0_range: Sequence[float] | None = None, max_workers: int = 2) -> list[OmegaCurve]:
+    """(ω0, r) curves for several directions (radians; default 0°, 30°, 90°), on ``max_workers`` processes.
+
+    Curves computed in worker processes carry arrays only (``point_at`` needs an in-process curve)."""
+    kind = str(getattr(kind, "value", kind))
+    phis = [math.radians(d) for d in DEFAULT_PHIS_DEG] if phis is None else [float(p) for p in phis]
+    rng = tuple(omega0_range or PAPER_OMEGA0_RANGE[kind])
+    if max_workers <= 1 or len(phis) == 1:
+        return [continue_omega_ray(params, kind, p, omega0_range=rng) for p in phis]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=max_workers) as ex:
+        return list(ex.map(_one_direction, [(params.to_dict(), kind, p, rng) for p in phis]))
+
+
+def paper_claim_verdict(curves: Sequence[OmegaCurve], *, tol_relative: float = 0.05) -> dict:
+    """Does the computation confirm the paper's HH (PID) / CP (PD) at the centre at the lowest ω0?
+
+    Confirmed only if a curve meets an HH (PID) or CP (PD) point located near the centre (r ≤ 0.01) at the
+    low end of the range.  The evidence is the list of codim-2 points met, and at the low end the distance
+    of the test quantity from zero relative to ω0 (HH: max Re of the non-critical eigenvalues / ω0;
+    CP: the fold coefficient)."""
+    if not curves:
+        raise ValueError("no curves")
+    controller = curves[0].controller
+    claim = "HH" if controller == "pid" else "CP"
+    met = [dict(c.to_dict(), phi_deg=math.degrees(cur.phi)) for cur in curves for c in cur.codim2
+           if c.kind == claim]
+    near_centre = [m for m in met if m["r"] <= 0.01]
+    lows = []
+    for cur in curves:
+        le = cur.low_end()
+        lows.append({"phi_deg": math.degrees(cur.phi), "curve_kind": cur.curve_kind, "omega0": le["omega0"],
+                     "r": le["r"], "position": le["position"],
+                     "noncritical_max_real_over_omega0": le["noncritical_max_real_over_omega0"],
+                     "second_pair_max_real_over_omega0": le["second_pair_max_real_over_omega0"],
+                     "fold_coefficient_a": le.get("fold_coefficient_a"), "power_law": le.get("power_law")})
+    confirmed = bool(near_centre)
+    if confirmed:
+        text = (f"{claim} confirmed: met at " + "; ".join(f"φ={m['phi_deg']:.0f}° ω0={m['omega0']:.4g} r={m['r']:.3g}"
+                                                          for m in near_centre))
+    else:
+        parts = []
+        for lw in lows:
+            s = (f"φ={lw['phi_deg']:.0f}° ({lw['curve_kind']}): at ω0={lw['omega0']:.3g} r={lw['r']:.4g}, "
+                 f"max Re(other λ)/ω0={lw['noncritical_max_real_over_omega0']:.3f}")
+            if controller == "pid" and lw.get("second_pair_max_real_over_omega0") is not None:
+                s += f", Re(second pair)/ω0={lw['second_pair_max_real_over_omega0']:.3f}"
+            if lw.get("fold_coefficient_a") is not None and controller == "pd":
+                s += f", fold coefficient a={lw['fold_coefficient_a']:.3g}"
+            if lw.get("power_law"):
+                s += f", r≈{lw['power_law']['c']:.3g}·ω0^{lw['power_law']['k']:.2f}"
+            parts.append(s)
+        text = (f"{claim} at the centre refuted: no {claim} point on any (ω0, r) curve"
+                + (f" near the centre (met elsewhere: {len(met)})" if met else "")
+                + "; the curves reach r = 0 only in the limit ω0 → 0 (where all gains vanish and the centre is "
+                  "a degenerate multiple-zero equilibrium, not an HH/CP). " + " | ".join(parts))
+    return {"controller": controller, "claim": claim, "confirmed": confirmed, "met": met, "low_end": lows,
+            "summary": text}
