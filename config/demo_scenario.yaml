@@ -19,6 +19,6 @@ segments:
   - hold: {duration: 3}
   - step: {to: [0.06, 0.0], label: circle start}
   - hold: {duration: 10}
-  - circle: {center: [0.0, 0.0], radius: 0.06, period: 30, duration: 30, label: circle}
+  - circle: {center: [0.0, 0.0], radius: 0.06, period: 60, duration: 60, label: circle}
   - step: {to: [0.0, 0.0], label: back to the centre}
   - hold: {duration: 10}

@@ -43,6 +43,6 @@ def generate_launch_description():
         Node(package="cdpr_stability", executable="monitor", name="monitor", parameters=[params], **common),
         Node(package="cdpr_stability", executable="scenario_player", name="scenario_player",
              parameters=[params, {"scenario_file": scenario, "time_scale": time_scale,
-                                  "wait_for_subscribers": 2}],
+                                  "wait_for_subscribers": 2, "wait_for_state_subscribers": 3}],
              condition=IfCondition(PythonExpression(["'", scenario, "' != ''"])), **common),
     ])

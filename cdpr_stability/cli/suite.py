@@ -138,6 +138,7 @@ def run_demo(args: argparse.Namespace) -> int:
             try:
                 data = load_run_data(bag_dir, title=f"{controller.upper()} ω0={omega0} — {Path(scenario).name} "
                                                      f"(time scale x{args.time_scale:g})")
+                data.safety_margin = _monitor_safety_margin(args.params or find_config("params.yaml"))
                 plot_run(data, png)
                 row["png"] = str(png)
                 row["min_margin"] = float(data.margin[np.isfinite(data.margin)].min()) \
@@ -168,6 +169,21 @@ def _remove_bag(path: Path) -> None:
         raise FileExistsError(f"{path} exists and is not a bag directory: not overwriting it")
 
 
+def _monitor_safety_margin(params_file: Path) -> float | None:
+    """The monitor's safety_margin in a params file (``/cdpr/monitor`` or ``/**``), if set."""
+    import yaml
+
+    try:
+        loaded = yaml.safe_load(Path(params_file).read_text(encoding="utf-8")) or {}
+    except (OSError, yaml.YAMLError):
+        return None
+    for key in ("/cdpr/monitor", "monitor", "/**"):
+        value = ((loaded.get(key) or {}).get("ros__parameters") or {}).get("safety_margin")
+        if isinstance(value, (int, float)):
+            return float(value)
+    return 0.01  # the monitor's default
+
+
 def _read_json(path: Path | None) -> dict | None:
     if path is None or not path.is_file():
         return None
@@ -184,7 +200,7 @@ def load_run_data(bag_dir: Path, title: str = ""):
     from cdpr_stability.suite.plot import RunData
 
     data = RunData(title=title)
-    t_state, position, reference, tensions, t_margin, margin, requests, accepted = ([] for _ in range(8))
+    t_state, sim_time, position, reference, tensions, t_margin, margin, requests, accepted = ([] for _ in range(9))
     t0 = None
     with BagReader(bag_dir) as bag:
         classes = {}
@@ -203,6 +219,7 @@ def load_run_data(bag_dir: Path, title: str = ""):
             if kind == "PlantState":
                 msg = deserialize_message(message.data, classes[message.topic])
                 t_state.append(t)
+                sim_time.append(msg.sim_time)
                 position.append((msg.position.x, msg.position.y))
                 reference.append((msg.reference.x, msg.reference.y))
                 tensions.append(tuple(msg.cable_tensions))
@@ -224,6 +241,7 @@ def load_run_data(bag_dir: Path, title: str = ""):
                 msg = deserialize_message(message.data, classes[message.topic])
                 data.winders = np.array([(p.x, p.y) for p in msg.winders], dtype=float)
     data.t_state = np.array(t_state, dtype=float)
+    data.sim_time = np.array(sim_time, dtype=float)
     data.position = np.array(position, dtype=float).reshape(-1, 2)
     data.reference = np.array(reference, dtype=float).reshape(-1, 2)
     data.tensions = np.array(tensions, dtype=float).reshape(-1, 3)

@@ -36,7 +36,7 @@ USAGE = """scenario_player: plays a reference scenario (YAML) to the monitor and
 
 Topics: pub reference_request (PointStamped); sub verdict, margin, state, domain (latched).
 Parameters: scenario_file, summary_file, time_scale, wait_for_domain_s, wait_for_subscribers,
-wait_timeout_s, linger_s, stale_age_s (all read-only). Exits 0 when the scenario is done."""
+wait_for_state_subscribers, wait_timeout_s, linger_s, stale_age_s (all read-only). Exits 0 when the scenario is done."""
 
 
 class ScenarioPlayer(Node):
@@ -56,8 +56,12 @@ class ScenarioPlayer(Node):
         self.wait_for_subscribers = declare_int(
             self, "wait_for_subscribers", 1, 0, 100,
             "Wait for this many subscribers on reference_request before playing.", read_only=True)
+        self.wait_for_state_subscribers = declare_int(
+            self, "wait_for_state_subscribers", 1, 0, 100,
+            "Wait until the plant's state topic has this many subscriptions in the graph (this node counts; "
+            "the launcher adds the recorder and the monitor) and a first state arrived.", read_only=True)
         self.wait_timeout_s = declare_float(self, "wait_timeout_s", 10.0, 0.0, 3600.0,
-                                            "Maximum wait for the subscribers [s].", read_only=True)
+                                            "Maximum wait for the plant and the subscribers [s].", read_only=True)
         self.linger_s = declare_float(self, "linger_s", 2.0, 0.0, 600.0,
                                       "After the last sample, wait up to this long for outstanding verdicts [s].",
                                       read_only=True)
@@ -74,6 +78,7 @@ class ScenarioPlayer(Node):
         self.create_subscription(PlantState, "state", self._on_state, 10)
         self.create_subscription(DomainDescription, "domain", self._on_domain, LATCHED)
         self.domain: DomainDescription | None = None
+        self._state_seen = False
         self.phase = "waiting"
         self._created = time.monotonic()
         self._play_start = 0.0
@@ -109,6 +114,7 @@ class ScenarioPlayer(Node):
                               (msg.reference.x, msg.reference.y), msg.domain_id)
 
     def _on_state(self, msg: PlantState) -> None:
+        self._state_seen = True
         self.tally.final_position = (msg.position.x, msg.position.y)
         self.tally.final_reference = (msg.reference.x, msg.reference.y)
 
@@ -125,8 +131,15 @@ class ScenarioPlayer(Node):
                 return False
             self.get_logger().warn(f"no domain after {self.wait_for_domain_s} s: playing anyway")
             self.wait_for_domain_s = 0.0
-        if self.request_pub.get_subscription_count() < self.wait_for_subscribers and waited < self.wait_timeout_s:
+        if waited >= self.wait_timeout_s:
+            return True
+        if self.request_pub.get_subscription_count() < self.wait_for_subscribers:
             return False
+        if self.wait_for_state_subscribers > 0:
+            state_topic = self.resolve_topic_name("state")
+            if not self._state_seen or \
+                    len(self.get_subscriptions_info_by_topic(state_topic)) < self.wait_for_state_subscribers:
+                return False
         return True
 
     def _tick(self) -> None:

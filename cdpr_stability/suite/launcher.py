@@ -223,6 +223,7 @@ def up_commands(options: UpOptions, log_dir: Path) -> list[tuple[str, list[str],
             "summary_file": str(Path(options.summary_file or log_dir / "summary.json").resolve()),
             "wait_for_domain_s": float(options.wait_for_domain_s) if options.monitor else 0.0,
             "wait_for_subscribers": int(options.monitor) + int(options.recorder),
+            "wait_for_state_subscribers": 1 + int(options.monitor) + int(options.recorder),
         }
         if options.time_scale is not None:
             player["time_scale"] = float(options.time_scale)

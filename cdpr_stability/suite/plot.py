@@ -24,7 +24,8 @@ KIND_STYLE = {  # BoundaryKind value -> (label, colour)
 @dataclass
 class RunData:
     title: str = ""
-    t_state: np.ndarray = field(default_factory=lambda: np.zeros(0))  # s since the first message
+    t_state: np.ndarray = field(default_factory=lambda: np.zeros(0))  # wall s since the first message
+    sim_time: np.ndarray = field(default_factory=lambda: np.zeros(0))  # plant's simulated time of each state
     position: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     reference: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     tensions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -87,11 +88,17 @@ def plot_run(data: RunData, path: str | Path) -> Path:
     ax_xy.set_ylabel("y [m]")
     ax_xy.set_title("trajectory and references over the usable domain")
     ax_xy.grid(True, alpha=0.3)
-    ax_xy.legend(loc="lower left", fontsize=8)
+    ax_xy.legend(loc="lower left", fontsize=7, framealpha=0.85)
+
+    # -- time axis: the plant's simulated time when known (wall time of other topics mapped onto it)
+    simulated = len(data.sim_time) == len(data.t_state) and len(data.t_state) > 1
+
+    def time_of(t_wall: np.ndarray) -> np.ndarray:
+        return np.interp(t_wall, data.t_state, data.sim_time) if simulated else t_wall
 
     # -- margin over time
     if len(data.t_margin):
-        ax_margin.plot(data.t_margin, data.margin, color="tab:blue", lw=1.2, label="margin of q_r")
+        ax_margin.plot(time_of(data.t_margin), data.margin, color="tab:blue", lw=1.2, label="margin of q_r")
     ax_margin.axhline(0.0, color="tab:red", lw=1.0, label="boundary")
     if data.safety_margin:
         ax_margin.axhline(data.safety_margin, color="tab:orange", lw=1.0, ls="--", label="safety margin")
@@ -103,8 +110,8 @@ def plot_run(data: RunData, path: str | Path) -> Path:
     # -- cable tensions over time
     if len(data.t_state):
         for k in range(data.tensions.shape[1]):
-            ax_tension.plot(data.t_state, data.tensions[:, k], lw=1.0, label=f"cable {k + 1}")
-    ax_tension.set_xlabel("wall time [s]")
+            ax_tension.plot(time_of(data.t_state), data.tensions[:, k], lw=1.0, label=f"cable {k + 1}")
+    ax_tension.set_xlabel("simulated time [s]" if simulated else "wall time [s]")
     ax_tension.set_ylabel("tension Γ/R [N]")
     ax_tension.set_title("cable tensions")
     ax_tension.grid(True, alpha=0.3)

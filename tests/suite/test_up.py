@@ -75,6 +75,19 @@ def test_up_plays_a_scenario_with_plant_and_recorder_and_exits_0(ros_env, tmp_pa
     assert (config.controller, config.omega0) == ("pd", 0.8)
     for name in ("plant", "recorder", "scenario_player"):
         assert f"{name} 0" in out.stdout
+    # the demo's figure is drawn from such a bag
+    from cdpr_stability.cli.suite import load_run_data
+    from cdpr_stability.suite.plot import format_table, plot_run
+
+    data = load_run_data(bag, title="test")
+    assert len(data.position) == len(data.tensions) == len(data.sim_time) > 10
+    assert data.sim_time[-1] > data.sim_time[0] and data.winders.shape == (3, 2)
+    png = plot_run(data, tmp_path / "run.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    table = format_table([{"controller": "PD ω0=0.8", "accepted": 1, "rejected_by_reason": {"NOT_FINITE": 1},
+                           "min_margin": 0.02, "final_position": [0.0, 0.0], "returncode": 0,
+                           "bag": str(bag), "png": str(png)}])
+    assert "NOT_FINITE 1" in table and "+0.0200" in table
 
 
 def test_up_without_scenario_stops_after_duration(ros_env, tmp_path):
