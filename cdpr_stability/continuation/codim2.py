@@ -307,23 +307,43 @@ class HopfCurveSystem(_Codim2):
         r = np.sqrt(abs(kappa))
         return [1j * r, -1j * r] if kappa >= 0 else [r, -r]
 
-    def analyse(self, z, J, t):
-        x, p = self.split(z)
+    def _l1(self, z, A, accurate):
+        kappa = float(z[-1])
+        if kappa > 0 and self.settings.detects("GH"):
+            x, p = self.split(z)
+            try:
+                return first_lyapunov(self.problem, x, p, float(np.sqrt(kappa)), A=A, accurate=accurate)["l1"]
+            except (np.linalg.LinAlgError, ValueError):
+                pass
+        return float("nan")
+
+    def analyse(self, z, J, t, accurate=False):
+        """Eigenvalues and test functions; ``l1`` (the GH test) by the cheap sign-reliable formula
+        unless ``accurate`` (located points, see :meth:`analyse_special`)."""
         A = J[: self.n, : self.n]
         eig = np.linalg.eigvals(A)
         kappa = float(z[-1])
         rest = remove_nearest(eig, self._hopf_pair(kappa))
         zh = float(np.prod(rest / (1.0 + np.abs(rest))).real) if rest.size else 1.0
         data = {"kappa": kappa, "omega": float(np.sqrt(kappa)) if kappa > 0 else float("nan")}
-        l1 = float("nan")
-        if kappa > 0 and self.settings.detects("GH"):
-            try:
-                l1 = first_lyapunov(self.problem, x, p, float(np.sqrt(kappa)), A=A)["l1"]
-            except (np.linalg.LinAlgError, ValueError):
-                pass
+        l1 = self._l1(z, A, accurate)
         data["l1"] = l1
         tests = {"BT": kappa, "ZH": zh, "HH": pair_sum_test(rest), "GH": l1}
         return Analysis(eig, n_unstable(eig), tests, data)
+
+    def analyse_special(self, z, J, t):
+        return self.analyse(z, J, t, accurate=True)
+
+    def test_value(self, kind, z, J, t):
+        if kind == "GH":
+            return self._l1(z, J[: self.n, : self.n], True)
+        if kind == "BT":
+            return float(z[-1])
+        eig = np.linalg.eigvals(J[: self.n, : self.n])
+        rest = remove_nearest(eig, self._hopf_pair(float(z[-1])))
+        if kind == "ZH":
+            return float(np.prod(rest / (1.0 + np.abs(rest))).real) if rest.size else 1.0
+        return pair_sum_test(rest)
 
     def accept(self, z, J, t, an):
         B, C = self._borders(J[: self.n, : self.n], float(z[-1]))

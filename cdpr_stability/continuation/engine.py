@@ -72,6 +72,17 @@ class CurveSystem(ABC):
     @abstractmethod
     def analyse(self, z: np.ndarray, J: np.ndarray, t: np.ndarray) -> Analysis: ...
 
+    def analyse_special(self, z: np.ndarray, J: np.ndarray, t: np.ndarray) -> Analysis:
+        """Analysis of a located special point (default :meth:`analyse`); a system whose per-point
+        analysis uses cheaper, sign-reliable approximations of some test functions computes them
+        accurately here."""
+        return self.analyse(z, J, t)
+
+    def test_value(self, kind: str, z: np.ndarray, J: np.ndarray, t: np.ndarray) -> float:
+        """Accurate value of test function ``kind`` at a curve point (used while locating its zero;
+        default: from :meth:`analyse_special`).  Override to compute only what ``kind`` needs."""
+        return self.analyse_special(z, J, t).tests[kind]
+
     def accept(self, z: np.ndarray, J: np.ndarray, t: np.ndarray, an: Analysis) -> None:
         """Hook after a point is accepted (update borders / orientation references)."""
 
@@ -215,17 +226,17 @@ class CurveTracer:
                         continue
                     try:
                         s_star, zs, Js, ts = self._locate(
-                            lambda zz, JJ, tt, kind=kind: sys.analyse(zz, JJ, tt).tests[kind], z, zB, gA, gB)
+                            lambda zz, JJ, tt, kind=kind: sys.test_value(kind, zz, JJ, tt), z, zB, gA, gB)
                     except (LocationError, ValueError, RuntimeError):
                         continue
-                    ans = sys.analyse(zs, Js, ts)
+                    ans = sys.analyse_special(zs, Js, ts)
                     ok, data, zref = sys.confirm(kind, zs, Js, ts, ans)
                     if not ok:
                         continue
                     if zref is not None:
                         _, Js = sys.residual_jacobian(zref)
                         zs, ts = zref, tangent(Js, ts)
-                        ans = sys.analyse(zs, Js, ts)
+                        ans = sys.analyse_special(zs, Js, ts)
                     events.append((s_star, kind, zs, ans, data))
                 # ------------------------------------------------ bounds
                 stop_bound = None

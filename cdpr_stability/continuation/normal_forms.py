@@ -79,8 +79,13 @@ def hopf_vectors(A: np.ndarray, omega: float | None = None) -> tuple[float, np.n
 
 
 def first_lyapunov(problem: ContinuationProblem, x: np.ndarray, p: np.ndarray, omega: float | None = None,
-                   A: np.ndarray | None = None) -> dict:
+                   A: np.ndarray | None = None, accurate: bool = True) -> dict:
     """First Lyapunov coefficient at a Hopf point (formula and normalisation in the module docstring).
+
+    ``accurate=False`` (analytic ``jac_x`` only): one central difference of the Jacobian along
+    ``Re q`` and ``Im q`` with ``h ~ eps^(1/4)`` for both the first and second directional
+    derivatives (4 Jacobian evaluations, relative error ~1e-8 instead of ~1e-11): the cheap test
+    function of GH points along Hopf curves, whose zeros are then located with ``accurate=True``.
 
     Returns ``{'l1', 'omega', 'q', 'p'}``.
     """
@@ -93,12 +98,16 @@ def first_lyapunov(problem: ContinuationProblem, x: np.ndarray, p: np.ndarray, o
         # analytic f_x: the multilinear forms from directional derivatives of the Jacobian, as
         # matrices (D_q = D_Re q + i D_Im q; C(q, q, qbar) = (D_rr + D_ii) q since the mixed terms
         # cancel): 16 Jacobian evaluations instead of ~130 for the vector-by-vector B and C
-        Dr, Di = problem.dA(x, p, q.real), problem.dA(x, p, q.imag)
+        if accurate:
+            Dr, Di = problem.dA(x, p, q.real), problem.dA(x, p, q.imag)
+            A0 = problem.jac_x(x, p)
+            D2 = problem.d2A(x, p, q.real, q.real, A0=A0) + problem.d2A(x, p, q.imag, q.imag, A0=A0)
+        else:
+            Dr, Di, D2 = problem.dA_fast(x, p, q.real, q.imag)
         Dq, Dqb = Dr + 1j * Di, Dr - 1j * Di
         h11 = -np.linalg.solve(A, (Dqb @ q).real)
         h20 = np.linalg.solve(2j * omega * np.eye(n) - A, Dq @ q)
-        A0 = problem.jac_x(x, p)
-        Cqqqb = (problem.d2A(x, p, q.real, q.real, A0=A0) + problem.d2A(x, p, q.imag, q.imag, A0=A0)) @ q
+        Cqqqb = D2 @ q
         c = np.vdot(pv, Cqqqb) + 2 * np.vdot(pv, Dq @ h11) + np.vdot(pv, Dqb @ h20)
         return {"l1": float(c.real / (2 * omega)), "omega": omega, "q": q, "p": pv}
     Bqqb = problem.B(x, p, q, qb).real          # B(q, qbar) is real

@@ -323,6 +323,25 @@ class ContinuationProblem:
             return (jx(x + hh * v, p) - jx(x - hh * v, p)) / (2 * hh)
         return (4 * d(h) - d(2 * h)) / 3
 
+    def dA_fast(self, x: np.ndarray, p: np.ndarray, u: np.ndarray, v: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(D_u f_x, D_v f_x, D_uu f_x + D_vv f_x)`` from the four Jacobians at ``x +- h u``,
+        ``x +- h v`` (``h ~ eps^(1/4)``: relative error ~1e-8 for all three; analytic ``jac_x``)."""
+        jx = self.jac_x
+        A0 = jx(x, p)
+        out = []
+        D2 = np.zeros((self.n, self.n))
+        for w in (u, v):
+            nw = float(np.linalg.norm(w))
+            if nw == 0.0:
+                out.append(np.zeros((self.n, self.n)))
+                continue
+            h = _EPS ** (1 / 4) * max(1.0, float(np.linalg.norm(x)) ** 0.5) / nw
+            Ap, Am = jx(x + h * w, p), jx(x - h * w, p)
+            out.append((Ap - Am) / (2 * h))
+            D2 += (Ap - 2.0 * A0 + Am) / (h * h)
+        return out[0], out[1], D2
+
     def d2A(self, x: np.ndarray, p: np.ndarray, v: np.ndarray, w: np.ndarray, A0: np.ndarray | None = None) -> np.ndarray:
         """``D_v D_w f_x`` (real ``v, w``) so that ``C(u, v, w) = d2A(v, w) u``: the mixed central
         difference of the Jacobian with Richardson extrapolation that :meth:`C` uses.  For ``v = w``
