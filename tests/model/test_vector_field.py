@@ -91,3 +91,17 @@ def test_jac_x_is_a_fresh_array():
     A = vf.jac_x(x, p)
     A[:] = 0.0
     assert np.any(vf.jac_x(x, p) != 0.0)
+
+
+@pytest.mark.parametrize("kind", list(ControllerKind))
+def test_fast_jacobians_equal_jacobians_raw(kind):
+    from cdpr_stability.model.closed_loop import jacobians_raw
+
+    vf = vector_field(kind, CDPRParams(m=1.2, b=0.6))
+    rng = np.random.default_rng(21)
+    for _ in range(20):
+        x = np.concatenate([rng.uniform(-0.25, 0.25, 2), rng.normal(0, 0.5, vf.n_states - 2)])
+        p = vf.param_vector(rng.uniform(-0.2, 0.2, 2), rng.uniform(0.3, 1.5))
+        A, B = jacobians_raw(x, p[0:2], vf._gains(p), p[3], p[4], p[5], p[6], vf._winders)
+        np.testing.assert_allclose(vf.jac_x(x, p), A, rtol=1e-12, atol=1e-12 * np.max(np.abs(A)))
+        np.testing.assert_allclose(vf.jac_p(x, p, free=[0, 1]), B, rtol=1e-12, atol=1e-12 * np.max(np.abs(B)))
