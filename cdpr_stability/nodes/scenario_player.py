@@ -28,6 +28,7 @@ from cdpr_stability.suite.summary import KIND_NAMES, VerdictTally, reason_name, 
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 EXIT_BAD_SCENARIO = 2
+JUMP_M = 0.01  # an accepted request this far from the previous one gets its own summary line
 
 USAGE = """scenario_player: plays a reference scenario (YAML) to the monitor and summarises the verdicts.
 
@@ -84,7 +85,8 @@ class ScenarioPlayer(Node):
         self._play_start = 0.0
         self._play_end = 0.0
         self._next = 0
-        self.get_logger().info(
+        self._last_request: tuple[float, float] | None = None
+        self._say(
             f"scenario {self.scenario.name!r}: {len(self.scenario.samples)} requests over "
             f"{self.scenario.duration:.1f} s (x{self.time_scale} -> {self.scenario.duration / self.time_scale:.1f} s wall)")
         self.create_timer(0.01, self._tick)
@@ -92,14 +94,18 @@ class ScenarioPlayer(Node):
     # -- subscriptions -----------------------------------------------------------------------
     def _on_domain(self, msg: DomainDescription) -> None:
         if self.domain is None:
-            self._say(f"domain {msg.domain_id} ready ({msg.controller.upper()} ω0={msg.omega0:g}, "
+            self._say(f"domain {msg.domain_id[:12]} ready ({msg.controller.upper()} ω0={msg.omega0:g}, "
                       f"area {msg.area:.4f} m^2)")
         self.domain = msg
 
     def _on_verdict(self, msg: ReferenceVerdict) -> None:
-        if not self.tally.add_verdict(msg.accepted, msg.reason, msg.clamped):
-            return
+        changed = self.tally.add_verdict(msg.accepted, msg.reason, msg.clamped)
         x, y = msg.request.point.x, msg.request.point.y
+        previous, self._last_request = self._last_request, (x, y)
+        # one line per outcome change, and per jump of an accepted request (a new step target)
+        jumped = previous is not None and math.hypot(x - previous[0], y - previous[1]) > JUMP_M
+        if not (changed or (msg.accepted and jumped)):
+            return
         where = f"({x:+.3f}, {y:+.3f}) [{msg.request.header.frame_id or '-'}]"
         margin = f"margin {msg.margin:+.4f} m" if math.isfinite(msg.margin) else "margin n/a"
         kind = KIND_NAMES.get(msg.boundary_kind.value, "?")
