@@ -188,7 +188,7 @@ class MonitorNode(Node):
         self.verdict_pub.publish(self._verdict(request, decision))
         if self.gate.reference_in_force != before or decision.accepted:
             self._publish_reference()
-            self._publish_margin()
+            self._publish_margin(decision if decision.accepted else None)
         if not decision.accepted:
             self.get_logger().warn(f"rejected ({request.point.x:.4f}, {request.point.y:.4f}): {decision.text}")
 
@@ -242,8 +242,20 @@ class MonitorNode(Node):
         msg.domain_id = domain.domain_id
         return msg
 
-    def _publish_margin(self) -> StabilityMargin:
-        msg = self._margin_message(self.gate.reference_in_force)
+    def _publish_margin(self, accepted: Decision | None = None) -> StabilityMargin:
+        """Margin of the reference in force; an accepted decision already carries it (no recomputation)."""
+        if accepted is None:
+            msg = self._margin_message(self.gate.reference_in_force)
+        else:
+            msg = StabilityMargin()
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.header.frame_id = self.frame_id
+            msg.reference = _point(accepted.reference_in_force)
+            msg.margin = float(accepted.margin)
+            msg.inside = bool(accepted.margin > 0.0)
+            msg.nearest_kind = BoundaryKind(value=int(accepted.boundary_kind))
+            msg.nearest_point = _point(accepted.nearest_point)
+            msg.domain_id = accepted.domain_id
         self.margin_pub.publish(msg)
         return msg
 
