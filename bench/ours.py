@@ -7,12 +7,9 @@ the value.  Raise EngineUnavailable (with the reason) when the engine cannot do 
 then says "ours: engine not available". An adapter that can do only part returns what it has plus
 ``"_unavailable": reason``.
 
-WRITTEN AGAINST THE ENGINE'S ANNOUNCED API (cdpr_stability/continuation/__init__.py docstring):
-ContinuationProblem, ContinuationSettings, continue_equilibrium(pb, free=, settings=) -> Branch,
-continue_hopf_curve(pb, hopf_point, free=(a, b), settings=) (and, by analogy, continue_fold_curve),
-Branch / SpecialPoint / PointKind. ``_entry`` looks the run functions up by these names (plus a few
-MatCont-like fallbacks) in the package and its submodules (.equilibrium, .codim2, ...): adjust
-_ENTRY_NAMES (or the call sites in _eq / _codim2) if the engine's names differ.
+Calls the engine's API directly: ContinuationProblem, ContinuationSettings,
+continue_equilibrium(pb, free=, settings=), continue_fold_curve / continue_hopf_curve(pb, point,
+free=(a, b), settings=) -> Branch (SpecialPoint / PointKind).
 Lorenz: "ours" starts directly on the nontrivial branch at r = 2 (AUTO switches at the BP, ISW = -1).
 """
 
@@ -30,49 +27,12 @@ class EngineUnavailable(RuntimeError):
     pass
 
 
-# candidate names of the engine's run functions, first match wins
-_ENTRY_NAMES = {
-    "equilibria": ("continue_equilibria", "continue_equilibrium", "equilibrium_branch", "follow_equilibria",
-                   "run_equilibria"),
-    "LP": ("continue_fold_curve", "continue_fold", "continue_lp", "fold_curve", "continue_codim2", "continue_curve"),
-    "H": ("continue_hopf_curve", "continue_hopf", "continue_h", "hopf_curve", "continue_codim2", "continue_curve"),
-}
-
-
 def _engine():
     try:
         import cdpr_stability.continuation as cont
     except Exception as exc:
         raise EngineUnavailable(f"import cdpr_stability.continuation failed: {exc!r}") from exc
-    for name in ("ContinuationProblem", "ContinuationSettings"):
-        if not hasattr(cont, name):
-            try:  # announced modules, not yet re-exported by the package __init__
-                from cdpr_stability.continuation import problem, settings  # noqa: F401
-                cont.ContinuationProblem = problem.ContinuationProblem
-                cont.ContinuationSettings = settings.ContinuationSettings
-            except Exception as exc:
-                raise EngineUnavailable(f"cdpr_stability.continuation has no {name}: {exc!r}") from exc
     return cont
-
-
-_SUBMODULES = ("equilibrium", "fold", "hopf", "codim2", "curves", "bifurcation")
-
-
-def _entry(cont, what: str):
-    import importlib
-
-    spaces = [cont]
-    for sub in _SUBMODULES:   # entry points not (yet) re-exported by the package __init__
-        try:
-            spaces.append(importlib.import_module(f"{cont.__name__}.{sub}"))
-        except ImportError:
-            pass
-    for name in _ENTRY_NAMES[what]:
-        for ns in spaces:
-            fn = getattr(ns, name, None)
-            if callable(fn):
-                return fn
-    raise EngineUnavailable(f"no {what} continuation entry point yet (looked for {', '.join(_ENTRY_NAMES[what])})")
 
 
 def _problem(cont, m: models.Model, free):
@@ -88,12 +48,11 @@ def _kind(sp) -> str:
 def _eq(m: models.Model, free: str, bounds: tuple[float, float], stop_kinds=(), **settings):
     """One-parameter equilibrium run: (branch, seconds)."""
     cont = _engine()
-    run = _entry(cont, "equilibria")
     s = cont.ContinuationSettings(bounds={free: bounds}, locate_tol=1e-12, fun_tol=1e-10, var_tol=1e-10,
                                   **settings)
     prob = _problem(cont, m, free)
     t0 = time.perf_counter()
-    branch = run(prob, settings=s)
+    branch = cont.continue_equilibrium(prob, free=free, settings=s)
     return branch, time.perf_counter() - t0
 
 
@@ -107,14 +66,11 @@ def _first(branch, kind: str):
 def _codim2(m: models.Model, start_branch, start_point, kind: str, free=("x_r", "y_r"), **settings):
     """Fold (kind 'LP') or Hopf ('H') curve in two parameters from a located point: (branch, seconds)."""
     cont = _engine()
-    run = _entry(cont, kind)
+    run = {"LP": cont.continue_fold_curve, "H": cont.continue_hopf_curve}[kind]
     s = cont.ContinuationSettings(locate_tol=1e-12, fun_tol=1e-10, var_tol=1e-10, **settings)
     prob = _problem(cont, m, list(free))
     t0 = time.perf_counter()
-    try:
-        branch = run(prob, start_point, free=tuple(free), settings=s)
-    except TypeError:
-        branch = run(prob, start_point, kind=kind, free=tuple(free), settings=s)
+    branch = run(prob, start_point, free=tuple(free), settings=s)
     return branch, time.perf_counter() - t0
 
 

@@ -1,0 +1,171 @@
+#!/usr/bin/env python3
+"""Engine benchmark: our continuation engine vs AUTO-07p (bifpy) on the same models, same process run.
+
+    PYTHONPATH=. .venv/bin/python bench/bench_engine.py [--repeat 3] [--no-auto]
+
+One table:
+  (a) 300-point equilibrium runs: Brusselator (b free) and the CDPR PID ray along +x (x_r free);
+  (b) the closed two-parameter curves in (x_r, y_r): PID Hopf curve, PD fold curve, at the engine's
+      default step settings (max_step 0.1) and at the compare_auto settings (max_step 0.005);
+  (c) cost growth: closed-curve time vs number of points (max_step varied).
+Columns: time (best of --repeat), points, ms/point, and the ratio ours/AUTO of the whole run and
+per point, AUTO timed in the same run (executable wall time, process start included; the one-off
+gfortran compile is not). AUTO's constants are those of bench/auto/ with NMX / STOP / RL changed
+where a 300-point run is wanted. No assertion on times anywhere (this is a report).
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent))
+
+import autorun  # noqa: E402
+import models  # noqa: E402
+import ours  # noqa: E402
+
+
+def _auto_text(name: str, **changes) -> str:
+    text = (autorun.AUTO_DIR / f"c.{name}").read_text()
+    for key, val in changes.items():
+        if val is None:     # drop the line (e.g. STOP)
+            text = re.sub(rf"^{key}\s*=.*$", "", text, flags=re.M)
+        elif re.search(rf"\b{key}\s*=", text):
+            text = re.sub(rf"\b{key}\s*=\s*[^,\n]+", f"{key} = {val}", text)
+        else:
+            text += f"\n{key} = {val}\n"
+    return text
+
+
+def auto_run_text(am: autorun.AutoModel, tag: str, text: str, restart_from: str | None = None) -> autorun.RunResult:
+    """Like AutoModel.run, with the constants given as text (written to fort.2)."""
+    wd = am.dir / tag
+    wd.mkdir()
+    (wd / "fort.2").write_text(text)
+    if restart_from is not None:
+        shutil.copy(am.runs[restart_from].workdir / "fort.8", wd / "fort.3")
+    t0 = time.perf_counter()
+    proc = subprocess.run([str(am.exe)], cwd=wd, capture_output=True, text=True, env=autorun._TOOL_ENV)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"AUTO run {tag} failed:\n{proc.stdout}\n{proc.stderr}")
+    cols, rows = autorun.parse_fort7(wd / "fort.7")
+    res = autorun.RunResult(tag, rows, wall, float("nan"), proc.stdout, wd, cols)
+    am.runs[tag] = res
+    return res
+
+
+def best(fn, repeat):
+    out, tmin = None, float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        tmin = min(tmin, time.perf_counter() - t0)
+    return out, tmin
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--no-auto", action="store_true")
+    args = ap.parse_args(argv)
+    import cdpr_stability.continuation as cont
+
+    rows = []   # (section, what, ours_s, ours_pts, auto_s, auto_pts)
+    auto = {}
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix="bench_engine_"))
+    ams = []
+    if not args.no_auto:
+        try:
+            bru = autorun.AutoModel("bru", tmp)
+            cd = autorun.AutoModel("cdpr", tmp)
+            ams += [bru, cd]
+            auto["bru300"] = min((auto_run_text(bru, f"bru300_{i}", _auto_text("bru", NMX=300, RL1=1e9, DSMAX=0.05))
+                                  for i in range(args.repeat)), key=lambda r: r.wall_s)
+            auto["pid300"] = min((auto_run_text(cd, f"pid300_{i}", _auto_text("cdpr_pid", NMX=300, STOP=None, DSMAX=0.002,
+                                                                              RL1=1e9))
+                                  for i in range(args.repeat)), key=lambda r: r.wall_s)
+            for kind in ("pid", "pd"):
+                name = f"cdpr_{kind}"
+                cd.run(name)
+                r2 = cd.run(f"{name}.2", restart_from=name)
+                r3 = cd.run(f"{name}.3", restart_from=name)
+                auto[f"{kind}curve"] = autorun.RunResult(f"{name}.2+3", r2.rows + r3.rows, r2.wall_s + r3.wall_s,
+                                                         float("nan"), "", r2.workdir, r2.columns)
+        except autorun.AutoUnavailable as exc:
+            print(f"AUTO not available ({exc}); ours only", file=sys.stderr)
+
+    def ar(key):
+        r = auto.get(key)
+        return (r.wall_s, r.n_points) if r is not None else (None, None)
+
+    # (a) 300-point equilibrium runs
+    m = models.brusselator()
+    pb = ours._problem(cont, m, "b")
+    st = cont.ContinuationSettings(max_points=300, max_step=0.05, init_step=0.01, fun_tol=1e-10, var_tol=1e-10)
+    br, t = best(lambda: cont.continue_equilibrium(pb, free="b", settings=st), args.repeat)
+    rows.append(("(a) EQ 300 pts", "Brusselator, b free", t, len(br), *ar("bru300")))
+    mp = models.cdpr("pid")
+    pbp = ours._problem(cont, mp, "x_r")
+    st = cont.ContinuationSettings(max_points=300, max_step=0.002, init_step=0.002, fun_tol=1e-10, var_tol=1e-10)
+    br, t = best(lambda: cont.continue_equilibrium(pbp, free="x_r", settings=st), args.repeat)
+    rows.append(("(a) EQ 300 pts", "CDPR PID ray +x, x_r free", t, len(br), *ar("pid300")))
+
+    # (b) closed curves
+    starts = {}
+    for kind, first in (("pid", "H"), ("pd", "LP")):
+        mk = models.cdpr(kind)
+        brk, _ = ours._eq(mk, "x_r", (-0.1, 0.3), max_step=0.01, init_step=0.002)
+        starts[kind] = (mk, ours._problem(cont, mk, ["x_r", "y_r"]), ours._first(brk, first))
+
+    def curve(kind, **kw):
+        mk, pbk, sp = starts[kind]
+        fn = cont.continue_hopf_curve if kind == "pid" else cont.continue_fold_curve
+        s = cont.ContinuationSettings(max_points=4000, **kw)
+        return fn(pbk, sp, free=("x_r", "y_r"), settings=s)
+
+    labels = {"pid": "CDPR PID Hopf curve", "pd": "CDPR PD fold curve"}
+    for kind in ("pid", "pd"):
+        c, t = best(lambda: curve(kind), args.repeat)
+        rows.append(("(b) closed curve", f"{labels[kind]}, defaults", t, len(c), *ar(f"{kind}curve")))
+        c, t = best(lambda: curve(kind, max_step=0.005, init_step=0.002, locate_tol=1e-12, fun_tol=1e-10,
+                                  var_tol=1e-10), args.repeat)
+        rows.append(("(b) closed curve", f"{labels[kind]}, compare_auto set", t, len(c), *ar(f"{kind}curve")))
+        assert c.closed, c.message
+
+    # (c) cost growth
+    for kind in ("pid", "pd"):
+        for ms in (0.2, 0.1, 0.05, 0.02, 0.01, 0.005):
+            c, t = best(lambda: curve(kind, max_step=ms), args.repeat)
+            rows.append(("(c) growth", f"{labels[kind]}, max_step {ms:g}{'' if c.closed else ' (open!)'}", t, len(c),
+                         None, None))
+
+    hdr = (f"{'section':<17} {'run':<42} {'ours ms':>9} {'pts':>5} {'ms/pt':>7} {'AUTO ms':>8} {'pts':>5} "
+           f"{'ms/pt':>7} {'ratio':>6} {'ratio/pt':>8}")
+    print(hdr)
+    print("-" * len(hdr))
+    for sec, what, t, n, ta, na in rows:
+        line = f"{sec:<17} {what:<42} {1e3 * t:9.2f} {n:5d} {1e3 * t / n:7.3f}"
+        if ta is not None:
+            line += f" {1e3 * ta:8.2f} {na:5d} {1e3 * ta / na:7.3f} {t / ta:6.2f} {(t / n) / (ta / na):8.2f}"
+        print(line)
+    print("-" * len(hdr))
+    print(f"best of {args.repeat}; ratio = ours / AUTO (whole run), ratio/pt = per point; AUTO = executable wall time "
+          "(process start included). (b) AUTO = runs .2 + .3 of compare_auto (DSMAX 0.005) for both rows.")
+    for am in ams:
+        am.cleanup()
+    shutil.rmtree(tmp, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
