@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 from cdpr_stability import __version__
 
-COMMAND_MODULES = ("cdpr_stability.cli.suite",)
+COMMAND_MODULES = ("cdpr_stability.cli.suite", "cdpr_stability.cli.analysis")
 
 
 def build_parser() -> argparse.ArgumentParser:
