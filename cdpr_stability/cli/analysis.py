@@ -69,7 +69,7 @@ def _common() -> argparse.ArgumentParser:
     for flag, _name, text in PHYSICAL:
         g.add_argument("--" + flag.replace("_", "-"), dest=flag, type=_finite, help=f"{text} (default: Table I)")
     g.add_argument("--min-tension", type=_nonneg, default=0.0,
-                   help="floor Γ_min on the winding torques for the usable domain [N m] (default 0)")
+                   help="minimum cable tension for the usable domain [N] (default 0)")
     o = p.add_argument_group("output")
     o.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     o.add_argument("--plot", type=_plot_file, metavar="FILE", help="write a figure (.png or .svg)")
@@ -314,7 +314,7 @@ def run_domain(args) -> int:
                certification=cert, radial_extent={"r_min": float(dom.r.min()), "r_max": float(dom.r.max())},
                info=dom.info,
                usable_boundary=np.column_stack([dom.vertices, dom.kinds]).tolist())
-    lines = [f"domain: {args.controller.upper()} ω0={omega0:g}, Γ_min={args.min_tension:g} (id {dom.domain_id[:12]})",
+    lines = [f"domain: {args.controller.upper()} ω0={omega0:g}, min tension {args.min_tension:g} N (id {dom.domain_id[:12]})",
              f"  usable area {dom.area:.6f} m², stable area {dom.stable_area:.6f} m², boundary curve "
              f"{out['boundary_curve']}, r ∈ [{dom.r.min():.5f}, {dom.r.max():.5f}]",
              "  boundary vertices by kind: " + ", ".join(f"{k} {n}" for k, n in counts.items()),
@@ -448,7 +448,7 @@ def run_simulate(args) -> int:
     x0 = np.zeros(cl.n_states)
     x0[0:2] = args.start
     t_eval = np.linspace(0.0, args.duration, int(max(200, 20 * args.duration)) + 1)
-    res = simulate(cl, x0, q, args.duration, t_eval=t_eval, gamma_min=args.min_tension)
+    res = simulate(cl, x0, q, args.duration, t_eval=t_eval, gamma_min=args.min_tension * params.radius)
     X, t = res.states, res.t
     try:
         x_eq = cl.solve_equilibrium(q, guess=X[-1])

@@ -7,9 +7,10 @@ level, results returned in input order).  Every result carries ``elapsed_s`` (it
 ``worker`` (the process id), and :func:`sweep_omega0` can report progress through a callback; the
 (ω0, r) continuation along fixed directions is in :mod:`.omega_continuation`.
 
-Timing (2 cores, this machine, engine/boundary of commit f979ce8..): a 20-level sweep takes about
-19 s for the PID over [0.2, 0.65] and 31 s for the PD over [0.1, 1.0] -- ~1-1.6 s per level for the
-boundary trace, which is the cost to cut (the 2 s target needs ~0.2 s per level).
+Timing (2 cores, this machine): a 20-level sweep took 19 s (PID, [0.2, 0.65]) / 31 s (PD, [0.1, 1.0])
+with the engine of f979ce8, and 9.3 s / 9.0 s wall (18 / 17 s compute) after the engine's analytic
+augmented-row gradients (1aaffcb, c9fa616): ~0.9 s per level for the boundary trace, which remains the
+cost to cut (the 2 s target needs ~0.2 s per level).
 """
 
 from __future__ import annotations
