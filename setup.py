@@ -18,6 +18,7 @@ EXECUTABLES = {
     "monitor": "cdpr_stability.nodes.monitor",
     "recorder": "cdpr_stability.nodes.recorder",
     "scenario_player": "cdpr_stability.nodes.scenario_player",
+    "replay": "cdpr_stability.nodes.replay",
 }
 
 here = Path(__file__).parent
