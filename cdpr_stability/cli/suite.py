@@ -43,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     up.add_argument("--bag-dir", type=Path, help="bag directory to record (default bags/<timestamp>)")
     up.add_argument("--no-record", action="store_true", help="do not start the recorder")
     up.add_argument("--no-monitor", action="store_true", help="do not start the monitor")
-    up.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
+    up.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random one per run)")
     up.add_argument("--duration", type=float, default=0.0, help="stop after S wall seconds (0: no limit)")
     up.add_argument("--time-scale", type=_positive_float, help="simulated seconds per wall-clock second")
     up.add_argument("--summary", type=Path, help="scenario summary JSON (default <log dir>/summary.json)")
@@ -67,7 +67,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     replay.add_argument("bag", type=Path, help="bag directory (or .mcap file)")
     replay.add_argument("--rate", type=_positive_float, default=1.0, help="playback speed (default 1)")
     replay.add_argument("--topics", nargs="+", help="topics to replay (default: all)")
-    replay.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
+    replay.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random one per run)")
     replay.set_defaults(handler=run_replay)
 
 

@@ -11,6 +11,7 @@ after ``stop_timeout_s`` each.
 from __future__ import annotations
 
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -42,8 +43,10 @@ def find_config(name: str) -> Path:
 
 
 def default_domain_id() -> int:
+    """$ROS_DOMAIN_ID when the user set one (to reach the suite with their own tools), else a fresh
+    random one per run, so that two runs on one machine never see each other."""
     value = os.environ.get("ROS_DOMAIN_ID", "")
-    return int(value) if value.strip().isdigit() else 0
+    return int(value) if value.strip().isdigit() else random.randint(1, 100)
 
 
 def ros_value(value) -> str:
