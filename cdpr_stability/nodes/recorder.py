@@ -224,6 +224,10 @@ def _make_node_class():  # rclpy is imported only once ensure_localhost() ran
                 self._skipped.add(name)
                 return
             publishers = self.get_publishers_info_by_topic(name)
+            if not publishers:
+                # Only subscribers so far: wait for a publisher (next scan) so that the requested QoS
+                # follows the offers; a volatile request would miss a latched topic's message.
+                return
             offered = [profile_to_dict(p.qos_profile) for p in publishers]
             self.writer.add_topic(name, msg_type, offered, allow_missing_schema=True)
             qos = subscription_qos(publishers)

@@ -1,0 +1,47 @@
+# Parameters of the sample bags (bags/samples/README.md): config/params.yaml with the plant
+# publishing at 20 Hz (smaller bags). ROS 2 params-file format.
+# Used by `cdpr-stability up` (and launch/cdpr_stability.launch.py); the nodes run in /cdpr.
+# Command-line options of `up` (--controller, --omega0, --time-scale, --bag-dir, --scenario)
+# override the values below.
+
+/cdpr/plant:
+  ros__parameters:
+    controller: pid          # pd | pid
+    omega0: 0.5              # rad/s
+    damping_ratio: 0.7       # xi
+    mass: 1.0                # kg
+    inertia: 5.0e-5          # kg m^2 (winder)
+    radius: 0.05             # m
+    friction: 0.7            # N/(m/s)
+    mean_torque: 0.05        # N m (C_moy)
+    unilateral_cables: false
+    rate_hz: 20.0            # state publication rate
+    step_s: 0.001            # RK4 step (s)
+    time_scale: 1.0          # simulated seconds per wall-clock second
+
+/cdpr/monitor:
+  ros__parameters:
+    safety_margin: 0.01      # m
+    clamp: false
+    max_reference_age_s: 1.0 # s; older (or future) stamps are STALE_STAMP
+    min_tension: 0.0         # N
+    warn_margin: 0.02        # m
+    stale_timeout_s: 1.0     # s
+    margin_rate_hz: 10.0
+    cache_dir: ""            # "" = ~/.cache/cdpr_stability
+
+/cdpr/recorder:
+  ros__parameters:
+    output_dir: bags/
+    bag_name: ""             # "" = rosbag2_YYYY_MM_DD-HH_MM_SS
+    compression: zstd
+    flush_period_s: 0.5
+    max_bag_size_mb: 100
+
+/cdpr/scenario_player:
+  ros__parameters:
+    time_scale: 1.0          # keep equal to the plant's
+    wait_for_domain_s: 300.0 # the first domain of a configuration may take a while to compute
+    wait_timeout_s: 10.0
+    linger_s: 2.0
+    stale_age_s: 10.0
