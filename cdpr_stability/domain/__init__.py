@@ -9,7 +9,8 @@ Monitor API: ``load_or_compute(params, kind, omega0, *, min_tension=0.0, setting
 
 from .artifact import (COMPUTE_CALLS, DEFAULT_SETTINGS, StabilityDomain, canonical_inputs, compute_domain,
                        default_cache_dir, domain_hash, load_or_compute)
-from .boundary import Codim2Point, StabilityBoundary, compute_stability_boundary, polyline_radial, ray_crossings
+from .boundary import (BoundaryError, Codim2Point, StabilityBoundary, compute_stability_boundary, polyline_radial,
+                       ray_crossings)
 from .certify import Certification, certify_interior, connected_equilibria
 from .feasibility import RadialScan, scan_feasibility
 from .kinds import BoundaryKind

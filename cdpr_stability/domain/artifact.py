@@ -22,7 +22,7 @@ from .kinds import BoundaryKind, ray_direction
 from .margin import MarginIndex, classify_reason
 from .usable import compute_usable, polygon_area
 
-DEFAULT_SETTINGS: dict[str, Any] = {"n_theta": 720, "h_max": 0.004, "dr": 0.004, "certify_rays": 180,
+DEFAULT_SETTINGS: dict[str, Any] = {"n_theta": 720, "boundary_step": None, "dr": 0.004, "certify_rays": 180,
                                     "certify_radial": 30, "certify_grid": 0.01, "detect_gh": True}
 
 #: Counts calls of :func:`compute_domain` (lets tests prove a cache hit did not recompute).
@@ -136,7 +136,7 @@ def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: floa
     inputs = canonical_inputs(params, kind, omega0, min_tension, st)
     t0 = time.perf_counter()
     cl = ClosedLoop(params, kind, omega0)
-    b = compute_stability_boundary(cl, h_max=st["h_max"], detect_gh=st["detect_gh"])
+    b = compute_stability_boundary(cl, step=st["boundary_step"], detect_gh=st["detect_gh"])
     t1 = time.perf_counter()
     u, _scan = compute_usable(cl, b, n_theta=st["n_theta"], gamma_min=min_tension * params.radius,  # N -> N m
                               dr=st["dr"])

@@ -1,15 +1,27 @@
-"""Stability boundary in the reference plane by two-parameter continuation.
+"""Stability boundary in the reference plane by the engine's two-parameter continuation.
 
 The stable set S = {q_r : the equilibrium connected to the centre has max Re λ < 0}.  Its boundary is
-traced from the first special point on the ray φ = 0 (found by :func:`.rays.ray_oracle`):
-  PID: the Hopf curve {f = 0, det(2A⊙I) = 0};   PD: the fold curve {f = 0, det A = 0}.
+traced with :func:`cdpr_stability.continuation.continue_hopf_curve` (PID: a complex pair crosses) or
+:func:`~cdpr_stability.continuation.continue_fold_curve` (PD: a real eigenvalue crosses 0), starting
+from the first loss of stability on one ray (:func:`.rays.ray_oracle`).  Codim-2 points (CP, BT, ZH,
+HH, GH) are the engine's special points.
+
+The closed loop is given to the engine as a problem in normalised coordinates (:class:`EngineCurve`):
+q_r = ρ0·ρ·(cos φ, sin φ) (polar, for a symmetric sector) or q_r = ρ0·(a, b) (Cartesian, for a full
+closed curve), ρ0 = the start radius, and states scaled by their sensitivity to q_r at the centre, so
+that the engine's arclength is ≈ |Δq_r|/ρ0 whatever the size of the domain (at PD ω0 = 0.1 it is ~30×
+smaller than at 0.8).  Eigenvalues are invariant under this similarity; l1 keeps its sign.
+
+With the D3 symmetry (:mod:`.symmetry`) only the fundamental sector φ ∈ [α, α + π/3] is traced
+(bounds on φ; the engine locates the end points exactly on the mirror lines) and unfolded; a cusp lying
+on a mirror line is the sector's end point and is recognised there by the engine's fold coefficient
+(a = 0).  Otherwise the whole closed curve is traced (the engine stops when it closes).
+
 For the PD, on the three symmetric rays toward the triangle's edge midpoints (+y and its 120° images)
 the connected branch meets a symmetry-breaking pitchfork (BP) before any fold.  Off those rays the
-pitchfork unfolds (imperfect bifurcation, η' = μη + cη³ + ε with the subcritical sign): the connected
-branch folds at |ε| = (2/3√3)|μ|^{3/2}, so the fold curve has a cusp (CP) exactly at the BP and
-both cusp branches bound S.  The true first-instability boundary there is therefore the fold curve
-through its cusp; the cusp vertex is labelled BRANCH_POINT when the ray oracle confirms a BP on its
-ray (in a non-symmetric layout it would be an ordinary cusp of folds and stay FOLD).
+pitchfork unfolds (imperfect bifurcation): the connected branch folds at |ε| = (2/3√3)|μ|^{3/2}, so
+the fold curve has a cusp (CP) exactly at the BP and both cusp branches bound S.  The cusp vertex is
+labelled BRANCH_POINT when the ray is tangent to the cusp there (rank [A, f_r] < n).
 """
 
 from __future__ import annotations
@@ -19,10 +31,16 @@ from typing import Any
 
 import numpy as np
 
+from ..continuation import (ContinuationProblem, ContinuationSettings, FoldCurveSystem, HopfCurveSystem,
+                            continue_fold_curve, continue_hopf_curve)
 from ..model import ClosedLoop
-from ._curve import CurveSystem, TracedCurve, correct, refine_start, trace_curve
 from .kinds import BoundaryKind, ray_direction
 from .rays import ray_oracle
+from .symmetry import Symmetry, apply_blocks, detect_symmetry
+
+
+class BoundaryError(RuntimeError):
+    """The stability boundary could not be traced as one closed curve."""
 
 
 @dataclass
@@ -40,6 +58,75 @@ class Codim2Point:
                 "index": int(self.index), "data": {k: float(v) for k, v in self.data.items()}}
 
 
+# ----------------------------------------------------------------------------- engine problem
+class EngineCurve:
+    """The closed loop as a :class:`ContinuationProblem` with normalised parameters and scaled states.
+
+    polar:     p = (φ, ρ),  q_r = ρ0 ρ (cos φ, sin φ);   Cartesian: p = (a, b),  q_r = ρ0 (a, b).
+    x = s ⊙ x̃ with s_i = ρ0·max(|row i of A0⁻¹B0|, 1) (A0, B0: Jacobians at the centre).
+    """
+
+    def __init__(self, cl: ClosedLoop, rho0: float, *, polar: bool) -> None:
+        self.cl, self.rho0, self.polar = cl, float(rho0), polar
+        n = cl.n_states
+        A0, B0 = cl.jacobians(np.zeros(n), np.zeros(2))
+        sens = np.linalg.norm(np.linalg.solve(A0, B0), axis=1)
+        self.s = self.rho0 * np.maximum(sens, 1.0)
+        self.names = ("phi", "rho") if polar else ("a", "b")
+        self._key = None
+        self._jac = None
+
+    def q_of(self, p) -> np.ndarray:
+        p = np.asarray(p)
+        if self.polar:
+            return self.rho0 * p[..., 1, None] * np.stack([np.cos(p[..., 0]), np.sin(p[..., 0])], axis=-1)
+        return self.rho0 * p
+
+    def p_of(self, q) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if self.polar:
+            return np.stack([np.arctan2(q[..., 1], q[..., 0]), np.hypot(q[..., 0], q[..., 1]) / self.rho0], axis=-1)
+        return q / self.rho0
+
+    def _jacobians(self, xt, p):
+        key = (np.asarray(xt, float).tobytes(), np.asarray(p, float).tobytes())
+        if key != self._key:
+            self._jac = self.cl.jacobians(self.s * np.asarray(xt, float), self.q_of(np.asarray(p, float)))
+            self._key = key
+        return self._jac
+
+    def f(self, xt, p):
+        return self.cl.rhs(self.s * xt, self.q_of(p)) / self.s
+
+    def jac_x(self, xt, p):
+        A = self._jacobians(xt, p)[0]
+        return A * self.s[None, :] / self.s[:, None]
+
+    def jac_p(self, xt, p):
+        B = self._jacobians(xt, p)[1]
+        if self.polar:
+            e = np.array([np.cos(p[0]), np.sin(p[0])])
+            dq = self.rho0 * np.column_stack([p[1] * np.array([-e[1], e[0]]), e])
+        else:
+            dq = self.rho0 * np.eye(2)
+        return (B @ dq) / self.s[:, None]
+
+    def problem(self, x: np.ndarray, q: np.ndarray) -> ContinuationProblem:
+        return ContinuationProblem(self.f, x0=np.asarray(x) / self.s, p0=self.p_of(q), param_names=self.names,
+                                   jac_x=self.jac_x, jac_p=self.jac_p, name=f"cdpr-{self.cl.kind.value}-domain")
+
+    def unpack(self, X: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q_ref (N, 2), states (N, n)) from engine points (x̃, p)."""
+        return self.q_of(np.asarray(P)), np.asarray(X) * self.s
+
+
+def _kappa(cl: ClosedLoop, x, q) -> float:
+    ev = cl.eigenvalues(x, q)
+    cand = ev[ev.imag > 0]
+    return float(cand[np.argmin(np.abs(cand.real))].imag ** 2) if cand.size else 0.0
+
+
+# ----------------------------------------------------------------------------- boundary
 @dataclass
 class StabilityBoundary:
     """Closed boundary of S: q_ref vertices (N, 2), equilibrium image q_eq (N, 2), per-vertex kinds."""
@@ -54,22 +141,42 @@ class StabilityBoundary:
     star_shaped: bool
     n_states: int
     closed_loop: ClosedLoop | None = None
+    symmetry: Symmetry | None = None
+    info: dict = field(default_factory=dict)
 
     def radial(self, theta: np.ndarray) -> np.ndarray:
         """r_s(θ): intersection of the ray θ with the polyline (exact per straight segment)."""
         return polyline_radial(self.q_ref, theta)
 
     def point_on_ray(self, phi: float) -> np.ndarray:
-        """Point of the continued curve on the ray φ: Newton on (f = 0, ψ = 0) in (x, r) from the
-        polyline's interpolated point.  Returns z = (x, q_r)."""
-        sys = CurveSystem(self.closed_loop, self.curve_kind)
-        sys.scale = max(float(np.linalg.norm(sys.DG(self.z[0])[-1])), 1e-300)
-        ang = np.unwrap(np.arctan2(self.q_ref[:, 1], self.q_ref[:, 0]))
-        k = int(np.clip(np.searchsorted(ang, ang[0] + (phi - ang[0]) % (2 * np.pi)), 1, len(ang) - 1))
+        """Exact point of the curve on the ray φ: Newton on the engine's fold/Hopf system with φ fixed,
+        unknowns (x, ρ[, κ]), from the polyline's interpolated point.  Returns z = (x, q_r)."""
+        cl, n = self.closed_loop, self.n_states
+        ec = EngineCurve(cl, float(np.median(np.hypot(*self.q_ref.T))), polar=True)
+        ang = np.arctan2(self.q_ref[:, 1], self.q_ref[:, 0])
+        d = np.abs((ang - phi + np.pi) % (2 * np.pi) - np.pi)
+        k = int(np.argmin(d))
         r = float(self.radial(np.array([phi]))[0])
-        z0 = self.z[k].copy()
-        z0[self.n_states:] = r * ray_direction(phi)
-        return refine_start(sys, z0, ray_direction(phi))
+        x0, q0 = self.z[k, :n].copy(), r * ray_direction(phi)
+        pb = ec.problem(x0, q0)
+        st = ContinuationSettings()
+        p0 = ec.p_of(q0)
+        if self.curve_kind == "hopf":
+            kap = _kappa(cl, x0, q0)
+            sys = HopfCurveSystem(pb, [0, 1], p0, st, x0 / ec.s, kap)
+            z = np.concatenate([x0 / ec.s, p0, [kap]])
+        else:
+            sys = FoldCurveSystem(pb, [0, 1], p0, st, x0 / ec.s)
+            z = np.concatenate([x0 / ec.s, p0])
+        cols = [i for i in range(z.size) if i != n]
+        for _ in range(30):
+            F, J = sys.residual_jacobian(z)
+            dz = np.linalg.solve(J[:, cols], -F)
+            z[cols] += dz
+            if np.max(np.abs(dz)) < 1e-14 * (1 + np.max(np.abs(z))):
+                break
+        q, x = ec.unpack(z[None, :n], z[None, n:n + 2])
+        return np.concatenate([x[0], q[0]])
 
 
 def ray_crossings(V: np.ndarray, theta: np.ndarray) -> np.ndarray:
@@ -111,146 +218,167 @@ def polyline_radial(V: np.ndarray, theta: np.ndarray) -> np.ndarray:
     return cross_AE / cross_dE
 
 
-def _fold_coefficient(cl: ClosedLoop, x: np.ndarray, q: np.ndarray, v_prev: np.ndarray | None):
-    """a = ½ wᵀB(v, v) with A v = 0, Aᵀw = 0, wᵀv = 1; v oriented continuously along the curve.
-    B(v, v) = d/dε [A(x + εv) v] by central differences of the analytic Jacobian."""
-    A = cl.jacobian_state(x, q)
-    U, S, Vt = np.linalg.svd(A)
-    v, w = Vt[-1], U[:, -1]
-    if v_prev is not None and v @ v_prev < 0:
-        v = -v
-    w = w / (w @ v)
-    eps = 1e-5
-    Bvv = (cl.jacobian_state(x + eps * v, q) @ v - cl.jacobian_state(x - eps * v, q) @ v) / (2 * eps)
-    return 0.5 * float(w @ Bvv), v
+#: Engine step (normalised units) giving a polyline chord error ≲ 1e-5·r for the paper cases.
+DEFAULT_STEP = {"hopf": 0.15, "fold": 0.06}
 
 
-def _first_lyapunov(cl: ClosedLoop, x: np.ndarray, q: np.ndarray) -> float:
-    """l1 at a Hopf point, by the engine's Kuznetsov formula (on the ray problem through q)."""
-    from ..continuation import first_lyapunov
-    from .rays import ray_problem
-
-    r, phi = float(np.hypot(*q)), float(np.arctan2(q[1], q[0]))
-    pb = ray_problem(cl, phi, r0=r, x0=x)
-    out = first_lyapunov(pb, x, pb.p0)
-    return float(out["l1"] if isinstance(out, dict) else out)
+def _settings(step: float, detect_gh: bool, kind: str, bounds=None, max_points=4000) -> ContinuationSettings:
+    detect = None
+    if not detect_gh and kind == "hopf":
+        detect = frozenset({"BT", "ZH", "HH"})
+    return ContinuationSettings(init_step=0.3 * step, max_step=step, min_step=1e-8, max_points=max_points,
+                                fun_tol=1e-10, var_tol=1e-10, detect=detect, bounds=dict(bounds or {}),
+                                min_tangent_cos=0.95)
 
 
-def _locate(sys: CurveSystem, z: np.ndarray, t: np.ndarray, h: float, fun, f0: float, f1: float) -> np.ndarray:
-    """Zero of fun along the curve between z (s = 0) and the next vertex (s ≈ h): secant/bisection in s."""
-    lo, hi, flo = 0.0, h, f0
-    zs = z
-    for _ in range(36):
-        s = lo + (hi - lo) * 0.5
-        zs_new = correct(sys, z + s * t, t)
-        if zs_new is None:
-            break
-        zs = zs_new
-        fs = fun(zs)
-        if np.sign(fs) == np.sign(flo):
-            lo, flo = s, fs
-        else:
-            hi = s
-        if hi - lo < 1e-12:
-            break
-    return zs
+def _run_engine(ec: EngineCurve, kind: str, x0, q0, st: ContinuationSettings):
+    pb = ec.problem(x0, q0)
+    start = (np.asarray(x0) / ec.s, ec.p_of(q0))
+    fn = continue_hopf_curve if kind == "hopf" else continue_fold_curve
+    return fn(pb, start, free=ec.names, settings=st)
 
 
-def compute_stability_boundary(cl: ClosedLoop, *, h_max: float = 0.004, phi_start: float = 0.0,
-                               detect_gh: bool = True) -> StabilityBoundary:
-    """Trace the boundary of S as one closed fold or Hopf curve; label vertices; find codim-2 points."""
-    start = ray_oracle(cl, phi_start, tol=1e-9)
-    if start.kind is BoundaryKind.NONE:
-        raise RuntimeError(f"no loss of stability on the ray φ={phi_start}")
-    curve_kind = "hopf" if start.kind is BoundaryKind.HOPF else "fold"
-    sys = CurveSystem(cl, curve_kind)
-    z0 = np.concatenate([start.state, start.q_ref])
-    sys.scale = max(float(np.linalg.norm(sys.DG(z0)[-1])), 1e-300)
-    z0 = refine_start(sys, z0, ray_direction(phi_start))
-    cur: TracedCurve = trace_curve(cl, curve_kind, z0, h_max=h_max)
+def _bp_ratio(cl: ClosedLoop, x, q) -> float:
+    """|wᵀ f_r e_φ| / |wᵀ f_r| at a fold point (0 ⇔ the ray is tangent to the cusp: a branch point)."""
+    A, B = cl.jacobians(x, q)
+    w = np.linalg.svd(A)[0][:, -1]
+    wB = w @ B
+    return float(abs(wB @ ray_direction(np.arctan2(q[1], q[0]))) / max(float(np.linalg.norm(wB)), 1e-300))
+
+
+def _numeric(d: dict) -> dict:
+    return {k: float(v) for k, v in d.items() if isinstance(v, (int, float, np.floating, np.integer))
+            and not isinstance(v, bool)}
+
+
+def compute_stability_boundary(cl: ClosedLoop, *, step: float | None = None, phi_start: float | None = None,
+                               detect_gh: bool = True, use_symmetry: bool = True) -> StabilityBoundary:
+    """Trace the boundary of S (engine fold / Hopf curve), label vertices, collect codim-2 points.
+
+    ``step``: the engine's maximal step in normalised units (≈ |Δq_r| / r_start; default
+    :data:`DEFAULT_STEP`).  ``use_symmetry``: trace one D3 sector when the closed loop is symmetric.
+    """
+    sym = detect_symmetry(cl) if use_symmetry else None
     n = cl.n_states
-    Z = cur.z
-    kinds = np.full(len(Z), BoundaryKind.HOPF if curve_kind == "hopf" else BoundaryKind.FOLD, dtype=int)
+    if sym is not None:
+        lo, hi = sym.sector
+        phi0 = 0.5 * (lo + hi) if phi_start is None else phi_start
+    else:
+        phi0 = 0.0 if phi_start is None else phi_start
+    start = ray_oracle(cl, phi0, tol=1e-9)
+    if start.kind is BoundaryKind.NONE:
+        raise BoundaryError(f"no loss of stability on the ray φ={phi0}")
+    kind = "hopf" if start.kind is BoundaryKind.HOPF else "fold"
+    if step is None:
+        step = DEFAULT_STEP[kind]
+    rho0 = start.r
+    info: dict[str, Any] = {}
+    res = None
+    if sym is not None:
+        res = _trace_sector(cl, sym, kind, start, rho0, step, detect_gh, info)
+    if res is None:
+        res = _trace_full(cl, kind, start, rho0, step, detect_gh, info)
+    Q, X, sps = res
+    kinds = np.full(len(Q), BoundaryKind.HOPF if kind == "hopf" else BoundaryKind.FOLD, dtype=int)
     codim2: list[Codim2Point] = []
-    # Codim-2 test functions sampled at the vertices; sign changes are located on the curve.
-    tests: dict[str, np.ndarray] = {}
-    ncrit = 1 if curve_kind == "fold" else 2
-    closing = {}
-    if curve_kind == "fold":
-        a_vals, v = [], None
-        for z in Z:
-            a, v = _fold_coefficient(cl, z[:n], z[n:], v)
-            a_vals.append(a)
-        tests["CP"] = np.array(a_vals)
-        closing["CP"] = _fold_coefficient(cl, Z[0, :n], Z[0, n:], v)[0]   # v kept continuous round the loop
-    elif detect_gh:
-        stride = 6
-        idx = np.unique(np.concatenate([np.arange(0, len(Z), stride), [len(Z) - 1]]))
-        l1 = np.array([_first_lyapunov(cl, Z[i, :n], Z[i, n:]) for i in idx])
-        gh = np.interp(np.arange(len(Z)), idx, l1)
-        # exact l1 on every vertex of a coarse bracket, so the located zero is truly bracketed
-        for j in np.flatnonzero(np.sign(l1[:-1]) * np.sign(l1[1:]) < 0):
-            for i in range(idx[j] + 1, idx[j + 1]):
-                gh[i] = _first_lyapunov(cl, Z[i, :n], Z[i, n:])
-        tests["GH"] = gh
-    # ZH / BT / HH: another eigenvalue crosses the imaginary axis: max Re of the non-critical ones.
-    tests["X"] = np.array([_noncritical_max_real(e, ncrit) for e in cur.eigenvalues])
-    Zc = np.vstack([Z, Z[:1]])
-    for name, vals in tests.items():
-        vc = np.concatenate([vals, [closing.get(name, vals[0])]])
-        for k in np.flatnonzero(np.sign(vc[:-1]) * np.sign(vc[1:]) < 0):
-            za, zb = Zc[k], Zc[k + 1]
-            h = float(np.linalg.norm(zb - za))
-            t = (zb - za) / h
-            if name == "CP":
-                vref = _fold_coefficient(cl, za[:n], za[n:], None)[1]
-                fun = lambda zz, vref=vref: _fold_coefficient(cl, zz[:n], zz[n:], vref)[0]
-            elif name == "GH":
-                fun = lambda zz: _first_lyapunov(cl, zz[:n], zz[n:])
-            else:
-                fun = lambda zz: _noncritical_max_real(cl.eigenvalues(zz[:n], zz[n:]), ncrit)
-            zl = _locate(sys, za, t, h, fun, vc[k], vc[k + 1])
-            phi = float(np.arctan2(zl[n + 1], zl[n]))
-            data = {"phi": phi, "r": float(np.hypot(zl[n], zl[n + 1]))}
-            label = name
-            if name == "X":
-                ev = cl.eigenvalues(zl[:n], zl[n:])
-                lam = _noncritical(ev, ncrit)
-                lam = lam[np.argmax(lam.real)]
-                complex_pair = abs(lam.imag) > 1e-6
-                label = ("ZH" if complex_pair else "BT") if curve_kind == "fold" else ("HH" if complex_pair else "ZH")
-                data["omega2"] = float(abs(lam.imag))
-            if name == "CP":
-                # A branch point of the ray problem iff the ray is tangent to the cusp: wᵀ(B e_φ) = 0
-                # (rank [A, f_r] < n); by symmetry this holds on the mirror rays.
-                A, B = cl.jacobians(zl[:n], zl[n:])
-                U = np.linalg.svd(A)[0]
-                wB = U[:, -1] @ B
-                ratio = abs(wB @ ray_direction(phi)) / max(float(np.linalg.norm(wB)), 1e-300)
-                data["w_fr_ratio"] = float(ratio)
-                if ratio < 1e-2:
-                    data["branch_point"] = 1.0
-            if name == "GH":
-                data["l1_left"], data["l1_right"] = float(vc[k]), float(vc[k + 1])
-            codim2.append(Codim2Point(label, zl[n:].copy(), zl[:n].copy(), int(k + 1), data))
-    # Insert located codim-2 points as vertices (the cusp tip must be on the polyline).
-    for cp in sorted(codim2, key=lambda c: -c.index):
-        zi = np.concatenate([cp.state, cp.q_ref])
-        Z = np.insert(Z, cp.index, zi, axis=0)
-        kind = BoundaryKind.BRANCH_POINT if cp.data.get("branch_point") else kinds[min(cp.index, len(kinds) - 1)]
-        kinds = np.insert(kinds, cp.index, kind)
-    # re-index after insertion
-    for j, cp in enumerate(sorted(codim2, key=lambda c: c.index)):
-        cp.index = cp.index + j
-    star = bool(np.all(ray_crossings(Z[:, n:n + 2], np.linspace(-np.pi, np.pi, 1441)[:-1]) == 1))
-    return StabilityBoundary(curve_kind, Z, Z[:, n:n + 2].copy(), Z[:, 0:2].copy(), kinds, codim2, cur.closed, star, n, cl)
+    for lab, q, x, data in sps:
+        i = int(np.argmin(np.hypot(*(Q - q).T)))
+        data = dict(data, phi=float(np.arctan2(q[1], q[0])), r=float(np.hypot(*q)))
+        if lab == "CP":
+            ratio = _bp_ratio(cl, x, q)
+            data["w_fr_ratio"] = ratio
+            if ratio < 1e-2:
+                data["branch_point"] = 1.0
+                kinds[i] = BoundaryKind.BRANCH_POINT
+        codim2.append(Codim2Point(lab, Q[i].copy(), X[i].copy(), i, data))
+    codim2.sort(key=lambda c: c.index)
+    star = bool(np.all(ray_crossings(Q, np.linspace(-np.pi, np.pi, 1441)[:-1]) == 1))
+    Z = np.hstack([X, Q])
+    return StabilityBoundary(kind, Z, Q.copy(), X[:, 0:2].copy(), kinds, codim2, True, star, n, cl, sym, info)
 
 
-def _noncritical(ev: np.ndarray, ncrit: int) -> np.ndarray:
-    """Eigenvalues without the ``ncrit`` closest to the imaginary axis (the critical 0 or ±iω)."""
-    order = np.argsort(np.abs(ev.real))
-    return ev[order[ncrit:]]
+def _special(br, ec: EngineCurve):
+    out = []
+    for sp in br.special_points:
+        if sp.kind.value == "EP":
+            continue
+        q, x = ec.unpack(sp.x[None], sp.p[None])
+        out.append((sp.kind.value, q[0], x[0], _numeric(sp.data)))
+    return out
 
 
-def _noncritical_max_real(ev: np.ndarray, ncrit: int) -> float:
-    return float(np.max(_noncritical(ev, ncrit).real))
+def _trace_sector(cl, sym: Symmetry, kind, start, rho0, step, detect_gh, info):
+    """Arc φ ∈ [α, α + π/3] with bounds on φ, unfolded by D3; None if the arc is not consistent with
+    the symmetry (then the caller traces the full curve)."""
+    lo, hi = sym.sector
+    ec = EngineCurve(cl, rho0, polar=True)
+    st = _settings(step, detect_gh, kind, bounds={"phi": (lo, hi)}, max_points=2000)
+    br = _run_engine(ec, kind, start.state, start.q_ref, st)
+    info["engine_points"] = len(br)
+    info["engine_termination"] = br.termination.value if br.termination else None
+    Q, X = ec.unpack(br.x, br.p)
+    ph = np.arctan2(Q[:, 1], Q[:, 0])
+    a_vals = np.array([pt.data.get("a", np.nan) for pt in br.points], dtype=float)
+    # a special point located on the mirror line itself (a cusp at the tip) ends the arc: the bound's end
+    # point, located on φ(s) − φ_b which is cubic there, is only a less accurate copy of it
+    keep = np.ones(len(Q), dtype=bool)
+    for j, nb in ((0, 1), (len(Q) - 1, len(Q) - 2)):
+        if len(Q) > 2 and br.points[nb].label not in (None, "EP") and abs(ph[nb] - ph[j]) < 1e-9:
+            keep[j] = False
+    Q, X, ph, a_vals = Q[keep], X[keep], ph[keep], a_vals[keep]
+    if br.termination is None or br.termination.value != "parameter_bound" or len(Q) < 3 \
+            or abs(ph[0] - lo) > 1e-9 or abs(ph[-1] - hi) > 1e-9:
+        info["sector_rejected"] = "the arc does not run from one mirror line to the other"
+        return None
+    # ends on the mirror lines: the equilibria there must be symmetric (else the curve crosses the
+    # mirror line obliquely and its mirror image is another branch: not unfoldable)
+    from .symmetry import _mirror
+    for j, a in ((0, lo), (-1, hi)):
+        xm = apply_blocks(X[j], _mirror(a))
+        if np.max(np.abs(xm - X[j])) > 1e-5 * (1 + np.max(np.abs(X[j]))):
+            info["sector_rejected"] = f"asymmetric equilibrium at the sector end φ={a:.6f}"
+            return None
+        # at a cusp tip φ(s) − φ_b is cubic, so the located end point is off by ~1e-6 in x (not in q_r):
+        # project it onto the symmetric subspace
+        X[j] = 0.5 * (X[j] + xm)
+    sps = _special(br, ec)
+    # A cusp on a mirror line can be the arc's end point (the bound located before the CP): there the
+    # curve arrives along the mirror line (a smooth crossing is perpendicular to it) and the engine's
+    # fold coefficient a is ≈ 0.
+    if kind == "fold":
+        for j, nb in ((0, 1), (-1, -2)):
+            found = any(lab == "CP" and np.max(np.abs(q - Q[j])) < 1e-9 for lab, q, _, _ in sps)
+            d = Q[j] - Q[nb]
+            radial = abs(d @ Q[j]) / max(float(np.linalg.norm(d) * np.linalg.norm(Q[j])), 1e-300)
+            if not found and radial > 0.9:
+                sps.append(("CP", Q[j], X[j], {"a": float(a_vals[j]), "at_sector_end": 1.0}))
+    P = np.hstack([Q, X])
+    Pf = sym.unfold_arc(P)
+    Qf, Xf = Pf[:, :2], Pf[:, 2:]
+    out = []
+    for lab, q, x, data in sps:
+        imgs = sym.orbit(np.concatenate([q, x])[None])[:, 0]
+        seen: list[np.ndarray] = []
+        for im in imgs:
+            if any(np.max(np.abs(im[:2] - s)) < 1e-9 for s in seen):
+                continue
+            seen.append(im[:2])
+            out.append((lab, im[:2], im[2:], data))
+    info["traced"] = "sector"
+    return Qf, Xf, out
+
+
+def _trace_full(cl, kind, start, rho0, step, detect_gh, info):
+    ec = EngineCurve(cl, rho0, polar=False)
+    st = _settings(step, detect_gh, kind, max_points=6000)
+    br = _run_engine(ec, kind, start.state, start.q_ref, st)
+    info["engine_points"] = len(br)
+    info["engine_termination"] = br.termination.value if br.termination else None
+    if not br.closed:
+        raise BoundaryError(f"the {kind} curve did not close ({br.termination}: {br.message})")
+    Q, X = ec.unpack(br.x, br.p)
+    Q, X = Q[:-1], X[:-1]                     # the engine repeats the start point to close the loop
+    if np.sum(Q[:, 0] * np.roll(Q[:, 1], -1) - np.roll(Q[:, 0], -1) * Q[:, 1]) < 0:
+        Q, X = Q[::-1].copy(), X[::-1].copy()   # counter-clockwise
+    info["traced"] = "full"
+    return Q, X, _special(br, ec)
