@@ -123,6 +123,24 @@ class _Codim2(CurveSystem):
     def _g_and_grad(self, x, p, A, P) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
 
+    def partial_jacobian(self, z, J):
+        """Residual and ``J`` with the rows of ``f`` refreshed at ``z`` (one Jacobian of the problem,
+        no directional derivatives); the rows of ``g`` are those of ``J``."""
+        x, p = self.split(z)
+        f, A, P = self.problem.f_and_jacobians(x, p, self.idx)
+        n = self.n
+        F = np.empty(self.N - 1)
+        F[:n] = f
+        F[n:] = self.g(z, A)
+        Jn = J.copy()
+        Jn[:n, :n] = A
+        Jn[:n, n: n + 2] = P
+        return F, Jn
+
+    def test_needs_full_jacobian(self, kind):
+        # every test function uses f_x only (the BP test of the fold curve uses all of J and t)
+        return kind == "BP"
+
 
 class FoldCurveSystem(_Codim2):
     """Minimally augmented fold curve (see module docstring)."""

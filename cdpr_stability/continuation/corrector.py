@@ -85,24 +85,42 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
 
 
 def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: float = 1e-12,
-                      max_iters: int = 20, accept_tol: float = 1e-7) -> Correction:
+                      max_iters: int = 20, accept_tol: float = 1e-7, *, z_start: np.ndarray | None = None,
+                      J0: np.ndarray | None = None, partial: Callable | None = None,
+                      final_full: bool = True) -> Correction:
     """Newton on ``F(z) = 0, d.(z - z_pred) = 0`` to tight tolerance.
 
     Stops when ``|dz| < tol (1 + |z|)``; if the iteration stalls (e.g. finite-difference Jacobians)
     the point is still accepted when ``|F| < accept_tol``.
+
+    Warm start / Newton-chord (all optional): the iteration starts from ``z_start`` (default
+    ``z_pred``, which only defines the hyperplane); with ``J0`` (the Jacobian at a nearby curve
+    point) and ``partial(z, J) -> (F, J')`` (the residual and ``J`` with its cheap rows refreshed at
+    ``z``, see :meth:`~.engine.CurveSystem.partial_jacobian`) the iterations reuse the expensive rows
+    of ``J0`` and fall back to full Jacobians when the contraction is poor (``|dz|`` not reduced by
+    4x).  ``final_full=False`` returns the partial Jacobian at the converged point (exact cheap rows,
+    stale others; ``Correction.v`` is then ``None`` and ``reason == 'partial'``).
     """
-    z = z_pred.copy()
+    z = (z_pred if z_start is None else z_start).copy()
     N = z.size
-    rhs = np.zeros(N)
+    rhs = np.empty(N)
     best = None
+    chord = J0 is not None and partial is not None
+    J = J0
+    prev = np.inf
+    A = np.empty((N, N))
+    A[-1] = d
     for it in range(max_iters):
-        F, J = resjac(z)
+        if chord:
+            F, J = partial(z, J)
+        else:
+            F, J = resjac(z)
         if not (np.all(np.isfinite(F)) and np.all(np.isfinite(J))):
             break
         fn = float(np.linalg.norm(F))
         if best is None or fn < best[0]:
-            best = (fn, z.copy(), F, J)
-        A = np.vstack([J, d[None, :]])
+            best = (fn, z.copy(), F, J, chord)
+        A[:-1] = J
         rhs[:-1] = F
         rhs[-1] = d @ (z - z_pred)
         try:
@@ -110,11 +128,21 @@ def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: fl
         except np.linalg.LinAlgError:
             dz = np.linalg.lstsq(A, rhs, rcond=None)[0]
         z = z - dz
-        if np.linalg.norm(dz) < tol * (1.0 + np.linalg.norm(z)):
+        dn = float(np.linalg.norm(dz))
+        if dn < tol * (1.0 + np.linalg.norm(z)):
+            if chord and not final_full:
+                F, J = partial(z, J)
+                return Correction(True, z, F, J, None, it + 1, reason="partial")
             F, J = resjac(z)
             return Correction(True, z, F, J, None, it + 1)
+        if chord and it >= 1 and dn > 0.25 * prev:
+            chord = False           # slow contraction: fresh Jacobians from now on
+        prev = dn
     if best is not None and best[0] < accept_tol:
-        return Correction(True, best[1], best[2], best[3], None, max_iters)
+        if best[4] and final_full:
+            F, J = resjac(best[1])
+            return Correction(True, best[1], F, J, None, max_iters)
+        return Correction(True, best[1], best[2], best[3], None, max_iters, reason="partial" if best[4] else "")
     return Correction(False, z, iterations=max_iters, reason="hyperplane Newton did not converge")
 
 

@@ -83,6 +83,18 @@ class CurveSystem(ABC):
         default: from :meth:`analyse_special`).  Override to compute only what ``kind`` needs."""
         return self.analyse_special(z, J, t).tests[kind]
 
+    def partial_jacobian(self, z: np.ndarray, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(F(z), J')``: the residual and a Jacobian whose *cheap* rows are exact at ``z`` while the
+        expensive ones (e.g. the second-derivative rows of an augmented system) are copied from the
+        nearby Jacobian ``J`` -- for Newton-chord iterations.  Default: the full
+        :meth:`residual_jacobian` (every row exact)."""
+        return self.residual_jacobian(z)
+
+    def test_needs_full_jacobian(self, kind: str) -> bool:
+        """Whether :meth:`test_value` of ``kind`` needs every row of ``J`` (and the tangent) exact at
+        ``z``; ``False`` lets the locator evaluate it with a :meth:`partial_jacobian`.  Default True."""
+        return True
+
     def accept(self, z: np.ndarray, J: np.ndarray, t: np.ndarray, an: Analysis) -> None:
         """Hook after a point is accepted (update borders / orientation references)."""
 
@@ -133,36 +145,66 @@ class CurveTracer:
                                                            data=dict(data or {}), message=message))
         return pt
 
-    def _chord_point(self, zA, d, s):
+    def _chord_point(self, zA, d, s, near=None, full=True):
+        """Curve point on the hyperplane ``d.(z - zA) = s``.  ``near = (s_n, z_n, J_n, t_n)``: a corrected
+        point nearby, used as warm start (``z_n + (s - s_n)/(d.t_n) t_n``) and chord Jacobian; with
+        ``full=False`` only the cheap rows of the returned Jacobian are exact (see
+        :meth:`CurveSystem.partial_jacobian`)."""
         sys = self.system
         st = self.settings
+        kw = {}
+        if near is not None:
+            s_n, z_n, J_n, t_n = near
+            dt = float(d @ t_n)
+            if abs(dt) > 0.1:
+                kw = dict(z_start=z_n + ((s - s_n) / dt) * t_n, J0=J_n, partial=sys.partial_jacobian,
+                          final_full=full)
         corr = hyperplane_newton(sys.residual_jacobian, zA + s * d, d, tol=1e-13, max_iters=12,
-                                 accept_tol=max(1e-9, 1e-3 * st.fun_tol))
+                                 accept_tol=max(1e-9, 1e-3 * st.fun_tol), **kw)
         if not corr.ok:
             raise LocationError(f"cannot correct the curve point at chord parameter {s:.3e}: {corr.reason}")
-        t = tangent(corr.J, d)
-        return corr.z, corr.J, t
+        t = tangent(corr.J, d if near is None else near[3])
+        return corr.z, corr.J, t, corr.reason != "partial"
 
-    def _locate(self, g: Callable, zA, zB, gA: float, gB: float):
-        """Zero of ``g(z, J, t)`` between the accepted points ``zA`` and ``zB``; returns (s, z, J, t)."""
+    def _locate(self, g: Callable, zA, zB, gA: float, gB: float, ends=None, full: bool = True):
+        """Zero of ``g(z, J, t)`` between the accepted points ``zA`` and ``zB``; returns (s, z, J, t).
+
+        ``ends = ((JA, tA), (JB, tB))``: Jacobians and tangents at the two points, so that each Newton
+        solve starts from the nearest point already on the curve (tangent predictor, Newton-chord with
+        its Jacobian); ``full=False``: ``g`` only needs the cheap rows of ``J``
+        (:meth:`CurveSystem.test_needs_full_jacobian`), the returned point's Jacobian is still full."""
         L = float(np.linalg.norm(zB - zA))
         d = (zB - zA) / L
         cache: dict[float, tuple] = {}
+        known = []           # (s, z, J, t) of corrected points, for warm starts
+        if ends is not None:
+            (JA, tA), (JB, tB) = ends
+            known = [(0.0, zA, JA, tA), (L, zB, JB, tB)]
 
         def fun(s):
             if s <= 0.0:
                 return gA
             if s >= L:
                 return gB
-            pt = self._chord_point(zA, d, s)
-            cache[s] = pt
-            return g(*pt)
+            near = min(known, key=lambda k: abs(k[0] - s)) if known else None
+            z, J, t, isfull = self._chord_point(zA, d, s, near, full)
+            cache[s] = (z, J, t, isfull)
+            if known:
+                known.append((s, z, J, t))
+            return g(z, J, t)
 
         s_star = brentq(fun, 0.0, L, xtol=self.settings.locate_tol * max(1.0, L), rtol=4 * np.finfo(float).eps,
                         maxiter=100)
         s_star = min(max(s_star, 1e-15 * L), L * (1 - 1e-15))
-        pt = cache.get(s_star) or self._chord_point(zA, d, s_star)
-        return (s_star, *pt)
+        hit = cache.get(s_star)
+        if hit is None:
+            near = min(known, key=lambda k: abs(k[0] - s_star)) if known else None
+            hit = self._chord_point(zA, d, s_star, near, True)
+        z, J, t, isfull = hit
+        if not isfull:
+            _, J = self.system.residual_jacobian(z)
+            t = tangent(J, t)
+        return s_star, z, J, t
 
     # -------------------------------------------------------------------- run
     def _run(self) -> Iterator[BranchPoint]:
@@ -226,7 +268,8 @@ class CurveTracer:
                         continue
                     try:
                         s_star, zs, Js, ts = self._locate(
-                            lambda zz, JJ, tt, kind=kind: sys.test_value(kind, zz, JJ, tt), z, zB, gA, gB)
+                            lambda zz, JJ, tt, kind=kind: sys.test_value(kind, zz, JJ, tt), z, zB, gA, gB,
+                            ends=((J, t), (JB, tn)), full=sys.test_needs_full_jacobian(kind))
                     except (LocationError, ValueError, RuntimeError):
                         continue
                     ans = sys.analyse_special(zs, Js, ts)
@@ -246,7 +289,8 @@ class CurveTracer:
                         if np.isfinite(bnd) and (fvA[k] - bnd) * (fvB[k] - bnd) <= 0 and fvB[k] != fvA[k]:
                             try:
                                 s_b, zb, Jb, tb = self._locate(lambda zz, JJ, tt, k=k, bnd=bnd: sys.free_values(zz)[k] - bnd,
-                                                               z, zB, fvA[k] - bnd, fvB[k] - bnd)
+                                                               z, zB, fvA[k] - bnd, fvB[k] - bnd,
+                                                               ends=((J, t), (JB, tn)), full=False)
                             except (LocationError, ValueError, RuntimeError):
                                 s_b, zb, Jb, tb = L, zB, JB, tn
                             if stop_bound is None or s_b < stop_bound[0]:

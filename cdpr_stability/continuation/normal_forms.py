@@ -97,13 +97,11 @@ def first_lyapunov(problem: ContinuationProblem, x: np.ndarray, p: np.ndarray, o
     if problem._jac_x is not None:
         # analytic f_x: the multilinear forms from directional derivatives of the Jacobian, as
         # matrices (D_q = D_Re q + i D_Im q; C(q, q, qbar) = (D_rr + D_ii) q since the mixed terms
-        # cancel): 16 Jacobian evaluations instead of ~130 for the vector-by-vector B and C
+        # cancel): 9 Jacobian evaluations (:meth:`~.problem.ContinuationProblem.dA_d2A`) instead of ~130 for the vector-by-vector B and C
         if accurate:
-            Dr, Di = problem.dA(x, p, q.real), problem.dA(x, p, q.imag)
-            A0 = problem.jac_x(x, p)
-            D2 = problem.d2A(x, p, q.real, q.real, A0=A0) + problem.d2A(x, p, q.imag, q.imag, A0=A0)
+            Dr, Di, D2 = problem.dA_d2A(x, p, q.real, q.imag, A0=A)
         else:
-            Dr, Di, D2 = problem.dA_fast(x, p, q.real, q.imag)
+            Dr, Di, D2 = problem.dA_fast(x, p, q.real, q.imag, A0=A)
         Dq, Dqb = Dr + 1j * Di, Dr - 1j * Di
         h11 = -np.linalg.solve(A, (Dqb @ q).real)
         h20 = np.linalg.solve(2j * omega * np.eye(n) - A, Dq @ q)

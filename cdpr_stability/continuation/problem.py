@@ -323,12 +323,14 @@ class ContinuationProblem:
             return (jx(x + hh * v, p) - jx(x - hh * v, p)) / (2 * hh)
         return (4 * d(h) - d(2 * h)) / 3
 
-    def dA_fast(self, x: np.ndarray, p: np.ndarray, u: np.ndarray, v: np.ndarray
+    def dA_fast(self, x: np.ndarray, p: np.ndarray, u: np.ndarray, v: np.ndarray, A0: np.ndarray | None = None
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(D_u f_x, D_v f_x, D_uu f_x + D_vv f_x)`` from the four Jacobians at ``x +- h u``,
-        ``x +- h v`` (``h ~ eps^(1/4)``: relative error ~1e-8 for all three; analytic ``jac_x``)."""
+        ``x +- h v`` (``h ~ eps^(1/4)``: relative error ~1e-8 for all three; analytic ``jac_x``;
+        ``A0 = f_x(x)`` if known)."""
         jx = self.jac_x
-        A0 = jx(x, p)
+        if A0 is None:
+            A0 = jx(x, p)
         out = []
         D2 = np.zeros((self.n, self.n))
         for w in (u, v):
@@ -340,6 +342,31 @@ class ContinuationProblem:
             Ap, Am = jx(x + h * w, p), jx(x - h * w, p)
             out.append((Ap - Am) / (2 * h))
             D2 += (Ap - 2.0 * A0 + Am) / (h * h)
+        return out[0], out[1], D2
+
+    def dA_d2A(self, x: np.ndarray, p: np.ndarray, u: np.ndarray, v: np.ndarray, A0: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(D_u f_x, D_v f_x, D_uu f_x + D_vv f_x)`` (real ``u, v``) from the eight Jacobians at
+        ``x +- h u, x +- 2h u, x +- h v, x +- 2h v`` (and ``f_x(x)``, pass it as ``A0``): central first
+        and second differences, each with one Richardson extrapolation (error O(h^4)), with the common
+        step ``h = eps^(1/6) max(1, |x|^(1/2))`` of :meth:`d2A` (relative error ~1e-11 for all three:
+        the accuracy of :meth:`dA` + :meth:`d2A` at 9 Jacobian evaluations instead of 17)."""
+        jx = self.jac_x
+        if A0 is None:
+            A0 = jx(x, p)
+        out = []
+        D2 = np.zeros((self.n, self.n))
+        for w in (u, v):
+            w = np.asarray(w, dtype=float)
+            nw = float(np.linalg.norm(w))
+            if nw == 0.0:
+                out.append(np.zeros((self.n, self.n)))
+                continue
+            h = self._step(x, 3) / nw
+            a1, m1 = jx(x + h * w, p), jx(x - h * w, p)
+            a2, m2 = jx(x + 2 * h * w, p), jx(x - 2 * h * w, p)
+            out.append((8.0 * (a1 - m1) - (a2 - m2)) / (12.0 * h))
+            D2 += (16.0 * (a1 + m1) - (a2 + m2) - 30.0 * A0) / (12.0 * h * h)
         return out[0], out[1], D2
 
     def d2A(self, x: np.ndarray, p: np.ndarray, v: np.ndarray, w: np.ndarray, A0: np.ndarray | None = None) -> np.ndarray:
