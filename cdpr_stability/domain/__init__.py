@@ -11,18 +11,18 @@ from .artifact import (COMPUTE_CALLS, DEFAULT_SETTINGS, StabilityDomain, canonic
                        default_cache_dir, domain_hash, load_or_compute)
 from .boundary import (BoundaryError, Codim2Point, StabilityBoundary, compute_stability_boundary, polyline_radial,
                        ray_crossings)
-from .certify import Certification, certify_interior, connected_equilibria
+from .certify import Certification, certify_interior, certify_pointwise, connected_equilibria
 from .feasibility import RadialScan, scan_feasibility
 from .kinds import BoundaryKind
 from .margin import MarginIndex
 from .rays import RayBranch, RayCrossing, continue_ray, ray_oracle, ray_problem
-from .usable import UsableDomain, compute_usable, polygon_area
+from .usable import NonStarShapedDomainError, UsableDomain, compute_usable, polygon_area, solve_corner
 
 __all__ = [
     "BoundaryKind", "StabilityDomain", "load_or_compute", "compute_domain", "domain_hash", "canonical_inputs",
     "default_cache_dir", "DEFAULT_SETTINGS", "COMPUTE_CALLS",
     "StabilityBoundary", "Codim2Point", "compute_stability_boundary", "polyline_radial", "ray_crossings",
-    "Certification", "certify_interior", "connected_equilibria", "RadialScan", "scan_feasibility",
+    "Certification", "certify_interior", "certify_pointwise", "connected_equilibria", "RadialScan", "scan_feasibility",
     "MarginIndex", "RayBranch", "RayCrossing", "continue_ray", "ray_oracle", "ray_problem",
-    "UsableDomain", "compute_usable", "polygon_area",
+    "UsableDomain", "compute_usable", "polygon_area", "NonStarShapedDomainError", "solve_corner", "BoundaryError",
 ]

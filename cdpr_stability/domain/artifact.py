@@ -19,10 +19,10 @@ from ..model import CDPRParams, ClosedLoop, ControllerKind
 from .boundary import compute_stability_boundary
 from .certify import Certification, certify_interior
 from .kinds import BoundaryKind, ray_direction
-from .margin import MarginIndex, classify_reason
+from .margin import MarginIndex, classify_outside
 from .usable import compute_usable, polygon_area
 
-DEFAULT_SETTINGS: dict[str, Any] = {"n_theta": 720, "boundary_step": None, "dr": 0.004, "certify_rays": 180,
+DEFAULT_SETTINGS: dict[str, Any] = {"n_theta": 720, "boundary_step": None, "dr": 0.01, "certify_rays": 180,
                                     "certify_radial": 30, "certify_grid": 0.01, "detect_gh": True}
 
 #: Counts calls of :func:`compute_domain` (lets tests prove a cache hit did not recompute).
@@ -87,13 +87,33 @@ class StabilityDomain:
         return self._index.query(q_refs)
 
     def classify(self, q_ref) -> tuple[bool, str]:
-        """(inside usable?, reason ∈ inside / outside_stable:<kind> / tension_infeasible / outside_workspace)."""
+        """(inside usable?, reason).  Outside U the reason has the precedence
+        ``outside_workspace`` (the equilibrium position is outside the winder triangle) >
+        ``tension_infeasible`` > ``outside_stable:<kind>``, decided along the ray of q_ref by following the
+        equilibrium connected to the centre (see :func:`.margin.classify_outside`)."""
         q = np.asarray(q_ref, dtype=float).reshape(2)
-        inside = bool(self._index.inside(q[None])[0])
+        if not np.all(np.isfinite(q)):
+            return False, "outside_workspace"
+        if bool(self._index.inside(q[None])[0]):
+            return True, "inside"
         th = float(np.arctan2(q[1], q[0]))
         i = int(np.argmin(np.abs((self.theta - th + np.pi) % (2 * np.pi) - np.pi)))
-        return inside, classify_reason(inside, float(np.hypot(*q)), float(self.r_stable[i]), float(self.r_tension[i]),
-                                       float(self.r_workspace[i]), int(self.stable_kinds[i]))
+        dr = min(0.004, 0.02 * float(np.max(self.r)))
+        return False, classify_outside(self.closed_loop(), q, self.gamma_min, int(self.stable_kinds[i]), dr=dr)
+
+    @property
+    def gamma_min(self) -> float:
+        """Minimum winding torque Γ_min = T_min·R [N m] for the minimum cable tension T_min [N]."""
+        return float(self.inputs["min_tension"]) * float(self.inputs["params"]["radius"])
+
+    def closed_loop(self) -> ClosedLoop:
+        """The closed loop this domain was computed for (rebuilt from the inputs, cached)."""
+        cl = getattr(self, "_cl", None)
+        if cl is None:
+            cl = ClosedLoop(CDPRParams.from_dict(self.inputs["params"]), self.inputs["controller"],
+                            self.inputs["omega0"])
+            self._cl = cl
+        return cl
 
     def parameters_flat(self) -> tuple[list[str], list[float]]:
         p = self.inputs["params"]
@@ -147,7 +167,8 @@ def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: floa
     sps = [c.to_dict() for c in b.codim2]
     info = {"boundary_curve": b.curve_kind, "boundary_closed": b.closed, "star_shaped": b.star_shaped,
             "n_boundary_vertices": len(b.z), "time_boundary_s": t1 - t0, "time_usable_s": t2 - t1,
-            "time_certify_s": t3 - t2, "time_total_s": t3 - t0}
+            "time_certify_s": t3 - t2, "time_total_s": t3 - t0, "boundary_traced": b.info.get("traced"),
+            "engine_points": b.info.get("engine_points"), "n_corners": int(len(u.corners))}
     return StabilityDomain(inputs, domain_hash(inputs), u.theta, u.r, u.kinds, u.r_stable, u.r_tension,
                            u.r_workspace, u.stable_kinds, b.q_ref, b.q_eq, b.kinds, sps, cert, info)
 

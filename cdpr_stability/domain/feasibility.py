@@ -16,7 +16,7 @@ import numpy as np
 
 from ..model import ClosedLoop
 from ..model.geometry import edge_distances
-from ._batch import batch_newton
+from ._batch import batch_jacobian, batch_newton
 from .kinds import ray_direction
 
 
@@ -52,13 +52,18 @@ def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | f
     brackets = {"t": [np.full(N, np.nan), np.full(N, np.nan)], "w": [np.full(N, np.nan), np.full(N, np.nan)]}
     X_lo = {"t": np.zeros_like(X), "w": np.zeros_like(X)}
     open_ = {"t": np.ones(N, dtype=bool), "w": np.ones(N, dtype=bool)}
-    k = 0
+    sign0 = np.sign(np.linalg.det(cl.jacobian_state(np.zeros(cl.n_states), np.zeros(2))))
+    step = np.full(N, float(dr))
+    end_tol = 1e-9 * max(float(np.max(r_cap)), 1e-12)
     while alive.any():
-        k += 1
         idx = np.flatnonzero(alive)
-        r = np.minimum(k * dr, r_cap[idx])
+        r = np.minimum(r_prev[idx] + step[idx], r_cap[idx])
         Xn, ok = batch_newton(cl, X[idx], r[:, None] * e[idx], max_step=dr * 5)
         ok &= np.hypot(Xn[:, 0] - X[idx, 0], Xn[:, 1] - X[idx, 1]) < 20 * dr
+        # same branch: det ∂f/∂x keeps the sign it has at the centre (it changes at the fold where the
+        # connected branch ends, and is opposite on the sibling branch beyond it)
+        if ok.any():
+            ok[ok] &= np.sign(np.linalg.det(batch_jacobian(cl, Xn[ok], r[ok, None] * e[idx[ok]]))) == sign0
         t, w = _constraints(cl, Xn, r[:, None] * e[idx], gamma_min)
         for key, val in (("t", t), ("w", w)):
             hit = open_[key][idx] & ok & (val <= 0)
@@ -67,11 +72,15 @@ def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | f
             brackets[key][1][ii] = r[hit]
             X_lo[key][ii] = X[ii]
             open_[key][ii] = False
-        dead = ~ok
-        r_end[idx[dead]] = r_prev[idx[dead]]
+        # Newton failed: the branch ends (fold) between r_prev and r.  Halve the step until it is below
+        # end_tol, so that the constraints are checked right up to the branch's end.
+        fail = idx[~ok]
+        step[fail] *= 0.5
+        dead = fail[step[fail] < end_tol]
+        r_end[dead] = r_prev[dead]
+        alive[dead] = False
         good = idx[ok]
         X[good], r_prev[good] = Xn[ok], r[ok]
-        alive[idx[dead]] = False
         alive[idx[ok & (r >= r_cap[idx])]] = False
         alive &= open_["t"] | open_["w"]
     out = {}

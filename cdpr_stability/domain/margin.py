@@ -63,13 +63,36 @@ class MarginIndex:
         return sign * dist, kind, near
 
 
-def classify_reason(inside_u: bool, r: float, r_s: float, r_t: float, r_w: float, stable_kind: int) -> str:
-    if inside_u:
-        return "inside"
-    if r >= r_s:
-        return f"outside_stable:{BoundaryKind(stable_kind).name.lower()}"
-    if r >= r_t:
-        return "tension_infeasible"
-    if r >= r_w:
+def classify_outside(cl, q: np.ndarray, gamma_min: float, stable_kind: int, *, dr: float = 0.004) -> str:
+    """Reason a reference q outside the usable domain is refused, with the precedence
+    outside_workspace > tension_infeasible > outside_stable:<kind>.
+
+    The equilibrium connected to the centre is followed along the ray of q up to |q| (batched Newton on
+    one row, clipped steps).  outside_workspace: its position leaves the winder triangle on the way (or
+    the branch ends before |q| and q itself is outside the triangle); tension_infeasible: some
+    Γ_k < Γ_min on the way; otherwise outside_stable:<kind of the stability boundary on that ray>.
+    """
+    from ..model.geometry import edge_distances
+    from ._batch import batch_newton
+
+    q = np.asarray(q, dtype=float).reshape(2)
+    r_q = float(np.hypot(*q))
+    e = q / r_q if r_q > 0 else np.array([1.0, 0.0])
+    x = np.zeros((1, cl.n_states))
+    r, tension_bad, lost = 0.0, False, False
+    while r < r_q:
+        r_new = min(r + dr, r_q)
+        xn, ok = batch_newton(cl, x, (r_new * e)[None], max_step=5 * dr)
+        if not ok[0] or np.hypot(*(xn[0, :2] - x[0, :2])) > 20 * dr:
+            lost = True
+            break
+        x, r = xn, r_new
+        if float(np.min(edge_distances(x[0, :2], cl.winders))) <= 0.0:
+            return "outside_workspace"
+        if float(np.min(cl.winding_torques(x[0], r * e))) < gamma_min:
+            tension_bad = True
+    if lost and float(np.min(edge_distances(q, cl.winders))) <= 0.0:
         return "outside_workspace"
-    return "outside_stable"
+    if tension_bad:
+        return "tension_infeasible"
+    return f"outside_stable:{BoundaryKind(stable_kind).name.lower()}"

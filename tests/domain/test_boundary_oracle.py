@@ -36,8 +36,10 @@ def test_symmetric_sector_equals_full_curve(loops, kind):
     for phi in np.linspace(0, 2 * np.pi, 7, endpoint=False) + 0.05:
         rs, rf = (float(np.hypot(*b.point_on_ray(phi)[b.n_states:])) for b in (bs, bf))
         assert abs(rs - rf) < 1e-9
-    key = lambda b: sorted((c.kind, round(float(c.data["phi"]), 6)) for c in b.codim2)
-    assert key(bs) == key(bf)
+    key = lambda b: sorted((float(c.data["phi"]), c.kind) for c in b.codim2)
+    ks, kf = key(bs), key(bf)
+    assert [k for _, k in ks] == [k for _, k in kf]
+    assert np.max(np.abs(np.array([p for p, _ in ks]) - np.array([p for p, _ in kf]))) < 1e-7
     assert [c.kind for c in bs.codim2].count("GH" if kind == "pid" else "CP") == (6 if kind == "pid" else 3)
 
 
