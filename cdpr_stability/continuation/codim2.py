@@ -29,15 +29,19 @@ smallest singular value of ``f_x`` at the last accepted point (sign-continuous).
 through a BT point (``kappa = 0``) onto the neutral-saddle curve.  The borders ``B, C`` (``n x 2``)
 span the left/right singular subspaces of the two smallest singular values (rotated continuously,
 orthogonal Procrustes); the two entries of the 2x2 ``G`` giving the best-conditioned Jacobian are
-re-chosen every 10 points.  Test functions:
+re-chosen every 10 points (two entries of one column when their conditioning is within 2x of the best:
+they cost half the directional derivatives).  Test functions:
 
 * BT:  ``kappa``;
 * ZH:  product of the eigenvalues other than the Hopf pair (a real eigenvalue crosses 0);
 * HH:  ``prod_{i<j}(l_i + l_j)`` over the other eigenvalues (accepted only for a second pair ``+-i omega2``);
 * GH:  ``l1`` (first Lyapunov coefficient, :func:`~.normal_forms.first_lyapunov`), for ``kappa > 0``.
 
-Jacobians: ``[f_x f_a]`` from the problem (analytic / complex step), the rows of ``g`` by central
-differences of ``g`` (each evaluation is one Jacobian and one bordered solve; cheap for small n).
+Jacobians: ``[f_x f_a]`` from the problem (analytic / complex step), the rows of ``g`` analytically
+from the bordered solutions and directional derivatives of ``[f_x f_a]``
+(:meth:`~.problem.ContinuationProblem.jac_dir`: central differences, or one-sided ones from the known
+Jacobian with ``settings.one_sided_gradients``).  The Newton-chord iterations of the event location
+refresh only the ``f`` rows (:meth:`partial_jacobian`).
 Both curves are continued in both directions from the start point and merged (the backward run is
 skipped when the forward one closed the curve).  Closed curves are detected by the engine.
 """
@@ -80,6 +84,7 @@ class _Codim2(CurveSystem):
         self.free = tuple(problem.param_names[i] for i in self.idx)
         self.param_names = problem.param_names
         self.settings = settings
+        self._one_sided = bool(getattr(settings, "one_sided_gradients", False))
 
     def split(self, z):
         p = self.p.copy()
@@ -181,7 +186,7 @@ class FoldCurveSystem(_Codim2):
         rhs[-1] = 1.0
         sol = np.linalg.solve(M, rhs)
         w = np.linalg.solve(M.T, rhs)[:n]
-        DA, DP = self.problem.jac_dir(x, p, sol[:n], self.idx)
+        DA, DP = self.problem.jac_dir(x, p, sol[:n], self.idx, base=(A, P) if self._one_sided else None)
         row = np.empty((1, self.N))
         row[0, :n] = w @ DA
         row[0, n:] = w @ DP
@@ -287,13 +292,14 @@ class HopfCurveSystem(_Codim2):
         V, W = X[:n], Y[:n]
         AtW = A.T @ W
         dirs = {}
+        base = (A, P) if self._one_sided else None
         pj = self.problem.jac_dir
         rows = np.empty((len(entries), self.N))
         Gv = X[n:, :].ravel()
         for i, k in enumerate(entries):
             r, c = divmod(k, 2)
             if c not in dirs:
-                dirs[c] = (pj(x, p, A @ V[:, c], self.idx), pj(x, p, V[:, c], self.idx))
+                dirs[c] = (pj(x, p, A @ V[:, c], self.idx, base=base), pj(x, p, V[:, c], self.idx, base=base))
             (DA1, DP1), (DA2, DP2) = dirs[c]
             rows[i, :n] = W[:, r] @ DA1 + AtW[:, r] @ DA2
             rows[i, n: n + 2] = W[:, r] @ DP1 + AtW[:, r] @ DP2
@@ -314,12 +320,13 @@ class HopfCurveSystem(_Codim2):
         _, A, P = self.problem.f_and_jacobians(x, p, self.idx)
         Jf = np.hstack([A, P, np.zeros((self.n, 1))])
         grads = self._G_grads(x, p, A, P, float(z[-1]), (0, 1, 2, 3))[1]   # 4 x N
-        best, best_s = None, -1.0
-        for pr in combinations(range(4), 2):
-            sv = np.linalg.svd(np.vstack([Jf, grads[list(pr)]]), compute_uv=False)
-            if sv[-1] > best_s:
-                best, best_s = pr, sv[-1]
-        self.pair = best
+        svs = {pr: np.linalg.svd(np.vstack([Jf, grads[list(pr)]]), compute_uv=False)[-1]
+               for pr in combinations(range(4), 2)}
+        best = max(svs, key=svs.get)
+        # a pair from one column of G needs half the directional derivatives: take the better of
+        # (G00, G10) and (G01, G11) unless it is much worse conditioned than the best pair
+        one_col = max(((0, 2), (1, 3)), key=svs.get)
+        self.pair = one_col if svs[one_col] >= 0.5 * svs[best] else best
 
     def _hopf_pair(self, kappa):
         r = np.sqrt(abs(kappa))

@@ -225,16 +225,23 @@ class ContinuationProblem:
     def _exact_jacobians(self) -> bool:
         return self._jac_x is not None or self.complex_safe
 
-    def jac_dir(self, x: np.ndarray, p: np.ndarray, b: np.ndarray, idx: Sequence[int]
-                ) -> tuple[np.ndarray, np.ndarray]:
+    def jac_dir(self, x: np.ndarray, p: np.ndarray, b: np.ndarray, idx: Sequence[int],
+                base: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Directional derivative of ``(f_x, f_p[:, idx])`` along the state direction ``b`` (real),
         ``(d/de) (f_x, f_p)(x + e b, p)``, by one central difference (two Jacobian evaluations).
+        With ``base = (f_x, f_p[:, idx])`` at ``(x, p)`` (already known) and exact Jacobians: a
+        one-sided difference instead (one evaluation, ``h ~ eps^(1/2)``, relative error ~1e-8: for
+        Newton matrices, whose accuracy only affects the convergence rate).
 
         With it, ``a^T (d f_x / d z_k) b = (a^T D_b [f_x f_p])_k`` for all unknowns ``z_k`` at once
         (symmetry of second derivatives) -- the gradient of a bilinear form of the Jacobian."""
         nb = float(np.linalg.norm(b))
         if nb == 0.0:
             return np.zeros((self.n, self.n)), np.zeros((self.n, len(idx)))
+        if base is not None and self._exact_jacobians():
+            h = _EPS ** 0.5 * max(1.0, float(np.linalg.norm(x))) / nb
+            Ap, Pp = self.jacobians(x + h * b, p, idx)
+            return (Ap - base[0]) / h, (Pp - base[1]) / h
         base = _EPS ** (1 / 3) if self._exact_jacobians() else 1e-4
         h = base * max(1.0, float(np.linalg.norm(x))) / nb
         Ap, Pp = self.jacobians(x + h * b, p, idx)

@@ -27,7 +27,10 @@ Further engine knobs: ``bounds`` (``{name: (lo, hi)}`` for free parameters, the 
 needed at most this many iterations), ``min_tangent_cos`` (reject a step whose tangent turned by more
 than arccos of this; avoids branch jumping), ``locate_tol`` (arclength tolerance when locating special
 points; 1e-11 gives parameter errors far below 1e-8), ``closed_tol`` (distance to the start point
-that counts as having closed the curve; ``None`` = automatic), ``raise_on_failure``.
+that counts as having closed the curve; ``None`` = automatic), ``raise_on_failure``,
+``one_sided_gradients`` (fold / Hopf curves: the second-derivative rows of the Jacobian by one-sided
+differences from the known Jacobian, one evaluation per direction instead of two; relative error
+~1e-8, which only affects Newton's convergence rate and the tangent at that level).
 """
 
 from __future__ import annotations
@@ -62,6 +65,7 @@ class ContinuationSettings:
     detect_closed: bool = True
     raise_on_failure: bool = False
     max_start_iters: int = 20
+    one_sided_gradients: bool = True
 
     def copy(self, **changes) -> "ContinuationSettings":
         """A copy with some fields changed (``settings.copy(max_points=50)``)."""

@@ -9,7 +9,8 @@ Cost: ``jac_p(x, p, free=indices)`` computes only the requested columns (the con
 asks for the free parameters only); the complex-step gain designs depend on p alone and are cached
 per (parameter tuple, column), so a physical-parameter column costs one complex rhs evaluation.
 ``jac_x`` and the (x_r, y_r) columns come from one ``jacobians_raw`` call, remembered for the last
-(x, p) so that ``jac_x`` followed by ``jac_p`` at the same point evaluates it once.
+(x, p) so that ``jac_x`` followed by ``jac_p`` at the same point evaluates it once; ``f`` of one real
+state is the scalar-Python :func:`_rhs_fast` (complex / batched arguments: ``rhs_raw``).
 """
 
 from __future__ import annotations
@@ -80,7 +81,11 @@ class CDPRVectorField:
         return rhs_raw(x, p[0:2], g, p[3], p[4], p[5], p[6], self._winders)
 
     def f(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Closed-loop rhs ẋ = f(x, p), shape (n,)."""
+        """Closed-loop rhs ẋ = f(x, p), shape (n,) (scalar Python for one real state: :func:`_rhs_fast`)."""
+        x = np.asarray(x)
+        p = np.asarray(p)
+        if x.ndim == 1 and x.dtype.kind == "f" and p.dtype.kind == "f":
+            return _rhs_fast(x, p, self._gain_lists(p), self._wlist)
         p = np.asarray(p, dtype=float)
         return self._eval(np.asarray(x, dtype=float), p, self._gains(p))
 
@@ -144,6 +149,48 @@ class CDPRVectorField:
                 pc[0:2] = p[0:2]
                 out[:, k] = self._eval(x, pc, g).imag / _COMPLEX_STEP
         return out
+
+
+def _rhs_fast(x: np.ndarray, p: np.ndarray, gl: tuple, winders: list) -> np.ndarray:
+    """``rhs_raw(x, p[0:2], g, m, I, R, b, winders)`` for one real state, in scalar Python (~8x
+    faster than the broadcasting numpy version on 4-6 states; equal to rounding)."""
+    gc, Kp, Kd, Kr, Ki = gl
+    q0, q1, v0, v1 = float(x[0]), float(x[1]), float(x[2]), float(x[3])
+    r0, r1 = float(p[0]), float(p[1])
+    m, inertia, R, b = float(p[3]), float(p[4]), float(p[5]), float(p[6])
+    pid = Ki is not None
+    if pid:
+        i0, i1 = float(x[4]), float(x[5])
+    h0 = h1 = 0.0
+    s00 = s01 = s11 = 0.0
+    vv = v0 * v0 + v1 * v1
+    for k, (w0, w1) in enumerate(winders):
+        kpk, kdk, krk = Kp[k], Kd[k], Kr[k]
+        gam = gc[k] + kpk[0] * q0 + kpk[1] * q1 + kdk[0] * v0 + kdk[1] * v1 + krk[0] * r0 + krk[1] * r1
+        if pid:
+            kik = Ki[k]
+            gam += kik[0] * i0 + kik[1] * i1
+        dx, dy = q0 - w0, q1 - w1
+        d = math.sqrt(dx * dx + dy * dy)
+        u0, u1 = dx / d, dy / d
+        uv = u0 * v0 + u1 * v1
+        c = (vv - uv * uv) / (R * d)
+        t = inertia * c + gam
+        h0 -= u0 * t / R
+        h1 -= u1 * t / R
+        s00 += u0 * u0
+        s01 += u0 * u1
+        s11 += u1 * u1
+    h0 -= b * v0
+    h1 -= b * v1
+    iR2 = inertia / (R * R)
+    m00, m01, m11 = m + iR2 * s00, iR2 * s01, m + iR2 * s11
+    det = m00 * m11 - m01 * m01
+    a0 = (m11 * h0 - m01 * h1) / det
+    a1 = (m00 * h1 - m01 * h0) / det
+    if pid:
+        return np.array([v0, v1, a0, a1, q0 - r0, q1 - r1])
+    return np.array([v0, v1, a0, a1])
 
 
 def _jacobians_fast(x: np.ndarray, p: np.ndarray, g: Gains, gl: tuple, winders: list) -> tuple[np.ndarray, np.ndarray]:

@@ -84,3 +84,24 @@ def test_gh_points_located_with_the_warm_started_chord_locator():
     gh = hc.special("GH")
     assert len(gh) == 1
     assert gh[0].p[1] == pytest.approx(-3 / 64, abs=1e-9) and abs(gh[0].p[0]) < 1e-12
+
+
+@pytest.mark.parametrize("one_sided", [False, True])
+def test_hopf_jacobian_rows_match_finite_differences_of_g(one_sided):
+    pb = _pb()
+    st = ContinuationSettings(one_sided_gradients=one_sided)
+    z = np.array([0.05, -0.02, 0.01, 0.01, 0.2, 0.9])
+    sys_ = HopfCurveSystem(pb, [0, 1], np.array([0.01, 0.2]), st, z[:3], 0.9)
+    F, J = sys_.residual_jacobian(z)
+    ref = sys_._g_grad_fd(z)
+    tol = 1e-6 if one_sided else 1e-8
+    assert np.allclose(J[3:], ref, rtol=0, atol=tol * max(1.0, np.abs(ref).max()))
+
+
+def test_jac_dir_one_sided_from_the_known_jacobian():
+    pb = _pb()
+    x, p, b = np.array([0.1, 0.2, -0.1]), np.array([0.1, 0.3]), np.array([0.3, -0.5, 1.0])
+    A, P = pb.jacobians(x, p, [0, 1])
+    DA, DP = pb.jac_dir(x, p, b, [0, 1])
+    DA1, DP1 = pb.jac_dir(x, p, b, [0, 1], base=(A, P))
+    assert np.allclose(DA1, DA, atol=1e-6) and np.allclose(DP1, DP, atol=1e-6)
