@@ -7,10 +7,13 @@ level, results returned in input order).  Every result carries ``elapsed_s`` (it
 ``worker`` (the process id), and :func:`sweep_omega0` can report progress through a callback; the
 (ω0, r) continuation along fixed directions is in :mod:`.omega_continuation`.
 
-Timing (2 cores, this machine): a 20-level sweep took 19 s (PID, [0.2, 0.65]) / 31 s (PD, [0.1, 1.0])
-with the engine of f979ce8, and 9.3 s / 9.0 s wall (18 / 17 s compute) after the engine's analytic
-augmented-row gradients (1aaffcb, c9fa616): ~0.9 s per level for the boundary trace, which remains the
-cost to cut (the 2 s target needs ~0.2 s per level).
+Timing (2 cores, this machine; ``bench/bench_sweep.py``, best of 3, other jobs running): a 20-level
+sweep took 19 s (PID, [0.2, 0.65]) / 31 s (PD, [0.1, 1.0]) with the engine of f979ce8, 9.3 s / 9.0 s
+wall after the engine's analytic augmented-row gradients (1aaffcb, c9fa616), 4.2 s / 4.0 s with the
+D3 sector of :mod:`.boundary` (8c4b04f), and 2.2 s / 3.9 s wall (3.8 s / 6.3 s on one core) after the
+engine's warm-started Newton-chord location, one-sided augmented-row gradients and one-column Hopf
+pairs (fff24a1, bc80ce5).  Per PD level ~0.3 s: ~40% is the start point (``ray_oracle``), the rest
+the engine on the numpy ``ClosedLoop.jacobians`` (~0.1 ms per call).
 """
 
 from __future__ import annotations
