@@ -35,6 +35,8 @@ Parameters (read-only): bag, rate (>0; 1 = recorded speed), topics (default: all
 wait_for_subscribers_s (wait up to this long for a first subscriber), linger_s,
 exit_when_done."""
 
+MATCH_SETTLE_S = 0.3  # after the first subscriber appears, before the first message
+# Discovery of a new participant on loopback takes up to ~3 s here: wait_for_subscribers_s defaults to 5 s.
 _HISTORY = {"keep_last": HistoryPolicy.KEEP_LAST, "keep_all": HistoryPolicy.KEEP_ALL}
 _RELIABILITY = {"reliable": ReliabilityPolicy.RELIABLE, "best_effort": ReliabilityPolicy.BEST_EFFORT}
 _DURABILITY = {"transient_local": DurabilityPolicy.TRANSIENT_LOCAL, "volatile": DurabilityPolicy.VOLATILE}
@@ -72,7 +74,7 @@ class ReplayNode(Node):
         self.rate = declare_float(self, "rate", 1.0, 1e-3, 1e3, "Playback speed factor (2 = twice as fast).",
                                   read_only=True)
         self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
-        self.wait_s = declare_float(self, "wait_for_subscribers_s", 2.0, 0.0, 600.0,
+        self.wait_s = declare_float(self, "wait_for_subscribers_s", 5.0, 0.0, 600.0,
                                     "Wait up to this long for a first subscriber before playing [s].", read_only=True)
         self.linger_s = declare_float(self, "linger_s", 1.0, 0.0, 3600.0,
                                       "Stay up this long after the last message (latched data stays available) [s].",
@@ -111,6 +113,10 @@ class ReplayNode(Node):
         while (time.monotonic() < deadline and not self.stop.is_set()
                and not any(p.get_subscription_count() for p in self.publishers_by_topic.values())):
             self.stop.wait(0.05)
+        if any(p.get_subscription_count() for p in self.publishers_by_topic.values()):
+            # Our writer sees the reader before the reader has matched our writer: a message sent at once
+            # can be lost. Let the other side of the match complete before the first message.
+            self.stop.wait(MATCH_SETTLE_S)
         try:
             self.published = replay(self.bag.messages(list(self.publishers_by_topic)),
                                     lambda m: self.publishers_by_topic[m.topic].publish(m.data),
