@@ -35,7 +35,7 @@ from rclpy.time import Time
 
 from cdpr_stability import __version__
 from cdpr_stability.domain import load_or_compute
-from cdpr_stability.gate import Decision, GatePolicy, ReferenceGate
+from cdpr_stability.gate import Decision, GatePolicy, Reason, ReferenceGate
 from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
 from cdpr_stability.nodes.conversions import params_from_configuration
 from cdpr_stability.nodes.descriptors import declare_float, declare_value
@@ -177,13 +177,9 @@ class MonitorNode(Node):
             clamp=bool(self.get_parameter("clamp").value),
         )
 
-    def _age_s(self, request: PointStamped) -> float:
-        stamp = Time.from_msg(request.header.stamp, clock_type=self.get_clock().clock_type)
-        return (self.get_clock().now() - stamp).nanoseconds * 1e-9
-
     def _on_request(self, request: PointStamped) -> None:
         before = self.gate.reference_in_force
-        decision = self.gate.submit(request.point.x, request.point.y, request.header.frame_id, self._age_s(request))
+        decision = self._decide(self.gate.submit, request)
         self.counts["accepted" if decision.accepted else "rejected"] += 1
         self.verdict_pub.publish(self._verdict(request, decision))
         if self.gate.reference_in_force != before or decision.accepted:
@@ -193,12 +189,34 @@ class MonitorNode(Node):
             self.get_logger().warn(f"rejected ({request.point.x:.4f}, {request.point.y:.4f}): {decision.text}")
 
     def _on_check(self, request: CheckReference.Request, response: CheckReference.Response):
-        decision = self.gate.evaluate(request.reference.point.x, request.reference.point.y,
-                                      request.reference.header.frame_id, self._age_s(request.reference))
+        decision = self._decide(self.gate.evaluate, request.reference)
         response.verdict = self._verdict(request.reference, decision)
         response.verdict.reference_in_force = _point(self.gate.reference_in_force)
         response.margin = self._margin_message((request.reference.point.x, request.reference.point.y))
         return response
+
+    def _decide(self, gate_call, request: PointStamped) -> Decision:
+        """The gate's decision; a request the gate cannot evaluate is refused, the node stays up (fail-safe)."""
+        x, y = request.point.x, request.point.y
+        try:
+            return gate_call(x, y, request.header.frame_id, self._age_s(request))
+        except Exception as error:  # noqa: BLE001 - e.g. a margin query overflowing on |q| ~ 1e308
+            self.get_logger().error(f"cannot evaluate request ({x!r}, {y!r}): {type(error).__name__}: {error}")
+            winders = [] if self._configuration is None else self._configuration.winders
+            far = bool(winders) and not (min(p.x for p in winders) <= x <= max(p.x for p in winders)
+                                         and min(p.y for p in winders) <= y <= max(p.y for p in winders))
+            reason = Reason.OUTSIDE_WORKSPACE if far else Reason.DOMAIN_NOT_READY
+            domain_id = self.gate.domain.domain_id if self.gate.domain is not None else ""
+            return Decision(False, reason, f"refused: the request could not be evaluated ({type(error).__name__})",
+                            float("nan"), 0, (float("nan"), float("nan")), self.gate.reference_in_force,
+                            domain_id=domain_id)
+
+    def _age_s(self, request: PointStamped) -> float:
+        try:
+            stamp = Time.from_msg(request.header.stamp, clock_type=self.get_clock().clock_type)
+        except (ValueError, OverflowError):  # e.g. a negative stamp: not a valid time, hence infinitely stale
+            return float("inf")
+        return (self.get_clock().now() - stamp).nanoseconds * 1e-9
 
     def _verdict(self, request: PointStamped, decision: Decision) -> ReferenceVerdict:
         msg = ReferenceVerdict()
