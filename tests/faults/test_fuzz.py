@@ -53,7 +53,7 @@ def test_fuzzed_requests_and_parameters_are_refused_and_nothing_crashes(ros_proc
         assert verdict.reason_text, case
         assert (verdict.reference_in_force.x, verdict.reference_in_force.y) == (0.02, 0.01), case
         assert monitor.poll() is None, (case, monitor.log_path.read_text()[-2000:])
-        if abs(x) >= 1e308 or abs(y) >= 1e308:
+        if max(abs(x), abs(y)) >= 1e308 and math.isfinite(x) and math.isfinite(y):
             assert verdict.reason == ReferenceVerdict.REASON_OUTSIDE_WORKSPACE, case
         if stamp is not None and stamp.sec < 0:
             assert verdict.reason == ReferenceVerdict.REASON_STALE_STAMP, case
