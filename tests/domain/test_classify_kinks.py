@@ -69,3 +69,21 @@ def test_pid_tension_hopf_corner_exact(tension_domains, loops):
         dist = min(np.hypot(*(V[j] - ref)), np.hypot(*(V[j - 1] - ref)))
         assert dist < 1e-6, (V[j - 1], V[j], ref)
         assert {int(d.kinds[j - 1]), int(d.kinds[j])} == {int(BoundaryKind.HOPF), int(BoundaryKind.TENSION)}
+
+
+def test_non_star_shaped_boundary_is_refused(loops):
+    """A boundary a ray crosses more than once is detected, and no radial domain is produced from it
+    (typed error: the monitor then has no domain and refuses every reference)."""
+    import dataclasses
+
+    from cdpr_stability.domain import NonStarShapedDomainError, compute_stability_boundary, compute_usable, ray_crossings
+
+    t = np.linspace(-np.pi, np.pi, 400, endpoint=False)
+    r = 0.1 * (1 + 0.6 * np.sin(3 * t + 2.5 * np.cos(t)))          # a spiral-ish, non-star-shaped curve
+    th = t + 1.2 * np.sin(2 * t)
+    V = r[:, None] * np.stack([np.cos(th), np.sin(th)], axis=-1)
+    assert np.any(ray_crossings(V, np.linspace(-np.pi, np.pi, 721)) > 1)
+    b = compute_stability_boundary(loops["pd"])
+    bad = dataclasses.replace(b, star_shaped=False)
+    with pytest.raises(NonStarShapedDomainError, match="not star-shaped"):
+        compute_usable(loops["pd"], bad)
