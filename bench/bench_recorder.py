@@ -2,13 +2,12 @@
 
 A publisher process sends PlantState messages at increasing rates for a fixed time; the real
 recorder process records them; the bag is read back with rosbags and the loss counted. Baselines
-in the same run: a bare raw subscriber process that only counts (the rclpy + DDS ceiling), and the
-BagWriter alone writing the same bytes (the file ceiling). Prints one table.
+in the same run: a bare raw subscriber process that only counts, draining its queue like the
+recorder (the rclpy + DDS ceiling), and the BagWriter alone writing the same bytes (the file ceiling). Prints one table.
 """
 
 from __future__ import annotations
 
-import json
 import random
 import signal
 import subprocess
@@ -21,7 +20,7 @@ from cdpr_stability.rosenv import child_environment
 
 ROOT = Path(__file__).resolve().parents[1]
 SECONDS = 3.0
-RATES = (5_000, 10_000, 20_000, 40_000)
+RATES = (10_000, 20_000, 40_000)
 
 PUBLISHER = """
 import sys, time, rclpy
@@ -37,15 +36,15 @@ while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
     time.sleep(0.05)
 time.sleep(1.0)
 msg = PlantState(controller="pid")
-n = int(rate * seconds); start = time.perf_counter()
-for i in range(n):
-    msg.sim_time = float(i)
-    pub.publish(msg)
-    target = start + (i + 1) / rate
-    while time.perf_counter() < target:
-        pass
+n = int(rate * seconds); start = time.perf_counter(); sent = 0
+while sent < n:  # catch up to the schedule in bursts: no per-message clock reads
+    due = min(n, int((time.perf_counter() - start) * rate) + 1)
+    while sent < due:
+        msg.sim_time = float(sent)
+        pub.publish(msg)
+        sent += 1
 elapsed = time.perf_counter() - start
-time.sleep(1.5)
+time.sleep(3.0)  # let the receiver drain its queue before it is stopped
 print(n, elapsed, flush=True)
 """
 
@@ -59,8 +58,11 @@ node = rclpy.create_node("counter")
 count = [0]
 def on(_data):
     count[0] += 1
+    with sub.handle:
+        while sub.handle.take_message(PlantState, True) is not None:
+            count[0] += 1
 qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
-node.create_subscription(PlantState, "/cdpr/state", on, qos, raw=True)
+sub = node.create_subscription(PlantState, "/cdpr/state", on, qos, raw=True)
 try:
     rclpy.spin(node)
 except (KeyboardInterrupt, ExternalShutdownException):
@@ -137,7 +139,6 @@ def main() -> None:
             ratio = received / max(1, results.get(("counter", rate), received))
             print(f"{receiver:10} {rate:9,d} {achieved:11,.0f} {published:10,d} {received:9,d} "
                   f"{published - received:6d} {rss:12.1f} {ratio:10.2f}")
-    print(json.dumps({"target": "zero loss at >= 20000 msg/s"}))
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ compression (zstd|lz4|none). Stop with Ctrl-C / SIGTERM."""
 DIAGNOSTICS_TOPIC = "/diagnostics"
 EXCLUDED_BY_DEFAULT = ("/rosout", "/parameter_events")
 EXIT_OK, EXIT_WRITE_ERROR, EXIT_BAD_PARAMETER = 0, 1, 2
+DRAIN_BATCH = 1000  # messages taken per wake-up at most
 
 
 def import_message_class(type_name: str) -> Any:
@@ -234,11 +235,26 @@ def _make_node_class():  # rclpy is imported only once ensure_localhost() ran
 
             def on_message(data: bytes, info: dict[str, Any], topic: str = name) -> None:
                 self._record(topic, data, info)
+                self._drain(topic)
 
             self._recorded[name] = self.create_subscription(msg_class, name, on_message, qos, raw=True)
             self.get_logger().info(
                 f"recording {name} [{msg_type}] ({qos.reliability.name.lower()}, {qos.durability.name.lower()})"
             )
+
+        def _drain(self, topic: str) -> None:
+            """Take what else is queued on the topic now: one executor wake-up per burst instead of per
+            message (the executor's per-callback cost caps a plain subscriber at a few thousand msg/s).
+            Bounded, so timers and the other topics still get their turn."""
+            subscription = self._recorded.get(topic)
+            if subscription is None:
+                return
+            for _ in range(DRAIN_BATCH):
+                with subscription.handle:
+                    taken = subscription.handle.take_message(subscription.msg_type, True)
+                if taken is None:
+                    return
+                self._record(topic, taken[0], taken[1])
 
         def _record(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
             # log time = receive time; kept non-decreasing so a bag killed before close
