@@ -130,7 +130,7 @@ def main() -> None:
     ceiling = writer_ceiling(workdir)
     print(f"BagWriter alone (no DDS): {ceiling:,.0f} msg/s")
     print(f"{'receiver':10} {'target/s':>9} {'achieved/s':>11} {'published':>10} {'received':>9} {'lost':>6} "
-          f"{'peak RSS MB':>12} {'vs counter':>10}")
+          f"{'peak RSS MB':>12} {'vs counter':>10}  (target: zero loss at >= 20 000 msg/s)")
     results = {}
     for rate in RATES:
         for receiver in ("counter", "recorder"):
