@@ -108,8 +108,10 @@ def test_live_monitor_reproduces_the_recorded_verdicts_and_margins(name, ros_pro
             for live in live_margins[reference]:
                 assert same_float(live.margin, expected.margin), (reference, live.margin, expected.margin)
                 assert live.nearest_kind.value == expected.nearest_kind.value
-                assert same_float(live.nearest_point.x, expected.nearest_point.x)
-                assert same_float(live.nearest_point.y, expected.nearest_point.y)
+                # the nearest point may be a tie (the centre is equidistant from symmetric boundary points):
+                # check that it lies at the recorded distance instead of comparing coordinates
+                distance = float(np.hypot(live.nearest_point.x - reference[0], live.nearest_point.y - reference[1]))
+                assert same_float(distance, abs(expected.margin)), (reference, distance, expected.margin)
                 assert live.inside == expected.inside
     assert monitor.poll() is None
 
