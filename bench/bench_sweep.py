@@ -23,6 +23,8 @@ import sys
 import tempfile
 import time
 
+from cdpr_stability.rosenv import child_environment
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 RANGES = {"pid": (0.2, 0.65), "pd": (0.1, 1.0)}
 DEFAULT_BASELINE = "8c4b04f"
@@ -48,7 +50,7 @@ print(json.dumps({"wall": best[0], "cpu": best[1], "errors": best[2], "areas": b
 
 def run_sweep(pythonpath: str, kind: str, levels: int, workers: int, repeat: int) -> dict:
     lo, hi = RANGES[kind]
-    env = dict(os.environ, PYTHONPATH=pythonpath)
+    env = dict(child_environment(0), PYTHONPATH=pythonpath)
     proc = subprocess.run([sys.executable, "-c", _CHILD, kind, str(lo), str(hi), str(levels), str(workers), str(repeat)],
                           capture_output=True, text=True, env=env, cwd=pythonpath)
     if proc.returncode != 0:
@@ -58,8 +60,9 @@ def run_sweep(pythonpath: str, kind: str, levels: int, workers: int, repeat: int
 
 def export_tree(rev: str) -> pathlib.Path:
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="bench_sweep_base_"))
-    arch = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "cdpr_stability"], capture_output=True, check=True)
-    subprocess.run(["tar", "-x", "-C", str(tmp)], input=arch.stdout, check=True)
+    arch = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "cdpr_stability"], capture_output=True, check=True,
+                          env=child_environment(0))
+    subprocess.run(["tar", "-x", "-C", str(tmp)], input=arch.stdout, check=True, env=child_environment(0))
     return tmp
 
 

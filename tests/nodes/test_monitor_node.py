@@ -125,7 +125,8 @@ def test_margin_is_published_for_the_live_reference(suite):
         (0.0, -math.inf, "cdpr_base", 0.0, ReferenceVerdict.REASON_NOT_FINITE),
         (0.01, 0.0, "world", 0.0, ReferenceVerdict.REASON_WRONG_FRAME),
         (0.01, 0.0, "cdpr_base", 30.0, ReferenceVerdict.REASON_STALE_STAMP),
-        (0.0, 0.5, "cdpr_base", 0.0, ReferenceVerdict.REASON_OUTSIDE_STABLE_DOMAIN),
+        (0.0, 0.3, "cdpr_base", 0.0, ReferenceVerdict.REASON_OUTSIDE_STABLE_DOMAIN),
+        (0.0, 0.5, "cdpr_base", 0.0, ReferenceVerdict.REASON_OUTSIDE_WORKSPACE),  # on the top edge: q = q_r for PID
         (3.0, 0.0, "cdpr_base", 0.0, ReferenceVerdict.REASON_OUTSIDE_WORKSPACE),
     ],
 )
