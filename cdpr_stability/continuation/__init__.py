@@ -33,7 +33,7 @@ Worked example -- the Brusselator ``x' = a - (b+1) x + x^2 y``, ``y' = b x - x^2
 """
 
 from .errors import (ContinuationError, LocationError, NoConvergenceError, ProblemDefinitionError,
-                     SingularSystemError, StepSizeTooSmallError)
+                     SingularSystemError, StepSizeTooSmallError, TimeLimitError)
 from .settings import ContinuationSettings
 from .problem import ContinuationProblem
 from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason
@@ -43,7 +43,7 @@ from .normal_forms import first_lyapunov, fold_coefficient
 
 __all__ = [
     "ContinuationError", "LocationError", "NoConvergenceError", "ProblemDefinitionError", "SingularSystemError",
-    "StepSizeTooSmallError", "ContinuationSettings", "ContinuationProblem", "Branch", "BranchPoint", "PointKind",
+    "StepSizeTooSmallError", "TimeLimitError", "ContinuationSettings", "ContinuationProblem", "Branch", "BranchPoint", "PointKind",
     "SpecialPoint", "TerminationReason", "Analysis", "CurveSystem", "CurveTracer", "merge_directions",
     "EquilibriumSystem", "continue_equilibrium", "equilibrium_run", "first_lyapunov", "fold_coefficient",
 ]

@@ -23,6 +23,7 @@ normal-form computation of located special points.  The driver does
 
 from __future__ import annotations
 
+import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Callable, Iterator
@@ -31,7 +32,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .corrector import Correction, hyperplane_newton, moore_penrose
-from .errors import LocationError, StepSizeTooSmallError
+from .errors import LocationError, StepSizeTooSmallError, TimeLimitError
 from .predictor import tangent
 from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason
 from .settings import ContinuationSettings
@@ -224,12 +225,22 @@ class CurveTracer:
         left_start = False
         n_regular = 1
         bounds = [(k, lo, hi) for k, nm in enumerate(sys.free) for (lo, hi) in [st.bounds.get(nm, (-np.inf, np.inf))]]
+        deadline = time.monotonic() + st.max_time_s if st.max_time_s is not None else np.inf
         try:
             while n_regular < st.max_points:
                 # ------------------------------------------------ one step
                 tries = 0
                 reason = ""
                 while True:
+                    if time.monotonic() > deadline:
+                        x, p = sys.split(z)
+                        err = TimeLimitError(st.max_time_s, x=x, p=p, free_value=sys.free_values(z), steps=n_regular)
+                        if n_regular <= 1 or st.raise_on_failure:
+                            raise err
+                        br.termination = TerminationReason.TIME_LIMIT
+                        br.message = str(err)
+                        br.points[-1].label = "EP"
+                        return
                     corr = moore_penrose(sys.residual_jacobian, sys.residual, z + h * t, t, st.fun_tol, st.var_tol,
                                          st.max_corr_iters, st.max_newton_iters)
                     if corr.ok:

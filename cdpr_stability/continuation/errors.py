@@ -67,3 +67,12 @@ class SingularSystemError(ContinuationError):
 
 class LocationError(ContinuationError):
     """A special point was bracketed but could not be located."""
+
+
+class TimeLimitError(ContinuationError):
+    """The run exceeded ``ContinuationSettings.max_time_s`` (with the last accepted point)."""
+
+    def __init__(self, seconds: float, x=None, p=None, free_value=None, steps: int = 0) -> None:
+        self.seconds, self.x, self.p, self.free_value, self.steps = float(seconds), x, p, free_value, steps
+        super().__init__(f"time limit of {self.seconds:g} s exceeded after {steps} accepted points, at free "
+                         f"parameter = {_fmt(free_value)} (x = {_fmt(x)}, p = {_fmt(p)})")

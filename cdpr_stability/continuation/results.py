@@ -40,6 +40,7 @@ class TerminationReason(str, Enum):
     STEP_TOO_SMALL = "step_too_small"    # corrector failures drove the step below min_step
     STOPPED = "stopped"                  # the caller closed the generator
     SINGULAR = "singular"                # a tangent could not be computed (degenerate curve)
+    TIME_LIMIT = "time_limit"            # settings.max_time_s exceeded
 
 
 def _c(a) -> np.ndarray:

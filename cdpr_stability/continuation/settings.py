@@ -65,6 +65,7 @@ class ContinuationSettings:
     detect_closed: bool = True
     raise_on_failure: bool = False
     max_start_iters: int = 20
+    max_time_s: float | None = None
     one_sided_gradients: bool = True
 
     def copy(self, **changes) -> "ContinuationSettings":

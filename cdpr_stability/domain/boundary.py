@@ -222,13 +222,18 @@ def polyline_radial(V: np.ndarray, theta: np.ndarray) -> np.ndarray:
 DEFAULT_STEP = {"hopf": 0.15, "fold": 0.06}
 
 
+#: Wall-clock budget of one curve run: a boundary that does not close in this time is reported as a
+#: BoundaryError (the paper cases take ~0.1 s). Not an input of the domain hash: it cannot change a result.
+CURVE_TIME_LIMIT_S = 5.0
+
+
 def _settings(step: float, detect_gh: bool, kind: str, bounds=None, max_points=4000) -> ContinuationSettings:
     detect = None
     if not detect_gh and kind == "hopf":
         detect = frozenset({"BT", "ZH", "HH"})
     return ContinuationSettings(init_step=0.3 * step, max_step=step, min_step=1e-8, max_points=max_points,
                                 fun_tol=1e-10, var_tol=1e-10, detect=detect, bounds=dict(bounds or {}),
-                                min_tangent_cos=0.95)
+                                min_tangent_cos=0.95, max_time_s=CURVE_TIME_LIMIT_S)
 
 
 def _run_engine(ec: EngineCurve, kind: str, x0, q0, st: ContinuationSettings):
