@@ -1,66 +1,388 @@
-"""Signed distance to the usable-domain boundary, vectorised; inside test by the radial function.
+"""Signed distance to the usable-domain boundary: exact, O(1)–O(log N) per query, scalar and vectorised.
 
-d(q) = ± min_k dist(q, segment_k), + inside (|q| < r_U(θ_q)), − outside.  A cKDTree over the vertices
-gives the k nearest vertices (O(log N)); the exact distance is taken to the 2k segments adjacent to them.
-The vertices are dense (spacing ≪ any distance of interest), so the nearest segment is adjacent to
-one of the k = 6 nearest vertices.
+d(q) = ± min_k dist(q, segment_k), + inside (|q| < r_U(θ_q)), − outside.
+
+Structure (built once, numpy): a polar cell decomposition of the disc |q| < R (R = 4 max|v|) whose angular
+edges are the sorted vertex angles (bin b = [a_b, a_{b+1}], the bin of the ray through q) and whose
+cells carry an *exact superset* of the segments that can be nearest anywhere in the cell.  Cells are
+split (in angle along the vertex bins, or in radius) top-down until at most K candidate segment groups
+remain; a child's candidates are a subset of its parent's, so the build is O(#cells · K).
+
+Exactness (candidate pruning).  For a boundary point p* and a segment s,
+    f_s(q) = dist(q, s)² − |q − p*|² = min_{p ∈ s} (|p|² − |p*|² − 2 q·(p − p*))
+is a minimum of affine functions of q, hence concave, so its minimum over a convex polygon is attained at
+a polygon vertex.  Each polar cell is enclosed in a convex polygon (inner chord, radial edges, outer
+tangent chords, slightly inflated); if f_s > tol at all its vertices, every point of the cell is strictly
+nearer to p* than to s and s is dropped.  p* runs over the nearest boundary points of the cell centre and
+of the polygon vertices (computed over the parent's candidates, which contain the true nearest segment of
+any point of the parent).  Ties are never dropped, so min over the leaf's candidates = min over all
+segments, and ties are resolved to the lowest segment index as in a brute force.  Outside the disc the
+query uses chunks of ⌈√N⌉ consecutive segments with bounding circles (lower bound |q−c|−ρ against the
+distance to a chunk's first vertex), then the exact distance over the surviving chunks.
+
+The sign is the inside test on the segment of the ray's bin (exact for a star-shaped polyline).
 """
 
 from __future__ import annotations
 
+import math
+from bisect import bisect_right
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .kinds import BoundaryKind
 
+_TWO_PI = 2.0 * math.pi
+_POOL: ThreadPoolExecutor | None = None
+
+
+def _pool() -> ThreadPoolExecutor:
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=2, thread_name_prefix="margin")
+    return _POOL
+
+
+def _seg_d2(px, py, ax, ay, ex, ey, ie2):
+    """(squared distance, clamped parameter) from points (px, py) to segments A + t E, t ∈ [0, 1]."""
+    u = px - ax
+    v = py - ay
+    t = (u * ex + v * ey) * ie2
+    np.clip(t, 0.0, 1.0, out=t)
+    dx = u - t * ex
+    dy = v - t * ey
+    return dx * dx + dy * dy, t
+
 
 class MarginIndex:
-    """Precomputed structure for :meth:`query` over one closed star-shaped polyline with kinds."""
+    """Precomputed structure for :meth:`query` over one closed star-shaped polyline with kinds.
 
-    def __init__(self, vertices: np.ndarray, kinds: np.ndarray, k: int = 6) -> None:
-        self.V = np.ascontiguousarray(vertices, dtype=float)
+    ``k`` is accepted for backward compatibility and ignored; ``leaf_size`` is the number of candidate
+    segment groups at which a cell stops being split (default max(10, 10 √(N/1000)))."""
+
+    def __init__(self, vertices: np.ndarray, kinds: np.ndarray, k: int = 6, *, leaf_size: int | None = None,
+                 radius_factor: float = 4.0) -> None:
+        V = self.V = np.ascontiguousarray(vertices, dtype=float)
         self.kinds = np.asarray(kinds, dtype=np.int64)
-        self.N = len(self.V)
-        self.k = min(k, self.N)
-        self.tree = cKDTree(self.V)
-        self.E = np.roll(self.V, -1, axis=0) - self.V
-        self.E2 = np.maximum(np.sum(self.E * self.E, axis=1), 1e-300)
-        ang = np.arctan2(self.V[:, 1], self.V[:, 0])
-        order = np.argsort(ang)
+        N = self.N = len(V)
+        self.E = np.roll(V, -1, axis=0) - V
+        E2 = np.sum(self.E * self.E, axis=1)
+        self.E2 = np.maximum(E2, 1e-300)
+        self.ie2 = np.where(E2 > 0, 1.0 / np.where(E2 > 0, E2, 1.0), 0.0)
+        ang = np.arctan2(V[:, 1], V[:, 0])
+        order = np.argsort(ang, kind="stable")
         self._a = np.concatenate([ang[order], [ang[order][0] + 2 * np.pi]])
-        self._P = np.vstack([self.V[order], self.V[order][:1]])
+        self._P = np.vstack([V[order], V[order][:1]])
+        self.rmax = float(np.max(np.hypot(V[:, 0], V[:, 1])))
+        self.R = radius_factor * self.rmax
+        self.K = int(leaf_size) if leaf_size else max(10, int(math.ceil(10 * math.sqrt(N / 1000.0))))
+        self._cols = np.ascontiguousarray(np.stack([V[:, 0], V[:, 1], self.E[:, 0], self.E[:, 1], self.ie2]))
+        self._build_cells()
+        self._build_chunks()
+        self._build_python()
 
+    # ------------------------------------------------------------------------------------------ build
+    def _groups(self) -> np.ndarray:
+        """Group id per segment: runs of consecutive segments within a tiny extent (vertex clusters, e.g.
+        at cusp tips) count as one candidate for the leaf criterion."""
+        L = np.sqrt(self.E2)
+        tiny = 0.02 * float(np.median(L))
+        g = np.empty(self.N, np.int64)
+        gid, acc = 0, 0.0
+        for i, li in enumerate(L.tolist()):   # O(N) once
+            acc += li
+            if acc > tiny:
+                gid += 1
+                acc = li
+            g[i] = gid
+        return g
+
+    def _build_cells(self) -> None:
+        V, E, ie2, a, N, K = self.V, self.E, self.ie2, self._a, self.N, self.K
+        R, rmax = self.R, self.rmax
+        grp = self._groups()
+        L = np.sqrt(self.E2)
+        eps = max(0.1 * float(np.median(L)), 1e-9 * rmax)   # smallest cell extent
+        tol2 = 1e-12 * R * R
+        G = min(8, N)
+        edges = np.linspace(0, N, G + 1).round().astype(np.int64)
+        k0, k1 = edges[:-1], edges[1:]
+        r0, r1 = np.zeros(G), np.full(G, R)
+        pc, ps = np.repeat(np.arange(G), N), np.tile(np.arange(N), G)
+        out = []
+        while len(k0):
+            n = len(k0)
+            t0, t1 = a[k0] - 1e-12, a[k1] + 1e-12
+            dth = t1 - t0
+            ri = np.maximum(r0 * (1 - 1e-9) - 1e-12 * rmax, 0.0)
+            ro = r1 * (1 + 1e-9) + 1e-12 * rmax
+            big = dth >= 0.999 * np.pi
+            m = np.where(big, 1, np.maximum(1, np.ceil(dth / 0.25))).astype(np.int64)
+            mm = int(m.max())
+            nv = mm + 3
+            PX, PY = np.empty((n, nv + 1)), np.empty((n, nv + 1))
+            tm, rm = 0.5 * (t0 + t1), 0.5 * (ri + ro)
+            PX[:, 0], PY[:, 0] = rm * np.cos(tm), rm * np.sin(tm)          # reference point (not a vertex)
+            PX[:, 1], PY[:, 1] = ri * np.cos(t0), ri * np.sin(t0)
+            PX[:, 2], PY[:, 2] = ri * np.cos(t1), ri * np.sin(t1)
+            frac = np.minimum(np.arange(mm + 1)[None, :], m[:, None]) / m[:, None]
+            th = t0[:, None] + frac * dth[:, None]
+            roc = ro / np.cos(0.5 * dth / m)
+            PX[:, 3:], PY[:, 3:] = roc[:, None] * np.cos(th), roc[:, None] * np.sin(th)
+            if big.any():
+                b = np.flatnonzero(big)
+                PX[b, 1:] = np.resize(np.array([-1.0, 1.0, 1.0, -1.0]), nv)[None] * ro[b, None]
+                PY[b, 1:] = np.resize(np.array([-1.0, -1.0, 1.0, 1.0]), nv)[None] * ro[b, None]
+            ax, ay, ex, ey, ie = V[ps, 0], V[ps, 1], E[ps, 0], E[ps, 1], ie2[ps]
+            P = len(ps)
+            starts = np.flatnonzero(np.r_[True, pc[1:] != pc[:-1]])
+            pos = np.arange(P)
+            D2, comps = [], []
+            for v in range(nv + 1):
+                d2, t = _seg_d2(PX[pc, v], PY[pc, v], ax, ay, ex, ey, ie)
+                mn = np.minimum.reduceat(d2, starts)
+                f = np.minimum.reduceat(np.where(d2 == mn[pc], pos, P), starts)
+                comps.append((ax[f] + t[f] * ex[f], ay[f] + t[f] * ey[f]))
+                D2.append(d2)
+            dom = np.zeros(P, bool)
+            for px, py in comps:
+                dj = np.ones(P, bool)
+                for v in range(1, nv + 1):
+                    c = (PX[:, v] - px) ** 2 + (PY[:, v] - py) ** 2
+                    dj &= D2[v] > c[pc] + tol2
+                dom |= dj
+            keep = ~dom
+            pc, ps = pc[keep], ps[keep]
+            cnt = np.bincount(pc, minlength=n)
+            newg = np.r_[True, (pc[1:] != pc[:-1]) | (grp[ps][1:] != grp[ps][:-1])]
+            ngrp = np.bincount(pc[newg], minlength=n)
+            wth, wr = ro * (a[k1] - a[k0]), r1 - r0
+            can_th = (k1 - k0) > 1
+            # stop at the smallest extent, or when only radial splits remain on a cell already thinner
+            # radially than wide (a single vertex bin far out: radial splits no longer separate candidates)
+            tiny = ((wr < eps) & (~can_th | (wth < eps))) | (~can_th & (wr < 0.25 * wth))
+            leaf = (ngrp <= K) | tiny
+            lf = np.flatnonzero(leaf)
+            lmask = leaf[pc]
+            out.append((k0[lf], k1[lf], r0[lf], r1[lf], cnt[lf], ps[lmask]))
+            split = np.flatnonzero(~leaf)
+            if not len(split):
+                break
+            rank = np.full(n, -1)
+            rank[split] = np.arange(len(split))
+            msk = ~lmask
+            pc, ps = rank[pc[msk]], ps[msk]
+            cid = (2 * pc[:, None] + np.arange(2)[None]).ravel()
+            o = np.argsort(cid, kind="stable")
+            pc, ps = cid[o], np.repeat(ps, 2)[o]
+            sk0, sk1, sr0, sr1 = k0[split], k1[split], r0[split], r1[split]
+            sth = can_th[split] & (wth[split] >= wr[split])
+            km, rmid = (sk0 + sk1) // 2, 0.5 * (sr0 + sr1)
+            k0 = np.c_[sk0, np.where(sth, km, sk0)].ravel()
+            k1 = np.c_[np.where(sth, km, sk1), sk1].ravel()
+            r0 = np.c_[sr0, np.where(sth, sr0, rmid)].ravel()
+            r1 = np.c_[np.where(sth, sr1, rmid), sr1].ravel()
+        lk0, lk1, lr0, lr1, lcnt = (np.concatenate([o_[i] for o_ in out]) for i in range(5))
+        cand = np.concatenate([o_[5] for o_ in out]).astype(np.int64)
+        self.n_leaves = len(lk0)
+        self._off = np.r_[0, np.cumsum(lcnt)]
+        self._cand = cand
+        self._lcnt = lcnt
+        # per bin: sorted radial breakpoints r0 of the leaves covering it → leaf id
+        w = lk1 - lk0
+        lid = np.repeat(np.arange(self.n_leaves), w)
+        bins = np.repeat(lk0 - np.r_[0, np.cumsum(w)[:-1]], w) + np.arange(int(w.sum()))
+        o = np.lexsort((lr0[lid], bins))
+        self._bp_r = np.ascontiguousarray(lr0[lid][o])
+        self._bp_leaf = lid[o]
+        self._bin_off = np.searchsorted(bins[o], np.arange(N + 1))
+        # padded candidate tables by tier: leaves with 2^(t-1) < count ≤ 2^t in a table of width 2^t
+        tier = np.maximum(np.ceil(np.log2(np.maximum(lcnt, 1))).astype(np.int64), 3)
+        self._tier = tier
+        self._tier_row = np.empty(self.n_leaves, np.int64)
+        self._tabs = {}
+        for t in np.unique(tier).tolist():
+            lv = np.flatnonzero(tier == t)
+            self._tier_row[lv] = np.arange(len(lv))
+            self._tabs[t] = self._pad(lv, 1 << t)
+
+    def _pad(self, leaves: np.ndarray, width: int) -> np.ndarray:
+        """(len(leaves), width) candidate table, short rows padded with their last candidate."""
+        cnt = self._lcnt[leaves]
+        j = np.minimum(np.arange(width)[None, :], cnt[:, None] - 1)
+        return self._cand[self._off[leaves][:, None] + j]
+
+    def _build_chunks(self) -> None:
+        N = self.N
+        B = self._B = max(8, int(math.ceil(math.sqrt(N))))
+        nC = (N + B - 1) // B
+        c = np.arange(nC)[:, None]
+        idx = np.minimum(c * B + np.arange(B + 1)[None, :], np.minimum((c + 1) * B, N)) % N   # chunk vertices
+        P = self.V[idx]
+        lo, hi = P.min(axis=1), P.max(axis=1)
+        self._cc = 0.5 * (lo + hi)
+        self._crad = np.max(np.hypot(*(P - self._cc[:, None, :]).transpose(2, 0, 1)), axis=1) * (1 + 1e-12) + 1e-15
+        self._cfirst = self.V[np.arange(nC) * B]
+        self._nC = nC
+
+    def _build_python(self) -> None:
+        self._a_l = self._a.tolist()
+        self._P_l = self._P.tolist()
+        self._bp_l = self._bp_r.tolist()
+        self._bpleaf_l = self._bp_leaf.tolist()
+        self._binoff_l = self._bin_off.tolist()
+        self._off_l = self._off.tolist()
+        self._cand_l = self._cand.tolist()
+        self._seg_l = list(zip(*(c.tolist() for c in self._cols)))
+        self._kinds_l = self.kinds.tolist()
+
+    # ------------------------------------------------------------------------------------------ inside
     def inside(self, Q: np.ndarray) -> np.ndarray:
         """|q| < r_U(θ_q) with r_U the polyline's exact radial function (O(log N) per point)."""
-        t = np.arctan2(Q[:, 1], Q[:, 0])
-        t = (t - self._a[0]) % (2 * np.pi) + self._a[0]
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        return self._inside_bins(Q[:, 0], Q[:, 1])[0]
+
+    def _inside_bins(self, x, y):
+        t = np.arctan2(y, x)
+        t = np.where(t < self._a[0], t + 2 * np.pi, t)
         k = np.clip(np.searchsorted(self._a, t, side="right") - 1, 0, self.N - 1)
         A, B = self._P[k], self._P[k + 1]
-        E = B - A
+        ex, ey = B[:, 0] - A[:, 0], B[:, 1] - A[:, 1]
         # q inside iff it is on the origin's side of the segment's line: sign((B−A)×(q−A)) = sign((B−A)×(0−A))
-        cq = E[:, 0] * (Q[:, 1] - A[:, 1]) - E[:, 1] * (Q[:, 0] - A[:, 0])
-        c0 = E[:, 0] * (-A[:, 1]) - E[:, 1] * (-A[:, 0])
-        return cq * c0 > 0
+        cq = ex * (y - A[:, 1]) - ey * (x - A[:, 0])
+        c0 = ex * (-A[:, 1]) - ey * (-A[:, 0])
+        return cq * c0 > 0, k
 
+    # ------------------------------------------------------------------------------------------ query
     def query(self, Q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(signed distance (M,), kind codes (M,), nearest boundary points (M, 2)) for references Q (M, 2)."""
-        Q = np.atleast_2d(np.asarray(Q, dtype=float))
-        _, idx = self.tree.query(Q, k=self.k)
-        idx = idx.reshape(len(Q), -1)
-        seg = np.concatenate([idx, (idx - 1) % self.N], axis=1)          # segments starting at / ending at
-        A = self.V[seg]
-        E = self.E[seg]
-        s = np.clip(np.einsum("mkd,mkd->mk", Q[:, None, :] - A, E) / self.E2[seg], 0.0, 1.0)
-        P = A + s[..., None] * E
-        d2 = np.sum((Q[:, None, :] - P) ** 2, axis=-1)
+        Q = np.asarray(Q, dtype=float)
+        if Q.size == 2:
+            x, y = Q.reshape(2).tolist()
+            sd, kind, nx, ny = self._query1(x, y)
+            return np.array([sd]), np.array([kind], dtype=np.int64), np.array([[nx, ny]])
+        Q = np.atleast_2d(Q)
+        M = len(Q)
+        if M >= 40000:
+            h = M // 2
+            parts = list(_pool().map(self._query_many, (Q[:h], Q[h:])))
+            return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
+        return self._query_many(Q)
+
+    def _query1(self, x: float, y: float):
+        """Scalar path in Python floats (same formulas as the vectorised path, bit-identical results)."""
+        r = math.hypot(x, y)
+        if not r < self.R:                       # far, or not finite
+            if not math.isfinite(r):
+                return math.nan, int(BoundaryKind.NONE), math.nan, math.nan
+            d, kind, near = self._query_many(np.array([[x, y]]))
+            return float(d[0]), int(kind[0]), float(near[0, 0]), float(near[0, 1])
+        a = self._a_l
+        t = math.atan2(y, x)
+        if t < a[0]:
+            t += _TWO_PI
+        k = bisect_right(a, t) - 1
+        if k > self.N - 1:
+            k = self.N - 1
+        elif k < 0:
+            k = 0
+        Ax, Ay = self._P_l[k]
+        Bx, By = self._P_l[k + 1]
+        ex, ey = Bx - Ax, By - Ay
+        inside = (ex * (y - Ay) - ey * (x - Ax)) * (ex * (-Ay) - ey * (-Ax)) > 0
+        j = bisect_right(self._bp_l, r, self._binoff_l[k], self._binoff_l[k + 1]) - 1
+        leaf = self._bpleaf_l[j]
+        seg = self._seg_l
+        best, bs, bt = math.inf, 0, 0.0
+        for s in self._cand_l[self._off_l[leaf]:self._off_l[leaf + 1]]:
+            ax, ay, ex, ey, ie = seg[s]
+            u = x - ax
+            v = y - ay
+            t = (u * ex + v * ey) * ie
+            if t < 0.0:
+                t = 0.0
+            elif t > 1.0:
+                t = 1.0
+            dx = u - t * ex
+            dy = v - t * ey
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best, bs, bt = d2, s, t
+        ax, ay, ex, ey, _ = seg[bs]
+        kind = self._kinds_l[bs] if bt < 0.5 else self._kinds_l[(bs + 1) % self.N]
+        d = math.sqrt(best)
+        return (d if inside else -d), kind, ax + bt * ex, ay + bt * ey
+
+    def _query_many(self, Q: np.ndarray):
+        M = len(Q)
+        x, y = np.ascontiguousarray(Q[:, 0]), np.ascontiguousarray(Q[:, 1])
+        inside, k = self._inside_bins(x, y)
+        r = np.hypot(x, y)
+        best = np.full(M, np.nan)
+        bseg = np.zeros(M, np.int64)
+        bt = np.zeros(M)
+        near = r < self.R
+        ni = np.flatnonzero(near)
+        if len(ni):
+            leaf = self._locate(k[ni], r[ni])
+            tier = self._tier[leaf]
+            for t, tab in self._tabs.items():
+                sel = np.flatnonzero(tier == t) if len(self._tabs) > 1 else slice(None)
+                rows = ni[sel]
+                if len(rows):
+                    best[rows], bseg[rows], bt[rows] = self._min_over(x[rows], y[rows],
+                                                                      tab[self._tier_row[leaf[sel]]])
+        fi = np.flatnonzero(~near & np.isfinite(r))
+        if len(fi):
+            best[fi], bseg[fi], bt[fi] = self._far(x[fi], y[fi])
+        kind = np.where(bt < 0.5, self.kinds[bseg], self.kinds[(bseg + 1) % self.N])
+        nearp = self.V[bseg] + bt[:, None] * self.E[bseg]
+        d = np.sqrt(best)
+        bad = ~np.isfinite(r)
+        if bad.any():
+            kind[bad] = int(BoundaryKind.NONE)
+            nearp[bad] = np.nan
+        return np.where(inside, d, -d), kind, nearp
+
+    def _locate(self, k: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """Leaf of each (bin, radius): vectorised binary search in the bin's sorted radial breakpoints."""
+        lo = self._bin_off[k]
+        hi = self._bin_off[k + 1]
+        bp = self._bp_r
+        while True:
+            act = lo < hi
+            if not act.any():
+                break
+            mid = (lo + hi) >> 1
+            go = act & (bp[np.minimum(mid, len(bp) - 1)] <= r)
+            lo = np.where(go, mid + 1, lo)
+            hi = np.where(act & ~go, mid, hi)
+        return self._bp_leaf[lo - 1]
+
+    def _min_over(self, x, y, tab):
+        """Exact min over the candidate table rows (M, W); ties → first column (lowest segment index)."""
+        c = self._cols
+        ax, ay, ex, ey, ie = (np.take(c[i], tab) for i in range(5))
+        d2, t = _seg_d2(x[:, None], y[:, None], ax, ay, ex, ey, ie)
         j = np.argmin(d2, axis=1)
-        rows = np.arange(len(Q))
-        near = P[rows, j]
-        sj, segj = s[rows, j], seg[rows, j]
-        kind = np.where(sj < 0.5, self.kinds[segj], self.kinds[(segj + 1) % self.N])
-        dist = np.sqrt(d2[rows, j])
-        sign = np.where(self.inside(Q), 1.0, -1.0)
-        return sign * dist, kind, near
+        rows = np.arange(len(x))
+        return d2[rows, j], tab[rows, j], t[rows, j]
+
+    def _far(self, x, y):
+        """Exact nearest segment for points outside the cell disc (chunk bounding circles)."""
+        dc = np.hypot(x[:, None] - self._cc[None, :, 0], y[:, None] - self._cc[None, :, 1])
+        ub = np.min(np.hypot(x[:, None] - self._cfirst[None, :, 0], y[:, None] - self._cfirst[None, :, 1]), axis=1)
+        qi, ci = np.nonzero(dc - self._crad[None] <= ub[:, None] * (1 + 1e-12))
+        segs = np.minimum(ci[:, None] * self._B + np.arange(self._B)[None], self.N - 1)
+        c = self._cols
+        d2, t = _seg_d2(x[qi][:, None], y[qi][:, None], c[0][segs], c[1][segs], c[2][segs], c[3][segs], c[4][segs])
+        j = np.argmin(d2, axis=1)
+        rows = np.arange(len(qi))
+        pd2, pseg, pt = d2[rows, j], segs[rows, j], t[rows, j]
+        o = np.lexsort((pseg, pd2, qi))
+        first = o[np.r_[True, qi[o][1:] != qi[o][:-1]]]
+        return pd2[first], pseg[first], pt[first]
 
 
 def classify_outside(cl, q: np.ndarray, gamma_min: float, stable_kind: int, *, dr: float = 0.004) -> str:
