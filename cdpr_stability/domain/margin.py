@@ -35,6 +35,7 @@ from .kinds import BoundaryKind
 
 _TWO_PI = 2.0 * math.pi
 _POOL: ThreadPoolExecutor | None = None
+_BLOCK = 8192          # queries per block of the vectorised path (cache-sized), blocks run on 2 threads
 
 
 def _pool() -> ThreadPoolExecutor:
@@ -197,15 +198,17 @@ class MarginIndex:
         self._bp_r = np.ascontiguousarray(lr0[lid][o])
         self._bp_leaf = lid[o]
         self._bin_off = np.searchsorted(bins[o], np.arange(N + 1))
-        # padded candidate tables by tier: leaves with 2^(t-1) < count ≤ 2^t in a table of width 2^t
-        tier = np.maximum(np.ceil(np.log2(np.maximum(lcnt, 1))).astype(np.int64), 3)
+        # padded candidate tables by tier: a leaf with c candidates goes to the narrowest width ≥ c
+        widths = np.array([w for w in (4, 6, 8, 10, 12, 14, 16, 20, 24, 28, 32, 40, 48, 64) if w < lcnt.max()]
+                          + [int(lcnt.max())])
+        tier = np.searchsorted(widths, lcnt)
         self._tier = tier
         self._tier_row = np.empty(self.n_leaves, np.int64)
-        self._tabs = {}
+        self._tabs = []
         for t in np.unique(tier).tolist():
             lv = np.flatnonzero(tier == t)
             self._tier_row[lv] = np.arange(len(lv))
-            self._tabs[t] = self._pad(lv, 1 << t)
+            self._tabs.append((t, self._pad(lv, int(widths[t]))))
 
     def _pad(self, leaves: np.ndarray, width: int) -> np.ndarray:
         """(len(leaves), width) candidate table, short rows padded with their last candidate."""
@@ -264,9 +267,9 @@ class MarginIndex:
             return np.array([sd]), np.array([kind], dtype=np.int64), np.array([[nx, ny]])
         Q = np.atleast_2d(Q)
         M = len(Q)
-        if M >= 40000:
-            h = M // 2
-            parts = list(_pool().map(self._query_many, (Q[:h], Q[h:])))
+        if M >= 2 * _BLOCK:
+            blocks = [Q[i:i + _BLOCK] for i in range(0, M, _BLOCK)]
+            parts = list(_pool().map(self._query_many, blocks))
             return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
         return self._query_many(Q)
 
@@ -327,8 +330,9 @@ class MarginIndex:
         if len(ni):
             leaf = self._locate(k[ni], r[ni])
             tier = self._tier[leaf]
-            for t, tab in self._tabs.items():
-                sel = np.flatnonzero(tier == t) if len(self._tabs) > 1 else slice(None)
+            one = len(self._tabs) == 1
+            for t, tab in self._tabs:
+                sel = slice(None) if one else np.flatnonzero(tier == t)
                 rows = ni[sel]
                 if len(rows):
                     best[rows], bseg[rows], bt[rows] = self._min_over(x[rows], y[rows],
@@ -364,10 +368,22 @@ class MarginIndex:
         """Exact min over the candidate table rows (M, W); ties → first column (lowest segment index)."""
         c = self._cols
         ax, ay, ex, ey, ie = (np.take(c[i], tab) for i in range(5))
-        d2, t = _seg_d2(x[:, None], y[:, None], ax, ay, ex, ey, ie)
-        j = np.argmin(d2, axis=1)
+        u = x[:, None] - ax
+        v = y[:, None] - ay
+        t = u * ex
+        t += v * ey
+        t *= ie
+        np.clip(t, 0.0, 1.0, out=t)
+        ex *= t
+        ey *= t
+        u -= ex
+        v -= ey
+        u *= u
+        v *= v
+        u += v
+        j = np.argmin(u, axis=1)
         rows = np.arange(len(x))
-        return d2[rows, j], tab[rows, j], t[rows, j]
+        return u[rows, j], tab[rows, j], t[rows, j]
 
     def _far(self, x, y):
         """Exact nearest segment for points outside the cell disc (chunk bounding circles)."""
