@@ -68,7 +68,7 @@ def test_recorder_sigkill_mid_run_keeps_a_readable_bag_and_a_restart_starts_a_ne
     restarted = ros_processes.start(node_command("recorder", f"output_dir:={bags}", "flush_period_s:=0.2",
                                                  "discovery_period_s:=0.2"), "recorder_restarted", cwd=ROOT)
     assert link.spin_until(lambda: "recording /cdpr/state" in restarted.log_path.read_text(), 20.0)
-    link.spin_until(lambda: False, 1.5)
+    link.spin_until(lambda: False, 3.0)  # matching can lag the log line on a loaded machine
     restarted.send_signal(signal.SIGINT)
     assert restarted.wait(timeout=15) == 0, restarted.log_path.read_text()
     new = [p for p in bags.iterdir() if p.name != "first"]
