@@ -224,8 +224,6 @@ def _fmt_xy(v) -> str:
 
 # ----------------------------------------------------------------------------------- ray
 def run_ray(args) -> int:
-    import numpy as np
-
     from cdpr_stability.continuation import ContinuationSettings
     from cdpr_stability.domain import continue_ray, ray_oracle
     from cdpr_stability.domain.kinds import ray_direction

@@ -30,7 +30,6 @@ from .settings import ContinuationSettings
 def branch_tangents(problem: ContinuationProblem, x: np.ndarray, p: np.ndarray, free_index: int,
                     t_known: np.ndarray) -> tuple[np.ndarray, dict]:
     """Tangent of the other branch at a BP (see module docstring); returns ``(t2, info)``."""
-    n = problem.n
     _, A, P = problem.f_and_jacobians(x, p, [free_index])
     J = np.hstack([A, P])
     U, sv, Vt = np.linalg.svd(J)

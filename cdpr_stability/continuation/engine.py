@@ -31,7 +31,7 @@ from typing import Callable, Iterator
 import numpy as np
 from scipy.optimize import brentq
 
-from .corrector import Correction, hyperplane_newton, moore_penrose
+from .corrector import hyperplane_newton, moore_penrose
 from .errors import LocationError, StepSizeTooSmallError, TimeLimitError
 from .predictor import tangent
 from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason

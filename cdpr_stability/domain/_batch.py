@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import ClosedLoop
-from ..model.closed_loop import rhs_raw
 
 _H = 1e-30  # complex step: exact derivatives to rounding, no subtraction error
 

@@ -18,7 +18,7 @@ import cdpr_stability
 from ..model import CDPRParams, ClosedLoop, ControllerKind
 from .boundary import compute_stability_boundary
 from .certify import Certification, certify_interior
-from .kinds import BoundaryKind, ray_direction
+from .kinds import ray_direction
 from .margin import MarginIndex, classify_outside
 from .usable import compute_usable, polygon_area
 

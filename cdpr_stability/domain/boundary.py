@@ -126,6 +126,18 @@ def _kappa(cl: ClosedLoop, x, q) -> float:
     return float(cand[np.argmin(np.abs(cand.real))].imag ** 2) if cand.size else 0.0
 
 
+def curve_system(ec: "EngineCurve", curve_kind: str, cl: ClosedLoop, x0: np.ndarray, q0: np.ndarray):
+    """The engine's fold (det f_x = 0) or Hopf (f_x² + κI singular, κ = ω²) curve system in the two
+    normalised reference coordinates, and its start vector z = (x/s, p[, κ]) at the point (x0, q0)."""
+    pb = ec.problem(x0, q0)
+    p0 = ec.p_of(q0)
+    if curve_kind == "hopf":
+        kap = _kappa(cl, x0, q0)
+        return (HopfCurveSystem(pb, [0, 1], p0, ContinuationSettings(), x0 / ec.s, kap),
+                np.concatenate([x0 / ec.s, p0, [kap]]))
+    return FoldCurveSystem(pb, [0, 1], p0, ContinuationSettings(), x0 / ec.s), np.concatenate([x0 / ec.s, p0])
+
+
 # ----------------------------------------------------------------------------- boundary
 @dataclass
 class StabilityBoundary:
@@ -158,16 +170,7 @@ class StabilityBoundary:
         k = int(np.argmin(d))
         r = float(self.radial(np.array([phi]))[0])
         x0, q0 = self.z[k, :n].copy(), r * ray_direction(phi)
-        pb = ec.problem(x0, q0)
-        st = ContinuationSettings()
-        p0 = ec.p_of(q0)
-        if self.curve_kind == "hopf":
-            kap = _kappa(cl, x0, q0)
-            sys = HopfCurveSystem(pb, [0, 1], p0, st, x0 / ec.s, kap)
-            z = np.concatenate([x0 / ec.s, p0, [kap]])
-        else:
-            sys = FoldCurveSystem(pb, [0, 1], p0, st, x0 / ec.s)
-            z = np.concatenate([x0 / ec.s, p0])
+        sys, z = curve_system(ec, self.curve_kind, cl, x0, q0)
         cols = [i for i in range(z.size) if i != n]
         for _ in range(30):
             F, J = sys.residual_jacobian(z)

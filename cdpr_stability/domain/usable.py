@@ -25,10 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..continuation import ContinuationSettings, FoldCurveSystem, HopfCurveSystem
 from ..model import ClosedLoop
 from ..model.geometry import edge_distances
-from .boundary import EngineCurve, StabilityBoundary, _kappa, polyline_radial
+from .boundary import EngineCurve, StabilityBoundary, curve_system, polyline_radial
 from .certify import connected_equilibria
 from .feasibility import RadialScan, scan_feasibility
 from .kinds import BoundaryKind, ray_direction
@@ -120,16 +119,7 @@ def solve_corner(cl: ClosedLoop, b: StabilityBoundary | None, which: list[tuple[
     scale_q = max(float(np.hypot(*q0)), 1e-12)
     if b is not None:
         ec = EngineCurve(cl, scale_q, polar=False)
-        pb = ec.problem(x0, q0)
-        st = ContinuationSettings()
-        p0 = ec.p_of(q0)
-        if b.curve_kind == "hopf":
-            kap = _kappa(cl, x0, q0)
-            sys = HopfCurveSystem(pb, [0, 1], p0, st, x0 / ec.s, kap)
-            z = np.concatenate([x0 / ec.s, p0, [kap]])
-        else:
-            sys = FoldCurveSystem(pb, [0, 1], p0, st, x0 / ec.s)
-            z = np.concatenate([x0 / ec.s, p0])
+        sys, z = curve_system(ec, b.curve_kind, cl, x0, q0)
         S = np.concatenate([ec.s, [ec.rho0, ec.rho0], np.ones(z.size - n - 2)])   # dz_phys/dz
 
         def unpack(z):

@@ -21,7 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .closed_loop import jacobians_raw, rhs_raw
+from .closed_loop import rhs_raw
 from .controllers import ControllerKind, Gains, synthesise_gains
 from .parameters import CDPRParams, validate_omega0
 
