@@ -98,7 +98,9 @@ class MonitorNode(Node):
         self.counts = {"accepted": 0, "rejected": 0}
         self._publish_reference()
         self.create_timer(1.0 / margin_rate, self._on_timer)
-        self.create_timer(0.05, self._collect_domain)
+        # The domain is computed in a worker thread; its completion wakes the executor through a guard
+        # condition, so the node needs no polling timer competing with the requests.
+        self._domain_ready = self.create_guard_condition(self._collect_domain)
 
     # -- domain lifecycle ------------------------------------------------------------------
     def _on_configuration(self, msg: PlantConfiguration) -> None:
@@ -124,6 +126,14 @@ class MonitorNode(Node):
         future = self._executor.submit(load_or_compute, params, controller, omega0,
                                        min_tension=key[1], cache_dir=self.cache_dir)
         self._pending = (key, future, time.monotonic())
+        future.add_done_callback(self._on_domain_computed)
+
+    def _on_domain_computed(self, _future) -> None:
+        """Worker thread: hand the finished domain to the executor thread."""
+        try:
+            self._domain_ready.trigger()
+        except Exception:  # the node was destroyed while computing: nothing left to hand over to
+            pass
 
     def _collect_domain(self) -> None:
         if self._pending is None or not self._pending[1].done():

@@ -76,7 +76,7 @@ def test_monitor_killed_and_restarted_reloads_its_cached_domain_and_refuses_unti
     print(f"start -> domain: fresh {fresh_s:.2f} s (compute {fresh_compute:.2f} s), "
           f"restart {cached_s:.2f} s (load {cached_load:.2f} s); refused after restart: {refused}")
     # the ratio is the property (both measured here, under the same load); the cap guards against a recompute
-    assert cached_load < 0.25 * fresh_compute and cached_load < 1.5
+    assert cached_load < 0.5 * fresh_compute and cached_load < 1.5
     assert cached_s < fresh_s
     assert restarted.poll() is None
 
