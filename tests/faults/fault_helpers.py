@@ -10,20 +10,13 @@ from builtin_interfaces.msg import Time
 from cdpr_stability_msgs.msg import DomainDescription, PlantState, ReferenceVerdict
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests" / "nodes"))
+from ros_helpers import node_command, set_parameter  # noqa: E402,F401  (one home for both)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 PLANT_ARGS = ("time_scale:=10.0", "rate_hz:=50.0")
-
-
-def node_command(name: str, *parameters: str) -> list[str]:
-    argv = [sys.executable, "-m", f"cdpr_stability.nodes.{name}", "--ros-args", "-r", "__ns:=/cdpr"]
-    for parameter in parameters:
-        argv += ["-p", parameter]
-    return argv
 
 
 class Link:
@@ -64,29 +57,6 @@ class Link:
         self.requests.publish(msg)
         assert self.spin_until(lambda: len(self.verdicts) > count, timeout), "no verdict"
         return self.verdicts[-1]
-
-
-def parameter_value(value) -> ParameterValue:
-    if isinstance(value, bool):
-        return ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
-    if isinstance(value, int):
-        return ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
-    if isinstance(value, float):
-        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-    if isinstance(value, list) and all(isinstance(v, float) for v in value):
-        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
-    if isinstance(value, list):
-        return ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY, string_array_value=[str(v) for v in value])
-    return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=str(value))
-
-
-def set_parameter(test_node, node_name: str, name: str, value, timeout: float = 10.0):
-    client = test_node.node.create_client(SetParameters, f"{node_name}/set_parameters")
-    assert test_node.spin_until(client.service_is_ready, timeout), f"{node_name}/set_parameters not available"
-    future = client.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=parameter_value(value))]))
-    assert test_node.spin_until(future.done, timeout)
-    test_node.node.destroy_client(client)
-    return future.result().results[0]
 
 
 def rss_kib(pid: int) -> int:

@@ -27,6 +27,10 @@ def parameter_value(value) -> ParameterValue:
         return ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
     if isinstance(value, float):
         return ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    if isinstance(value, list) and all(isinstance(v, float) for v in value):
+        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
+    if isinstance(value, list):
+        return ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY, string_array_value=[str(v) for v in value])
     return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=str(value))
 
 
