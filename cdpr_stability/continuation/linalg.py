@@ -1,0 +1,84 @@
+r"""Small dense linear algebra for the corrector loop, straight on LAPACK.
+
+Continuation works with tiny matrices (``N`` = 3 .. 30), where ``numpy.linalg``'s generic
+(gufunc, type-dispatch, error-state) overhead is 3-6x the LAPACK work itself.  These wrappers call
+``scipy.linalg.lapack`` directly and keep numpy's contract:
+
+* :func:`solve`   ``A X = B``  (``?gesv``), :class:`numpy.linalg.LinAlgError` if ``A`` is singular;
+* :func:`solve_det` the same plus ``det A = prod(diag U) * (-1)^{#row swaps}`` from the LU factors;
+* :func:`det`     ``det A``    (``?getrf``);
+* :func:`eigvals` eigenvalues of a real or complex square matrix (``?geev``, no eigenvectors),
+  :class:`numpy.linalg.LinAlgError` for non-finite input or no convergence.
+
+Inputs are not modified.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.linalg import LinAlgError
+from scipy.linalg import lapack
+
+_dgesv, _zgesv = lapack.dgesv, lapack.zgesv
+_dgetrf, _zgetrf = lapack.dgetrf, lapack.zgetrf
+_dgeev, _zgeev = lapack.dgeev, lapack.zgeev
+
+
+def _is_complex(*arrays: np.ndarray) -> bool:
+    return any(getattr(a, "dtype", np.dtype(float)).kind == "c" for a in arrays)
+
+
+def _lu_det(lu: np.ndarray, piv: np.ndarray) -> complex | float:
+    """``det A`` from ``?getrf``/``?gesv`` factors: ``prod(diag U)`` with the sign of the row swaps
+    (``piv`` is 0-based in scipy: row ``k`` was swapped with ``piv[k]``)."""
+    swaps = int(np.count_nonzero(piv != np.arange(piv.size)))
+    d = np.prod(np.diagonal(lu))
+    return -d if swaps % 2 else d
+
+
+def _gesv(A: np.ndarray, B: np.ndarray):
+    if _is_complex(A, B):
+        lu, piv, x, info = _zgesv(np.asarray(A, dtype=complex), np.asarray(B, dtype=complex))
+    else:
+        lu, piv, x, info = _dgesv(A, B)
+    if info > 0:
+        raise LinAlgError("Singular matrix")
+    if info < 0:
+        raise ValueError(f"illegal argument {-info} to ?gesv")
+    return lu, piv, x
+
+
+def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``X`` with ``A X = B`` (``B`` a vector or a matrix of right-hand sides)."""
+    return _gesv(A, B)[2]
+
+
+def solve_det(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, float | complex]:
+    """``(X, det A)`` with ``A X = B``; one LU factorisation serves both."""
+    lu, piv, x = _gesv(A, B)
+    return x, _lu_det(lu, piv)
+
+
+def det(A: np.ndarray) -> float | complex:
+    """``det A`` (0.0 for an exactly singular ``A``)."""
+    if _is_complex(A):
+        lu, piv, info = _zgetrf(np.asarray(A, dtype=complex))
+    else:
+        lu, piv, info = _dgetrf(A)
+    if info < 0:
+        raise ValueError(f"illegal argument {-info} to ?getrf")
+    return _lu_det(lu, piv)     # info > 0: an exact zero pivot, so the product is 0
+
+
+def eigvals(A: np.ndarray) -> np.ndarray:
+    """Eigenvalues of the square matrix ``A`` as a complex array (order as LAPACK returns them)."""
+    if not np.isfinite(A.sum()):     # one reduction instead of an elementwise mask
+        raise LinAlgError("Array must not contain infs or NaNs")
+    if _is_complex(A):
+        w, _, _, info = _zgeev(A, compute_vl=0, compute_vr=0)
+    else:
+        wr, wi, _, _, info = _dgeev(A, compute_vl=0, compute_vr=0)
+        w = wr + 1j * wi
+    if info > 0:
+        raise LinAlgError("Eigenvalues did not converge")
+    return w

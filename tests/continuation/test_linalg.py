@@ -1,0 +1,48 @@
+"""The LAPACK wrappers agree with numpy.linalg (an independent implementation of the same maths)."""
+
+import numpy as np
+import pytest
+
+from cdpr_stability.continuation import linalg as la
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 12])
+@pytest.mark.parametrize("complex_matrix", [False, True])
+def test_agrees_with_numpy(n, complex_matrix):
+    rng = np.random.default_rng(n)
+    A = rng.standard_normal((n, n))
+    if complex_matrix:
+        A = A + 1j * rng.standard_normal((n, n))
+    B = rng.standard_normal((n, 2))
+    b = rng.standard_normal(n)
+    np.testing.assert_allclose(la.solve(A, B), np.linalg.solve(A, B), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(la.solve(A, b), np.linalg.solve(A, b), rtol=1e-10, atol=1e-12)
+    x, d = la.solve_det(A, B)
+    np.testing.assert_allclose(x, np.linalg.solve(A, B), rtol=1e-10, atol=1e-12)
+    assert d == pytest.approx(np.linalg.det(A), rel=1e-10)
+    assert la.det(A) == pytest.approx(np.linalg.det(A), rel=1e-10)
+    np.testing.assert_allclose(np.sort_complex(la.eigvals(A)), np.sort_complex(np.linalg.eigvals(A)),
+                               rtol=1e-9, atol=1e-12)
+
+
+def test_determinant_sign_follows_row_swaps():
+    P = np.eye(4)[[1, 0, 3, 2]]          # two swaps: det +1
+    assert la.det(P) == pytest.approx(1.0)
+    assert la.det(np.eye(3)[[1, 0, 2]]) == pytest.approx(-1.0)
+
+
+def test_inputs_not_modified():
+    A = np.array([[2.0, 1.0], [1.0, 3.0]])
+    B = np.array([1.0, 2.0])
+    A0, B0 = A.copy(), B.copy()
+    la.solve(A, B), la.solve_det(A, B), la.det(A), la.eigvals(A)
+    np.testing.assert_array_equal(A, A0)
+    np.testing.assert_array_equal(B, B0)
+
+
+def test_singular_and_non_finite_are_errors():
+    with pytest.raises(np.linalg.LinAlgError, match="Singular"):
+        la.solve(np.zeros((3, 3)), np.ones(3))
+    assert la.det(np.zeros((3, 3))) == 0.0
+    with pytest.raises(np.linalg.LinAlgError, match="NaN"):
+        la.eigvals(np.array([[np.nan, 1.0], [0.0, 1.0]]))
