@@ -26,6 +26,7 @@ labelled BRANCH_POINT when the ray is tangent to the cusp there (rank [A, f_r] <
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -72,9 +73,13 @@ class EngineCurve:
         A0, B0 = cl.jacobians(np.zeros(n), np.zeros(2))
         sens = np.linalg.norm(np.linalg.solve(A0, B0), axis=1)
         self.s = self.rho0 * np.maximum(sens, 1.0)
+        self._inv_s = 1.0 / self.s
+        self._inv_s_col = self._inv_s[:, None]
+        self._S = self.s[None, :] * self._inv_s[:, None]        # Ã = diag(1/s) A diag(s) = A ⊙ S
+        self._dq_cart = self.rho0 * np.eye(2)
         self.names = ("phi", "rho") if polar else ("a", "b")
         self._key = None
-        self._jac = None
+        self._val = None
 
     def q_of(self, p) -> np.ndarray:
         p = np.asarray(p)
@@ -88,28 +93,40 @@ class EngineCurve:
             return np.stack([np.arctan2(q[..., 1], q[..., 0]), np.hypot(q[..., 0], q[..., 1]) / self.rho0], axis=-1)
         return q / self.rho0
 
-    def _jacobians(self, xt, p):
-        key = (np.asarray(xt, float).tobytes(), np.asarray(p, float).tobytes())
-        if key != self._key:
-            self._jac = self.cl.jacobians(self.s * np.asarray(xt, float), self.q_of(np.asarray(p, float)))
-            self._key = key
-        return self._jac
+    def _eval(self, xt, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(f̃, ∂f̃/∂x̃, ∂f̃/∂p) at one point, f̃ = f(s ⊙ x̃, q(p)) / s, ∂f̃/∂x̃ = diag(1/s) A diag(s),
+        ∂f̃/∂p = diag(1/s) B ∂q/∂p (polar: ∂q/∂(φ, ρ) = ρ0 [ρ e⊥, e], e = (cos φ, sin φ)).
+
+        One scalar pass of the model gives f, A and B together, remembered for the last point: the
+        engine asks for f, f_x and f_p at the same point (``f_and_jacobians``)."""
+        xt = np.asarray(xt, dtype=float)
+        p = np.asarray(p, dtype=float)
+        key = xt.tobytes() + p.tobytes()
+        if key == self._key:
+            return self._val
+        x = self.s * xt
+        if self.polar:
+            ph, rho = p.tolist()
+            c, sn = math.cos(ph), math.sin(ph)
+            r = self.rho0 * rho
+            q = np.array([r * c, r * sn])
+            dq = np.array([[-r * sn, self.rho0 * c], [r * c, self.rho0 * sn]])
+        else:
+            q = self.rho0 * p
+            dq = self._dq_cart
+        f, A, B = self.cl.rhs_and_jacobians(x, q)
+        self._val = (f * self._inv_s, A * self._S, (B @ dq) * self._inv_s_col)
+        self._key = key
+        return self._val
 
     def f(self, xt, p):
-        return self.cl.rhs(self.s * xt, self.q_of(p)) / self.s
+        return self._eval(xt, p)[0].copy()
 
     def jac_x(self, xt, p):
-        A = self._jacobians(xt, p)[0]
-        return A * self.s[None, :] / self.s[:, None]
+        return self._eval(xt, p)[1].copy()
 
     def jac_p(self, xt, p):
-        B = self._jacobians(xt, p)[1]
-        if self.polar:
-            e = np.array([np.cos(p[0]), np.sin(p[0])])
-            dq = self.rho0 * np.column_stack([p[1] * np.array([-e[1], e[0]]), e])
-        else:
-            dq = self.rho0 * np.eye(2)
-        return (B @ dq) / self.s[:, None]
+        return self._eval(xt, p)[2].copy()
 
     def problem(self, x: np.ndarray, q: np.ndarray) -> ContinuationProblem:
         return ContinuationProblem(self.f, x0=np.asarray(x) / self.s, p0=self.p_of(q), param_names=self.names,
@@ -184,19 +201,23 @@ class StabilityBoundary:
 
 def ray_crossings(V: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """Number of times the ray at angle θ (from the origin) crosses the closed polyline V.
-    Star-shaped about 0 ⇔ exactly one crossing for every θ."""
-    d = np.stack([np.cos(theta), np.sin(theta)], axis=-1)          # (T, 2)
-    A, B = V, np.roll(V, -1, axis=0)                                # segments (N, 2)
-    ca = d[:, None, 0] * A[None, :, 1] - d[:, None, 1] * A[None, :, 0]
-    cb = d[:, None, 0] * B[None, :, 1] - d[:, None, 1] * B[None, :, 0]
-    side = (ca > 0) != (cb > 0)
-    # the crossing must be on the ray (r > 0), not its opposite: r = (A × E)/(d × E)
-    E = B - A
-    num = A[None, :, 0] * E[None, :, 1] - A[None, :, 1] * E[None, :, 0]
-    den = d[:, None, 0] * E[None, :, 1] - d[:, None, 1] * E[None, :, 0]
+    Star-shaped about 0 ⇔ exactly one crossing for every θ.
+
+    Segment k = [V_k, V_{k+1}] is crossed when d × V_k and d × V_{k+1} have opposite signs
+    (d = (cos θ, sin θ)) and the crossing is on the ray, not its opposite: r = (V_k × E)/(d × E) > 0,
+    E = V_{k+1} − V_k."""
+    theta = np.asarray(theta, dtype=float)
+    d0, d1 = np.cos(theta), np.sin(theta)
+    pos = (d0[:, None] * V[None, :, 1] - d1[:, None] * V[None, :, 0]) > 0      # (T, N): sign of d × V_k
+    # d × V_{k+1} is column k+1 of the same table: roll it instead of recomputing it
+    ti, ki = np.nonzero(pos != np.roll(pos, -1, axis=1))
+    # r only where the sides differ (a few per ray)
+    A, E = V, np.roll(V, -1, axis=0) - V
+    num = A[:, 0] * E[:, 1] - A[:, 1] * E[:, 0]
+    den = d0[ti] * E[ki, 1] - d1[ti] * E[ki, 0]
     with np.errstate(divide="ignore", invalid="ignore"):
-        r = num / den
-    return np.sum(side & (r > 0), axis=1)
+        r = num[ki] / den
+    return np.bincount(ti[r > 0], minlength=theta.size)
 
 
 def polyline_radial(V: np.ndarray, theta: np.ndarray) -> np.ndarray:

@@ -23,6 +23,9 @@ from .kinds import BoundaryKind, ray_direction
 #: |Im λ| below which the critical eigenvalue is taken as real (fold / branch point), [rad/s].
 REAL_EIG_TOL = 1e-6
 
+#: max |f(x, q_r)| for a Newton result to count as an equilibrium of the oracle.
+ORACLE_RESIDUAL = 1e-12
+
 
 @dataclass
 class RayCrossing:
@@ -51,13 +54,19 @@ def _max_real(cl: ClosedLoop, x: np.ndarray, q: np.ndarray) -> tuple[float, comp
 
 
 def _step_to(cl: ClosedLoop, x_prev: np.ndarray, q: np.ndarray, jump: float) -> np.ndarray | None:
-    """Equilibrium at q by Newton from x_prev; None if Newton fails or lands on another branch
-    (|Δposition| > jump): beyond a fold the connected branch does not exist."""
+    """Equilibrium at q by Newton from x_prev; None if Newton fails, lands on another branch
+    (|Δposition| > jump: beyond a fold the connected branch does not exist) or leaves a residual
+    max |f| > :data:`ORACLE_RESIDUAL`."""
     try:
         x = cl.solve_equilibrium(q, guess=x_prev)
     except EquilibriumNotFoundError:
         return None
     if float(np.hypot(*(x[0:2] - x_prev[0:2]))) > jump:
+        return None
+    # solve_equilibrium accepts residuals up to 1e-9 (absolute); just past the fold of a small domain
+    # (PD ω0 = 0.1, r ≈ 1e-3) that admits near-roots of a branch that has ended, ~4e-5·r beyond the
+    # fold and dependent on rounding.  True roots converge to ~1e-16 (the fold itself: ~1e-14).
+    if float(np.max(np.abs(cl.rhs(x, q)))) > ORACLE_RESIDUAL:
         return None
     return x
 

@@ -10,11 +10,13 @@ import numpy as np
 
 from .controllers import ControllerDesign, ControllerKind, Gains
 from .errors import EquilibriumNotFoundError
+from .fast_paths import cable_table, fjac_scalar, rhs_scalar
 from .parameters import CDPRParams
 from .plant import _solve_mass
 from .tensions import tension_feasible
 
 _EYE2 = np.eye(2)
+_F64 = np.dtype(float)
 
 
 def torques_raw(state: np.ndarray, q_ref: np.ndarray, g: Gains) -> np.ndarray:
@@ -115,6 +117,11 @@ class ClosedLoop:
         self.omega0 = self.design.omega0
         self._winders = params.winders_array
         self._phys = (params.m, params.inertia, params.radius, params.b)
+        # one real state: the scalar-Python path of :mod:`.fast_paths` (numpy's per-call overhead on
+        # 2-vectors is ~10x the arithmetic; this is the hot path of the domain computation)
+        self._cables = cable_table(self.design.gains, self._winders)
+        self._phys_f = tuple(float(v) for v in self._phys)
+        self._pid = self.design.gains.Ki is not None
         scale = float(np.max(np.sqrt(np.sum(self._winders**2, axis=1))))
         self._max_newton_step = 0.25 * scale
         self._max_equilibrium_radius = 10.0 * scale
@@ -127,21 +134,51 @@ class ClosedLoop:
     def winders(self) -> np.ndarray:
         return self._winders
 
+    def _scalar_args(self, state, q_ref) -> tuple[list, float, float] | None:
+        """(state as floats, x_r, y_r) when the arguments are one real state and one real reference
+        (the fast path applies), else None (complex step, broadcasting: the numpy formulas)."""
+        if (type(state) is np.ndarray and type(q_ref) is np.ndarray and state.dtype == _F64
+                and q_ref.dtype == _F64 and state.shape == (self.kind.n_states,) and q_ref.shape == (2,)):
+            r0, r1 = q_ref.tolist()
+            return state.tolist(), r0, r1
+        return None
+
     def rhs(self, state: np.ndarray, q_ref: np.ndarray, *, unilateral: bool = False) -> np.ndarray:
         """ẋ = f(x, q_r); ``unilateral`` applies max(Γ_k, 0) in the plant (slack cables)."""
+        if not unilateral:
+            a = self._scalar_args(state, q_ref)
+            if a is not None:
+                return np.array(rhs_scalar(a[0], a[1], a[2], self._cables, *self._phys_f, self._pid))
         return rhs_raw(state, q_ref, self.design.gains, *self._phys, self._winders, unilateral)
 
     def jacobian_state(self, state: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
         """Analytic ∂f/∂x, shape (n, n)."""
-        return jacobians_raw(state, q_ref, self.design.gains, *self._phys, self._winders)[0]
+        return self.jacobians(state, q_ref)[0]
 
     def jacobian_reference(self, state: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
         """Analytic ∂f/∂q_r, shape (n, 2)."""
-        return jacobians_raw(state, q_ref, self.design.gains, *self._phys, self._winders)[1]
+        return self.jacobians(state, q_ref)[1]
 
     def jacobians(self, state: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(∂f/∂x, ∂f/∂q_r) in one pass."""
+        """(∂f/∂x, ∂f/∂q_r) in one pass (:func:`.fast_paths.fjac_scalar` for one real state, else
+        :func:`jacobians_raw`; the same formulas)."""
+        a = self._scalar_args(state, q_ref)
+        if a is not None:
+            _f, A, B = fjac_scalar(a[0], a[1], a[2], self._cables, *self._phys_f, self._pid)
+            return A, B
         return jacobians_raw(state, q_ref, self.design.gains, *self._phys, self._winders)
+
+    def rhs_and_jacobians(self, state: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(f, ∂f/∂x, ∂f/∂q_r) at one state: one scalar pass for a real state (f is a by-product of the
+        Jacobians); a subclass that overrides :meth:`rhs` or :meth:`jacobians` gets its own methods."""
+        cls = type(self)
+        if cls.rhs is ClosedLoop.rhs and cls.jacobians is ClosedLoop.jacobians:
+            a = self._scalar_args(state, q_ref)
+            if a is not None:
+                f, A, B = fjac_scalar(a[0], a[1], a[2], self._cables, *self._phys_f, self._pid)
+                return np.array(f), A, B
+        A, B = self.jacobians(state, q_ref)
+        return self.rhs(state, q_ref), A, B
 
     def winding_torques(self, state: np.ndarray, q_ref: np.ndarray, *, unilateral: bool = False) -> np.ndarray:
         """Commanded winding torques Γ = Γ_p + C_moy·1 [N m], shape (..., 3)."""

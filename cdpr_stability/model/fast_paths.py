@@ -1,0 +1,170 @@
+"""Scalar-Python closed-loop field and analytic Jacobians for ONE real state (the hot path of the
+domain computation: the engine's fold / Hopf curves, the ray oracle's Newton steps).
+
+Same equations as :func:`.closed_loop.rhs_raw` / :func:`.closed_loop.jacobians_raw`, per cable k with
+d_k = |q − A_k|, u_k = (q − A_k)/d_k, P_k = I₂ − u_k u_kᵀ, c_k = q̇ᵀP_k q̇/(R d_k), J_k = u_k/R:
+  Γ_k = Γ_c,k + Kp_k·q + Kd_k·q̇ + Kr_k·q_r (+ Ki_k·I),   t_k = I c_k + Γ_k,
+  h = −Σ_k u_k t_k/R − b q̇,   M = m I₂ + (I/R²) Σ_k u_k u_kᵀ,   q̈ = a = M⁻¹ h,
+  ∂c_k/∂q = −(2 (u_k·q̇) P_k q̇ + (q̇ᵀP_k q̇) u_k)/(R d_k²),   ∂c_k/∂q̇ = 2 P_k q̇/(R d_k),
+  ∂q̈/∂q  = M⁻¹ (−Σ_k [P_k t_k/(R d_k) + u_k (I ∂c_k/∂q + Kp_k)ᵀ/R] − (I/R²) Σ_k [(u_k·a) P_k + u_k (P_k a)ᵀ]/d_k),
+  ∂q̈/∂q̇ = M⁻¹ (−Σ_k u_k (I ∂c_k/∂q̇ + Kd_k)ᵀ/R − b I₂),
+  ∂q̈/∂q_r = −M⁻¹ Σ_k u_k Kr_kᵀ/R,   ∂q̈/∂I = −M⁻¹ Σ_k u_k Ki_kᵀ/R,   İ = q − q_r (PID).
+(The (I c + Γ) P/(R d) term merges ∂(I Jᵀc)/∂q|_c and ∂(JᵀΓ)/∂q|_Γ, which share ∂u/∂q = P/d.)
+
+Numpy's per-call overhead on 2-vectors is ~10x the arithmetic here: these are ~7x (rhs) / ~8x
+(Jacobians) faster than the broadcasting versions, equal to them to rounding
+(tests/model/test_fast_paths.py).  Only for real float arguments (no complex step, no broadcasting).
+"""
+
+from __future__ import annotations
+
+from math import sqrt
+from typing import Sequence
+
+import numpy as np
+
+#: Per cable: (w0, w1, Γ_c, Kp0, Kp1, Kd0, Kd1, Kr0, Kr1, Ki0, Ki1) (Ki = 0 for the PD).
+CableTable = tuple[tuple[float, ...], ...]
+
+
+def cable_table(gains, winders) -> CableTable:
+    """Flat per-cable float tuples of the winder positions and gain rows (see :data:`CableTable`)."""
+    gc = np.real(np.asarray(gains.gamma_c)).tolist()
+    kp, kd, kr = (np.real(np.asarray(k)).tolist() for k in (gains.Kp, gains.Kd, gains.Kr))
+    ki = np.real(np.asarray(gains.Ki)).tolist() if gains.Ki is not None else [[0.0, 0.0]] * len(gc)
+    w = np.asarray(winders, dtype=float).tolist()
+    return tuple((w[k][0], w[k][1], gc[k], kp[k][0], kp[k][1], kd[k][0], kd[k][1], kr[k][0], kr[k][1],
+                  ki[k][0], ki[k][1]) for k in range(len(gc)))
+
+
+def rhs_scalar(x: Sequence[float], r0: float, r1: float, cables: CableTable, m: float, inertia: float, R: float,
+               b: float, pid: bool) -> list[float]:
+    """f(x, q_r) as a list (length 6 for the PID, 4 for the PD); x a sequence of floats."""
+    if pid:
+        q0, q1, v0, v1, i0, i1 = x
+    else:
+        q0, q1, v0, v1 = x
+        i0 = i1 = 0.0
+    h0 = -b * v0
+    h1 = -b * v1
+    s00 = s01 = s11 = 0.0
+    vv = v0 * v0 + v1 * v1
+    for w0, w1, gc, p0, p1, d0, d1, k0, k1, j0, j1 in cables:
+        dx, dy = q0 - w0, q1 - w1
+        d = sqrt(dx * dx + dy * dy)
+        u0, u1 = dx / d, dy / d
+        uv = u0 * v0 + u1 * v1
+        gam = gc + p0 * q0 + p1 * q1 + d0 * v0 + d1 * v1 + k0 * r0 + k1 * r1 + j0 * i0 + j1 * i1
+        tR = (inertia * (vv - uv * uv) / (R * d) + gam) / R
+        h0 -= u0 * tR
+        h1 -= u1 * tR
+        s00 += u0 * u0
+        s01 += u0 * u1
+        s11 += u1 * u1
+    iR2 = inertia / (R * R)
+    m00, m01, m11 = m + iR2 * s00, iR2 * s01, m + iR2 * s11
+    det = m00 * m11 - m01 * m01
+    a0 = (m11 * h0 - m01 * h1) / det
+    a1 = (m00 * h1 - m01 * h0) / det
+    if pid:
+        return [v0, v1, a0, a1, q0 - r0, q1 - r1]
+    return [v0, v1, a0, a1]
+
+
+def fjac_scalar(x: Sequence[float], r0: float, r1: float, cables: CableTable, m: float, inertia: float, R: float,
+                b: float, pid: bool) -> tuple[list[float], np.ndarray, np.ndarray]:
+    """(f as a list, ∂f/∂x (n, n), ∂f/∂q_r (n, 2)) in one pass (the formulas of the module docstring)."""
+    if pid:
+        q0, q1, v0, v1, i0, i1 = x
+    else:
+        q0, q1, v0, v1 = x
+        i0 = i1 = 0.0
+    h0 = -b * v0
+    h1 = -b * v1
+    s00 = s01 = s11 = 0.0
+    # rq: −Σ [P t/(R d) + u (I ∂c/∂q + Kp)ᵀ/R]; rv: −Σ u (I ∂c/∂q̇ + Kd)ᵀ/R; kr, ki: Σ u Krᵀ/R, Σ u Kiᵀ/R
+    rq00 = rq01 = rq10 = rq11 = 0.0
+    rv00 = rv01 = rv10 = rv11 = 0.0
+    kr00 = kr01 = kr10 = kr11 = 0.0
+    ki00 = ki01 = ki10 = ki11 = 0.0
+    per = []
+    vv = v0 * v0 + v1 * v1
+    for w0, w1, gc, p0, p1, d0, d1, k0, k1, j0, j1 in cables:
+        dx, dy = q0 - w0, q1 - w1
+        d = sqrt(dx * dx + dy * dy)
+        u0, u1 = dx / d, dy / d
+        uv = u0 * v0 + u1 * v1
+        pv0, pv1 = v0 - uv * u0, v1 - uv * u1
+        vpv = vv - uv * uv
+        Rd = R * d
+        gam = gc + p0 * q0 + p1 * q1 + d0 * v0 + d1 * v1 + k0 * r0 + k1 * r1 + j0 * i0 + j1 * i1
+        t = inertia * vpv / Rd + gam
+        tR = t / R
+        h0 -= u0 * tR
+        h1 -= u1 * tR
+        uu01 = u0 * u1
+        s00 += u0 * u0
+        s01 += uu01
+        s11 += u1 * u1
+        # I ∂c/∂q + Kp and I ∂c/∂q̇ + Kd (row vectors), divided by R
+        fq = -inertia / (Rd * d)
+        cq0 = (fq * (2.0 * uv * pv0 + vpv * u0) + p0) / R
+        cq1 = (fq * (2.0 * uv * pv1 + vpv * u1) + p1) / R
+        fv = 2.0 * inertia / Rd
+        cv0 = (fv * pv0 + d0) / R
+        cv1 = (fv * pv1 + d1) / R
+        td = t / Rd
+        rq00 -= (1.0 - u0 * u0) * td + u0 * cq0
+        rq01 -= -uu01 * td + u0 * cq1
+        rq10 -= -uu01 * td + u1 * cq0
+        rq11 -= (1.0 - u1 * u1) * td + u1 * cq1
+        rv00 -= u0 * cv0
+        rv01 -= u0 * cv1
+        rv10 -= u1 * cv0
+        rv11 -= u1 * cv1
+        a0_, a1_ = u0 / R, u1 / R
+        kr00 += a0_ * k0
+        kr01 += a0_ * k1
+        kr10 += a1_ * k0
+        kr11 += a1_ * k1
+        if pid:
+            ki00 += a0_ * j0
+            ki01 += a0_ * j1
+            ki10 += a1_ * j0
+            ki11 += a1_ * j1
+        per.append((u0, u1, d))
+    iR2 = inertia / (R * R)
+    m00, m01, m11 = m + iR2 * s00, iR2 * s01, m + iR2 * s11
+    det = m00 * m11 - m01 * m01
+    n00, n01, n11 = m11 / det, -m01 / det, m00 / det        # M⁻¹ (symmetric)
+    a0 = (m11 * h0 - m01 * h1) / det                         # as in rhs_scalar: the same f to the bit
+    a1 = (m00 * h1 - m01 * h0) / det
+    # − (I/R²) Σ [(u·a) P + u (P a)ᵀ]/d
+    for u0, u1, d in per:
+        ua = u0 * a0 + u1 * a1
+        e = iR2 * ua / d
+        g0, g1 = iR2 * (a0 - ua * u0) / d, iR2 * (a1 - ua * u1) / d
+        uu01 = u0 * u1
+        rq00 -= (1.0 - u0 * u0) * e + u0 * g0
+        rq01 -= -uu01 * e + u0 * g1
+        rq10 -= -uu01 * e + u1 * g0
+        rq11 -= (1.0 - u1 * u1) * e + u1 * g1
+    rv00 -= b
+    rv11 -= b
+    A20, A21 = n00 * rq00 + n01 * rq10, n00 * rq01 + n01 * rq11
+    A30, A31 = n01 * rq00 + n11 * rq10, n01 * rq01 + n11 * rq11
+    A22, A23 = n00 * rv00 + n01 * rv10, n00 * rv01 + n01 * rv11
+    A32, A33 = n01 * rv00 + n11 * rv10, n01 * rv01 + n11 * rv11
+    B20, B21 = -(n00 * kr00 + n01 * kr10), -(n00 * kr01 + n01 * kr11)
+    B30, B31 = -(n01 * kr00 + n11 * kr10), -(n01 * kr01 + n11 * kr11)
+    if pid:
+        A24, A25 = -(n00 * ki00 + n01 * ki10), -(n00 * ki01 + n01 * ki11)
+        A34, A35 = -(n01 * ki00 + n11 * ki10), -(n01 * ki01 + n11 * ki11)
+        A = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
+                      [A20, A21, A22, A23, A24, A25], [A30, A31, A32, A33, A34, A35],
+                      [1.0, 0.0, 0.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
+        B = np.array([[0.0, 0.0], [0.0, 0.0], [B20, B21], [B30, B31], [-1.0, 0.0], [0.0, -1.0]])
+        return [v0, v1, a0, a1, q0 - r0, q1 - r1], A, B
+    A = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [A20, A21, A22, A23], [A30, A31, A32, A33]])
+    B = np.array([[0.0, 0.0], [0.0, 0.0], [B20, B21], [B30, B31]])
+    return [v0, v1, a0, a1], A, B

@@ -1,0 +1,73 @@
+"""The scalar-Python fast path (one real state) against the broadcasting reference formulas."""
+
+import numpy as np
+import pytest
+
+from cdpr_stability.model import CDPRParams, ClosedLoop, ControllerKind
+from cdpr_stability.model.closed_loop import jacobians_raw, rhs_raw
+from cdpr_stability.model.fast_paths import cable_table, fjac_scalar, rhs_scalar
+
+PARAMS = CDPRParams(m=1.3, inertia=6e-5, b=0.8, c_moy=0.07,
+                    winders=((-0.5, -0.3), (0.6, -0.25), (0.05, 0.55)))   # asymmetric: every term matters
+
+
+def _samples(cl, rng, k=20):
+    for _ in range(k):
+        x = np.concatenate([rng.uniform(-0.25, 0.25, 2), rng.normal(0, 0.5, cl.n_states - 2)])
+        yield x, rng.uniform(-0.25, 0.25, 2)
+
+
+@pytest.mark.parametrize("kind", list(ControllerKind))
+def test_scalar_functions_equal_reference(kind):
+    cl = ClosedLoop(PARAMS, kind, 0.6)
+    g = cl.design.gains
+    tab = cable_table(g, cl.winders)
+    phys = (PARAMS.m, PARAMS.inertia, PARAMS.radius, PARAMS.b)
+    for x, q in _samples(cl, np.random.default_rng(3)):
+        f_ref = rhs_raw(x, q, g, *phys, cl.winders)
+        A_ref, B_ref = jacobians_raw(x, q, g, *phys, cl.winders)
+        f1 = rhs_scalar(x.tolist(), q[0], q[1], tab, *phys, kind is ControllerKind.PID)
+        f2, A, B = fjac_scalar(x.tolist(), q[0], q[1], tab, *phys, kind is ControllerKind.PID)
+        sc = 1.0 + np.max(np.abs(A_ref))
+        np.testing.assert_allclose(f1, f_ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(f_ref))))
+        np.testing.assert_allclose(f2, f_ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(f_ref))))
+        np.testing.assert_allclose(A, A_ref, rtol=0, atol=1e-14 * sc)
+        np.testing.assert_allclose(B, B_ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(B_ref))))
+        assert A.shape == A_ref.shape and B.shape == B_ref.shape
+
+
+@pytest.mark.parametrize("kind", list(ControllerKind))
+def test_closed_loop_routes_one_real_state_to_the_fast_path(kind):
+    cl = ClosedLoop(PARAMS, kind, 0.4)
+    g, phys = cl.design.gains, (PARAMS.m, PARAMS.inertia, PARAMS.radius, PARAMS.b)
+    for x, q in _samples(cl, np.random.default_rng(8), 5):
+        f, A, B = cl.rhs_and_jacobians(x, q)
+        A_ref, B_ref = jacobians_raw(x, q, g, *phys, cl.winders)
+        np.testing.assert_allclose(cl.rhs(x, q), rhs_raw(x, q, g, *phys, cl.winders), rtol=1e-13, atol=1e-15)
+        np.testing.assert_array_equal(f, cl.rhs(x, q))
+        np.testing.assert_array_equal(A, cl.jacobian_state(x, q))
+        np.testing.assert_array_equal(B, cl.jacobian_reference(x, q))
+        np.testing.assert_allclose(A, A_ref, rtol=1e-13, atol=1e-14)
+        # complex / batched arguments still take the reference formulas (complex step, broadcasting)
+        xc = x.astype(complex)
+        xc[0] += 1e-30j
+        np.testing.assert_allclose(cl.rhs(xc, q).imag / 1e-30, A[:, 0], rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(cl.rhs(np.stack([x, x]), q)[1], cl.rhs(x, q), rtol=1e-13, atol=1e-15)
+    # unilateral cables: max(Γ, 0), never the fast path
+    x = np.zeros(cl.n_states)
+    x[0:2] = (0.0, 0.45)
+    q = np.array([0.0, -0.4])
+    np.testing.assert_array_equal(cl.rhs(x, q, unilateral=True),
+                                  rhs_raw(x, q, g, *phys, cl.winders, unilateral=True))
+
+
+def test_subclass_overriding_rhs_is_honoured_by_rhs_and_jacobians():
+    class Damped(ClosedLoop):
+        def rhs(self, state, q_ref, *, unilateral=False):
+            return super().rhs(state, q_ref, unilateral=unilateral) - 0.5 * np.asarray(state)
+
+    cl = Damped(PARAMS, "pd", 0.5)
+    x, q = np.array([0.01, 0.02, 0.1, -0.1]), np.array([0.03, 0.0])
+    f, A, B = cl.rhs_and_jacobians(x, q)
+    np.testing.assert_array_equal(f, cl.rhs(x, q))
+    np.testing.assert_array_equal(A, cl.jacobian_state(x, q))
