@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import ClosedLoop
+from ..model.fast_paths import jacobian_state_batch
 
 _H = 1e-30  # complex step: exact derivatives to rounding, no subtraction error
 
@@ -26,6 +27,18 @@ def batch_jacobian(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> np.ndarray:
     # through cl.rhs (complex-step safe) so that a wrapped/modified closed loop is honoured
     F = cl.rhs(Xc, np.broadcast_to(Q[:, None, :], Xc.shape[:-1] + (2,)))
     return np.swapaxes(F.imag / _H, -1, -2)
+
+
+def newton_jacobian(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """∂f/∂x at each row for Newton steps and branch (det-sign) tests: the model's analytic formulas
+    batched (:func:`~cdpr_stability.model.fast_paths.jacobian_state_batch`, ~4-7x cheaper than the
+    complex step) for an exact :class:`ClosedLoop`; the complex step through ``cl.rhs`` (:func:`batch_jacobian`)
+    for a subclass whose ``rhs`` may differ.  Only the iteration uses it: the roots are those of
+    ``cl.rhs``, and the certification's eigenvalues keep the complex step."""
+    cls = type(cl)
+    if cls.rhs is ClosedLoop.rhs and cls.jacobians is ClosedLoop.jacobians:
+        return jacobian_state_batch(X, Q, cl.design.gains, cl.winders, *cl._phys)
+    return batch_jacobian(cl, X, Q)
 
 
 def batch_newton(cl: ClosedLoop, X0: np.ndarray, Q: np.ndarray, *, tol: float = 1e-11, max_iter: int = 15,
@@ -50,7 +63,7 @@ def batch_newton(cl: ClosedLoop, X0: np.ndarray, Q: np.ndarray, *, tol: float = 
         idx2 = idx[~(done | bad)]
         if idx2.size == 0:
             break
-        A = batch_jacobian(cl, X[idx2], Q[idx2])
+        A = newton_jacobian(cl, X[idx2], Q[idx2])
         try:
             dx = np.linalg.solve(A, -F[~(done | bad)][..., None])[..., 0]
         except np.linalg.LinAlgError:

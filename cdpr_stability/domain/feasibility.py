@@ -16,7 +16,7 @@ import numpy as np
 
 from ..model import ClosedLoop
 from ..model.geometry import edge_distances
-from ._batch import batch_jacobian, batch_newton
+from ._batch import batch_newton, newton_jacobian
 from .kinds import ray_direction
 
 
@@ -63,7 +63,7 @@ def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | f
         # same branch: det ∂f/∂x keeps the sign it has at the centre (it changes at the fold where the
         # connected branch ends, and is opposite on the sibling branch beyond it)
         if ok.any():
-            ok[ok] &= np.sign(np.linalg.det(batch_jacobian(cl, Xn[ok], r[ok, None] * e[idx[ok]]))) == sign0
+            ok[ok] &= np.sign(np.linalg.det(newton_jacobian(cl, Xn[ok], r[ok, None] * e[idx[ok]]))) == sign0
         t, w = _constraints(cl, Xn, r[:, None] * e[idx], gamma_min)
         for key, val in (("t", t), ("w", w)):
             hit = open_[key][idx] & ok & (val <= 0)

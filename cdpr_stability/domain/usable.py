@@ -179,7 +179,7 @@ def _active(cl: ClosedLoop, kind: int, theta: float, r: float, gamma_min: float)
 # ----------------------------------------------------------------------------- usable domain
 def _radial_min(cl, b, theta, gamma_min, dr):
     r_s = polyline_radial(b.q_ref, theta)
-    scan = scan_feasibility(cl, theta, r_cap=1.02 * r_s, dr=dr, gamma_min=gamma_min)
+    scan = scan_feasibility(cl, theta, r_cap=r_s, dr=dr, gamma_min=gamma_min)
     r_t = np.where(scan.r_tension <= r_s, scan.r_tension, np.inf)
     r_w = np.where(scan.r_workspace <= r_s, scan.r_workspace, np.inf)
     stack = np.stack([r_s, r_t, r_w])

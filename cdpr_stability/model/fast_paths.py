@@ -168,3 +168,74 @@ def fjac_scalar(x: Sequence[float], r0: float, r1: float, cables: CableTable, m:
     A = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [A20, A21, A22, A23], [A30, A31, A32, A33]])
     B = np.array([[0.0, 0.0], [0.0, 0.0], [B20, B21], [B30, B31]])
     return [v0, v1, a0, a1], A, B
+
+
+def jacobian_state_batch(X: np.ndarray, Q: np.ndarray, gains, winders, m: float, inertia: float, R: float,
+                         b: float) -> np.ndarray:
+    """∂f/∂x at N real states at once, shape (N, n, n): the formulas of :func:`fjac_scalar` with every
+    per-cable quantity an (N, 3) array (X (N, n), Q (N, 2) real)."""
+    X = np.asarray(X, dtype=float)
+    Q = np.asarray(Q, dtype=float)
+    N, n = X.shape
+    pid = gains.Ki is not None
+    W = np.asarray(winders, dtype=float)
+    Kp, Kd = np.asarray(gains.Kp, dtype=float), np.asarray(gains.Kd, dtype=float)
+    q0, q1, v0, v1 = X[:, 0:1], X[:, 1:2], X[:, 2:3], X[:, 3:4]           # (N, 1): broadcast over cables
+    gam = gains.gamma_c + X[:, 0:2] @ Kp.T + X[:, 2:4] @ Kd.T + Q @ np.asarray(gains.Kr, dtype=float).T
+    if pid:
+        gam = gam + X[:, 4:6] @ np.asarray(gains.Ki, dtype=float).T
+    dx, dy = q0 - W[:, 0], q1 - W[:, 1]                                       # (N, 3)
+    d = np.sqrt(dx * dx + dy * dy)
+    u0, u1 = dx / d, dy / d
+    uv = u0 * v0 + u1 * v1
+    pv0, pv1 = v0 - uv * u0, v1 - uv * u1
+    vpv = (v0 * v0 + v1 * v1) - uv * uv
+    Rd = R * d
+    t = inertia * vpv / Rd + gam
+    tR = t / R
+    h0 = -b * v0[:, 0] - np.sum(u0 * tR, axis=1)
+    h1 = -b * v1[:, 0] - np.sum(u1 * tR, axis=1)
+    uu01 = u0 * u1
+    iR2 = inertia / (R * R)
+    m00 = m + iR2 * np.sum(u0 * u0, axis=1)
+    m01 = iR2 * np.sum(uu01, axis=1)
+    m11 = m + iR2 * np.sum(u1 * u1, axis=1)
+    det = m00 * m11 - m01 * m01
+    n00, n01, n11 = m11 / det, -m01 / det, m00 / det
+    a0 = (m11 * h0 - m01 * h1) / det
+    a1 = (m00 * h1 - m01 * h0) / det
+    fq = -inertia / (Rd * d)
+    cq0 = (fq * (2.0 * uv * pv0 + vpv * u0) + Kp[:, 0]) / R
+    cq1 = (fq * (2.0 * uv * pv1 + vpv * u1) + Kp[:, 1]) / R
+    fv = 2.0 * inertia / Rd
+    cv0 = (fv * pv0 + Kd[:, 0]) / R
+    cv1 = (fv * pv1 + Kd[:, 1]) / R
+    td = t / Rd
+    p00, p11 = 1.0 - u0 * u0, 1.0 - u1 * u1
+    # − (I/R²) Σ [(u·a) P + u (P a)ᵀ]/d joins the P t/(R d) term: e = t/(R d) + (I/R²)(u·a)/d
+    ua = u0 * a0[:, None] + u1 * a1[:, None]
+    e = td + iR2 * ua / d
+    g0 = cq0 + iR2 * (a0[:, None] - ua * u0) / d
+    g1 = cq1 + iR2 * (a1[:, None] - ua * u1) / d
+    rq00 = -np.sum(p00 * e + u0 * g0, axis=1)
+    rq01 = -np.sum(-uu01 * e + u0 * g1, axis=1)
+    rq10 = -np.sum(-uu01 * e + u1 * g0, axis=1)
+    rq11 = -np.sum(p11 * e + u1 * g1, axis=1)
+    rv00 = -np.sum(u0 * cv0, axis=1) - b
+    rv01 = -np.sum(u0 * cv1, axis=1)
+    rv10 = -np.sum(u1 * cv0, axis=1)
+    rv11 = -np.sum(u1 * cv1, axis=1) - b
+    A = np.zeros((N, n, n))
+    A[:, 0, 2] = A[:, 1, 3] = 1.0
+    A[:, 2, 0], A[:, 2, 1] = n00 * rq00 + n01 * rq10, n00 * rq01 + n01 * rq11
+    A[:, 3, 0], A[:, 3, 1] = n01 * rq00 + n11 * rq10, n01 * rq01 + n11 * rq11
+    A[:, 2, 2], A[:, 2, 3] = n00 * rv00 + n01 * rv10, n00 * rv01 + n01 * rv11
+    A[:, 3, 2], A[:, 3, 3] = n01 * rv00 + n11 * rv10, n01 * rv01 + n11 * rv11
+    if pid:
+        Ki = np.asarray(gains.Ki, dtype=float)
+        ki00, ki01 = np.sum(u0 * Ki[:, 0], axis=1) / R, np.sum(u0 * Ki[:, 1], axis=1) / R
+        ki10, ki11 = np.sum(u1 * Ki[:, 0], axis=1) / R, np.sum(u1 * Ki[:, 1], axis=1) / R
+        A[:, 2, 4], A[:, 2, 5] = -(n00 * ki00 + n01 * ki10), -(n00 * ki01 + n01 * ki11)
+        A[:, 3, 4], A[:, 3, 5] = -(n01 * ki00 + n11 * ki10), -(n01 * ki01 + n11 * ki11)
+        A[:, 4, 0] = A[:, 5, 1] = 1.0
+    return A

@@ -34,3 +34,21 @@ def test_pd_equilibrium_bends_toward_nearer_winder(loops):
 def test_pid_tension_zero_on_triangle_edge(loops):
     s = scan_feasibility(loops["pid"], np.array([0.0]), r_cap=0.7)
     assert abs(s.r_tension[0] - 1 / np.sqrt(3)) < 1e-8
+
+
+def test_newton_jacobian_fast_for_closed_loop_complex_step_for_subclass(loops):
+    """batch Newton: the batched analytic ∂f/∂x for an exact ClosedLoop, the complex step through rhs
+    for a subclass (whose rhs may differ from the analytic Jacobian)."""
+    from cdpr_stability.domain._batch import batch_jacobian, newton_jacobian
+    from cdpr_stability.model import ClosedLoop
+
+    class Damped(ClosedLoop):
+        def rhs(self, state, q_ref, *, unilateral=False):
+            return super().rhs(state, q_ref, unilateral=unilateral) - 0.5 * np.asarray(state)
+
+    rng = np.random.default_rng(4)
+    for cl in loops.values():
+        X, Q = rng.uniform(-0.1, 0.1, (30, cl.n_states)), rng.uniform(-0.1, 0.1, (30, 2))
+        np.testing.assert_allclose(newton_jacobian(cl, X, Q), batch_jacobian(cl, X, Q), rtol=1e-12, atol=1e-12)
+        sub = Damped(cl.params, cl.kind, cl.omega0)
+        np.testing.assert_array_equal(newton_jacobian(sub, X, Q), batch_jacobian(sub, X, Q))

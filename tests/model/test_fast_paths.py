@@ -71,3 +71,18 @@ def test_subclass_overriding_rhs_is_honoured_by_rhs_and_jacobians():
     f, A, B = cl.rhs_and_jacobians(x, q)
     np.testing.assert_array_equal(f, cl.rhs(x, q))
     np.testing.assert_array_equal(A, cl.jacobian_state(x, q))
+
+
+@pytest.mark.parametrize("kind", list(ControllerKind))
+def test_batched_state_jacobian_equals_reference(kind):
+    from cdpr_stability.model.fast_paths import jacobian_state_batch
+
+    cl = ClosedLoop(PARAMS, kind, 0.7)
+    g, phys = cl.design.gains, (PARAMS.m, PARAMS.inertia, PARAMS.radius, PARAMS.b)
+    rng = np.random.default_rng(21)
+    pts = list(_samples(cl, rng, 40))
+    X, Q = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
+    A = jacobian_state_batch(X, Q, g, cl.winders, *phys)
+    ref = np.stack([jacobians_raw(x, q, g, *phys, cl.winders)[0] for x, q in pts])
+    assert A.shape == ref.shape
+    np.testing.assert_allclose(A, ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(ref))))
