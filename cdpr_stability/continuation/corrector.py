@@ -10,7 +10,9 @@ iterate
 which converges to the point of the curve nearest to the prediction (minimum-norm correction) and
 updates the tangent at the same time.  The first ``max_newton_iters`` iterations use a fresh
 Jacobian, later ones reuse it (Newton-chord).  Converged when ``|dz| < var_tol`` and
-``|F| < fun_tol``.
+``|F| < fun_tol`` (the last correction, and the residual at the corrected point).  At the converged
+point the exact unit tangent and the branch-point determinant come from one more bordered solve
+with the fresh Jacobian (:func:`~.predictor.tangent_det`, here on the corrector's own work matrix).
 
 **Hyperplane corrector** (used to locate special points): Newton on
 ``F(z) = 0, d^T (z - z_pred) = 0`` for a fixed direction ``d``, so that a scalar ``s`` along a chord
@@ -19,10 +21,13 @@ parametrises the curve between two computed points.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+
+from .linalg import lu_det, solve, solve_lu
 
 ResJac = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 Res = Callable[[np.ndarray], np.ndarray]
@@ -30,7 +35,10 @@ Res = Callable[[np.ndarray], np.ndarray]
 
 @dataclass
 class Correction:
-    """Result of a corrector call."""
+    """Result of a corrector call.
+
+    From :func:`moore_penrose`: ``v`` is the unit tangent at ``z`` (from the fresh ``J``) and ``det`` is
+    ``det([J; v^T])`` (both ``None`` in the rare case of a singular bordered matrix)."""
 
     ok: bool
     z: np.ndarray
@@ -39,49 +47,85 @@ class Correction:
     v: np.ndarray | None = None
     iterations: int = 0
     reason: str = ""
+    det: float | None = None
 
 
 def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_tol: float, var_tol: float,
-                  max_iters: int, max_newton_iters: int) -> Correction:
-    """Moore-Penrose corrector from prediction ``z`` with tangent guess ``v`` (see module docstring)."""
+                  max_iters: int, max_newton_iters: int, J0: np.ndarray | None = None) -> Correction:
+    """Moore-Penrose corrector from prediction ``z`` with tangent guess ``v`` (see module docstring).
+
+    ``J0`` (optional): a Jacobian for the first iteration instead of a fresh one -- a chord start from
+    a nearby curve point's Jacobian, worth it when the prediction is already within ~``var_tol`` of
+    the curve (one residual instead of residual + Jacobian); the ``max_newton_iters`` fresh-Jacobian
+    iterations follow it."""
     z = z.copy()
-    v = v.copy()
-    J = None
-    dz_norm = np.inf
-    prev = np.inf
     N = z.size
+    A = np.empty((N, N))        # bordered matrix [F_z; v^T], refreshed in place
+    R = np.zeros((N, 2))        # right-hand sides [F, F_z v; 0, 0]
+    J = J0
+    n_chord = 0
+    if J0 is not None:
+        A[:-1] = J0
+        n_chord = 1
+    fn = dz_norm = prev = math.inf
     for it in range(max_iters + 1):
-        fresh = J is None or it < max_newton_iters
+        fresh = it >= n_chord and (J is None or it - n_chord < max_newton_iters)
         if fresh:
             F, J = resjac(z)
         else:
             F = res(z)
-        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(J))):
+        fn = math.sqrt(F @ F)
+        if not math.isfinite(fn):
             return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
-        fn = float(np.linalg.norm(F))
         if it > 0 and dz_norm < var_tol and fn < fun_tol:
             if not fresh:
                 F, J = resjac(z)
-            return Correction(True, z, F, J, v, it)
+            return _converged(z, F, J, v, A, it)
         if it == max_iters:
             break
-        A = np.vstack([J, v[None, :]])
-        R = np.zeros((N, 2))
+        if fresh:
+            A[:-1] = J
+        A[-1] = v
         R[:-1, 0] = F
         R[:-1, 1] = J @ v
         try:
-            sol = np.linalg.solve(A, R)
+            sol = solve(A, R)
         except np.linalg.LinAlgError:
             return Correction(False, z, iterations=it, reason="singular corrector matrix")
-        z -= sol[:, 0]
+        dz = sol[:, 0]
+        z -= dz
         v = v - sol[:, 1]
-        v /= np.linalg.norm(v)
-        dz_norm = float(np.linalg.norm(sol[:, 0]))
+        nv = math.sqrt(v @ v)
+        dz_norm = math.sqrt(dz @ dz)
+        if not math.isfinite(dz_norm + nv):     # a non-finite Jacobian poisons the solution
+            return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
+        v /= nv
         if it >= 2 and dz_norm > 2.0 * prev:
             return Correction(False, z, iterations=it + 1, reason=f"corrector diverging (|dz| = {dz_norm:.2e})")
         prev = dz_norm
     return Correction(False, z, iterations=max_iters,
                       reason=f"no convergence in {max_iters} corrector iterations (|F| = {fn:.2e}, |dz| = {dz_norm:.2e})")
+
+
+def _converged(z: np.ndarray, F: np.ndarray, J: np.ndarray, v: np.ndarray, A: np.ndarray, it: int) -> Correction:
+    """The successful :class:`Correction` at ``z``, with the unit tangent ``t`` oriented along ``v``
+    and ``det([J; t^T])``: ``[J; v^T] t_raw = e_N``, ``t = t_raw/|t_raw|``,
+    ``det([J; t^T]) = |t_raw| det([J; v^T])`` (see :func:`~.predictor.tangent_det`)."""
+    N = z.size
+    A[:-1] = J
+    A[-1] = v
+    e = np.zeros(N)
+    e[-1] = 1.0
+    try:
+        t, factors = solve_lu(A, e)
+        nt = math.sqrt(t @ t)
+    except np.linalg.LinAlgError:
+        nt = math.nan
+    if not math.isfinite(nt) or nt == 0.0:
+        if not math.isfinite(J.sum()):
+            return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
+        return Correction(True, z, F, J, None, it)       # singular border: the caller's tangent fallback
+    return Correction(True, z, F, J, t / nt, it, det=float(lu_det(factors)) * nt)
 
 
 def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: float = 1e-12,

@@ -4,7 +4,13 @@ Knows nothing of equilibria, folds or Hopf points: a :class:`CurveSystem` suppli
 its Jacobian, the per-point analysis (eigenvalues, test-function values) and the confirmation /
 normal-form computation of located special points.  The driver does
 
-* tangent predictor + Moore-Penrose corrector (:mod:`.corrector`), step control: grow by
+* tangent predictor + Moore-Penrose corrector (:mod:`.corrector`); a system with
+  ``predictor_order = q > 1`` switches to the degree-``q`` extrapolation through the last accepted
+  points (:class:`~.predictor.Extrapolator`) once a tangent-predicted step needed more than one
+  corrector iteration, and back to the tangent when an extrapolated step failed (then retried with
+  the tangent at the same step) or needed more than two; a system with ``chord_start = True`` starts
+  the corrector with the previous point's Jacobian (one Jacobian evaluation saved) while steps
+  converge in one iteration; step control: grow by
   ``step_increase`` when the corrector needed ``<= easy_iters`` iterations, multiply by
   ``step_decrease`` on failure or when the tangent turned by more than ``arccos(min_tangent_cos)``;
 * **termination** (``Branch.termination``): ``max_points``; ``parameter_bound`` (EP located exactly
@@ -23,6 +29,7 @@ normal-form computation of located special points.  The driver does
 
 from __future__ import annotations
 
+import math
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -33,7 +40,7 @@ from scipy.optimize import brentq
 
 from .corrector import hyperplane_newton, moore_penrose
 from .errors import LocationError, StepSizeTooSmallError, TimeLimitError
-from .predictor import tangent
+from .predictor import Extrapolator, tangent, tangent_det
 from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason
 from .settings import ContinuationSettings
 
@@ -56,6 +63,8 @@ class CurveSystem(ABC):
     free: tuple[str, ...]
     param_names: tuple[str, ...]
     test_kinds: tuple[str, ...] = ()
+    predictor_order: int = 1        # > 1: polynomial extrapolation predictor of this degree (see module doc)
+    chord_start: bool = False       # first corrector iteration with the last point's Jacobian (module doc)
 
     @abstractmethod
     def residual(self, z: np.ndarray) -> np.ndarray: ...
@@ -72,6 +81,13 @@ class CurveSystem(ABC):
 
     @abstractmethod
     def analyse(self, z: np.ndarray, J: np.ndarray, t: np.ndarray) -> Analysis: ...
+
+    def analyse_step(self, z: np.ndarray, J: np.ndarray, t: np.ndarray, det_Jt: float) -> Analysis:
+        """Per-point analysis of a computed curve point, where the driver already knows the bordered
+        determinant ``det_Jt = det([J; t^T])`` (from the corrector's or the tangent's LU factors; a
+        system whose test function is that determinant saves its own factorisation).  Default:
+        :meth:`analyse`."""
+        return self.analyse(z, J, t)
 
     def analyse_special(self, z: np.ndarray, J: np.ndarray, t: np.ndarray) -> Analysis:
         """Analysis of a located special point (default :meth:`analyse`); a system whose per-point
@@ -135,8 +151,8 @@ class CurveTracer:
         data = dict(an.data)
         if extra:
             data.update(extra)
-        return BranchPoint(x=x.copy(), p=p.copy(), eigenvalues=an.eigenvalues.copy(), n_unstable=an.n_unstable,
-                           s=float(s), label=label, data=data)
+        # copies: the point must not share memory with the system's work arrays
+        return BranchPoint(x.copy(), p.copy(), an.eigenvalues.copy(), an.n_unstable, float(s), label, data)
 
     def _add(self, pt: BranchPoint, kind: str | None = None, data: dict | None = None, message: str = "") -> BranchPoint:
         self.branch.points.append(pt)
@@ -165,6 +181,11 @@ class CurveTracer:
         if not corr.ok:
             raise LocationError(f"cannot correct the curve point at chord parameter {s:.3e}: {corr.reason}")
         t = tangent(corr.J, d if near is None else near[3])
+        if t @ d < 0.0:
+            # between two nearby curve points the tangent runs along the chord; the neighbour's
+            # tangent is no reliable reference next to a branch point, where it is an arbitrary vector
+            # of the 2-d null space (and would flip the sign of the orientation-dependent tests)
+            t = -t
         return corr.z, corr.J, t, corr.reason != "partial"
 
     def _locate(self, g: Callable, zA, zB, gA: float, gB: float, ends=None, full: bool = True):
@@ -213,8 +234,8 @@ class CurveTracer:
         br = self.branch
         z = self.z0
         F, J = sys.residual_jacobian(z)
-        t = tangent(J, self.t0)
-        an = sys.analyse(z, J, t)
+        t, det_t = tangent_det(J, self.t0)
+        an = sys.analyse_step(z, J, t, det_t)
         sys.accept(z, J, t, an)
         first = self._add(self._point(z, an, 0.0, label="EP"))
         yield first
@@ -224,15 +245,28 @@ class CurveTracer:
         max_chord = 0.0
         left_start = False
         n_regular = 1
-        bounds = [(k, lo, hi) for k, nm in enumerate(sys.free) for (lo, hi) in [st.bounds.get(nm, (-np.inf, np.inf))]]
-        deadline = time.monotonic() + st.max_time_s if st.max_time_s is not None else np.inf
+        # per-run constants, hoisted out of the step loop
+        bounds = [(k, bnd) for k, nm in enumerate(sys.free) for bnd in st.bounds.get(nm, (-np.inf, np.inf))
+                  if np.isfinite(bnd)]
+        kinds = [kind for kind in sys.test_kinds if st.detects(kind)]
+        detect_closed = st.detect_closed
+        deadline = time.monotonic() + st.max_time_s if st.max_time_s is not None else None
+        fun_tol, var_tol, max_corr, max_newton = st.fun_tol, st.var_tol, st.max_corr_iters, st.max_newton_iters
+        resjac, res = sys.residual_jacobian, sys.residual
+        order = int(sys.predictor_order)
+        history = Extrapolator(order, z.size) if order > 1 else None
+        if history is not None:
+            history.push(z, 0.0)
+        extrapolate = False         # switched on by the first tangent step needing > 1 iteration
+        chord_start = False         # switched on (if the system allows) while steps converge in one iteration
+        allow_chord = bool(sys.chord_start)
         try:
             while n_regular < st.max_points:
                 # ------------------------------------------------ one step
                 tries = 0
                 reason = ""
                 while True:
-                    if time.monotonic() > deadline:
+                    if deadline is not None and time.monotonic() > deadline:
                         x, p = sys.split(z)
                         err = TimeLimitError(st.max_time_s, x=x, p=p, free_value=sys.free_values(z), steps=n_regular)
                         if n_regular <= 1 or st.raise_on_failure:
@@ -241,19 +275,29 @@ class CurveTracer:
                         br.message = str(err)
                         br.points[-1].label = "EP"
                         return
-                    corr = moore_penrose(sys.residual_jacobian, sys.residual, z + h * t, t, st.fun_tol, st.var_tol,
-                                         st.max_corr_iters, st.max_newton_iters)
+                    poly = extrapolate and tries == 0 and history.ready
+                    zp = history(arclen + h) if poly else z + h * t
+                    J0 = J if chord_start and tries == 0 else None
+                    corr = moore_penrose(resjac, res, zp, t, fun_tol, var_tol, max_corr, max_newton, J0)
                     if corr.ok:
-                        tn = tangent(corr.J, t)
-                        chord = float(np.linalg.norm(corr.z - z))
-                        if tn @ t < st.min_tangent_cos:
-                            reason = f"tangent turned by {np.degrees(np.arccos(np.clip(tn @ t, -1, 1))):.1f} deg"
-                        elif chord > 2.0 * h + 10 * st.var_tol:
-                            reason = f"corrected point jumped {chord:.2e} for step {h:.2e}"
+                        if corr.v is not None:          # the corrector's tangent and det([J; t^T])
+                            tn, det_t = corr.v, corr.det
+                        else:
+                            tn, det_t = tangent_det(corr.J, t)
+                        dzc = corr.z - z
+                        L = math.sqrt(dzc @ dzc)
+                        cos_t = float(tn @ t)
+                        if cos_t < st.min_tangent_cos:
+                            reason = f"tangent turned by {np.degrees(np.arccos(np.clip(cos_t, -1, 1))):.1f} deg"
+                        elif L > 2.0 * h + 10 * st.var_tol:
+                            reason = f"corrected point jumped {L:.2e} for step {h:.2e}"
                         else:
                             break
                     else:
                         reason = corr.reason
+                    if poly:                # the extrapolation failed: the tangent at the same step next
+                        extrapolate = False
+                        continue
                     tries += 1
                     h *= st.step_decrease
                     if h < st.min_step or tries > st.max_retries:
@@ -267,16 +311,13 @@ class CurveTracer:
                         br.points[-1].label = "EP"
                         return
                 zB, JB = corr.z, corr.J
-                anB = sys.analyse(zB, JB, tn)
-                L = float(np.linalg.norm(zB - z))
+                anB = sys.analyse_step(zB, JB, tn, det_t)
                 # ------------------------------------- special points in (z, zB]
                 events = []
-                for kind in sys.test_kinds:
-                    if not st.detects(kind):
-                        continue
-                    gA, gB = an.tests.get(kind, np.nan), anB.tests.get(kind, np.nan)
-                    if not (np.isfinite(gA) and np.isfinite(gB)) or gA * gB >= 0:
-                        continue
+                for kind in kinds:
+                    gA, gB = an.tests.get(kind, math.nan), anB.tests.get(kind, math.nan)
+                    if not (gA * gB < 0.0 and math.isfinite(gA) and math.isfinite(gB)):
+                        continue                # no sign change (or an undefined value)
                     try:
                         s_star, zs, Js, ts = self._locate(
                             lambda zz, JJ, tt, kind=kind: sys.test_value(kind, zz, JJ, tt), z, zB, gA, gB,
@@ -294,34 +335,40 @@ class CurveTracer:
                     events.append((s_star, kind, zs, ans, data))
                 # ------------------------------------------------ bounds
                 stop_bound = None
-                fvA, fvB = sys.free_values(z), sys.free_values(zB)
-                for k, lo, hi in bounds:
-                    for bnd in (lo, hi):
-                        if np.isfinite(bnd) and (fvA[k] - bnd) * (fvB[k] - bnd) <= 0 and fvB[k] != fvA[k]:
-                            try:
-                                s_b, zb, Jb, tb = self._locate(lambda zz, JJ, tt, k=k, bnd=bnd: sys.free_values(zz)[k] - bnd,
-                                                               z, zB, fvA[k] - bnd, fvB[k] - bnd,
-                                                               ends=((J, t), (JB, tn)), full=False)
-                            except (LocationError, ValueError, RuntimeError):
-                                s_b, zb, Jb, tb = L, zB, JB, tn
-                            if stop_bound is None or s_b < stop_bound[0]:
-                                stop_bound = (s_b, zb, Jb, tb, sys.free[k], bnd)
+                if bounds:
+                    fvA, fvB = sys.free_values(z), sys.free_values(zB)
+                for k, bnd in bounds:
+                    if (fvA[k] - bnd) * (fvB[k] - bnd) <= 0 and fvB[k] != fvA[k]:
+                        try:
+                            s_b, zb, Jb, tb = self._locate(lambda zz, JJ, tt, k=k, bnd=bnd: sys.free_values(zz)[k] - bnd,
+                                                           z, zB, fvA[k] - bnd, fvB[k] - bnd,
+                                                           ends=((J, t), (JB, tn)), full=False)
+                        except (LocationError, ValueError, RuntimeError):
+                            s_b, zb, Jb, tb = L, zB, JB, tn
+                        if stop_bound is None or s_b < stop_bound[0]:
+                            stop_bound = (s_b, zb, Jb, tb, sys.free[k], bnd)
                 # ------------------------------------------- closed curve
                 stop_closed = None
-                if st.detect_closed and left_start and t_start @ tn > 0:
-                    seg = zB - z
-                    tau = float(np.clip((z_start - z) @ seg / (seg @ seg), 0.0, 1.0))
-                    dist = float(np.linalg.norm(z + tau * seg - z_start))
+                back = zB - z_start
+                d_start = math.sqrt(back @ back)
+                if detect_closed and left_start:
                     tol = st.closed_tol if st.closed_tol is not None else 0.25 * L + 10 * st.var_tol
-                    if dist < tol:
-                        stop_closed = tau * L
-                limit = min(stop_bound[0] if stop_bound else np.inf, stop_closed if stop_closed is not None else np.inf)
-                events.sort(key=lambda e: e[0])
-                for s_star, kind, zs, ans, data in events:
-                    if s_star >= limit:
-                        continue
-                    pt = self._add(self._point(zs, ans, arclen + s_star, label=kind, extra=data), kind, data)
-                    yield pt
+                    # the chord [z, zB] lies within L of zB: only then can it pass within tol of z_start
+                    if d_start <= L + tol and t_start @ tn > 0:
+                        seg = dzc
+                        tau = min(max(float((z_start - z) @ seg) / float(seg @ seg), 0.0), 1.0)
+                        gap = z + tau * seg - z_start
+                        if math.sqrt(gap @ gap) < tol:
+                            stop_closed = tau * L
+                if events:
+                    limit = min(stop_bound[0] if stop_bound else np.inf,
+                                stop_closed if stop_closed is not None else np.inf)
+                    events.sort(key=lambda e: e[0])
+                    for s_star, kind, zs, ans, data in events:
+                        if s_star >= limit:
+                            continue
+                        pt = self._add(self._point(zs, ans, arclen + s_star, label=kind, extra=data), kind, data)
+                        yield pt
                 if stop_bound is not None and stop_bound[0] <= (stop_closed if stop_closed is not None else np.inf):
                     s_b, zb, Jb, tb, name, bnd = stop_bound
                     anb = sys.analyse(zb, Jb, tb)
@@ -341,13 +388,21 @@ class CurveTracer:
                     yield pt
                     return
                 arclen += L
+                chord_start = allow_chord and corr.iterations <= 1
+                if history is not None:
+                    history.push(zB, arclen)
+                    if poly:
+                        extrapolate = corr.iterations <= 2     # worse than a tangent step typically is
+                    elif corr.iterations > 1:
+                        extrapolate = True
                 pt = self._add(self._point(zB, anB, arclen))
                 n_regular += 1
                 sys.accept(zB, JB, tn, anB)
                 z, t, J, an = zB, tn, JB, anB
-                max_chord = max(max_chord, L)
-                if not left_start and np.linalg.norm(z - z_start) > 3.0 * max_chord:
-                    left_start = True
+                if L > max_chord:
+                    max_chord = L
+                if not left_start:
+                    left_start = d_start > 3.0 * max_chord
                 if corr.iterations <= st.easy_iters:
                     h = min(h * st.step_increase, st.max_step)
                 yield pt

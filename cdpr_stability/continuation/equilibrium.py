@@ -23,7 +23,8 @@ import numpy as np
 from .corrector import gauss_newton
 from .engine import Analysis, CurveSystem, CurveTracer, merge_directions
 from .errors import NoConvergenceError
-from .events import imaginary_pair, n_unstable, pair_sum_test
+from .events import imaginary_pair, stability_and_pair_sum
+from .linalg import det, eigvals
 from .normal_forms import first_lyapunov, fold_coefficient
 from .predictor import initial_tangent
 from .problem import ContinuationProblem
@@ -36,6 +37,8 @@ class EquilibriumSystem(CurveSystem):
 
     kind = "EQ"
     test_kinds = ("LP", "BP", "H")
+    predictor_order = 5        # extrapolation predictor (engine): one corrector iteration instead of two
+    chord_start = True         # ... and that iteration with the last point's Jacobian
 
     def __init__(self, problem: ContinuationProblem, free_index: int, p: np.ndarray,
                  settings: ContinuationSettings) -> None:
@@ -57,19 +60,24 @@ class EquilibriumSystem(CurveSystem):
         return z[-1:]
 
     def residual(self, z):
-        x, p = self.split(z)
-        return self.problem.rhs(x, p)
+        p = self.p.copy()          # split(z), inlined: these two run once or twice per point
+        p[self.i] = z[-1]
+        return self.problem.rhs(z[:-1], p)
 
     def residual_jacobian(self, z):
-        x, p = self.split(z)
-        f, A, P = self.problem.f_and_jacobians(x, p, [self.i])
-        return f, np.hstack([A, P])
+        p = self.p.copy()
+        p[self.i] = z[-1]
+        return self.problem.f_and_extended_jacobian(z[:-1], p, self.i)
 
     def analyse(self, z, J, t):
-        eig = np.linalg.eigvals(J[:, : self.n])
-        tests = {"LP": float(t[-1]), "BP": float(np.linalg.det(np.vstack([J, t[None, :]]))),
-                 "H": pair_sum_test(eig)}
-        return Analysis(eig, n_unstable(eig), tests)
+        return self.analyse_step(z, J, t, det(np.vstack([J, t[None, :]])))
+
+    def analyse_step(self, z, J, t, det_Jt):
+        """Eigenvalues of ``f_x`` and the tests ``psi_LP = t_alpha``, ``psi_BP = det([J; t^T])`` (given),
+        ``psi_H`` (:func:`~.events.pair_sum_test`)."""
+        eig = eigvals(J[:, : self.n])
+        n_un, psi_h = stability_and_pair_sum(eig)
+        return Analysis(eig, n_un, {"LP": float(t[-1]), "BP": float(det_Jt), "H": psi_h})
 
     def confirm(self, kind, z, J, t, an):
         x, p = self.split(z)

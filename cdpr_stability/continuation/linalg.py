@@ -6,6 +6,8 @@ Continuation works with tiny matrices (``N`` = 3 .. 30), where ``numpy.linalg``'
 
 * :func:`solve`   ``A X = B``  (``?gesv``), :class:`numpy.linalg.LinAlgError` if ``A`` is singular;
 * :func:`solve_det` the same plus ``det A = prod(diag U) * (-1)^{#row swaps}`` from the LU factors;
+* :func:`solve_lu` the solution and the LU factors, whose determinant :func:`lu_det` gives only when
+  it is wanted (a corrector needs it at its last iteration only);
 * :func:`det`     ``det A``    (``?getrf``);
 * :func:`eigvals` eigenvalues of a real or complex square matrix (``?geev``, no eigenvectors),
   :class:`numpy.linalg.LinAlgError` for non-finite input or no convergence.
@@ -14,6 +16,8 @@ Inputs are not modified.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.linalg import LinAlgError
@@ -24,15 +28,22 @@ _dgetrf, _zgetrf = lapack.dgetrf, lapack.zgetrf
 _dgeev, _zgeev = lapack.dgeev, lapack.zgeev
 
 
+_REAL = np.dtype(float)
+
+
 def _is_complex(*arrays: np.ndarray) -> bool:
-    return any(getattr(a, "dtype", np.dtype(float)).kind == "c" for a in arrays)
+    for a in arrays:        # a loop, not any(<generator>): this runs once per solve
+        if getattr(a, "dtype", _REAL).kind == "c":
+            return True
+    return False
 
 
 def _lu_det(lu: np.ndarray, piv: np.ndarray) -> complex | float:
     """``det A`` from ``?getrf``/``?gesv`` factors: ``prod(diag U)`` with the sign of the row swaps
     (``piv`` is 0-based in scipy: row ``k`` was swapped with ``piv[k]``)."""
-    swaps = int(np.count_nonzero(piv != np.arange(piv.size)))
-    d = np.prod(np.diagonal(lu))
+    # Python scalars: on N <= 30 two tolist() calls are cheaper than numpy reductions
+    swaps = sum(k != q for k, q in enumerate(piv.tolist()))
+    d = math.prod(lu.diagonal().tolist())
     return -d if swaps % 2 else d
 
 
@@ -59,6 +70,17 @@ def solve_det(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, float | complex
     return x, _lu_det(lu, piv)
 
 
+def solve_lu(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """``(X, (lu, piv))`` with ``A X = B`` and ``P A = L U`` (``?gesv`` factors, ``piv`` 0-based)."""
+    lu, piv, x = _gesv(A, B)
+    return x, (lu, piv)
+
+
+def lu_det(factors: tuple[np.ndarray, np.ndarray]) -> float | complex:
+    """``det A = prod(diag U) (-1)^{#row swaps}`` from the factors returned by :func:`solve_lu`."""
+    return _lu_det(*factors)
+
+
 def det(A: np.ndarray) -> float | complex:
     """``det A`` (0.0 for an exactly singular ``A``)."""
     if _is_complex(A):
@@ -72,13 +94,16 @@ def det(A: np.ndarray) -> float | complex:
 
 def eigvals(A: np.ndarray) -> np.ndarray:
     """Eigenvalues of the square matrix ``A`` as a complex array (order as LAPACK returns them)."""
-    if not np.isfinite(A.sum()):     # one reduction instead of an elementwise mask
-        raise LinAlgError("Array must not contain infs or NaNs")
     if _is_complex(A):
+        if not np.isfinite(A.sum()):     # one reduction instead of an elementwise mask
+            raise LinAlgError("Array must not contain infs or NaNs")
         w, _, _, info = _zgeev(A, compute_vl=0, compute_vr=0)
     else:
+        if not math.isfinite(A.sum()):
+            raise LinAlgError("Array must not contain infs or NaNs")
         wr, wi, _, _, info = _dgeev(A, compute_vl=0, compute_vr=0)
-        w = wr + 1j * wi
+        w = wr.astype(complex)           # w = wr + i wi without two temporaries
+        w.imag = wi
     if info > 0:
         raise LinAlgError("Eigenvalues did not converge")
     return w

@@ -8,31 +8,56 @@ system
 which also fixes the orientation (``t . t_ref > 0``): ``t_ref`` is the previous tangent, so the
 direction of travel is kept through folds.  The predictor is ``z_pred = z + h t`` (``h`` the
 arclength step); a secant ``(z_k - z_{k-1})/|.|`` can be used as ``t_ref`` as well.
+
+:class:`Extrapolator` is the higher-order alternative: the polynomial of degree ``q`` through the last
+``q + 1`` accepted points, parametrised by their (chord) arclengths ``s_j``,
+
+.. math::  z_{\rm pred} = \sum_j z_j \prod_{m \ne j} \frac{s - s_m}{s_j - s_m}, \qquad s = s_k + h,
+
+whose error is ``O(h^{q+1})`` instead of the tangent's ``O(h^2)`` (so that the corrector often
+converges in one iteration where the tangent predictor needs two).
+
+:func:`tangent_det` also returns the branch-point test ``det([F_z; t^T]) = |t_raw| det([F_z; t_ref^T])``
+from the same LU factors (``t_ref = (t_ref.t) t + w``, ``w`` in the row space of ``F_z``,
+``t_ref.t = 1/|t_raw|``).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .errors import SingularSystemError
+from .linalg import det, lu_det, solve_lu
 
 
 def tangent(J: np.ndarray, t_ref: np.ndarray) -> np.ndarray:
     """Unit null vector of ``J`` (shape (N-1, N)) oriented along ``t_ref``."""
+    return tangent_det(J, t_ref)[0]
+
+
+def tangent_det(J: np.ndarray, t_ref: np.ndarray) -> tuple[np.ndarray, float]:
+    """``(t, det([J; t^T]))``: the unit null vector of ``J`` oriented along ``t_ref`` (bordered solve
+    ``[J; t_ref^T] t_raw = e_N``, ``t = t_raw/|t_raw|``) and the bordered determinant from the same
+    LU factors, ``det([J; t^T]) = |t_raw| det([J; t_ref^T])`` (module docstring).  An exactly singular
+    bordered matrix falls back to the SVD null vector (and a separate determinant)."""
     N = J.shape[1]
-    A = np.vstack([J, t_ref[None, :]])
+    A = np.empty((N, N))
+    A[:-1] = J
+    A[-1] = t_ref
     rhs = np.zeros(N)
     rhs[-1] = 1.0
     try:
-        t = np.linalg.solve(A, rhs)
+        t, factors = solve_lu(A, rhs)
+        nt = math.sqrt(t @ t)
     except np.linalg.LinAlgError:
-        # exactly singular bordered matrix: fall back to the SVD null vector
-        return initial_tangent(J, t_ref)
-    nt = np.linalg.norm(t)
-    if not np.isfinite(nt) or nt == 0.0:
-        return initial_tangent(J, t_ref)
-    t /= nt
-    return t
+        nt = math.nan
+    if not math.isfinite(nt) or nt == 0.0:
+        t = initial_tangent(J, t_ref)
+        A[-1] = t
+        return t, float(det(A))
+    return t / nt, float(lu_det(factors)) * nt
 
 
 def initial_tangent(J: np.ndarray, ref: np.ndarray | None = None, index: int | None = None, sign: float = 1.0) -> np.ndarray:
@@ -58,6 +83,41 @@ def initial_tangent(J: np.ndarray, ref: np.ndarray | None = None, index: int | N
     return t
 
 
+class Extrapolator:
+    """The last ``order + 1`` accepted points with their arclengths, and their Lagrange extrapolation
+    (module docstring); rows are overwritten cyclically (the sum does not depend on the order)."""
+
+    def __init__(self, order: int, N: int) -> None:
+        self.k = order + 1
+        self.Z = np.empty((self.k, N))
+        self.S = [0.0] * self.k
+        self.count = 0
+
+    def push(self, z: np.ndarray, s: float) -> None:
+        """Append the accepted point ``z`` at arclength ``s`` (the oldest one is dropped)."""
+        r = self.count % self.k
+        self.Z[r] = z
+        self.S[r] = s
+        self.count += 1
+
+    @property
+    def ready(self) -> bool:
+        """Whether ``order + 1`` points are known."""
+        return self.count >= self.k
+
+    def __call__(self, s: float) -> np.ndarray:
+        """The interpolating polynomial at arclength ``s``."""
+        S = self.S
+        w = []
+        for j, sj in enumerate(S):
+            c = 1.0
+            for m, sm in enumerate(S):
+                if m != j:
+                    c *= (s - sm) / (sj - sm)
+            w.append(c)
+        return np.array(w) @ self.Z
+
+
 def predict(z: np.ndarray, t: np.ndarray, h: float) -> np.ndarray:
     """Euler (tangent) predictor ``z + h t``."""
     return z + h * t
@@ -66,7 +126,7 @@ def predict(z: np.ndarray, t: np.ndarray, h: float) -> np.ndarray:
 def secant(z_prev: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Unit secant ``(z - z_prev)/|z - z_prev|``."""
     d = z - z_prev
-    n = np.linalg.norm(d)
+    n = math.sqrt(d @ d)
     if n == 0.0:
         raise SingularSystemError("secant of two identical points")
     return d / n

@@ -26,6 +26,7 @@ from .errors import ProblemDefinitionError
 ArrayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 _EPS = np.finfo(float).eps
+_FLOAT = np.dtype(float)
 _CS_H = 1e-20
 
 
@@ -113,7 +114,10 @@ class ContinuationProblem:
     def rhs(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """``f(x, p)`` as a float array."""
         self.n_evals += 1
-        return np.asarray(self.f(x, p), dtype=float).reshape(-1)
+        r = self.f(x, p)
+        if type(r) is np.ndarray and r.dtype is _FLOAT and r.ndim == 1:
+            return r        # already what the conversion would return (the same object)
+        return np.asarray(r, dtype=float).reshape(-1)
 
     def _rhs_c(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         self.n_evals += 1
@@ -204,6 +208,33 @@ class ContinuationProblem:
         else:
             P = self._fd_p(x, p, idx)
         return f0, A, P
+
+    def f_and_extended_jacobian(self, x: np.ndarray, p: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(f, [f_x  f_p[:, i]])`` (shape (n,) and (n, n+1)) at one point: the residual and Jacobian of
+        an equilibrium curve in parameter ``i``.  With analytic ``jac_x`` the blocks are written straight
+        into the (n, n+1) result (the continuation inner loop calls this once or twice per point)."""
+        if self._jac_x is None:
+            f0, A, P = self.f_and_jacobians(x, p, (i,))
+            return f0, np.hstack([A, P])
+        n = self.n
+        f0 = self.rhs(x, p)
+        J = np.empty((n, n + 1))
+        A = self._jac_x(x, p)
+        if type(A) is np.ndarray and A.shape == (n, n):
+            J[:, :n] = A
+        else:
+            J[:, :n] = np.asarray(A, dtype=float).reshape(n, n)
+        if self._jac_p is None:
+            J[:, n:] = self._fd_p(np.asarray(x, dtype=float), np.asarray(p, dtype=float), (i,))
+            return f0, J
+        P = self._jac_p(x, p, free=[i]) if self._jac_p_free else self._jac_p(x, p)
+        if type(P) is np.ndarray and P.ndim == 2 and P.shape[0] == n:
+            J[:, n] = P[:, 0 if self._jac_p_free else i]
+        elif self._jac_p_free:
+            J[:, n:] = np.asarray(P, dtype=float).reshape(n, 1)
+        else:
+            J[:, n] = np.asarray(P, dtype=float).reshape(n, -1)[:, i]
+        return f0, J
 
     def _user_jac_p(self, x, p, idx) -> np.ndarray:
         """Columns ``idx`` of the user's ``jac_p`` (only those are requested when it takes ``free=``)."""

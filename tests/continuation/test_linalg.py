@@ -21,6 +21,9 @@ def test_agrees_with_numpy(n, complex_matrix):
     np.testing.assert_allclose(x, np.linalg.solve(A, B), rtol=1e-10, atol=1e-12)
     assert d == pytest.approx(np.linalg.det(A), rel=1e-10)
     assert la.det(A) == pytest.approx(np.linalg.det(A), rel=1e-10)
+    x, factors = la.solve_lu(A, B)
+    np.testing.assert_allclose(x, np.linalg.solve(A, B), rtol=1e-10, atol=1e-12)
+    assert la.lu_det(factors) == pytest.approx(np.linalg.det(A), rel=1e-10)
     np.testing.assert_allclose(np.sort_complex(la.eigvals(A)), np.sort_complex(np.linalg.eigvals(A)),
                                rtol=1e-9, atol=1e-12)
 
@@ -35,7 +38,7 @@ def test_inputs_not_modified():
     A = np.array([[2.0, 1.0], [1.0, 3.0]])
     B = np.array([1.0, 2.0])
     A0, B0 = A.copy(), B.copy()
-    la.solve(A, B), la.solve_det(A, B), la.det(A), la.eigvals(A)
+    la.solve(A, B), la.solve_det(A, B), la.solve_lu(A, B), la.det(A), la.eigvals(A)
     np.testing.assert_array_equal(A, A0)
     np.testing.assert_array_equal(B, B0)
 
