@@ -53,15 +53,34 @@ from typing import Sequence
 
 import numpy as np
 
+from . import linalg as la
 from .corrector import gauss_newton
 from .engine import Analysis, CurveSystem, CurveTracer, merge_directions
 from .errors import NoConvergenceError, ProblemDefinitionError
-from .events import imaginary_pair, n_unstable, pair_sum_test, remove_nearest
-from .normal_forms import first_lyapunov
+from .events import imaginary_pair, n_unstable, remove_nearest
+from .normal_forms import first_lyapunov, lyapunov_from_derivatives
 from .predictor import initial_tangent
 from .problem import ContinuationProblem
 from .results import Branch, BranchPoint, SpecialPoint
 from .settings import ContinuationSettings
+
+_EPS = np.finfo(float).eps
+_BORDER_DRIFT = 1.02     # borders are renewed when a bordered null vector is this much longer than 1
+_TRIU: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _pair_sum(eig: np.ndarray) -> float:
+    """``prod_{i<j} (l_i + l_j)/(1 + |l_i| + |l_j|)`` (:func:`~.events.pair_sum_test`, with the index
+    pairs cached per size: ``np.triu_indices`` costs more than the product itself)."""
+    n = eig.size
+    if n < 2:
+        return 1.0
+    ij = _TRIU.get(n)
+    if ij is None:
+        ij = _TRIU[n] = np.triu_indices(n, 1)
+    i, j = ij
+    a = np.abs(eig)
+    return float(np.prod((eig[i] + eig[j]) / (1.0 + a[i] + a[j])).real)
 
 
 def _align(Q: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -71,7 +90,66 @@ def _align(Q: np.ndarray, ref: np.ndarray) -> np.ndarray:
     return Q @ (U @ Vt)
 
 
+def _qr2(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Thin QR of an ``n x 2`` matrix by Gram-Schmidt: ``V = Q R``, ``Q^T Q = I``, ``R`` upper triangular."""
+    v0, v1 = V[:, 0], V[:, 1]
+    r00 = float(np.sqrt(v0 @ v0))
+    q0 = v0 / r00
+    r01 = float(q0 @ v1)
+    u = v1 - r01 * q0
+    r11 = float(np.sqrt(u @ u))
+    Q = np.empty_like(V)
+    Q[:, 0] = q0
+    Q[:, 1] = u / r11
+    return Q, np.array([[r00, r01], [0.0, r11]])
+
+
+def _inv2(R: np.ndarray) -> np.ndarray:
+    """Inverse of a 2x2 matrix (adjugate / determinant)."""
+    a, b, c, d = R[0, 0], R[0, 1], R[1, 0], R[1, 1]
+    det = a * d - b * c
+    return np.array([[d, -b], [-c, a]]) / det
+
+
+def _eigvec2(K: np.ndarray, lam: complex) -> np.ndarray:
+    """Eigenvector of the real 2x2 ``K`` for its (simple) eigenvalue ``lam``: a nonzero column of the
+    adjugate of ``K - lam I`` (the better-scaled of the two)."""
+    a = np.array([K[0, 1], lam - K[0, 0]])
+    b = np.array([lam - K[1, 1], K[1, 0]])
+    return a if abs(a[0]) + abs(a[1]) >= abs(b[0]) + abs(b[1]) else b
+
+
+def _retangent(J: np.ndarray, t: np.ndarray) -> None:
+    """``t <- null vector of J`` oriented along ``t`` (the bordered solve of :func:`~.predictor.tangent`), in place."""
+    N = t.size
+    M = np.empty((N, N))
+    M[:-1] = J
+    M[-1] = t
+    rhs = np.zeros(N)
+    rhs[-1] = 1.0
+    try:
+        tn = la.solve(M, rhs)
+    except np.linalg.LinAlgError:
+        return
+    nt = float(np.sqrt(tn @ tn))
+    if np.isfinite(nt) and nt > 0.0:
+        t[:] = tn / nt
+
+
 class _Codim2(CurveSystem):
+    """Common part of the fold and Hopf curves: residual, analytic Jacobian rows and **Newton-chord**.
+
+    The rows of ``g`` need directional derivatives of ``[f_x f_a]`` (second derivatives of f),
+    several Jacobian evaluations each time; the rows of ``f`` only need the Jacobian that ``g``
+    needs anyway.  So, once the curve tracer has accepted a point (:meth:`accept`), the rows of ``g``
+    computed exactly by the analysis of that point are reused by :meth:`residual_jacobian` for the
+    next step's corrector (the ``f`` rows and the residual stay exact at every iterate: the
+    converged point satisfies the same tolerances; only the convergence rate depends on the rows).
+    Whenever ``|F|`` does not drop by 4x from one call to the next (slow contraction, or a retried
+    step with a new prediction) and is above ``fun_tol``, the rows are recomputed at that iterate and
+    the chord continues from there.  Systems that have not accepted a point (start-point
+    correction, the domain code's Newton solves) always get exact rows."""
+
     n_extra = 0   # extra unknowns after (x, a1, a2)
 
     def __init__(self, problem: ContinuationProblem, idx: Sequence[int], p: np.ndarray,
@@ -85,6 +163,19 @@ class _Codim2(CurveSystem):
         self.param_names = problem.param_names
         self.settings = settings
         self._one_sided = bool(getattr(settings, "one_sided_gradients", False))
+        # Jacobians exact to rounding (analytic or complex step): second derivatives by differences of them
+        self._exact = bool(problem._exact_jacobians())
+        self._hist: list = []                         # (z, rows of every g entry) at the last accepted points
+        self._chord = False                           # Newton-chord rows in residual_jacobian
+        self._prev_fn: float | None = None           # |F| at the previous residual_jacobian call
+        self._pending = None                          # analysis data of the point about to be accepted
+        self._last = None                             # (z, f, A, g) of the last residual() call
+        self._fresh_step = False                      # exact rows until the next accept
+        self._post = False                            # the step's point is analysed (event location)
+        self._z_acc = None                            # the last accepted point
+        self._d_prev: float | None = None             # |z - z_acc| at the previous call
+        self._skip = 0                                # steps left without chord rows
+        self._backoff = 2
 
     def split(self, z):
         p = self.p.copy()
@@ -100,7 +191,9 @@ class _Codim2(CurveSystem):
     def residual(self, z):
         x, p = self.split(z)
         f, A, _ = self.problem.f_and_jacobians(x, p, ())
-        return np.concatenate([f, self.g(z, A)])
+        gv = self.g(z, A)
+        self._last = (z.copy(), f, A, gv)
+        return np.concatenate([f, gv])
 
     def _g_grad_fd(self, z) -> np.ndarray:
         """Rows of ``g`` by central differences (reference for the analytic gradients; not used)."""
@@ -114,16 +207,87 @@ class _Codim2(CurveSystem):
         return np.array(cols).T
 
     def residual_jacobian(self, z):
+        """``(F(z), F_z(z))``; the rows of ``g`` exact, or the chord rows (class docstring)."""
         x, p = self.split(z)
-        f, A, P = self.problem.f_and_jacobians(x, p, self.idx)
         n = self.n
+        last = self._last
+        gv = None
+        if last is not None and self.problem._jac_p is not None and np.array_equal(last[0], z):
+            # the corrector's convergence check evaluated the residual here just before
+            f, A, gv = last[1], last[2], last[3]
+            P = self.problem.jac_p(x, p, self.idx)
+        else:
+            f, A, P = self.problem.f_and_jacobians(x, p, self.idx)
         F = np.empty(self.N - 1)
-        J = np.zeros((self.N - 1, self.N))
+        J = np.empty((self.N - 1, self.N))
         F[:n] = f
         J[:n, :n] = A
         J[:n, n: n + 2] = P
-        F[n:], J[n:] = self._g_and_grad(x, p, A, P)
+        J[:n, n + 2:] = 0.0
+        if not self._chord or self._fresh_step:
+            F[n:], J[n:] = self._g_and_grad(x, p, A, P)
+            return F, J
+        F[n:] = self.g(z, A) if gv is None else gv
+        if self._post:
+            # event location after the step converged: the analysis refreshes the located point
+            J[n:] = self._pick(self._chord_rows(z))
+            return F, J
+        fn = float(np.sqrt(F @ F))
+        dz = z - self._z_acc
+        d = float(np.sqrt(dz @ dz))
+        prev, d_prev = self._prev_fn, self._d_prev
+        self._prev_fn, self._d_prev = fn, d
+        if prev is not None and (abs(d - d_prev) > 0.25 * d_prev or (fn > 0.25 * prev and fn > self.settings.fun_tol)):
+            # a new corrector run since the accepted point (a retried step, or a located point), or
+            # the stale rows do not contract: exact rows for the rest of this step, so that the
+            # converged point's Jacobian and tangent are exact too
+            self._fresh_step = True
+            F[n:], J[n:] = self._g_and_grad(x, p, A, P)
+            return F, J
+        J[n:] = self._pick(self._chord_rows(z))
         return F, J
+
+    def _chord_rows(self, z: np.ndarray) -> np.ndarray:
+        """Rows of every ``g`` entry at ``z`` by linear extrapolation along the secant through the
+        last two accepted points (``r_1 + theta (r_1 - r_0)``, ``theta = (z - z_1).(z_1 - z_0)/|z_1 - z_0|^2``;
+        error ``O(h^2)`` instead of the ``O(h)`` of the last point's rows)."""
+        z1, r1 = self._hist[-1]
+        if len(self._hist) < 2:
+            return r1
+        z0, r0 = self._hist[0]
+        dl = z1 - z0
+        theta = float((z - z1) @ dl) / float(dl @ dl)
+        return r1 + theta * (r1 - r0)
+
+    def _pick(self, rows_all: np.ndarray) -> np.ndarray:
+        """The rows of the ``g`` entries in use among ``rows_all``."""
+        return rows_all
+
+    def _next_step(self, z: np.ndarray, rows: np.ndarray | None, same_basis: bool) -> None:
+        """Chord state for the next step (from :meth:`accept`): ``rows`` (every ``g`` entry) at the
+        accepted point ``z``, ``same_basis``: the borders did not change since the previous accepted
+        point (else the history restarts).  After a step that needed exact rows, the next few
+        steps start with exact ones (a curve whose rows vary fast, e.g. near a degenerate point),
+        doubling that count each time it recurs."""
+        self._last = None
+        self._prev_fn = self._d_prev = None
+        self._post = False
+        self._z_acc = z.copy()
+        if self._fresh_step:
+            self._fresh_step = False
+            self._skip = self._backoff
+            self._backoff = min(2 * self._backoff, 64)
+        elif self._skip == 0:
+            self._backoff = max(self._backoff // 2, 2)
+        if rows is None:
+            self._hist = []
+        else:
+            if not same_basis:
+                self._hist = []
+            self._hist = self._hist[-1:] + [(z.copy(), rows)]
+        self._chord = bool(self._hist) and self._skip == 0
+        if self._skip > 0:
+            self._skip -= 1
 
     def _g_and_grad(self, x, p, A, P) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
@@ -142,15 +306,49 @@ class _Codim2(CurveSystem):
         Jn[:n, n: n + 2] = P
         return F, Jn
 
+    def _set_rows(self, J: np.ndarray, t: np.ndarray, rows: np.ndarray) -> None:
+        """Exact rows of ``g`` into the tracer's Jacobian (its corrector may have used chord rows) and
+        the tangent recomputed from it, in place: both serve the next prediction and the event
+        location as the Jacobian / tangent at this point."""
+        J[self.n:] = rows
+        _retangent(J, t)
+
+    def _jac_dirs(self, x, p, U: np.ndarray, A0: np.ndarray, P0: np.ndarray, second: bool):
+        """Directional derivatives ``D_u [f_x f_a]`` along the columns ``u`` of ``U``: a list of
+        ``(D_u f_x, D_u f_a)``, and with ``second`` also ``sum_u D_uu f_x``.
+
+        ``second``: central first and second differences from ``f_x(x +- h u)`` with
+        ``h = eps^(1/4) max(1, |x|^(1/2)) / |u|`` (relative error ~1e-8 for both, as
+        :meth:`~.problem.ContinuationProblem.dA_fast`; 2 Jacobians per direction).  Otherwise
+        :meth:`~.problem.ContinuationProblem.jac_dir` (one-sided from ``(A0, P0)`` with
+        ``settings.one_sided_gradients``: 1 Jacobian per direction)."""
+        pb, idx = self.problem, self.idx
+        if not second:
+            base = (A0, P0) if self._one_sided else None
+            return [pb.jac_dir(x, p, U[:, k], idx, base=base) for k in range(U.shape[1])], None
+        out = []
+        D2 = np.zeros((self.n, self.n))
+        hx = _EPS ** 0.25 * max(1.0, float(np.sqrt(np.sqrt(x @ x))))
+        for k in range(U.shape[1]):
+            u = U[:, k]
+            h = hx / float(np.sqrt(u @ u))
+            Ap, Pp = pb.jacobians(x + h * u, p, idx)
+            Am, Pm = pb.jacobians(x - h * u, p, idx)
+            s = 0.5 / h
+            out.append(((Ap - Am) * s, (Pp - Pm) * s))
+            D2 += (Ap + Am - 2.0 * A0) / (h * h)
+        return out, D2
+
     def test_needs_full_jacobian(self, kind):
-        # every test function uses f_x only (the BP test of the fold curve uses all of J and t)
-        return kind == "BP"
+        # every test function uses f_x only; the BP test of the fold curve computes its exact rows itself
+        return False
 
 
 class FoldCurveSystem(_Codim2):
     """Minimally augmented fold curve (see module docstring)."""
 
     kind = "LP"
+    predictor_order = 5        # extrapolation predictor (engine): the corrector converges in ~1 iteration
     test_kinds = ("CP", "BT", "ZH", "BP")
 
     def __init__(self, problem, idx, p, settings, x0):
@@ -159,6 +357,8 @@ class FoldCurveSystem(_Codim2):
         U, _, Vt = np.linalg.svd(A)
         self.c = Vt[-1].copy()
         self.b = U[:, -1].copy()
+        self._e = np.zeros(self.n + 1)
+        self._e[-1] = 1.0
 
     def _bordered(self, A):
         n = self.n
@@ -173,51 +373,110 @@ class FoldCurveSystem(_Codim2):
         if A is None:
             x, p = self.split(z)
             A = self.problem.jac_x(x, p)
-        rhs = np.zeros(self.n + 1)
-        rhs[-1] = 1.0
-        return np.linalg.solve(self._bordered(A), rhs)[self.n:]
+        return la.solve(self._bordered(A), self._e)[self.n:]
+
+    def _vw(self, A):
+        """``(v, g, w)``: ``[A b; c^T 0] [v; g] = e_{n+1}`` and the transposed system's ``w``
+        (``A v = 0``, ``w^T A = 0`` on the curve)."""
+        M = self._bordered(A)
+        sol = la.solve(M, self._e)
+        return sol[: self.n], sol[self.n:], la.solve(M.T, self._e)[: self.n]
 
     def _g_and_grad(self, x, p, A, P):
         """``g`` and its gradient ``dg/dz = -w^T (dA/dz) v`` (``v``, ``w`` from the bordered system and
         its transpose): one directional derivative of ``[f_x f_a]`` along ``v`` (2 Jacobian calls)."""
+        v, gv, w = self._vw(A)
+        DA, DP = self.problem.jac_dir(x, p, v, self.idx, base=(A, P) if self._one_sided else None)
+        return gv, self._row(w, DA, DP)
+
+    def _row(self, w, DA, DP):
         n = self.n
-        M = self._bordered(A)
-        rhs = np.zeros(n + 1)
-        rhs[-1] = 1.0
-        sol = np.linalg.solve(M, rhs)
-        w = np.linalg.solve(M.T, rhs)[:n]
-        DA, DP = self.problem.jac_dir(x, p, sol[:n], self.idx, base=(A, P) if self._one_sided else None)
         row = np.empty((1, self.N))
         row[0, :n] = w @ DA
         row[0, n:] = w @ DP
         row *= -1.0
-        return sol[n:], row
+        return row
 
-    def _null(self, A):
-        U, _, Vt = np.linalg.svd(A)
-        v, w = Vt[-1].copy(), U[:, -1].copy()
-        if v @ self.c < 0:
-            v = -v
-        if w @ self.b < 0:
-            w = -w
-        return v, w
+    def _analysis(self, z, J, t, accurate):
+        """Exact row of ``g`` (central directional derivative along ``v``: 2 Jacobians) written into
+        ``J``, and the test functions with unit ``v, w`` from the bordered solves:
+        ``CP = w^T B(v, v)`` where ``B(v, v) = (D_v f_x) v`` reuses that derivative (``accurate``:
+        :meth:`~.problem.ContinuationProblem.B`, Richardson-extrapolated), ``BT = w^T v``, ZH, BP."""
+        n = self.n
+        x, p = self.split(z)
+        A = J[:n, :n]
+        v, _, w = self._vw(A)
+        DA, DP = self.problem.jac_dir(x, p, v, self.idx)
+        row = self._row(w, DA, DP)
+        self._set_rows(J, t, row)
+        nv, nw = float(np.sqrt(v @ v)), float(np.sqrt(w @ w))
+        vn, wn = v / nv, w / nw
+        if accurate or not self._exact:
+            Bvv = self.problem.B(x, p, vn, vn)
+        else:
+            Bvv = (DA @ v) / (nv * nv)
+        cp = float(wn @ Bvv)
+        wv = float(wn @ vn)
+        eig = la.eigvals(A)
+        rest = remove_nearest(eig, [0.0])
+        M = np.empty((self.N, self.N))
+        M[:-1] = J
+        M[-1] = t
+        tests = {"CP": cp, "BT": wv, "ZH": _pair_sum(rest), "BP": float(la.det(M))}
+        a = 0.5 * cp / wv if abs(wv) > 1e-12 else float("nan")
+        return Analysis(eig, n_unstable(eig), tests, {"a": a}), (v, w, row)
 
     def analyse(self, z, J, t):
+        an, data = self._analysis(z, J, t, False)
+        self._pending = (z.copy(), data)
+        self._post = True
+        return an
+
+    def analyse_special(self, z, J, t):
+        return self._analysis(z, J, t, True)[0]
+
+    def test_value(self, kind, z, J, t):
+        n = self.n
+        A = J[:n, :n]
+        if kind == "ZH":
+            return _pair_sum(remove_nearest(la.eigvals(A), [0.0]))
+        v, _, w = self._vw(A)
+        if kind == "BP":
+            # det [G_z; t^T] needs every row exact at z (the locator's Jacobian has chord rows)
+            x, p = self.split(z)
+            DA, DP = self.problem.jac_dir(x, p, v, self.idx)
+            M = np.empty((self.N, self.N))
+            M[:-1] = J
+            M[n] = self._row(w, DA, DP)[0]
+            tt = t.copy()
+            _retangent(M[:-1], tt)
+            M[-1] = tt
+            return float(la.det(M))
+        vn, wn = v / float(np.sqrt(v @ v)), w / float(np.sqrt(w @ w))
+        if kind == "BT":
+            return float(wn @ vn)
         x, p = self.split(z)
-        A = J[:, : self.n][: self.n]
-        eig = np.linalg.eigvals(A)
-        v, w = self._null(A)
-        Bvv = self.problem.B(x, p, v, v)
-        wv = float(w @ v)
-        rest = remove_nearest(eig, [0.0])
-        tests = {"CP": float(w @ Bvv), "BT": wv, "ZH": pair_sum_test(rest),
-                 "BP": float(np.linalg.det(np.vstack([J, t[None, :]])))}
-        a = 0.5 * float(w @ Bvv) / wv if abs(wv) > 1e-12 else float("nan")
-        return Analysis(eig, n_unstable(eig), tests, {"a": a})
+        return float(wn @ self.problem.B(x, p, vn, vn))
 
     def accept(self, z, J, t, an):
-        v, w = self._null(J[: self.n, : self.n])
-        self.c, self.b = v, w
+        """When ``|v|`` or ``|w|`` exceeds ``1.02`` (the borders are ~11 degrees off the null vectors;
+        ``c^T v = 1``, ``|c| = 1``), new borders ``c = v/|v|``, ``b = w/|w|`` (sign-continuous); the
+        chord row is the analysed row rescaled to them (``v' = v/|v|``, ``w' = w/|w|``, so
+        ``dg' = dg / (|v| |w|)`` at the curve point)."""
+        pend, self._pending = self._pending, None
+        if pend is not None and np.array_equal(pend[0], z):
+            v, w, row = pend[1]
+        else:
+            v, _, w = self._vw(J[: self.n, : self.n])
+            row = None
+        nv, nw = float(np.sqrt(v @ v)), float(np.sqrt(w @ w))
+        same = nv < _BORDER_DRIFT and nw < _BORDER_DRIFT
+        if not same:
+            self.c, self.b = v / nv, w / nw
+            if row is not None:
+                row = row / (nv * nw)
+                J[self.n:] = row              # same null space: the tangent stays valid
+        self._next_step(z, row, same)
 
     def confirm(self, kind, z, J, t, an):
         if kind == "ZH":
@@ -233,6 +492,7 @@ class HopfCurveSystem(_Codim2):
     """Minimally augmented Hopf curve with ``kappa = omega^2`` (see module docstring)."""
 
     kind = "H"
+    predictor_order = 5
     n_extra = 1
     test_kinds = ("BT", "ZH", "HH", "GH")
 
@@ -243,6 +503,8 @@ class HopfCurveSystem(_Codim2):
         z0 = np.concatenate([x0, p[self.idx], [kappa0]])
         A = problem.jac_x(*self.split(z0))
         self.Bb, self.Cb = self._borders(A, kappa0)
+        self._E = np.zeros((self.n + 2, 2))
+        self._E[self.n, 0] = self._E[self.n + 1, 1] = 1.0
         self.pair = (0, 3)
         self._since_choice = 0
         self.choose_pair(z0)
@@ -263,15 +525,13 @@ class HopfCurveSystem(_Codim2):
         return M
 
     def _rhs2(self):
-        rhs = np.zeros((self.n + 2, 2))
-        rhs[self.n, 0] = rhs[self.n + 1, 1] = 1.0
-        return rhs
+        return self._E.copy()
 
     def _G(self, z, A=None):
         x, p = self.split(z)
         if A is None:
             A = self.problem.jac_x(x, p)
-        return np.linalg.solve(self._bordered(A, z[-1]), self._rhs2())[self.n:, :].ravel()
+        return la.solve(self._bordered(A, z[-1]), self._E)[self.n:, :].ravel()
 
     def g(self, z, A=None):
         G = self._G(z, A)
@@ -286,9 +546,9 @@ class HopfCurveSystem(_Codim2):
         so each column c used costs two directional derivatives (4 Jacobian calls)."""
         n = self.n
         M = self._bordered(A, kappa)
-        E = self._rhs2()
-        X = np.linalg.solve(M, E)
-        Y = np.linalg.solve(M.T, E)
+        E = self._E
+        X = la.solve(M, E)
+        Y = la.solve(M.T, E)
         V, W = X[:n], Y[:n]
         AtW = A.T @ W
         dirs = {}
@@ -318,8 +578,14 @@ class HopfCurveSystem(_Codim2):
         """Pick the two entries of G whose gradients give the best-conditioned Jacobian."""
         x, p = self.split(z)
         _, A, P = self.problem.f_and_jacobians(x, p, self.idx)
-        Jf = np.hstack([A, P, np.zeros((self.n, 1))])
         grads = self._G_grads(x, p, A, P, float(z[-1]), (0, 1, 2, 3))[1]   # 4 x N
+        self._choose_from(A, P, grads)
+
+    def _choose_from(self, A, P, grads):
+        """:meth:`choose_pair` with the ``f`` rows ``[A P 0]`` and the four gradients ``grads`` known."""
+        Jf = np.zeros((self.n, self.N))
+        Jf[:, : self.n] = A
+        Jf[:, self.n: self.n + 2] = P
         svs = {pr: np.linalg.svd(np.vstack([Jf, grads[list(pr)]]), compute_uv=False)[-1]
                for pr in combinations(range(4), 2)}
         best = max(svs, key=svs.get)
@@ -342,43 +608,151 @@ class HopfCurveSystem(_Codim2):
                 pass
         return float("nan")
 
-    def analyse(self, z, J, t, accurate=False):
-        """Eigenvalues and test functions; ``l1`` (the GH test) by the cheap sign-reliable formula
-        unless ``accurate`` (located points, see :meth:`analyse_special`)."""
-        A = J[: self.n, : self.n]
-        eig = np.linalg.eigvals(A)
+    @staticmethod
+    def _hopf_vectors(V, W, A, AV):
+        """``(q, p)`` of :func:`~.normal_forms.hopf_vectors` from the bordered solutions: ``V`` and ``W``
+        span the real right / left invariant subspaces of ``+-i omega`` on the curve
+        (``(A^2 + kappa I) V = 0``), so ``A V = V K``, ``A^T W = W L`` with 2x2 ``K, L``;
+        ``q = V xi`` (``K xi = lambda xi``, ``Im lambda > 0``), ``p = W eta`` (``L eta = conj(lambda) eta``),
+        ``<q, q> = 1``, ``<p, q> = 1``, and the phase of ``q`` such that ``Re q  _|_  Im q``.
+        ``None`` if ``K`` has real eigenvalues (not a Hopf point)."""
+        K = la.solve(V.T @ V, V.T @ AV)
+        tr, det = K[0, 0] + K[1, 1], K[0, 0] * K[1, 1] - K[0, 1] * K[1, 0]
+        disc = 0.25 * tr * tr - det
+        if not disc < 0:
+            return None
+        lam = 0.5 * tr + 1j * np.sqrt(-disc)
+        q = V @ _eigvec2(K, lam)
+        q = q / np.sqrt(np.vdot(q, q).real)
+        qq = q @ q                          # |r|^2 - |s|^2 + 2i r.s
+        if qq != 0:
+            q = q * np.exp(-0.5j * np.angle(qq))
+        WA = W.T @ A
+        L = la.solve(W.T @ W, (WA @ W).T)   # W^T A^T W = (W^T A W)^T
+        trL, detL = L[0, 0] + L[1, 1], L[0, 0] * L[1, 1] - L[0, 1] * L[1, 0]
+        discL = 0.25 * trL * trL - detL
+        if not discL < 0:
+            return None
+        pv = W @ _eigvec2(L, 0.5 * trL - 1j * np.sqrt(-discL))
+        s = np.vdot(pv, q)
+        if s == 0:
+            return None
+        return q, pv / np.conj(s)
+
+    def _analysis(self, z, J, t, accurate):
+        r"""Eigenvalues, test functions and the exact rows of ``G`` (all four entries), written into ``J``.
+
+        ``V, W`` from the bordered system and its transpose; the rows need ``D_u [f_x f_a]`` along
+        ``u = V_c`` and ``A V_c``, all in the 2-D invariant subspace ``span(V)``, so two directional
+        derivatives along a basis ``(u_1, u_2)`` of it give every row by linearity
+        (``V = U C_V``, ``A V = U C_{AV}`` by least squares).  For ``kappa > 0`` the basis is
+        ``(Re q, Im q)`` and the central differences also give ``D_rr + D_ss`` (4 Jacobians): the
+        rows and the GH test ``l1`` (:func:`~.normal_forms.lyapunov_from_derivatives`, relative
+        error ~1e-8) come from the same evaluations.  ``accurate``: ``l1`` from
+        :func:`~.normal_forms.first_lyapunov` (Richardson, ~1e-11)."""
+        n = self.n
+        x, p = self.split(z)
+        A = J[:n, :n]
+        P = J[:n, n: n + 2]
         kappa = float(z[-1])
+        M = self._bordered(A, kappa)
+        X = la.solve(M, self._E)
+        Y = la.solve(M.T, self._E)
+        V, W = X[:n], Y[:n]
+        AV = A @ V
+        eig = la.eigvals(A)
+        gh = kappa > 0 and self.settings.detects("GH")
+        qp = self._hopf_vectors(V, W, A, AV) if kappa > 0 else None
+        U = np.column_stack([qp[0].real, qp[0].imag]) if qp is not None else _qr2(V)[0]
+        second = gh and qp is not None and self._exact
+        dirs, D2 = self._jac_dirs(x, p, U, A, P, second)
+        # rows of G: dG_rc = -(W_r^T D_{A V_c} + (A^T W_r)^T D_{V_c}) - W_r^T V_c dkappa
+        Gram = U.T @ U
+        CV = la.solve(Gram, U.T @ V)
+        CAV = la.solve(Gram, U.T @ AV)
+        WA = W.T @ A
+        T1 = [W.T @ np.hstack(d) for d in dirs]     # W^T D_u [f_x f_a], 2 x (n+2)
+        T2 = [WA @ np.hstack(d) for d in dirs]
+        rows4 = np.empty((2, 2, self.N))
+        for c in (0, 1):
+            rows4[:, c, : n + 2] = -(CAV[0, c] * T1[0] + CAV[1, c] * T1[1] + CV[0, c] * T2[0] + CV[1, c] * T2[1])
+        rows4[:, :, n + 2] = -(W.T @ V)
+        self._set_rows(J, t, rows4.reshape(4, self.N)[list(self.pair)])
         rest = remove_nearest(eig, self._hopf_pair(kappa))
         zh = float(np.prod(rest / (1.0 + np.abs(rest))).real) if rest.size else 1.0
         data = {"kappa": kappa, "omega": float(np.sqrt(kappa)) if kappa > 0 else float("nan")}
-        l1 = self._l1(z, A, accurate)
+        if accurate or not second:
+            l1 = self._l1(z, A, accurate)
+        else:
+            try:
+                l1 = lyapunov_from_derivatives(A, float(np.sqrt(kappa)), qp[0], qp[1], dirs[0][0], dirs[1][0], D2)
+            except np.linalg.LinAlgError:
+                l1 = float("nan")
         data["l1"] = l1
-        tests = {"BT": kappa, "ZH": zh, "HH": pair_sum_test(rest), "GH": l1}
-        return Analysis(eig, n_unstable(eig), tests, data)
+        tests = {"BT": kappa, "ZH": zh, "HH": _pair_sum(rest), "GH": l1}
+        return Analysis(eig, n_unstable(eig), tests, data), (V, W, rows4)
+
+    def analyse(self, z, J, t):
+        """Eigenvalues and test functions; ``l1`` (the GH test) by the cheap sign-reliable formula
+        (located points: :meth:`analyse_special`)."""
+        an, data = self._analysis(z, J, t, False)
+        self._pending = (z.copy(), data)
+        self._post = True
+        return an
 
     def analyse_special(self, z, J, t):
-        return self.analyse(z, J, t, accurate=True)
+        return self._analysis(z, J, t, True)[0]
 
     def test_value(self, kind, z, J, t):
         if kind == "GH":
             return self._l1(z, J[: self.n, : self.n], True)
         if kind == "BT":
             return float(z[-1])
-        eig = np.linalg.eigvals(J[: self.n, : self.n])
+        eig = la.eigvals(J[: self.n, : self.n])
         rest = remove_nearest(eig, self._hopf_pair(float(z[-1])))
         if kind == "ZH":
             return float(np.prod(rest / (1.0 + np.abs(rest))).real) if rest.size else 1.0
-        return pair_sum_test(rest)
+        return _pair_sum(rest)
 
     def accept(self, z, J, t, an):
-        B, C = self._borders(J[: self.n, : self.n], float(z[-1]))
-        self.Bb, self.Cb = _align(B, self.Bb), _align(C, self.Cb)
+        """When ``V^T V`` or ``W^T W`` is off ``I`` by more than 0.02 (entrywise), new borders:
+        orthonormal bases of the bordered solutions, ``C = Q_V``, ``B = Q_W`` (``V = Q_V R_V``,
+        ``W = Q_W R_W``; continuous, since ``C_old^T V = I``).  The analysed rows follow the change
+        of normalisation: ``V' = V R_V^{-1}``, ``W' = W R_W^{-1}``, so ``dG' = R_W^{-T} dG R_V^{-1}``
+        at the curve point; the chord rows of the next steps are the entries ``pair`` of it."""
+        pend, self._pending = self._pending, None
+        rows4 = None
+        if pend is not None and np.array_equal(pend[0], z):
+            V, W, rows4 = pend[1]
+        else:
+            n = self.n
+            M = self._bordered(J[:n, :n], float(z[-1]))
+            V, W = la.solve(M, self._E)[:n], la.solve(M.T, self._E)[:n]
+        I2 = np.eye(2)
+        same = (rows4 is not None and float(np.max(np.abs(V.T @ V - I2))) < _BORDER_DRIFT - 1.0
+                and float(np.max(np.abs(W.T @ W - I2))) < _BORDER_DRIFT - 1.0)
+        if not same:
+            (self.Cb, RV), (self.Bb, RW) = _qr2(V), _qr2(W)
         # the Hopf test functions do not depend on which G entries are used, so the pair can be
         # re-chosen now and then to keep the Jacobian well conditioned along long (closed) curves
         self._since_choice += 1
+        if rows4 is None:
+            self._next_step(z, None, False)
+            if self._since_choice >= 10:
+                self._since_choice = 0
+                self.choose_pair(z)
+            return
+        if not same:
+            rows4 = np.einsum("kr,klj,lc->rcj", _inv2(RW), rows4, _inv2(RV))
+        rows4 = rows4.reshape(4, self.N)
         if self._since_choice >= 10:
             self._since_choice = 0
-            self.choose_pair(z)
+            self._choose_from(J[: self.n, : self.n], J[: self.n, self.n: self.n + 2], rows4)
+        J[self.n:] = rows4[list(self.pair)]  # G = 0 along the curve: every entry's row annihilates t
+        self._next_step(z, rows4, same)
+
+    def _pick(self, rows_all):
+        return rows_all[list(self.pair)]
 
     def confirm(self, kind, z, J, t, an):
         kappa = float(z[-1])

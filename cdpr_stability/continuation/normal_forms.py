@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import linalg as la
 from .problem import ContinuationProblem
 
 
@@ -96,22 +97,42 @@ def first_lyapunov(problem: ContinuationProblem, x: np.ndarray, p: np.ndarray, o
     qb = q.conj()
     if problem._jac_x is not None:
         # analytic f_x: the multilinear forms from directional derivatives of the Jacobian, as
-        # matrices (D_q = D_Re q + i D_Im q; C(q, q, qbar) = (D_rr + D_ii) q since the mixed terms
-        # cancel): 9 Jacobian evaluations (:meth:`~.problem.ContinuationProblem.dA_d2A`) instead of ~130 for the vector-by-vector B and C
+        # matrices (:func:`lyapunov_from_derivatives`): 9 Jacobian evaluations
+        # (:meth:`~.problem.ContinuationProblem.dA_d2A`) instead of ~130 for the vector-by-vector B and C
         if accurate:
             Dr, Di, D2 = problem.dA_d2A(x, p, q.real, q.imag, A0=A)
         else:
             Dr, Di, D2 = problem.dA_fast(x, p, q.real, q.imag, A0=A)
-        Dq, Dqb = Dr + 1j * Di, Dr - 1j * Di
-        h11 = -np.linalg.solve(A, (Dqb @ q).real)
-        h20 = np.linalg.solve(2j * omega * np.eye(n) - A, Dq @ q)
-        Cqqqb = D2 @ q
-        c = np.vdot(pv, Cqqqb) + 2 * np.vdot(pv, Dq @ h11) + np.vdot(pv, Dqb @ h20)
-        return {"l1": float(c.real / (2 * omega)), "omega": omega, "q": q, "p": pv}
+        l1 = lyapunov_from_derivatives(A, omega, q, pv, Dr, Di, D2)
+        return {"l1": l1, "omega": omega, "q": q, "p": pv}
     Bqqb = problem.B(x, p, q, qb).real          # B(q, qbar) is real
-    h11 = -np.linalg.solve(A, Bqqb)
+    h11 = -la.solve(A, Bqqb)
     Bqq = problem.B(x, p, q, q)
-    h20 = np.linalg.solve(2j * omega * np.eye(n) - A, Bqq)
+    h20 = la.solve(2j * omega * np.eye(n) - A, Bqq)
     c = (np.vdot(pv, problem.C(x, p, q, q, qb)) + 2 * np.vdot(pv, problem.B(x, p, q, h11))
          + np.vdot(pv, problem.B(x, p, qb, h20)))
     return {"l1": float(c.real / (2 * omega)), "omega": omega, "q": q, "p": pv}
+
+
+def lyapunov_from_derivatives(A: np.ndarray, omega: float, q: np.ndarray, pv: np.ndarray, Dr: np.ndarray,
+                              Di: np.ndarray, D2: np.ndarray) -> float:
+    r"""``l1`` (module docstring formula) from the directional derivatives of the Jacobian along
+    ``r = Re q`` and ``s = Im q``: ``Dr = D_r f_x``, ``Di = D_s f_x``, ``D2 = D_rr f_x + D_ss f_x``.
+
+    With ``D_q = D_r + i D_s`` (linearity in the direction): ``B(q, u) = D_q u``,
+    ``B(qbar, u) = D_qbar u``, and ``C(q, q, qbar) = (D_rr + D_ss) q`` (expanding
+    ``C(r + is, r + is, r - is)`` the mixed terms ``D_rs`` cancel), so
+
+    .. math::  h_{11} = -A^{-1} \mathrm{Re}(D_{\bar q} q), \quad h_{20} = (2i\omega I - A)^{-1} D_q q, \quad
+               l_1 = \frac{1}{2\omega}\mathrm{Re}\big(\langle p, D_2 q\rangle + 2\langle p, D_q h_{11}\rangle
+               + \langle p, D_{\bar q} h_{20}\rangle\big)
+
+    (``B(q, qbar)`` is real; ``<q,q> = 1``, ``<p,q> = 1`` as in :func:`hopf_vectors`)."""
+    n = A.shape[0]
+    Dq, Dqb = Dr + 1j * Di, Dr - 1j * Di
+    h11 = -la.solve(A, (Dqb @ q).real)
+    S = -A.astype(complex)
+    S.flat[:: n + 1] += 2j * omega
+    h20 = la.solve(S, Dq @ q)
+    c = np.vdot(pv, D2 @ q) + 2 * np.vdot(pv, Dq @ h11) + np.vdot(pv, Dqb @ h20)
+    return float(c.real / (2 * omega))

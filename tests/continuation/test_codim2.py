@@ -42,7 +42,9 @@ def test_bogdanov_takens_fold_and_hopf_curves(s):
     bt_h = hc.special("BT")
     assert len(bt_h) == 1 and np.all(np.abs(bt_h[0].p) < 1e-8)
     on_hopf = [pt for pt in hc if pt.data["kappa"] > 0]
-    assert all(abs(pt.p[0]) < 1e-9 and pt.data["omega"] == pytest.approx(np.sqrt(-pt.p[1]), rel=1e-7) for pt in on_hopf)
+    # omega = sqrt(-b2); abs tolerance for the BT point itself (kappa ~ 1e-29: b2 and kappa are 0 to rounding)
+    assert all(abs(pt.p[0]) < 1e-9 and pt.data["omega"] == pytest.approx(np.sqrt(max(-pt.p[1], 0.0)), rel=1e-7, abs=1e-12)
+               for pt in on_hopf)
     assert not hc.special("ZH") and not hc.special("HH")
 
 
