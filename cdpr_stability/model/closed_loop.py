@@ -6,7 +6,10 @@ State: PD (x, y, ẋ, ẏ); PID (x, y, ẋ, ẏ, I_x, I_y) with İ = q − q_r.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from .controllers import ControllerDesign, ControllerKind, Gains
 from .errors import EquilibriumNotFoundError
@@ -217,6 +220,14 @@ class ClosedLoop:
         """Newton on f(x, q_r) = 0 with the analytic Jacobian; raises :class:`EquilibriumNotFoundError`."""
         q_ref = np.asarray(q_ref, dtype=float)
         x = self.equilibrium_guess(q_ref) if guess is None else np.array(guess, dtype=float)
+        cls = type(self)
+        if cls.rhs is ClosedLoop.rhs and cls.jacobians is ClosedLoop.jacobians \
+                and self._scalar_args(x, q_ref) is not None:
+            x, res = self._newton_scalar(x, q_ref, tol, max_iter)
+            if res <= 1e3 * tol and math.sqrt(x[0] ** 2 + x[1] ** 2) <= self._max_equilibrium_radius:
+                return np.array(x)
+            raise EquilibriumNotFoundError(f"Newton failed for q_ref={q_ref.tolist()} (|f|={res:.3g})",
+                                           last_state=np.array(x), residual_norm=res)
         res = np.inf
         for _ in range(max_iter):
             f = self.rhs(x, q_ref)
@@ -244,6 +255,38 @@ class ClosedLoop:
             return x
         raise EquilibriumNotFoundError(f"Newton failed for q_ref={q_ref.tolist()} (|f|={res:.3g})",
                                        last_state=x, residual_norm=res)
+
+    def _newton_scalar(self, x0: np.ndarray, q_ref: np.ndarray, tol: float, max_iter: int) -> tuple[list, float]:
+        """The Newton iteration of :meth:`solve_equilibrium` on Python floats (same steps, same tests):
+        f and ∂f/∂x from one :func:`.fast_paths.fjac_scalar` pass, the step from LAPACK ``dgesv``
+        (numpy.linalg's per-call overhead is ~3x the 4x4 / 6x6 solve).  Returns (x, |f|)."""
+        r0, r1 = q_ref.tolist()
+        cab, phys, pid = self._cables, self._phys_f, self._pid
+        cap = self._max_newton_step
+        x = x0.tolist()
+        res = math.inf
+        for _ in range(max_iter):
+            f, A, _B = fjac_scalar(x, r0, r1, cab, *phys, pid)
+            res = math.sqrt(sum(v * v for v in f))
+            if not math.isfinite(res) or res <= tol:
+                break
+            _lu, _piv, sol, info = _dgesv(A, np.array(f))
+            if info != 0:
+                break
+            dx = (-sol).tolist()
+            # Limit the position step: far from the basin a full Newton step can fly off to a
+            # spurious "equilibrium" at infinity, where all cables become parallel.
+            step = math.sqrt(dx[0] ** 2 + dx[1] ** 2)
+            if step > cap:
+                sc = cap / step
+                dx = [d * sc for d in dx]
+            x = [a + d for a, d in zip(x, dx)]
+            if math.sqrt(sum(d * d for d in dx)) <= tol * (1.0 + math.sqrt(sum(a * a for a in x))):
+                f = rhs_scalar(x, r0, r1, cab, *phys, pid)
+                res = math.sqrt(sum(v * v for v in f))
+                if res <= 1e3 * tol:
+                    break
+        return x, res
 
     def eigenvalues(self, state: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
         """Eigenvalues of ∂f/∂x at (state, q_r)."""

@@ -86,3 +86,32 @@ def test_batched_state_jacobian_equals_reference(kind):
     ref = np.stack([jacobians_raw(x, q, g, *phys, cl.winders)[0] for x, q in pts])
     assert A.shape == ref.shape
     np.testing.assert_allclose(A, ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(ref))))
+
+
+class _Generic(ClosedLoop):
+    """The same closed loop through the generic (numpy) code paths: rhs is overridden (identically)."""
+
+    def rhs(self, state, q_ref, *, unilateral=False):
+        return super().rhs(state, q_ref, unilateral=unilateral)
+
+
+@pytest.mark.parametrize("kind,omega0", [("pd", 0.8), ("pid", 0.5), ("pd", 0.1)])
+def test_scalar_newton_equals_generic_newton(kind, omega0):
+    from cdpr_stability.model import EquilibriumNotFoundError
+
+    fast, ref = ClosedLoop(CDPRParams(), kind, omega0), _Generic(CDPRParams(), kind, omega0)
+    scale = 0.15 * min(1.0, omega0 / 0.8) ** 2
+    for q in np.random.default_rng(2).uniform(-scale, scale, (10, 2)):
+        try:
+            x_ref = ref.solve_equilibrium(q)
+        except EquilibriumNotFoundError:
+            with pytest.raises(EquilibriumNotFoundError):
+                fast.solve_equilibrium(q)
+            continue
+        x = fast.solve_equilibrium(q)
+        assert isinstance(x, np.ndarray) and x.shape == x_ref.shape
+        np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-13)
+    if kind == "pd":                                     # far beyond the fold: no equilibrium nearby
+        for cl in (fast, ref):
+            with pytest.raises(EquilibriumNotFoundError):
+                cl.solve_equilibrium(np.array([0.0, -0.9]), guess=np.zeros(fast.n_states))
