@@ -37,51 +37,84 @@ def _constraints(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray, gamma_min: float)
     return t, w
 
 
+#: End search: the bracket (last point on the branch, first point off it) is cut into this many equal
+#: parts per round, all tried at once (one batched Newton), so it shrinks 8x per round, not 2x.
+END_SPLIT = 8
+
+
 def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | float = 1.0, dr: float = 0.004,
                      gamma_min: float = 0.0, tol: float = 1e-10) -> RadialScan:
     """March r = 0, dr, 2dr, … ≤ r_cap(θ) on all rays at once (Newton from the previous point, clipped
-    steps so it stays on the connected branch); bracket the first sign change of T and W; bisect."""
+    steps so it stays on the connected branch); bracket the first sign change of T and W; bisect.
+
+    Where Newton fails (the branch ends at a fold in (r_prev, r_fail]), the end is searched by
+    :data:`END_SPLIT`-section: the points r_prev + j (r_fail − r_prev)/K, j = 1 … K−1, are solved together
+    from x(r_prev); the branch is followed to the last of the leading successes and the bracket shrinks to
+    the next part, until it is below 1e-9·max r_cap (the constraints are checked at every point on the way,
+    so right up to the branch's end)."""
     theta = np.asarray(theta, dtype=float)
     N = theta.size
     e = ray_direction(theta)
     r_cap = np.broadcast_to(np.asarray(r_cap, dtype=float), (N,)).copy()
     X = np.zeros((N, cl.n_states))
     r_prev = np.zeros(N)
+    r_fail = np.full(N, np.inf)       # the branch is known to end before this radius (inf: not yet)
     alive = np.ones(N, dtype=bool)
     r_end = r_cap.copy()
     brackets = {"t": [np.full(N, np.nan), np.full(N, np.nan)], "w": [np.full(N, np.nan), np.full(N, np.nan)]}
     X_lo = {"t": np.zeros_like(X), "w": np.zeros_like(X)}
     open_ = {"t": np.ones(N, dtype=bool), "w": np.ones(N, dtype=bool)}
     sign0 = np.sign(np.linalg.det(cl.jacobian_state(np.zeros(cl.n_states), np.zeros(2))))
-    step = np.full(N, float(dr))
     end_tol = 1e-9 * max(float(np.max(r_cap)), 1e-12)
+    frac = np.arange(1, END_SPLIT) / END_SPLIT
     while alive.any():
         idx = np.flatnonzero(alive)
-        r = np.minimum(r_prev[idx] + step[idx], r_cap[idx])
-        Xn, ok = batch_newton(cl, X[idx], r[:, None] * e[idx], max_step=dr * 5)
-        ok &= np.hypot(Xn[:, 0] - X[idx, 0], Xn[:, 1] - X[idx, 1]) < 20 * dr
+        search = np.isfinite(r_fail[idx])
+        groups = [(ii, C) for ii, C in ((idx[~search], 1), (idx[search], END_SPLIT - 1)) if ii.size]
+        rcs = []
+        for ii, C in groups:
+            if C == 1:
+                rcs.append(np.minimum(r_prev[ii] + dr, r_cap[ii])[:, None])
+            else:
+                rcs.append(r_prev[ii, None] + (r_fail[ii] - r_prev[ii])[:, None] * frac[None, :])
+        # one batched Newton for the marching rays and the end searches together
+        rows = np.concatenate([np.repeat(ii, C) for ii, C in groups])
+        Qc = np.concatenate([rc.reshape(-1) for rc in rcs])[:, None] * e[rows]
+        Xn, ok = batch_newton(cl, X[rows], Qc, max_step=dr * 5)
+        ok &= np.hypot(Xn[:, 0] - X[rows, 0], Xn[:, 1] - X[rows, 1]) < 20 * dr
         # same branch: det ∂f/∂x keeps the sign it has at the centre (it changes at the fold where the
         # connected branch ends, and is opposite on the sibling branch beyond it)
         if ok.any():
-            ok[ok] &= np.sign(np.linalg.det(newton_jacobian(cl, Xn[ok], r[ok, None] * e[idx[ok]]))) == sign0
-        t, w = _constraints(cl, Xn, r[:, None] * e[idx], gamma_min)
-        for key, val in (("t", t), ("w", w)):
-            hit = open_[key][idx] & ok & (val <= 0)
-            ii = idx[hit]
-            brackets[key][0][ii] = r_prev[ii]
-            brackets[key][1][ii] = r[hit]
-            X_lo[key][ii] = X[ii]
-            open_[key][ii] = False
-        # Newton failed: the branch ends (fold) between r_prev and r.  Halve the step until it is below
-        # end_tol, so that the constraints are checked right up to the branch's end.
-        fail = idx[~ok]
-        step[fail] *= 0.5
-        dead = fail[step[fail] < end_tol]
+            ok[ok] &= np.sign(np.linalg.det(newton_jacobian(cl, Xn[ok], Qc[ok]))) == sign0
+        t_all, w_all = _constraints(cl, Xn, Qc, gamma_min)
+        at = 0
+        for (ii, C), rc in zip(groups, rcs):
+            sl = slice(at, at + ii.size * C)
+            at += ii.size * C
+            Xc, okc = Xn[sl].reshape(ii.size, C, -1), ok[sl].reshape(ii.size, C)
+            on = np.cumprod(okc, axis=1).astype(bool)            # the leading successes: on the branch
+            for key, val in (("t", t_all[sl]), ("w", w_all[sl])):
+                hit = on & (val.reshape(ii.size, C) <= 0) & open_[key][ii, None]
+                has = hit.any(axis=1)
+                if has.any():
+                    k = np.flatnonzero(has)
+                    j = np.argmax(hit[k], axis=1)
+                    jj = np.maximum(j - 1, 0)
+                    rr = ii[k]
+                    brackets[key][0][rr] = np.where(j > 0, rc[k, jj], r_prev[rr])
+                    brackets[key][1][rr] = rc[k, j]
+                    X_lo[key][rr] = np.where((j > 0)[:, None], Xc[k, jj], X[rr])
+                    open_[key][rr] = False
+            nk = on.sum(axis=1)
+            k = np.flatnonzero(nk > 0)
+            X[ii[k]], r_prev[ii[k]] = Xc[k, nk[k] - 1], rc[k, nk[k] - 1]
+            k = np.flatnonzero(nk < C)
+            r_fail[ii[k]] = rc[k, nk[k]]
+        reached = idx[np.isinf(r_fail[idx]) & (r_prev[idx] >= r_cap[idx])]
+        alive[reached] = False
+        dead = idx[r_fail[idx] - r_prev[idx] < end_tol]
         r_end[dead] = r_prev[dead]
         alive[dead] = False
-        good = idx[ok]
-        X[good], r_prev[good] = Xn[ok], r[ok]
-        alive[idx[ok & (r >= r_cap[idx])]] = False
         alive &= open_["t"] | open_["w"]
     out = {}
     for key in ("t", "w"):

@@ -52,3 +52,14 @@ def test_newton_jacobian_fast_for_closed_loop_complex_step_for_subclass(loops):
         np.testing.assert_allclose(newton_jacobian(cl, X, Q), batch_jacobian(cl, X, Q), rtol=1e-12, atol=1e-12)
         sub = Damped(cl.params, cl.kind, cl.omega0)
         np.testing.assert_array_equal(newton_jacobian(sub, X, Q), batch_jacobian(sub, X, Q))
+
+
+def test_pd_scan_finds_the_branch_end_at_the_fold(loops):
+    """The scan's end search (K-section of the last bracket) stops at the fold the oracle finds."""
+    cl = loops["pd"]
+    th = np.array([0.2, 0.75, 1.3, 2.9, -1.0])
+    s = scan_feasibility(cl, th, r_cap=0.5, dr=0.01)
+    for t, r_end in zip(th, s.r_end):
+        orc = ray_oracle(cl, t, tol=1e-11)
+        assert orc.kind is BoundaryKind.FOLD
+        assert abs(r_end - orc.r) < 1e-7, (t, r_end, orc.r)
