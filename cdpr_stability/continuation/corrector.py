@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Callable
 
 import numpy as np
@@ -57,7 +58,8 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
     ``J0`` (optional): a Jacobian for the first iteration instead of a fresh one -- a chord start from
     a nearby curve point's Jacobian, worth it when the prediction is already within ~``var_tol`` of
     the curve (one residual instead of residual + Jacobian); the ``max_newton_iters`` fresh-Jacobian
-    iterations follow it."""
+    iterations follow it.  ``v`` must then be the unit null vector of ``J0`` (the tangent at that
+    point), so that the first iteration's tangent update ``J0 v = 0`` vanishes and is skipped."""
     z = z.copy()
     N = z.size
     A = np.empty((N, N))        # bordered matrix [F_z; v^T], refreshed in place
@@ -67,6 +69,7 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
     if J0 is not None:
         A[:-1] = J0
         n_chord = 1
+        rhs = np.zeros(N)
     fn = dz_norm = prev = math.inf
     for it in range(max_iters + 1):
         fresh = it >= n_chord and (J is None or it - n_chord < max_newton_iters)
@@ -86,20 +89,28 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
         if fresh:
             A[:-1] = J
         A[-1] = v
-        R[:-1, 0] = F
-        R[:-1, 1] = J @ v
-        try:
-            sol = solve(A, R)
-        except np.linalg.LinAlgError:
-            return Correction(False, z, iterations=it, reason="singular corrector matrix")
-        dz = sol[:, 0]
+        if it < n_chord:                        # J0 v = 0: only the point is corrected
+            rhs[:-1] = F
+            try:
+                dz = solve(A, rhs)
+            except np.linalg.LinAlgError:
+                return Correction(False, z, iterations=it, reason="singular corrector matrix")
+            nv = 1.0
+        else:
+            R[:-1, 0] = F
+            R[:-1, 1] = J @ v
+            try:
+                sol = solve(A, R)
+            except np.linalg.LinAlgError:
+                return Correction(False, z, iterations=it, reason="singular corrector matrix")
+            dz = sol[:, 0]
+            v = v - sol[:, 1]
+            nv = math.sqrt(v @ v)
+            v /= nv
         z -= dz
-        v = v - sol[:, 1]
-        nv = math.sqrt(v @ v)
         dz_norm = math.sqrt(dz @ dz)
         if not math.isfinite(dz_norm + nv):     # a non-finite Jacobian poisons the solution
             return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
-        v /= nv
         if it >= 2 and dz_norm > 2.0 * prev:
             return Correction(False, z, iterations=it + 1, reason=f"corrector diverging (|dz| = {dz_norm:.2e})")
         prev = dz_norm
@@ -107,17 +118,23 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
                       reason=f"no convergence in {max_iters} corrector iterations (|F| = {fn:.2e}, |dz| = {dz_norm:.2e})")
 
 
+@lru_cache(maxsize=None)
+def _unit_last(N: int) -> np.ndarray:
+    """``e_N`` (read-only, shared: LAPACK gets a copy)."""
+    e = np.zeros(N)
+    e[-1] = 1.0
+    e.flags.writeable = False
+    return e
+
+
 def _converged(z: np.ndarray, F: np.ndarray, J: np.ndarray, v: np.ndarray, A: np.ndarray, it: int) -> Correction:
     """The successful :class:`Correction` at ``z``, with the unit tangent ``t`` oriented along ``v``
     and ``det([J; t^T])``: ``[J; v^T] t_raw = e_N``, ``t = t_raw/|t_raw|``,
     ``det([J; t^T]) = |t_raw| det([J; v^T])`` (see :func:`~.predictor.tangent_det`)."""
-    N = z.size
     A[:-1] = J
     A[-1] = v
-    e = np.zeros(N)
-    e[-1] = 1.0
     try:
-        t, factors = solve_lu(A, e)
+        t, factors = solve_lu(A, _unit_last(z.size))
         nt = math.sqrt(t @ t)
     except np.linalg.LinAlgError:
         nt = math.nan
@@ -159,21 +176,21 @@ def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: fl
             F, J = partial(z, J)
         else:
             F, J = resjac(z)
-        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(J))):
+        fn = math.sqrt(F @ F)
+        if not (math.isfinite(fn) and math.isfinite(J.sum())):
             break
-        fn = float(np.linalg.norm(F))
         if best is None or fn < best[0]:
             best = (fn, z.copy(), F, J, chord)
         A[:-1] = J
         rhs[:-1] = F
         rhs[-1] = d @ (z - z_pred)
         try:
-            dz = np.linalg.solve(A, rhs)
+            dz = solve(A, rhs)
         except np.linalg.LinAlgError:
             dz = np.linalg.lstsq(A, rhs, rcond=None)[0]
         z = z - dz
-        dn = float(np.linalg.norm(dz))
-        if dn < tol * (1.0 + np.linalg.norm(z)):
+        dn = math.sqrt(dz @ dz)
+        if dn < tol * (1.0 + math.sqrt(z @ z)):
             if chord and not final_full:
                 F, J = partial(z, J)
                 return Correction(True, z, F, J, None, it + 1, reason="partial")

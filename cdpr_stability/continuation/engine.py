@@ -4,13 +4,16 @@ Knows nothing of equilibria, folds or Hopf points: a :class:`CurveSystem` suppli
 its Jacobian, the per-point analysis (eigenvalues, test-function values) and the confirmation /
 normal-form computation of located special points.  The driver does
 
-* tangent predictor + Moore-Penrose corrector (:mod:`.corrector`); a system with
-  ``predictor_order = q > 1`` switches to the degree-``q`` extrapolation through the last accepted
-  points (:class:`~.predictor.Extrapolator`) once a tangent-predicted step needed more than one
-  corrector iteration, and back to the tangent when an extrapolated step failed (then retried with
-  the tangent at the same step) or needed more than two; a system with ``chord_start = True`` starts
-  the corrector with the previous point's Jacobian (one Jacobian evaluation saved) while steps
-  converge in one iteration; step control: grow by
+* tangent predictor + Moore-Penrose corrector (:mod:`.corrector`), which also returns the exact
+  tangent at the corrected point and ``det([G_z; t^T])`` (handed to :meth:`CurveSystem.analyse_step`);
+  a system with ``predictor_order = q > 1`` switches to the degree-``q`` extrapolation through the
+  last accepted points (:class:`~.predictor.Extrapolator`) once a tangent-predicted step needed more
+  than one corrector iteration, and back to the tangent when an extrapolated step failed (then
+  retried with the tangent at the same step) or needed more than two; a system with
+  ``chord_start = True`` starts the corrector with the previous point's Jacobian (one Jacobian
+  evaluation saved per step; a failed chord-started correction is retried with fresh Newton at the
+  same step).  Either way every accepted point meets ``|dz| < var_tol``, ``|G| < fun_tol`` and is
+  analysed with its own fresh Jacobian.  Step control: grow by
   ``step_increase`` when the corrector needed ``<= easy_iters`` iterations, multiply by
   ``step_decrease`` on failure or when the tangent turned by more than ``arccos(min_tangent_cos)``;
 * **termination** (``Branch.termination``): ``max_points``; ``parameter_bound`` (EP located exactly
@@ -23,8 +26,9 @@ normal-form computation of located special points.  The driver does
   on the last point (label EP) -- unless ``settings.raise_on_failure`` asks for the exception;
 * **special points**: a sign change of test function ``psi_k`` between two accepted points is
   located by Brent's method on ``s -> psi_k(z(s))``, where ``z(s)`` is the curve point on the
-  hyperplane ``d.(z - z_A - s d) = 0`` (``d`` the unit chord), corrected by Newton to ~1e-12.  The
-  system then confirms the point (e.g. rejects neutral saddles for H) and computes its data.
+  hyperplane ``d.(z - z_A - s d) = 0`` (``d`` the unit chord), corrected by Newton to ~1e-12, with
+  its tangent oriented along ``d``.  The system then confirms the point (e.g. rejects neutral
+  saddles for H) and computes its data.
 """
 
 from __future__ import annotations
@@ -250,6 +254,7 @@ class CurveTracer:
                   if np.isfinite(bnd)]
         kinds = [kind for kind in sys.test_kinds if st.detects(kind)]
         detect_closed = st.detect_closed
+        d_lb = 0.0                  # lower bound of the distance to the start point (closed-curve test)
         deadline = time.monotonic() + st.max_time_s if st.max_time_s is not None else None
         fun_tol, var_tol, max_corr, max_newton = st.fun_tol, st.var_tol, st.max_corr_iters, st.max_newton_iters
         resjac, res = sys.residual_jacobian, sys.residual
@@ -258,8 +263,8 @@ class CurveTracer:
         if history is not None:
             history.push(z, 0.0)
         extrapolate = False         # switched on by the first tangent step needing > 1 iteration
-        chord_start = False         # switched on (if the system allows) while steps converge in one iteration
         allow_chord = bool(sys.chord_start)
+        chord_start = allow_chord   # off for the retry of a step whose chord-started correction failed
         try:
             while n_regular < st.max_points:
                 # ------------------------------------------------ one step
@@ -277,7 +282,7 @@ class CurveTracer:
                         return
                     poly = extrapolate and tries == 0 and history.ready
                     zp = history(arclen + h) if poly else z + h * t
-                    J0 = J if chord_start and tries == 0 else None
+                    J0 = J if chord_start else None
                     corr = moore_penrose(resjac, res, zp, t, fun_tol, var_tol, max_corr, max_newton, J0)
                     if corr.ok:
                         if corr.v is not None:          # the corrector's tangent and det([J; t^T])
@@ -295,8 +300,10 @@ class CurveTracer:
                             break
                     else:
                         reason = corr.reason
-                    if poly:                # the extrapolation failed: the tangent at the same step next
-                        extrapolate = False
+                    if poly or J0 is not None:
+                        # the extrapolation / chord start failed: tangent and fresh Newton at the same step
+                        extrapolate = extrapolate and not poly
+                        chord_start = False
                         continue
                     tries += 1
                     h *= st.step_decrease
@@ -349,12 +356,16 @@ class CurveTracer:
                             stop_bound = (s_b, zb, Jb, tb, sys.free[k], bnd)
                 # ------------------------------------------- closed curve
                 stop_closed = None
-                back = zB - z_start
-                d_start = math.sqrt(back @ back)
+                # |zB - z_start|, or a lower bound of it by the triangle inequality (d_lb - L) while
+                # that keeps the start point out of reach: an exact distance every few steps only
+                d_lb -= L
+                tol = st.closed_tol if st.closed_tol is not None else 0.25 * L + 10 * st.var_tol
+                if not left_start or d_lb <= max(L + tol, 3.0 * max(max_chord, L)):
+                    back = zB - z_start
+                    d_lb = math.sqrt(back @ back)
                 if detect_closed and left_start:
-                    tol = st.closed_tol if st.closed_tol is not None else 0.25 * L + 10 * st.var_tol
                     # the chord [z, zB] lies within L of zB: only then can it pass within tol of z_start
-                    if d_start <= L + tol and t_start @ tn > 0:
+                    if d_lb <= L + tol and t_start @ tn > 0:
                         seg = dzc
                         tau = min(max(float((z_start - z) @ seg) / float(seg @ seg), 0.0), 1.0)
                         gap = z + tau * seg - z_start
@@ -388,7 +399,7 @@ class CurveTracer:
                     yield pt
                     return
                 arclen += L
-                chord_start = allow_chord and corr.iterations <= 1
+                chord_start = allow_chord
                 if history is not None:
                     history.push(zB, arclen)
                     if poly:
@@ -402,7 +413,7 @@ class CurveTracer:
                 if L > max_chord:
                     max_chord = L
                 if not left_start:
-                    left_start = d_start > 3.0 * max_chord
+                    left_start = d_lb > 3.0 * max_chord
                 if corr.iterations <= st.easy_iters:
                     h = min(h * st.step_increase, st.max_step)
                 yield pt

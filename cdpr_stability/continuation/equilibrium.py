@@ -70,12 +70,19 @@ class EquilibriumSystem(CurveSystem):
         return self.problem.f_and_extended_jacobian(z[:-1], p, self.i)
 
     def analyse(self, z, J, t):
-        return self.analyse_step(z, J, t, det(np.vstack([J, t[None, :]])))
+        At = np.empty((self.N, self.N))
+        At[:-1] = J
+        At[-1] = t
+        return self._analysis(J, t, det(At), check_finite=True)
 
     def analyse_step(self, z, J, t, det_Jt):
+        # J is finite here: its bordered solve gave a finite tangent, which a NaN / inf entry prevents
+        return self._analysis(J, t, det_Jt, check_finite=False)
+
+    def _analysis(self, J, t, det_Jt, check_finite: bool) -> Analysis:
         """Eigenvalues of ``f_x`` and the tests ``psi_LP = t_alpha``, ``psi_BP = det([J; t^T])`` (given),
         ``psi_H`` (:func:`~.events.pair_sum_test`)."""
-        eig = eigvals(J[:, : self.n])
+        eig = eigvals(J[:, : self.n], check_finite=check_finite)
         n_un, psi_h = stability_and_pair_sum(eig)
         return Analysis(eig, n_un, {"LP": float(t[-1]), "BP": float(det_Jt), "H": psi_h})
 

@@ -18,6 +18,7 @@ Inputs are not modified.
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 from numpy.linalg import LinAlgError
@@ -42,13 +43,17 @@ def _lu_det(lu: np.ndarray, piv: np.ndarray) -> complex | float:
     """``det A`` from ``?getrf``/``?gesv`` factors: ``prod(diag U)`` with the sign of the row swaps
     (``piv`` is 0-based in scipy: row ``k`` was swapped with ``piv[k]``)."""
     # Python scalars: on N <= 30 two tolist() calls are cheaper than numpy reductions
-    swaps = sum(k != q for k, q in enumerate(piv.tolist()))
+    swaps = sum(map(operator.ne, piv.tolist(), range(piv.size)))
     d = math.prod(lu.diagonal().tolist())
     return -d if swaps % 2 else d
 
 
 def _gesv(A: np.ndarray, B: np.ndarray):
-    if _is_complex(A, B):
+    if type(A) is np.ndarray and type(B) is np.ndarray:     # the hot path: skip the generic check
+        cplx = A.dtype.kind == "c" or B.dtype.kind == "c"
+    else:
+        cplx = _is_complex(A, B)
+    if cplx:
         lu, piv, x, info = _zgesv(np.asarray(A, dtype=complex), np.asarray(B, dtype=complex))
     else:
         lu, piv, x, info = _dgesv(A, B)
@@ -92,14 +97,17 @@ def det(A: np.ndarray) -> float | complex:
     return _lu_det(lu, piv)     # info > 0: an exact zero pivot, so the product is 0
 
 
-def eigvals(A: np.ndarray) -> np.ndarray:
-    """Eigenvalues of the square matrix ``A`` as a complex array (order as LAPACK returns them)."""
-    if _is_complex(A):
-        if not np.isfinite(A.sum()):     # one reduction instead of an elementwise mask
+def eigvals(A: np.ndarray, check_finite: bool = True) -> np.ndarray:
+    """Eigenvalues of the square matrix ``A`` as a complex array (order as LAPACK returns them).
+
+    ``check_finite=False`` skips the input check, for a caller that has already established that
+    ``A`` is finite (LAPACK's behaviour on NaN input is undefined)."""
+    if A.dtype.kind == "c" if type(A) is np.ndarray else _is_complex(A):
+        if check_finite and not np.isfinite(A.sum()):     # one reduction instead of an elementwise mask
             raise LinAlgError("Array must not contain infs or NaNs")
         w, _, _, info = _zgeev(A, compute_vl=0, compute_vr=0)
     else:
-        if not math.isfinite(A.sum()):
+        if check_finite and not math.isfinite(A.sum()):
             raise LinAlgError("Array must not contain infs or NaNs")
         wr, wi, _, _, info = _dgeev(A, compute_vl=0, compute_vr=0)
         w = wr.astype(complex)           # w = wr + i wi without two temporaries

@@ -85,18 +85,27 @@ def initial_tangent(J: np.ndarray, ref: np.ndarray | None = None, index: int | N
 
 class Extrapolator:
     """The last ``order + 1`` accepted points with their arclengths, and their Lagrange extrapolation
-    (module docstring); rows are overwritten cyclically (the sum does not depend on the order)."""
+    (module docstring); rows are overwritten cyclically (the sum does not depend on the order).
+
+    The weights are evaluated as ``w_j = P / ((s - s_j) D_j)`` with ``P = prod_m (s - s_m)`` and the
+    node denominators ``D_j = prod_{m != j} (s_j - s_m)``.  :meth:`push` only stores; the ``D_j`` are
+    brought up to date when extrapolating: in ``O(order)`` if one node changed since
+    (``D_j <- D_j (s_j - s_new)/(s_j - s_old)``), else afresh in ``O(order^2)``."""
 
     def __init__(self, order: int, N: int) -> None:
         self.k = order + 1
         self.Z = np.empty((self.k, N))
         self.S = [0.0] * self.k
+        self.D = [1.0] * self.k
         self.count = 0
+        self._changed: list[tuple[int, float]] | None = None     # (row, old s) since D; None: D invalid
 
     def push(self, z: np.ndarray, s: float) -> None:
         """Append the accepted point ``z`` at arclength ``s`` (the oldest one is dropped)."""
         r = self.count % self.k
         self.Z[r] = z
+        if self._changed is not None:
+            self._changed.append((r, self.S[r]))
         self.S[r] = s
         self.count += 1
 
@@ -105,17 +114,28 @@ class Extrapolator:
         """Whether ``order + 1`` points are known."""
         return self.count >= self.k
 
+    def _update_denominators(self) -> None:
+        k, S, D = self.k, self.S, self.D
+        if self._changed is not None and len(self._changed) == 1:
+            r, old = self._changed[0]
+            s = S[r]
+            for j in range(k):
+                if j != r:
+                    D[j] *= (S[j] - s) / (S[j] - old)
+            D[r] = math.prod(s - S[m] for m in range(k) if m != r)
+        elif self._changed is None or self._changed:
+            for j in range(k):
+                D[j] = math.prod(S[j] - S[m] for m in range(k) if m != j)
+        self._changed = []
+
     def __call__(self, s: float) -> np.ndarray:
         """The interpolating polynomial at arclength ``s``."""
-        S = self.S
-        w = []
-        for j, sj in enumerate(S):
-            c = 1.0
-            for m, sm in enumerate(S):
-                if m != j:
-                    c *= (s - sm) / (sj - sm)
-            w.append(c)
-        return np.array(w) @ self.Z
+        self._update_denominators()
+        d = [s - sj for sj in self.S]
+        if 0.0 in d:                    # s is a node: that point itself
+            return self.Z[d.index(0.0)].copy()
+        P = math.prod(d)
+        return np.array([P / (dj * Dj) for dj, Dj in zip(d, self.D)]) @ self.Z
 
 
 def predict(z: np.ndarray, t: np.ndarray, h: float) -> np.ndarray:

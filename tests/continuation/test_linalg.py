@@ -26,6 +26,7 @@ def test_agrees_with_numpy(n, complex_matrix):
     assert la.lu_det(factors) == pytest.approx(np.linalg.det(A), rel=1e-10)
     np.testing.assert_allclose(np.sort_complex(la.eigvals(A)), np.sort_complex(np.linalg.eigvals(A)),
                                rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(la.eigvals(A, check_finite=False), la.eigvals(A))
 
 
 def test_determinant_sign_follows_row_swaps():
