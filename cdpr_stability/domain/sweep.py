@@ -12,8 +12,13 @@ sweep took 19 s (PID, [0.2, 0.65]) / 31 s (PD, [0.1, 1.0]) with the engine of f9
 wall after the engine's analytic augmented-row gradients (1aaffcb, c9fa616), 4.2 s / 4.0 s with the
 D3 sector of :mod:`.boundary` (8c4b04f), and 2.2 s / 3.9 s wall (3.8 s / 6.3 s on one core) after the
 engine's warm-started Newton-chord location, one-sided augmented-row gradients and one-column Hopf
-pairs (fff24a1, bc80ce5).  Per PD level ~0.3 s: ~40% is the start point (``ray_oracle``), the rest
-the engine on the numpy ``ClosedLoop.jacobians`` (~0.1 ms per call).
+pairs (fff24a1, bc80ce5).  Then ~0.3 s per PD level: ~40% the start point (``ray_oracle``), the rest the
+engine on the numpy ``ClosedLoop.jacobians`` (~0.07 ms per call).  With the model's scalar path for one
+real state (:mod:`cdpr_stability.model.fast_paths`: f, ∂f/∂x, ∂f/∂q_r in one ~8 µs pass, used by
+:class:`.boundary.EngineCurve` and by ``solve_equilibrium``; ee27114, f7743aa) and the engine's
+Newton-chord fold / Hopf curves (8c3229d): 0.05–0.08 s per level, a 20-level sweep 1.0 s (PID) / 1.1 s
+(PD) on one core, 0.6 s / 0.7 s wall on two.  The process pool costs ~20 ms (fork): one task per level
+keeps both workers busy to the end.
 """
 
 from __future__ import annotations
