@@ -104,19 +104,18 @@ def _qr2(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return Q, np.array([[r00, r01], [0.0, r11]])
 
 
+def _near_orthonormal(V: np.ndarray) -> bool:
+    """``max |V^T V - I| < _BORDER_DRIFT - 1`` for an ``n x 2`` matrix."""
+    (a, b), (_, d) = (V.T @ V).tolist()
+    tol = _BORDER_DRIFT - 1.0
+    return abs(a - 1.0) < tol and abs(d - 1.0) < tol and abs(b) < tol
+
+
 def _inv2(R: np.ndarray) -> np.ndarray:
     """Inverse of a 2x2 matrix (adjugate / determinant)."""
     a, b, c, d = R[0, 0], R[0, 1], R[1, 0], R[1, 1]
     det = a * d - b * c
     return np.array([[d, -b], [-c, a]]) / det
-
-
-def _eigvec2(K: np.ndarray, lam: complex) -> np.ndarray:
-    """Eigenvector of the real 2x2 ``K`` for its (simple) eigenvalue ``lam``: a nonzero column of the
-    adjugate of ``K - lam I`` (the better-scaled of the two)."""
-    a = np.array([K[0, 1], lam - K[0, 0]])
-    b = np.array([lam - K[1, 1], K[1, 0]])
-    return a if abs(a[0]) + abs(a[1]) >= abs(b[0]) + abs(b[1]) else b
 
 
 def _retangent(J: np.ndarray, t: np.ndarray) -> None:
@@ -314,20 +313,22 @@ class _Codim2(CurveSystem):
         _retangent(J, t)
 
     def _jac_dirs(self, x, p, U: np.ndarray, A0: np.ndarray, P0: np.ndarray, second: bool):
-        """Directional derivatives ``D_u [f_x f_a]`` along the columns ``u`` of ``U``: a list of
-        ``(D_u f_x, D_u f_a)``, and with ``second`` also ``sum_u D_uu f_x``.
+        """Directional derivatives ``D_u [f_x f_a]`` along the columns ``u`` of ``U``, stacked as
+        ``D[k] = [D_u f_x, D_u f_a]`` (``k x n x (n+2)``), and with ``second`` also ``sum_u D_uu f_x``.
 
         ``second``: central first and second differences from ``f_x(x +- h u)`` with
         ``h = eps^(1/4) max(1, |x|^(1/2)) / |u|`` (relative error ~1e-8 for both, as
         :meth:`~.problem.ContinuationProblem.dA_fast`; 2 Jacobians per direction).  Otherwise
         :meth:`~.problem.ContinuationProblem.jac_dir` (one-sided from ``(A0, P0)`` with
         ``settings.one_sided_gradients``: 1 Jacobian per direction)."""
-        pb, idx = self.problem, self.idx
+        pb, idx, n = self.problem, self.idx, self.n
+        D = np.empty((U.shape[1], n, n + 2))
         if not second:
             base = (A0, P0) if self._one_sided else None
-            return [pb.jac_dir(x, p, U[:, k], idx, base=base) for k in range(U.shape[1])], None
-        out = []
-        D2 = np.zeros((self.n, self.n))
+            for k in range(U.shape[1]):
+                D[k, :, :n], D[k, :, n:] = pb.jac_dir(x, p, U[:, k], idx, base=base)
+            return D, None
+        D2 = np.zeros((n, n))
         hx = _EPS ** 0.25 * max(1.0, float(np.sqrt(np.sqrt(x @ x))))
         for k in range(U.shape[1]):
             u = U[:, k]
@@ -335,9 +336,11 @@ class _Codim2(CurveSystem):
             Ap, Pp = pb.jacobians(x + h * u, p, idx)
             Am, Pm = pb.jacobians(x - h * u, p, idx)
             s = 0.5 / h
-            out.append(((Ap - Am) * s, (Pp - Pm) * s))
-            D2 += (Ap + Am - 2.0 * A0) / (h * h)
-        return out, D2
+            D[k, :, :n] = Ap - Am
+            D[k, :, n:] = Pp - Pm
+            D2 += (Ap + Am - 2.0 * A0) * (1.0 / (h * h))
+            D[k] *= s
+        return D, D2
 
     def test_needs_full_jacobian(self, kind):
         # every test function uses f_x only; the BP test of the fold curve computes its exact rows itself
@@ -348,7 +351,7 @@ class FoldCurveSystem(_Codim2):
     """Minimally augmented fold curve (see module docstring)."""
 
     kind = "LP"
-    predictor_order = 5        # extrapolation predictor (engine): the corrector converges in ~1 iteration
+    predictor_order = 6        # extrapolation predictor (engine): the corrector converges in ~1 iteration
     test_kinds = ("CP", "BT", "ZH", "BP")
 
     def __init__(self, problem, idx, p, settings, x0):
@@ -502,6 +505,7 @@ class HopfCurveSystem(_Codim2):
             raise ProblemDefinitionError("a Hopf curve needs at least two state variables")
         z0 = np.concatenate([x0, p[self.idx], [kappa0]])
         A = problem.jac_x(*self.split(z0))
+        self._tpl = None                      # bordered-matrix template (borders filled in)
         self.Bb, self.Cb = self._borders(A, kappa0)
         self._E = np.zeros((self.n + 2, 2))
         self._E[self.n, 0] = self._E[self.n + 1, 1] = 1.0
@@ -516,12 +520,15 @@ class HopfCurveSystem(_Codim2):
 
     def _bordered(self, A, kappa):
         n = self.n
-        M = np.empty((n + 2, n + 2))
-        M[:n, :n] = A @ A
-        M[:n, :n].flat[:: n + 1] += kappa
-        M[:n, n:] = self.Bb
-        M[n:, :n] = self.Cb.T
-        M[n:, n:] = 0.0
+        tpl = self._tpl
+        if tpl is None or tpl[0] is not self.Bb or tpl[1] is not self.Cb:
+            M = np.zeros((n + 2, n + 2))
+            M[:n, n:] = self.Bb
+            M[n:, :n] = self.Cb.T
+            tpl = self._tpl = (self.Bb, self.Cb, M)
+        M = tpl[2].copy()
+        np.matmul(A, A, out=M[:n, :n])
+        M.flat[: n * (n + 3): n + 3] += kappa      # the diagonal of the A^2 block
         return M
 
     def _rhs2(self):
@@ -534,8 +541,23 @@ class HopfCurveSystem(_Codim2):
         return la.solve(self._bordered(A, z[-1]), self._E)[self.n:, :].ravel()
 
     def g(self, z, A=None):
-        G = self._G(z, A)
-        return G[list(self.pair)]
+        if A is None:
+            A = self.problem.jac_x(*self.split(z))
+        G = la.solve(self._bordered(A, z[-1]), self._E)
+        (r0, c0), (r1, c1) = self._rc
+        n = self.n
+        return np.array([G[n + r0, c0], G[n + r1, c1]])
+
+    @property
+    def pair(self) -> tuple[int, int]:
+        """The two entries (raveled 2x2 index ``2 r + c``) of ``G`` used as the equations."""
+        return self._pair
+
+    @pair.setter
+    def pair(self, pr) -> None:
+        self._pair = tuple(int(k) for k in pr)
+        self._pair_list = list(self._pair)
+        self._rc = [divmod(k, 2) for k in self._pair]
 
     def _G_grads(self, x, p, A, P, kappa, entries):
         """Entries ``k`` of ``G`` (raveled 2x2) and their gradients in ``z = (x, a1, a2, kappa)``.
@@ -608,36 +630,39 @@ class HopfCurveSystem(_Codim2):
                 pass
         return float("nan")
 
-    @staticmethod
-    def _hopf_vectors(V, W, A, AV):
+    def _hopf_vectors(self, V, W, AV, WA):
         """``(q, p)`` of :func:`~.normal_forms.hopf_vectors` from the bordered solutions: ``V`` and ``W``
         span the real right / left invariant subspaces of ``+-i omega`` on the curve
-        (``(A^2 + kappa I) V = 0``), so ``A V = V K``, ``A^T W = W L`` with 2x2 ``K, L``;
-        ``q = V xi`` (``K xi = lambda xi``, ``Im lambda > 0``), ``p = W eta`` (``L eta = conj(lambda) eta``),
-        ``<q, q> = 1``, ``<p, q> = 1``, and the phase of ``q`` such that ``Re q  _|_  Im q``.
-        ``None`` if ``K`` has real eigenvalues (not a Hopf point)."""
-        K = la.solve(V.T @ V, V.T @ AV)
-        tr, det = K[0, 0] + K[1, 1], K[0, 0] * K[1, 1] - K[0, 1] * K[1, 0]
+        (``(A^2 + kappa I) V = 0``), so ``A V = V K``, ``A^T W = W L`` with 2x2 ``K = C^T A V``,
+        ``L = B^T A^T W`` (``C^T V = B^T W = I`` by construction); ``q = V xi`` (``K xi = lambda xi``,
+        ``Im lambda > 0``), ``p = W eta`` (``L eta = conj(lambda) eta``), ``<q, q> = 1``, ``<p, q> = 1``,
+        the phase of ``q`` such that ``Re q  _|_  Im q``.  ``None`` if ``K`` or ``L`` has real
+        eigenvalues (not a Hopf point)."""
+        (k00, k01), (k10, k11) = (self.Cb.T @ AV).tolist()
+        tr, det = k00 + k11, k00 * k11 - k01 * k10
         disc = 0.25 * tr * tr - det
-        if not disc < 0:
-            return None
-        lam = 0.5 * tr + 1j * np.sqrt(-disc)
-        q = V @ _eigvec2(K, lam)
-        q = q / np.sqrt(np.vdot(q, q).real)
-        qq = q @ q                          # |r|^2 - |s|^2 + 2i r.s
-        if qq != 0:
-            q = q * np.exp(-0.5j * np.angle(qq))
-        WA = W.T @ A
-        L = la.solve(W.T @ W, (WA @ W).T)   # W^T A^T W = (W^T A W)^T
-        trL, detL = L[0, 0] + L[1, 1], L[0, 0] * L[1, 1] - L[0, 1] * L[1, 0]
+        (l00, l10), (l01, l11) = (WA @ self.Bb).tolist()     # L^T = W^T A B
+        trL, detL = l00 + l11, l00 * l11 - l01 * l10
         discL = 0.25 * trL * trL - detL
-        if not discL < 0:
+        if not (disc < 0 and discL < 0):
             return None
-        pv = W @ _eigvec2(L, 0.5 * trL - 1j * np.sqrt(-discL))
-        s = np.vdot(pv, q)
-        if s == 0:
+        lam = complex(0.5 * tr, np.sqrt(-disc))
+        a0, a1, b0, b1 = k01, lam - k00, lam - k11, k10     # eigenvector: a column of adj(K - lam I)
+        xi = (a0, a1) if abs(a0) + abs(a1) >= abs(b0) + abs(b1) else (b0, b1)
+        q = V[:, 0] * xi[0] + V[:, 1] * xi[1]
+        qq = complex(q @ q)                      # |r|^2 - |s|^2 + 2i r.s
+        nq = float(np.sqrt(np.vdot(q, q).real))
+        rot = (abs(qq) / qq) ** 0.5 if qq != 0 else 1.0
+        q *= rot / nq
+        mu = complex(0.5 * trL, -np.sqrt(-discL))
+        a0, a1, b0, b1 = l01, mu - l00, mu - l11, l10
+        eta = (a0, a1) if abs(a0) + abs(a1) >= abs(b0) + abs(b1) else (b0, b1)
+        pv = W[:, 0] * eta[0] + W[:, 1] * eta[1]
+        sc = complex(np.vdot(pv, q))
+        if sc == 0:
             return None
-        return q, pv / np.conj(s)
+        pv /= sc.conjugate()
+        return q, pv
 
     def _analysis(self, z, J, t, accurate):
         r"""Eigenvalues, test functions and the exact rows of ``G`` (all four entries), written into ``J``.
@@ -656,39 +681,55 @@ class HopfCurveSystem(_Codim2):
         P = J[:n, n: n + 2]
         kappa = float(z[-1])
         M = self._bordered(A, kappa)
-        X = la.solve(M, self._E)
-        Y = la.solve(M.T, self._E)
-        V, W = X[:n], Y[:n]
+        V = la.solve(M, self._E)[:n]
+        W = la.solve(M.T, self._E)[:n]
         AV = A @ V
+        WA = W.T @ A
         eig = la.eigvals(A)
         gh = kappa > 0 and self.settings.detects("GH")
-        qp = self._hopf_vectors(V, W, A, AV) if kappa > 0 else None
-        U = np.column_stack([qp[0].real, qp[0].imag]) if qp is not None else _qr2(V)[0]
+        qp = self._hopf_vectors(V, W, AV, WA) if kappa > 0 else None
+        if qp is not None:
+            U = np.empty((n, 2))
+            U[:, 0] = qp[0].real
+            U[:, 1] = qp[0].imag
+        else:
+            U = _qr2(V)[0]
         second = gh and qp is not None and self._exact
-        dirs, D2 = self._jac_dirs(x, p, U, A, P, second)
-        # rows of G: dG_rc = -(W_r^T D_{A V_c} + (A^T W_r)^T D_{V_c}) - W_r^T V_c dkappa
-        Gram = U.T @ U
-        CV = la.solve(Gram, U.T @ V)
-        CAV = la.solve(Gram, U.T @ AV)
-        WA = W.T @ A
-        T1 = [W.T @ np.hstack(d) for d in dirs]     # W^T D_u [f_x f_a], 2 x (n+2)
-        T2 = [WA @ np.hstack(d) for d in dirs]
+        D, D2 = self._jac_dirs(x, p, U, A, P, second)
+        # rows of G: dG_rc = -(W_r^T D_{A V_c} + (A^T W_r)^T D_{V_c}) - W_r^T V_c dkappa, with
+        # D_{V_c} = sum_k CV[k, c] D_k, D_{A V_c} = sum_k CAV[k, c] D_k (U^T U is diagonal)
+        VV = np.empty((n, 4))
+        VV[:, :2] = AV
+        VV[:, 2:] = V
+        C = (U.T @ VV) / (U * U).sum(axis=0)[:, None]    # U^T U is diagonal: [CAV | CV], 2 x 4
+        WW = np.empty((4, n))
+        WW[:2] = W.T
+        WW[2:] = WA
+        Q = (WW @ D).reshape(4, 2, n + 2)            # [k, (W^T | W^T A), r, :] = W_r^T D_k, (A^T W_r)^T D_k
+        # rows4[r, c] = -sum_k (CAV[k, c] W_r^T D_k + CV[k, c] (A^T W_r)^T D_k)
+        Cm = C.reshape(4, 2)                          # [(k, w), c]
         rows4 = np.empty((2, 2, self.N))
-        for c in (0, 1):
-            rows4[:, c, : n + 2] = -(CAV[0, c] * T1[0] + CAV[1, c] * T1[1] + CV[0, c] * T2[0] + CV[1, c] * T2[1])
+        rows4[:, :, : n + 2] = -(Cm.T @ Q.reshape(4, 2 * (n + 2))).reshape(2, 2, n + 2).transpose(1, 0, 2)
         rows4[:, :, n + 2] = -(W.T @ V)
-        self._set_rows(J, t, rows4.reshape(4, self.N)[list(self.pair)])
-        rest = remove_nearest(eig, self._hopf_pair(kappa))
+        self._set_rows(J, t, rows4.reshape(4, self.N)[self._pair_list])
+        # the spectrum without the Hopf (or neutral-saddle) pair
+        tg = np.sqrt(abs(kappa)) * (1j if kappa >= 0 else 1.0)
+        i1 = int(np.argmin(np.abs(eig - tg)))
+        d2 = np.abs(eig + tg)
+        d2[i1] = np.inf
+        keep = np.ones(eig.size, dtype=bool)
+        keep[i1] = keep[int(np.argmin(d2))] = False
+        rest = eig[keep]
         zh = float(np.prod(rest / (1.0 + np.abs(rest))).real) if rest.size else 1.0
-        data = {"kappa": kappa, "omega": float(np.sqrt(kappa)) if kappa > 0 else float("nan")}
+        omega = float(np.sqrt(kappa)) if kappa > 0 else float("nan")
         if accurate or not second:
             l1 = self._l1(z, A, accurate)
         else:
             try:
-                l1 = lyapunov_from_derivatives(A, float(np.sqrt(kappa)), qp[0], qp[1], dirs[0][0], dirs[1][0], D2)
+                l1 = lyapunov_from_derivatives(A, omega, qp[0], qp[1], D[0, :, :n], D[1, :, :n], D2)
             except np.linalg.LinAlgError:
                 l1 = float("nan")
-        data["l1"] = l1
+        data = {"kappa": kappa, "omega": omega, "l1": l1}
         tests = {"BT": kappa, "ZH": zh, "HH": _pair_sum(rest), "GH": l1}
         return Analysis(eig, n_unstable(eig), tests, data), (V, W, rows4)
 
@@ -728,9 +769,7 @@ class HopfCurveSystem(_Codim2):
             n = self.n
             M = self._bordered(J[:n, :n], float(z[-1]))
             V, W = la.solve(M, self._E)[:n], la.solve(M.T, self._E)[:n]
-        I2 = np.eye(2)
-        same = (rows4 is not None and float(np.max(np.abs(V.T @ V - I2))) < _BORDER_DRIFT - 1.0
-                and float(np.max(np.abs(W.T @ W - I2))) < _BORDER_DRIFT - 1.0)
+        same = rows4 is not None and _near_orthonormal(V) and _near_orthonormal(W)
         if not same:
             (self.Cb, RV), (self.Bb, RW) = _qr2(V), _qr2(W)
         # the Hopf test functions do not depend on which G entries are used, so the pair can be
@@ -745,14 +784,16 @@ class HopfCurveSystem(_Codim2):
         if not same:
             rows4 = np.einsum("kr,klj,lc->rcj", _inv2(RW), rows4, _inv2(RV))
         rows4 = rows4.reshape(4, self.N)
+        pair = self.pair
         if self._since_choice >= 10:
             self._since_choice = 0
             self._choose_from(J[: self.n, : self.n], J[: self.n, self.n: self.n + 2], rows4)
-        J[self.n:] = rows4[list(self.pair)]  # G = 0 along the curve: every entry's row annihilates t
+        if not same or pair != self.pair:
+            J[self.n:] = rows4[self._pair_list]   # G = 0 along the curve: every entry's row annihilates t
         self._next_step(z, rows4, same)
 
     def _pick(self, rows_all):
-        return rows_all[list(self.pair)]
+        return rows_all[self._pair_list]
 
     def confirm(self, kind, z, J, t, an):
         kappa = float(z[-1])

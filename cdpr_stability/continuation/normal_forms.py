@@ -129,10 +129,12 @@ def lyapunov_from_derivatives(A: np.ndarray, omega: float, q: np.ndarray, pv: np
 
     (``B(q, qbar)`` is real; ``<q,q> = 1``, ``<p,q> = 1`` as in :func:`hopf_vectors`)."""
     n = A.shape[0]
-    Dq, Dqb = Dr + 1j * Di, Dr - 1j * Di
-    h11 = -la.solve(A, (Dqb @ q).real)
+    a, b = Dr @ q, Di @ q                      # D_q q = a + i b, D_qbar q = a - i b
+    h11 = -la.solve(A, (a - 1j * b).real)
     S = -A.astype(complex)
     S.flat[:: n + 1] += 2j * omega
-    h20 = la.solve(S, Dq @ q)
-    c = np.vdot(pv, D2 @ q) + 2 * np.vdot(pv, Dq @ h11) + np.vdot(pv, Dqb @ h20)
+    h20 = la.solve(S, a + 1j * b)
+    Dq_h11 = Dr @ h11 + 1j * (Di @ h11)
+    Dqb_h20 = Dr @ h20 - 1j * (Di @ h20)
+    c = np.vdot(pv, D2 @ q) + 2 * np.vdot(pv, Dq_h11) + np.vdot(pv, Dqb_h20)
     return float(c.real / (2 * omega))
