@@ -26,6 +26,7 @@ labelled BRANCH_POINT when the ray is tangent to the cusp there (rank [A, f_r] <
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -302,6 +303,7 @@ def compute_stability_boundary(cl: ClosedLoop, *, step: float | None = None, phi
         step = DEFAULT_STEP[kind]
     rho0 = start.r
     info: dict[str, Any] = {}
+    start = _refine_start(cl, kind, start, info)
     res = None
     if sym is not None:
         res = _trace_sector(cl, sym, kind, start, rho0, step, detect_gh, info)
@@ -324,6 +326,47 @@ def compute_stability_boundary(cl: ClosedLoop, *, step: float | None = None, phi
     star = bool(np.all(ray_crossings(Q, np.linspace(-np.pi, np.pi, 1441)[:-1]) == 1))
     Z = np.hstack([X, Q])
     return StabilityBoundary(kind, Z, Q.copy(), X[:, 0:2].copy(), kinds, codim2, True, star, n, cl, sym, info)
+
+
+def _refine_start(cl: ClosedLoop, kind: str, start, info: dict):
+    """The start point moved exactly onto the curve on its ray φ0: Newton on the engine's fold / Hopf
+    system with φ fixed, unknowns (x, ρ[, κ]), from the oracle's last stable point.
+
+    The oracle brackets r to 1e-9, but near a fold its state x(r_lo) is only ~√1e-9 from the fold's
+    (x − x_f ~ √(r_f − r)), and which side of each bisection a point falls on depends on rounding: the
+    curve's vertices would move along it (by ~1e-6 at PD ω0 = 0.8) with any change in the last bits of
+    the model or the linear algebra.  From the exact curve point they do not.  Unchanged start (and
+    ``info["start_refined"] = 0``) if Newton does not converge within 1e-5·r of the oracle's radius."""
+    n = cl.n_states
+    ec = EngineCurve(cl, start.r, polar=True)
+    sys_, z = curve_system(ec, kind, cl, np.asarray(start.state, float), np.asarray(start.q_ref, float))
+    z0 = z.copy()
+    cols = [i for i in range(z.size) if i != n]          # φ (index n) fixed
+    ok = False
+    try:
+        for _ in range(12):
+            F, J = sys_.residual_jacobian(z)
+            dz = np.linalg.solve(J[:, cols], -F)
+            z[cols] += dz
+            if not np.all(np.isfinite(z)):
+                break
+            # quadratic convergence down to the rounding floor of the normalised system (~1e-11 at
+            # the smallest domains): one more step after |Δz| < 1e-9 is at that floor
+            if np.max(np.abs(dz)) < 1e-9 * (1 + np.max(np.abs(z))):
+                F, J = sys_.residual_jacobian(z)
+                z[cols] += np.linalg.solve(J[:, cols], -F)
+                ok = bool(np.all(np.isfinite(z)))
+                break
+    except np.linalg.LinAlgError:
+        ok = False
+    if ok:
+        F, _ = sys_.residual_jacobian(z)
+        ok = bool(np.max(np.abs(F)) < 1e-10 and abs(z[n + 1] - z0[n + 1]) < 1e-5 * abs(z0[n + 1]))
+    info["start_refined"] = float(ok)
+    if not ok:
+        return start
+    q, x = ec.unpack(z[None, :n], z[None, n:n + 2])
+    return dataclasses.replace(start, state=x[0], q_ref=q[0])
 
 
 def _special(br, ec: EngineCurve):

@@ -63,3 +63,29 @@ def test_pd_scan_finds_the_branch_end_at_the_fold(loops):
         orc = ray_oracle(cl, t, tol=1e-11)
         assert orc.kind is BoundaryKind.FOLD
         assert abs(r_end - orc.r) < 1e-7, (t, r_end, orc.r)
+
+
+def test_boundary_start_is_refined_onto_the_curve_independent_of_rounding(loops):
+    """The engine starts from the exact curve point on the start ray: the same (to the curve system's
+    rounding floor) whether the model runs its scalar fast path or the numpy formulas (a subclass), although
+    the oracle's last stable state near a fold differs by ~√tol between the two."""
+    from cdpr_stability.domain.boundary import _refine_start
+    from cdpr_stability.domain.symmetry import detect_symmetry
+    from cdpr_stability.model import ClosedLoop
+
+    class Generic(ClosedLoop):
+        def rhs(self, state, q_ref, *, unilateral=False):
+            return super().rhs(state, q_ref, unilateral=unilateral)
+
+    for kind, cl in loops.items():
+        curve = "hopf" if kind == "pid" else "fold"
+        phi = 0.5 * sum(detect_symmetry(cl).sector)
+        ref = Generic(cl.params, cl.kind, cl.omega0)
+        outs = []
+        for c in (cl, ref):
+            info = {}
+            st = _refine_start(c, curve, ray_oracle(c, phi, tol=1e-9), info)
+            assert info["start_refined"] == 1.0
+            outs.append(np.concatenate([st.state, st.q_ref]))
+        assert np.max(np.abs(outs[0] - outs[1])) < 1e-10, kind
+        assert abs(np.arctan2(outs[0][-1], outs[0][-2]) - phi) < 1e-14     # on the start ray
