@@ -9,7 +9,9 @@ attribute              MatCont name         default    meaning
 ``max_step``           MaxStepsize          0.1        largest arclength step
 ``max_points``         MaxNumPoints         300        points per direction (start point included)
 ``max_newton_iters``   MaxNewtonIters       3          corrector iterations with a fresh Jacobian;
-                                                       later ones reuse it (Newton-chord)
+                                                       later ones reuse it (Newton-chord); on
+                                                       equilibrium curves they follow one chord
+                                                       iteration with the last point's Jacobian
 ``max_corr_iters``     MaxCorrIters         10         corrector iterations in total
 ``fun_tol``            FunTolerance         1e-6       ``|F| <`` for convergence
 ``var_tol``            VarTolerance         1e-6       ``|dz| <`` for convergence

@@ -169,3 +169,22 @@ def test_extrapolation_and_chord_start_keep_the_special_points():
                               bounds={"r": (15.0, 30.0)})
     h = continue_equilibrium(pb, settings=st).special("H")
     assert len(h) == 1 and h[0].p[1] == pytest.approx(r_h, abs=1e-8)
+
+
+def test_chord_point_tangent_runs_along_the_chord():
+    """Locating along a chord: each corrected point's tangent is oriented along the chord, whatever the
+    orientation of the neighbour it was warm-started from (next to a branch point the neighbour's
+    tangent can be any vector of the 2-d null space, and a flipped orientation flips det([J; t]))."""
+    from cdpr_stability.continuation.engine import CurveTracer
+    from models import pitchfork
+    pb = ContinuationProblem(pitchfork, [0.0, 0.0], [-0.5], ["mu"], free="mu")
+    st = ContinuationSettings()
+    sys_ = EquilibriumSystem(pb, 0, pb.p0, st)
+    zA, zB = np.array([0.0, 0.0, -0.05]), np.array([0.0, 0.0, 0.05])   # the trivial branch across the BP
+    d = (zB - zA) / np.linalg.norm(zB - zA)
+    tr = CurveTracer(sys_, zA, d, st)
+    JA = sys_.residual_jacobian(zA)[1]
+    for s, t_near in ((0.03, -d), (0.07, d)):
+        z, J, t, full = tr._chord_point(zA, d, s, near=(0.0, zA, JA, t_near))
+        assert t @ d > 0 and np.allclose(z, zA + s * d, atol=1e-12)
+        assert np.sign(sys_.test_value("BP", z, J, t)) == np.sign(np.linalg.det(np.vstack([J, d])))
