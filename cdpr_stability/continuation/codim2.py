@@ -229,7 +229,7 @@ class _Codim2(CurveSystem):
         F[n:] = self.g(z, A) if gv is None else gv
         if self._post:
             # event location after the step converged: the analysis refreshes the located point
-            J[n:] = self._pick(self._chord_rows(z))
+            J[n:] = self._chord_at(z)
             return F, J
         fn = float(np.sqrt(F @ F))
         dz = z - self._z_acc
@@ -243,20 +243,18 @@ class _Codim2(CurveSystem):
             self._fresh_step = True
             F[n:], J[n:] = self._g_and_grad(x, p, A, P)
             return F, J
-        J[n:] = self._pick(self._chord_rows(z))
+        J[n:] = self._chord_at(z)
         return F, J
 
-    def _chord_rows(self, z: np.ndarray) -> np.ndarray:
-        """Rows of every ``g`` entry at ``z`` by linear extrapolation along the secant through the
-        last two accepted points (``r_1 + theta (r_1 - r_0)``, ``theta = (z - z_1).(z_1 - z_0)/|z_1 - z_0|^2``;
-        error ``O(h^2)`` instead of the ``O(h)`` of the last point's rows)."""
-        z1, r1 = self._hist[-1]
-        if len(self._hist) < 2:
-            return r1
-        z0, r0 = self._hist[0]
-        dl = z1 - z0
-        theta = float((z - z1) @ dl) / float(dl @ dl)
-        return r1 + theta * (r1 - r0)
+    def _chord_at(self, z: np.ndarray) -> np.ndarray:
+        """Rows of the ``g`` entries in use at ``z`` by linear extrapolation along the secant through
+        the last two accepted points (``r_1 + theta (r_1 - r_0)``,
+        ``theta = (z - z_1).(z_1 - z_0)/|z_1 - z_0|^2``; error ``O(h^2)`` instead of the ``O(h)`` of
+        the last point's rows)."""
+        z1, R1, dR, dl = self._chord_base
+        if dR is None:
+            return R1
+        return R1 + float((z - z1) @ dl) * dR
 
     def _pick(self, rows_all: np.ndarray) -> np.ndarray:
         """The rows of the ``g`` entries in use among ``rows_all``."""
@@ -285,6 +283,14 @@ class _Codim2(CurveSystem):
                 self._hist = []
             self._hist = self._hist[-1:] + [(z.copy(), rows)]
         self._chord = bool(self._hist) and self._skip == 0
+        if self._hist:
+            z1, r1 = self._hist[-1]
+            if len(self._hist) < 2:
+                self._chord_base = (z1, self._pick(r1), None, None)
+            else:
+                z0, r0 = self._hist[0]
+                dl = z1 - z0
+                self._chord_base = (z1, self._pick(r1), self._pick(r1 - r0), dl / float(dl @ dl))
         if self._skip > 0:
             self._skip -= 1
 
@@ -401,15 +407,18 @@ class FoldCurveSystem(_Codim2):
         return row
 
     def _analysis(self, z, J, t, accurate):
-        """Exact row of ``g`` (central directional derivative along ``v``: 2 Jacobians) written into
-        ``J``, and the test functions with unit ``v, w`` from the bordered solves:
-        ``CP = w^T B(v, v)`` where ``B(v, v) = (D_v f_x) v`` reuses that derivative (``accurate``:
-        :meth:`~.problem.ContinuationProblem.B`, Richardson-extrapolated), ``BT = w^T v``, ZH, BP."""
+        """Row of ``g`` from the directional derivative ``D_v [f_x f_a]`` written into ``J``, and the
+        test functions with unit ``v, w`` from the bordered solves: ``CP = w^T B(v, v)`` where
+        ``B(v, v) = (D_v f_x) v`` reuses that derivative, ``BT = w^T v``, ZH, BP.  Regular points:
+        the one-sided derivative from the known Jacobian (one Jacobian; relative error ~1e-8, a
+        sign-reliable CP test, as the cheap l1 of the Hopf curve); ``accurate`` (located points):
+        the central one for the row and :meth:`~.problem.ContinuationProblem.B`
+        (Richardson-extrapolated) for CP."""
         n = self.n
         x, p = self.split(z)
         A = J[:n, :n]
         v, _, w = self._vw(A)
-        DA, DP = self.problem.jac_dir(x, p, v, self.idx)
+        DA, DP = self.problem.jac_dir(x, p, v, self.idx, base=None if accurate else (A, J[:n, n: n + 2]))
         row = self._row(w, DA, DP)
         self._set_rows(J, t, row)
         nv, nw = float(np.sqrt(v @ v)), float(np.sqrt(w @ w))
@@ -421,7 +430,9 @@ class FoldCurveSystem(_Codim2):
         cp = float(wn @ Bvv)
         wv = float(wn @ vn)
         eig = la.eigvals(A)
-        rest = remove_nearest(eig, [0.0])
+        keep = np.ones(eig.size, dtype=bool)
+        keep[int(np.argmin(np.abs(eig)))] = False    # without the eigenvalue nearest 0
+        rest = eig[keep]
         M = np.empty((self.N, self.N))
         M[:-1] = J
         M[-1] = t

@@ -130,11 +130,14 @@ def lyapunov_from_derivatives(A: np.ndarray, omega: float, q: np.ndarray, pv: np
     (``B(q, qbar)`` is real; ``<q,q> = 1``, ``<p,q> = 1`` as in :func:`hopf_vectors`)."""
     n = A.shape[0]
     a, b = Dr @ q, Di @ q                      # D_q q = a + i b, D_qbar q = a - i b
-    h11 = -la.solve(A, (a - 1j * b).real)
-    S = -A.astype(complex)
+    H = np.empty((n, 2), dtype=complex)
+    H[:, 0] = -la.solve(A, a.real + b.imag)    # h11 = -A^{-1} Re(D_qbar q)
+    S = np.empty((n, n), dtype=complex)
+    S.real = -A
+    S.imag = 0.0
     S.flat[:: n + 1] += 2j * omega
-    h20 = la.solve(S, a + 1j * b)
-    Dq_h11 = Dr @ h11 + 1j * (Di @ h11)
-    Dqb_h20 = Dr @ h20 - 1j * (Di @ h20)
-    c = np.vdot(pv, D2 @ q) + 2 * np.vdot(pv, Dq_h11) + np.vdot(pv, Dqb_h20)
+    H[:, 1] = la.solve(S, a + 1j * b)          # h20
+    DrH, DiH = Dr @ H, Di @ H
+    # <p, D2 q> + 2 <p, D_q h11> + <p, D_qbar h20>
+    c = np.vdot(pv, D2 @ q + 2.0 * (DrH[:, 0] + 1j * DiH[:, 0]) + (DrH[:, 1] - 1j * DiH[:, 1]))
     return float(c.real / (2 * omega))
