@@ -88,9 +88,10 @@ class Extrapolator:
     (module docstring); rows are overwritten cyclically (the sum does not depend on the order).
 
     The weights are evaluated as ``w_j = P / ((s - s_j) D_j)`` with ``P = prod_m (s - s_m)`` and the
-    node denominators ``D_j = prod_{m != j} (s_j - s_m)``.  :meth:`push` only stores; the ``D_j`` are
-    brought up to date when extrapolating: in ``O(order)`` if one node changed since
-    (``D_j <- D_j (s_j - s_new)/(s_j - s_old)``), else afresh in ``O(order^2)``."""
+    node denominators ``D_j = prod_{m != j} (s_j - s_m)``.  :meth:`push` only keeps a reference (a run
+    that never extrapolates pays nothing more); the rows and the ``D_j`` are brought up to date when
+    extrapolating: in ``O(order)`` if one node changed since (``D_j <- D_j (s_j - s_new)/(s_j - s_old)``),
+    else afresh in ``O(order^2)``."""
 
     def __init__(self, order: int, N: int) -> None:
         self.k = order + 1
@@ -98,15 +99,15 @@ class Extrapolator:
         self.S = [0.0] * self.k
         self.D = [1.0] * self.k
         self.count = 0
-        self._changed: list[tuple[int, float]] | None = None     # (row, old s) since D; None: D invalid
+        self._pending: list[tuple[int, np.ndarray, float]] = []   # (row, z, s) not yet in Z / S
+        self._valid = False                                         # D matches S
 
     def push(self, z: np.ndarray, s: float) -> None:
-        """Append the accepted point ``z`` at arclength ``s`` (the oldest one is dropped)."""
-        r = self.count % self.k
-        self.Z[r] = z
-        if self._changed is not None:
-            self._changed.append((r, self.S[r]))
-        self.S[r] = s
+        """Append the accepted point ``z`` (not to be modified afterwards) at arclength ``s``; the
+        oldest one is dropped."""
+        self._pending.append((self.count % self.k, z, s))
+        if len(self._pending) > self.k:
+            del self._pending[0]
         self.count += 1
 
     @property
@@ -114,23 +115,31 @@ class Extrapolator:
         """Whether ``order + 1`` points are known."""
         return self.count >= self.k
 
-    def _update_denominators(self) -> None:
+    def _sync(self) -> None:
+        """Pending points into ``Z`` / ``S`` and the denominators ``D`` up to date."""
         k, S, D = self.k, self.S, self.D
-        if self._changed is not None and len(self._changed) == 1:
-            r, old = self._changed[0]
-            s = S[r]
+        pending = self._pending
+        if len(pending) == 1 and self._valid:
+            r, z, s = pending[0]
+            old = S[r]
+            self.Z[r] = z
+            S[r] = s
             for j in range(k):
                 if j != r:
                     D[j] *= (S[j] - s) / (S[j] - old)
             D[r] = math.prod(s - S[m] for m in range(k) if m != r)
-        elif self._changed is None or self._changed:
+        elif pending or not self._valid:
+            for r, z, s in pending:
+                self.Z[r] = z
+                S[r] = s
             for j in range(k):
                 D[j] = math.prod(S[j] - S[m] for m in range(k) if m != j)
-        self._changed = []
+        pending.clear()
+        self._valid = True
 
     def __call__(self, s: float) -> np.ndarray:
         """The interpolating polynomial at arclength ``s``."""
-        self._update_denominators()
+        self._sync()
         d = [s - sj for sj in self.S]
         if 0.0 in d:                    # s is a node: that point itself
             return self.Z[d.index(0.0)].copy()

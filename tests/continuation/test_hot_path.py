@@ -80,6 +80,14 @@ def test_extrapolator_reproduces_polynomials_of_its_degree(order):
     s_new = s_nodes[-1] + 0.15
     expect = np.polynomial.polynomial.polyval(s_new, coef)
     assert np.allclose(ex(s_new), expect, rtol=1e-9, atol=1e-9)
+    # then one node at a time (incremental denominators) and two at a time (recomputed ones)
+    s_last = s_nodes[-1]
+    for n_new in (1, 1, 2, 1, 3, 1):
+        for _ in range(n_new):
+            s_last += rng.uniform(0.05, 0.2)
+            ex.push(np.polynomial.polynomial.polyval(s_last, coef), s_last)
+        s_new = s_last + 0.1
+        assert np.allclose(ex(s_new), np.polynomial.polynomial.polyval(s_new, coef), rtol=1e-8, atol=1e-8)
 
 
 def _pair_sum_reference(eig):
