@@ -69,6 +69,30 @@ _BORDER_DRIFT = 1.02     # borders are renewed when a bordered null vector is th
 _TRIU: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
+def _spectrum_tests(eig: np.ndarray, targets: Sequence[complex]) -> tuple[int, float, float]:
+    """``(n_unstable(eig), prod_l l/(1 + |l|), pair_sum_test)`` with the last two over ``eig``
+    without the entries nearest to ``targets`` (each removed once; :func:`~.events.remove_nearest`),
+    on Python complex numbers (a handful of eigenvalues: cheaper than a dozen tiny-array ops)."""
+    ev = eig.tolist()
+    if not ev:
+        return 0, 1.0, 1.0
+    mag = [abs(lam) for lam in ev]
+    thr = 1e-11 * (1.0 + max(mag))
+    n_un = sum(1 for lam in ev if lam.real > thr)
+    idx = list(range(len(ev)))
+    for tg in targets:
+        if idx:
+            idx.remove(min(idx, key=lambda i: abs(ev[i] - tg)))
+    prod1 = 1.0
+    prod2 = 1.0
+    for a, i in enumerate(idx):
+        li, mi = ev[i], 1.0 + mag[i]
+        prod1 *= li / mi
+        for j in idx[a + 1:]:
+            prod2 *= (li + ev[j]) / (mi + mag[j])
+    return n_un, float(complex(prod1).real), float(complex(prod2).real)
+
+
 def _pair_sum(eig: np.ndarray) -> float:
     """``prod_{i<j} (l_i + l_j)/(1 + |l_i| + |l_j|)`` (:func:`~.events.pair_sum_test`, with the index
     pairs cached per size: ``np.triu_indices`` costs more than the product itself)."""
@@ -430,15 +454,13 @@ class FoldCurveSystem(_Codim2):
         cp = float(wn @ Bvv)
         wv = float(wn @ vn)
         eig = la.eigvals(A)
-        keep = np.ones(eig.size, dtype=bool)
-        keep[int(np.argmin(np.abs(eig)))] = False    # without the eigenvalue nearest 0
-        rest = eig[keep]
+        n_un, _, zh = _spectrum_tests(eig, (0.0,))      # ZH: the spectrum without the eigenvalue nearest 0
         M = np.empty((self.N, self.N))
         M[:-1] = J
         M[-1] = t
-        tests = {"CP": cp, "BT": wv, "ZH": _pair_sum(rest), "BP": float(la.det(M))}
+        tests = {"CP": cp, "BT": wv, "ZH": zh, "BP": float(la.det(M))}
         a = 0.5 * cp / wv if abs(wv) > 1e-12 else float("nan")
-        return Analysis(eig, n_unstable(eig), tests, {"a": a}), (v, w, row)
+        return Analysis(eig, n_un, tests, {"a": a}), (v, w, row)
 
     def analyse(self, z, J, t):
         an, data = self._analysis(z, J, t, False)
@@ -723,15 +745,8 @@ class HopfCurveSystem(_Codim2):
         rows4[:, :, : n + 2] = -(Cm.T @ Q.reshape(4, 2 * (n + 2))).reshape(2, 2, n + 2).transpose(1, 0, 2)
         rows4[:, :, n + 2] = -(W.T @ V)
         self._set_rows(J, t, rows4.reshape(4, self.N)[self._pair_list])
-        # the spectrum without the Hopf (or neutral-saddle) pair
-        tg = np.sqrt(abs(kappa)) * (1j if kappa >= 0 else 1.0)
-        i1 = int(np.argmin(np.abs(eig - tg)))
-        d2 = np.abs(eig + tg)
-        d2[i1] = np.inf
-        keep = np.ones(eig.size, dtype=bool)
-        keep[i1] = keep[int(np.argmin(d2))] = False
-        rest = eig[keep]
-        zh = float(np.prod(rest / (1.0 + np.abs(rest))).real) if rest.size else 1.0
+        # ZH and HH over the spectrum without the Hopf (or neutral-saddle) pair
+        n_un, zh, hh = _spectrum_tests(eig, self._hopf_pair(kappa))
         omega = float(np.sqrt(kappa)) if kappa > 0 else float("nan")
         if accurate or not second:
             l1 = self._l1(z, A, accurate)
@@ -741,8 +756,8 @@ class HopfCurveSystem(_Codim2):
             except np.linalg.LinAlgError:
                 l1 = float("nan")
         data = {"kappa": kappa, "omega": omega, "l1": l1}
-        tests = {"BT": kappa, "ZH": zh, "HH": _pair_sum(rest), "GH": l1}
-        return Analysis(eig, n_unstable(eig), tests, data), (V, W, rows4)
+        tests = {"BT": kappa, "ZH": zh, "HH": hh, "GH": l1}
+        return Analysis(eig, n_un, tests, data), (V, W, rows4)
 
     def analyse(self, z, J, t):
         """Eigenvalues and test functions; ``l1`` (the GH test) by the cheap sign-reliable formula
