@@ -1,10 +1,17 @@
 """StabilityDomain artefact: parameters, content hash, polylines + kinds, special points, certification;
-save/load (npz arrays + embedded JSON) and a hash-keyed cache (:func:`load_or_compute`)."""
+save/load (npz arrays + embedded JSON + the margin index's cell arrays) and a hash-keyed cache
+(:func:`load_or_compute`).
+
+A cache hit is a file read: the margin index is restored from its stored arrays (sealed by the polyline's
+fingerprint and the arrays' digest, see :meth:`.margin.MarginIndex.from_state`) instead of being rebuilt.
+An entry without a usable index (older format, tampered arrays) keeps its domain, rebuilds the index and
+is rewritten; an unreadable entry is recomputed.  Both are logged (logger ``cdpr_stability.domain``)."""
 
 from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import time
 from dataclasses import dataclass, field
@@ -19,7 +26,7 @@ from ..model import CDPRParams, ClosedLoop, ControllerKind
 from .boundary import compute_stability_boundary
 from .certify import Certification, certify_interior
 from .kinds import ray_direction
-from .margin import MarginIndex, classify_outside
+from .margin import IndexStateError, MarginIndex, classify_outside
 from .usable import compute_usable, polygon_area
 
 DEFAULT_SETTINGS: dict[str, Any] = {"n_theta": 720, "boundary_step": None, "dr": 0.01, "certify_rays": 180,
@@ -27,6 +34,9 @@ DEFAULT_SETTINGS: dict[str, Any] = {"n_theta": 720, "boundary_step": None, "dr":
 
 #: Counts calls of :func:`compute_domain` (lets tests prove a cache hit did not recompute).
 COMPUTE_CALLS = {"n": 0}
+#: npz key prefix of the margin index's state arrays.
+_INDEX_KEY = "margin_index_"
+_LOG = logging.getLogger(__name__)
 
 
 def canonical_inputs(params: CDPRParams, kind, omega0: float, min_tension: float, settings: dict) -> dict:
@@ -59,9 +69,14 @@ class StabilityDomain:
     special_points: list[dict]
     certification: Certification
     info: dict = field(default_factory=dict)
+    #: exact margin index of the usable boundary; built here unless given (restored from a cache file)
+    index: MarginIndex | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        self._index = MarginIndex(self.vertices, self.kinds)
+        #: how the index came to be: "built", "loaded" (from the file) or "rebuilt: <why the stored one was not used>"
+        self.index_origin = "built" if self.index is None else "loaded"
+        if self.index is None:
+            self.index = MarginIndex(self.vertices, self.kinds)
 
     # ---------------------------------------------------------------- geometry
     @property
@@ -84,7 +99,12 @@ class StabilityDomain:
     # ------------------------------------------------------------------ queries
     def margin(self, q_refs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(signed distance [m], BoundaryKind codes, nearest boundary points) for references (M, 2)."""
-        return self._index.query(q_refs)
+        return self.index.query(q_refs)
+
+    def margin_at(self, x: float, y: float) -> tuple[float, int, tuple[float, float]]:
+        """:meth:`margin` of the single reference (x, y) as Python scalars (same values, no arrays)."""
+        d, kind, nx, ny = self.index.query_point(x, y)
+        return d, kind, (nx, ny)
 
     def classify(self, q_ref) -> tuple[bool, str]:
         """(inside usable?, reason).  Outside U the reason has the precedence
@@ -94,7 +114,7 @@ class StabilityDomain:
         q = np.asarray(q_ref, dtype=float).reshape(2)
         if not np.all(np.isfinite(q)):
             return False, "outside_workspace"
-        if bool(self._index.inside(q[None])[0]):
+        if bool(self.index.inside(q[None])[0]):
             return True, "inside"
         th = float(np.arctan2(q[1], q[0]))
         i = int(np.argmin(np.abs((self.theta - th + np.pi) % (2 * np.pi) - np.pi)))
@@ -131,21 +151,40 @@ class StabilityDomain:
                "stable_q_eq", "stable_vertex_kinds")
 
     def save(self, path) -> Path:
+        """Write ``path`` atomically: the domain's arrays, its metadata (JSON) and the margin index's state."""
         path = Path(path)
         meta = {"inputs": self.inputs, "domain_id": self.domain_id, "special_points": self.special_points,
                 "certification": self.certification.to_dict(), "info": self.info}
+        index = {_INDEX_KEY + k: v for k, v in self.index.state().items()}
         tmp = path.with_name(path.name + f".tmp{os.getpid()}.npz")
-        np.savez(tmp, meta=np.array(json.dumps(meta)), **{k: getattr(self, k) for k in self._ARRAYS})
+        np.savez(tmp, meta=np.array(json.dumps(meta)), **{k: getattr(self, k) for k in self._ARRAYS}, **index)
         os.replace(tmp, path)    # atomic: a concurrent reader never sees a half-written file
         return path
 
     @classmethod
     def load(cls, path) -> "StabilityDomain":
+        """Read a :meth:`save` file.  The stored margin index is used if it checks out (same polyline, intact,
+        consistent); otherwise it is rebuilt, ``index_origin`` says why and a warning is logged.  Raises if the
+        domain itself cannot be read."""
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             arrays = {k: z[k] for k in cls._ARRAYS}
-        return cls(inputs=meta["inputs"], domain_id=meta["domain_id"], special_points=meta["special_points"],
-                   certification=Certification.from_dict(meta["certification"]), info=meta.get("info", {}), **arrays)
+            state = {k[len(_INDEX_KEY):]: z[k] for k in z.files if k.startswith(_INDEX_KEY)}
+        fields_ = dict(inputs=meta["inputs"], domain_id=meta["domain_id"], special_points=meta["special_points"],
+                       certification=Certification.from_dict(meta["certification"]), info=meta.get("info", {}),
+                       **arrays)
+        why = "the file has no margin index (older cache format)"
+        if state:
+            vertices = arrays["r"][:, None] * ray_direction(arrays["theta"])
+            try:
+                return cls(**fields_, index=MarginIndex.from_state(vertices, arrays["kinds"], state))
+            except (IndexStateError, ValueError, TypeError, KeyError) as error:
+                why = f"its margin index is unusable: {error}"
+        t0 = time.perf_counter()
+        dom = cls(**fields_)
+        dom.index_origin = f"rebuilt: {why}"
+        _LOG.warning("cached domain %s: %s; rebuilt the margin index in %.2f s", path, why, time.perf_counter() - t0)
+        return dom
 
 
 def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: float = 0.0,
@@ -180,7 +219,10 @@ def default_cache_dir() -> Path:
 
 def load_or_compute(params: CDPRParams, kind, omega0: float, *, min_tension: float = 0.0,
                     settings: dict | None = None, cache_dir=None) -> StabilityDomain:
-    """Load ``<cache_dir>/<domain_id>.npz`` if present, else compute and store it."""
+    """Load ``<cache_dir>/<domain_id>.npz`` if present, else compute and store it.
+
+    An entry whose margin index had to be rebuilt is rewritten (the next load is a plain read again); an
+    unreadable entry or one holding another domain is recomputed and overwritten, with a warning."""
     st = dict(DEFAULT_SETTINGS, **(settings or {}))
     did = domain_hash(canonical_inputs(params, kind, omega0, min_tension, st))
     cdir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
@@ -188,11 +230,25 @@ def load_or_compute(params: CDPRParams, kind, omega0: float, *, min_tension: flo
     if path.exists():
         try:
             dom = StabilityDomain.load(path)
+        except Exception as error:   # corrupt or truncated entry: recompute (it is only a cache)
+            _LOG.warning("cached domain %s is unreadable (%s: %s); recomputing the domain",
+                         path, type(error).__name__, error)
+        else:
             if dom.domain_id == did:
+                if dom.index_origin != "loaded":
+                    _save_quietly(dom, path)
                 return dom
-        except Exception:   # corrupt cache entry: recompute
-            pass
+            _LOG.warning("cached domain %s holds domain %s; recomputing the domain", path, dom.domain_id)
     dom = compute_domain(params, kind, omega0, min_tension=min_tension, settings=st)
     cdir.mkdir(parents=True, exist_ok=True)
     dom.save(path)
     return dom
+
+
+def _save_quietly(dom: StabilityDomain, path: Path) -> None:
+    """Rewrite a cache entry in the current format; a read-only cache stays usable, only slower to load."""
+    try:
+        dom.save(path)
+        _LOG.info("cached domain %s rewritten with its margin index", path)
+    except OSError as error:
+        _LOG.warning("cannot rewrite cached domain %s (%s); the next load rebuilds its index again", path, error)

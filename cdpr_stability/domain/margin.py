@@ -21,10 +21,18 @@ query uses chunks of ⌈√N⌉ consecutive segments with bounding circles (lowe
 distance to a chunk's first vertex), then the exact distance over the surviving chunks.
 
 The sign is the inside test on the segment of the ray's bin (exact for a star-shaped polyline).
+
+Persistence.  The cell decomposition is the only costly part of the build (0.15 s PID / 0.3 s PD); it is a
+pure function of (vertices, kinds, leaf size, radius factor), so :meth:`MarginIndex.state` exports it as a
+few integer/float arrays and :meth:`MarginIndex.from_state` restores it in milliseconds.  A restored index
+is used only if its format, the fingerprint of the polyline it was built for and the digest of its arrays
+all match, its arrays are structurally valid, and a spot check agrees with a brute force; otherwise
+:class:`IndexStateError` says why (the caller rebuilds).
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 from bisect import bisect_right
 from concurrent.futures import ThreadPoolExecutor
@@ -36,6 +44,14 @@ from .kinds import BoundaryKind
 _TWO_PI = 2.0 * math.pi
 _POOL: ThreadPoolExecutor | None = None
 _BLOCK = 8192          # queries per block of the vectorised path (cache-sized), blocks run on 2 threads
+#: Version of the arrays of :meth:`MarginIndex.state`; bump it whenever the cell build changes its output.
+INDEX_FORMAT = 1
+_STATE_ARRAYS = ("lcnt", "cand", "bp_r", "bp_leaf", "bin_off")
+_SPOT_CHECKS = 64      # queries compared with a brute force when a stored index is restored (~4 ms)
+
+
+class IndexStateError(ValueError):
+    """A stored margin index cannot be used (other format, other polyline, corrupt or inconsistent)."""
 
 
 def _pool() -> ThreadPoolExecutor:
@@ -60,10 +76,11 @@ class MarginIndex:
     """Precomputed structure for :meth:`query` over one closed star-shaped polyline with kinds.
 
     ``k`` is accepted for backward compatibility and ignored; ``leaf_size`` is the number of candidate
-    segment groups at which a cell stops being split (default max(10, 10 √(N/1000)))."""
+    segment groups at which a cell stops being split (default max(10, 10 √(N/1000))).  ``_cells`` (the
+    validated output of a previous :meth:`_build_cells`) is how :meth:`from_state` skips the build."""
 
     def __init__(self, vertices: np.ndarray, kinds: np.ndarray, k: int = 6, *, leaf_size: int | None = None,
-                 radius_factor: float = 4.0) -> None:
+                 radius_factor: float = 4.0, _cells: tuple | None = None) -> None:
         V = self.V = np.ascontiguousarray(vertices, dtype=float)
         self.kinds = np.asarray(kinds, dtype=np.int64)
         N = self.N = len(V)
@@ -78,10 +95,66 @@ class MarginIndex:
         self.rmax = float(np.max(np.hypot(V[:, 0], V[:, 1])))
         self.R = radius_factor * self.rmax
         self.K = int(leaf_size) if leaf_size else max(10, int(math.ceil(10 * math.sqrt(N / 1000.0))))
+        self.radius_factor = float(radius_factor)
         self._cols = np.ascontiguousarray(np.stack([V[:, 0], V[:, 1], self.E[:, 0], self.E[:, 1], self.ie2]))
-        self._build_cells()
+        if _cells is None:
+            _cells = self._build_cells()
+        self._set_cells(*_cells)
         self._build_chunks()
         self._build_python()
+
+    # ------------------------------------------------------------------------------------ persistence
+    def state(self) -> dict[str, np.ndarray]:
+        """The cell decomposition as plain arrays (npz-storable, no pickle), sealed by a fingerprint of the
+        polyline and a digest of the arrays; :meth:`from_state` is its inverse."""
+        if self.N >= 2**31 or len(self._cand) >= 2**31:
+            raise ValueError("index too large for int32 state arrays")
+        arrays = {"lcnt": self._lcnt.astype(np.int32), "cand": self._cand.astype(np.int32),
+                  "bp_r": self._bp_r.astype(np.float64), "bp_leaf": self._bp_leaf.astype(np.int32),
+                  "bin_off": self._bin_off.astype(np.int32)}
+        return {**arrays, "format": np.array(INDEX_FORMAT), "leaf_size": np.array(self.K),
+                "radius_factor": np.array(self.radius_factor),
+                "fingerprint": np.array(_fingerprint(self.V, self.kinds, self.K, self.radius_factor)),
+                "digest": np.array(_digest(arrays))}
+
+    @classmethod
+    def from_state(cls, vertices: np.ndarray, kinds: np.ndarray, state: dict[str, np.ndarray]) -> "MarginIndex":
+        """The index of (vertices, kinds) restored from :meth:`state` — identical to a fresh build.
+
+        Raises :class:`IndexStateError` unless the state has this format, was built for exactly these
+        vertices and kinds (fingerprint), its arrays are intact (digest) and consistent, and 64 queries
+        (vertices, midpoints, inside and outside points) match a brute force over all segments."""
+        missing = sorted({*_STATE_ARRAYS, "format", "leaf_size", "radius_factor", "fingerprint", "digest"}
+                         - set(state))
+        if missing:
+            raise IndexStateError(f"margin index state lacks {', '.join(missing)}")
+        if int(state["format"]) != INDEX_FORMAT:
+            raise IndexStateError(f"margin index format {int(state['format'])}, this code reads {INDEX_FORMAT}")
+        V = np.ascontiguousarray(vertices, dtype=float)
+        kd = np.asarray(kinds, dtype=np.int64)
+        K, factor = int(state["leaf_size"]), float(state["radius_factor"])
+        if str(state["fingerprint"]) != _fingerprint(V, kd, K, factor):
+            raise IndexStateError("margin index was built for another polyline (fingerprint mismatch)")
+        arrays = {k: np.asarray(state[k]) for k in _STATE_ARRAYS}
+        if str(state["digest"]) != _digest(arrays):
+            raise IndexStateError("margin index arrays are corrupt (digest mismatch)")
+        cells = _checked_cells(arrays, len(V))
+        index = cls(V, kd, leaf_size=K, radius_factor=factor, _cells=cells)
+        index._spot_check()
+        return index
+
+    def _spot_check(self) -> None:
+        """Signed distances of a fixed query set against the brute force min_k dist(q, segment_k)."""
+        rng = np.random.default_rng(0)
+        n = _SPOT_CHECKS // 4
+        pick = np.linspace(0, self.N - 1, n).astype(np.int64)
+        Q = np.vstack([self.V[pick], self.V[pick] + 0.5 * self.E[pick],
+                       rng.uniform(-1.2 * self.rmax, 1.2 * self.rmax, (2 * n, 2))])
+        d = np.abs(self.query(Q)[0])
+        brute = np.sqrt(np.min(_seg_d2(Q[:, :1], Q[:, 1:], self.V[None, :, 0], self.V[None, :, 1],
+                                       self.E[None, :, 0], self.E[None, :, 1], self.ie2[None])[0], axis=1))
+        if not np.all(np.abs(d - brute) <= 1e-12 * max(self.rmax, 1e-300)):
+            raise IndexStateError("margin index disagrees with a brute force (spot check)")
 
     # ------------------------------------------------------------------------------------------ build
     def _groups(self) -> np.ndarray:
@@ -99,7 +172,8 @@ class MarginIndex:
             g[i] = gid
         return g
 
-    def _build_cells(self) -> None:
+    def _build_cells(self) -> tuple[np.ndarray, ...]:
+        """(candidate counts per leaf, candidates, per-bin radial breakpoints, their leaves, bin offsets)."""
         V, E, ie2, a, N, K = self.V, self.E, self.ie2, self._a, self.N, self.K
         R, rmax = self.R, self.rmax
         grp = self._groups()
@@ -186,18 +260,24 @@ class MarginIndex:
             r1 = np.c_[np.where(sth, sr1, rmid), sr1].ravel()
         lk0, lk1, lr0, lr1, lcnt = (np.concatenate([o_[i] for o_ in out]) for i in range(5))
         cand = np.concatenate([o_[5] for o_ in out]).astype(np.int64)
-        self.n_leaves = len(lk0)
-        self._off = np.r_[0, np.cumsum(lcnt)]
-        self._cand = cand
-        self._lcnt = lcnt
         # per bin: sorted radial breakpoints r0 of the leaves covering it → leaf id
         w = lk1 - lk0
-        lid = np.repeat(np.arange(self.n_leaves), w)
+        lid = np.repeat(np.arange(len(lk0)), w)
         bins = np.repeat(lk0 - np.r_[0, np.cumsum(w)[:-1]], w) + np.arange(int(w.sum()))
         o = np.lexsort((lr0[lid], bins))
-        self._bp_r = np.ascontiguousarray(lr0[lid][o])
-        self._bp_leaf = lid[o]
-        self._bin_off = np.searchsorted(bins[o], np.arange(N + 1))
+        return lcnt, cand, lr0[lid][o], lid[o], np.searchsorted(bins[o], np.arange(N + 1))
+
+    def _set_cells(self, lcnt: np.ndarray, cand: np.ndarray, bp_r: np.ndarray, bp_leaf: np.ndarray,
+                   bin_off: np.ndarray) -> None:
+        """Install a cell decomposition and derive its lookup tables (cheap, vectorised)."""
+        lcnt = np.asarray(lcnt, dtype=np.int64)
+        self.n_leaves = len(lcnt)
+        self._off = np.r_[0, np.cumsum(lcnt)]
+        self._cand = np.asarray(cand, dtype=np.int64)
+        self._lcnt = lcnt
+        self._bp_r = np.ascontiguousarray(bp_r, dtype=np.float64)
+        self._bp_leaf = np.asarray(bp_leaf, dtype=np.int64)
+        self._bin_off = np.asarray(bin_off, dtype=np.int64)
         # padded candidate tables by tier: a leaf with c candidates goes to the narrowest width ≥ c
         widths = np.array([w for w in (4, 6, 8, 10, 12, 14, 16, 20, 24, 28, 32, 40, 48, 64) if w < lcnt.max()]
                           + [int(lcnt.max())])
@@ -272,6 +352,11 @@ class MarginIndex:
             parts = list(_pool().map(self._query_many, blocks))
             return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
         return self._query_many(Q)
+
+    def query_point(self, x: float, y: float) -> tuple[float, int, float, float]:
+        """(signed distance, kind code, nearest x, nearest y) of one reference, in Python scalars: the
+        :meth:`query` of a single point without its array wrapping (the monitor's per-request call)."""
+        return self._query1(float(x), float(y))
 
     def _query1(self, x: float, y: float):
         """Scalar path in Python floats (same formulas as the vectorised path, bit-identical results)."""
@@ -399,6 +484,56 @@ class MarginIndex:
         o = np.lexsort((pseg, pd2, qi))
         first = o[np.r_[True, qi[o][1:] != qi[o][:-1]]]
         return pd2[first], pseg[first], pt[first]
+
+
+def _fingerprint(V: np.ndarray, kinds: np.ndarray, leaf_size: int, radius_factor: float) -> str:
+    """sha256 of what the cell decomposition is a function of (format, vertices, kinds, build settings)."""
+    h = hashlib.sha256(f"margin-index/{INDEX_FORMAT}/{len(V)}/{int(leaf_size)}/{float(radius_factor)!r}".encode())
+    h.update(np.ascontiguousarray(V, dtype="<f8").tobytes())
+    h.update(np.ascontiguousarray(kinds, dtype="<i8").tobytes())
+    return h.hexdigest()
+
+
+def _digest(arrays: dict[str, np.ndarray]) -> str:
+    """sha256 of the state arrays (names, dtypes, shapes, little-endian bytes)."""
+    h = hashlib.sha256()
+    for name in _STATE_ARRAYS:
+        a = np.asarray(arrays[name])
+        h.update(f"{name}/{a.dtype.str}/{a.shape}".encode())
+        h.update(np.ascontiguousarray(a).astype(a.dtype.newbyteorder("<"), copy=False).tobytes())
+    return h.hexdigest()
+
+
+def _checked_cells(arrays: dict[str, np.ndarray], N: int) -> tuple[np.ndarray, ...]:
+    """The state arrays as a ``_set_cells`` tuple, after the checks every lookup of a query relies on
+    (no index can leave its array, every bin starts at radius 0, breakpoints sorted within a bin)."""
+    lcnt, cand, bp_r, bp_leaf, bin_off = (np.asarray(arrays[k]) for k in _STATE_ARRAYS)
+    if any(a.ndim != 1 for a in (lcnt, cand, bp_r, bp_leaf, bin_off)):
+        raise IndexStateError("margin index arrays must be one-dimensional")
+    if not all(np.issubdtype(a.dtype, np.integer) for a in (lcnt, cand, bp_leaf, bin_off)):
+        raise IndexStateError("margin index integer arrays have a non-integer dtype")
+    lcnt, cand, bp_leaf, bin_off = (a.astype(np.int64) for a in (lcnt, cand, bp_leaf, bin_off))
+    bp_r = bp_r.astype(np.float64)
+    n_leaves, n_bp = len(lcnt), len(bp_r)
+    problems = [
+        (n_leaves == 0 or lcnt.min() < 1, "every leaf needs a candidate"),
+        (int(lcnt.sum()) != len(cand), "candidate counts do not add up"),
+        (len(cand) and (cand.min() < 0 or cand.max() >= N), "candidate segment out of range"),
+        (len(bin_off) != N + 1 or bin_off[0] != 0 or bin_off[-1] != n_bp or np.any(np.diff(bin_off) < 1),
+         "bin offsets inconsistent"),
+        (len(bp_leaf) != n_bp or bp_leaf.min(initial=0) < 0 or bp_leaf.max(initial=0) >= n_leaves,
+         "breakpoint leaf out of range"),
+        (not np.all(np.isfinite(bp_r)), "non-finite breakpoint"),
+    ]
+    for bad, text in problems:
+        if bad:
+            raise IndexStateError(f"margin index is inconsistent: {text}")
+    first = bin_off[:-1]
+    inner = np.ones(n_bp, bool)
+    inner[first] = False
+    if np.any(bp_r[first] != 0.0) or np.any(np.diff(bp_r)[inner[1:]] < 0.0):
+        raise IndexStateError("margin index is inconsistent: radial breakpoints")
+    return lcnt, cand, bp_r, bp_leaf, bin_off
 
 
 def classify_outside(cl, q: np.ndarray, gamma_min: float, stable_kind: int, *, dr: float = 0.004) -> str:
