@@ -97,6 +97,27 @@ def det(A: np.ndarray) -> float | complex:
     return _lu_det(lu, piv)     # info > 0: an exact zero pivot, so the product is 0
 
 
+def _eigvals_2x2(A: np.ndarray) -> np.ndarray | None:
+    r"""Eigenvalues of a real 2x2 ``[[a, b], [c, d]]`` by LAPACK's ``dlanv2`` formulas, without the
+    call overhead (a third of the per-point cost of a 2-d equilibrium curve):
+    ``p = (a - d)/2``, ``q = p^2 + bc``; for ``q >= 0``: ``z = p + sign(p) sqrt(q)``,
+    ``l = d + z, d - bc/z`` (no cancellation); else ``l = (a + d)/2 +- i sqrt(-q)``.
+    ``None`` when an intermediate overflows (the caller then asks LAPACK)."""
+    (a, b), (c, d) = A.tolist()
+    p = 0.5 * (a - d)
+    bc = b * c
+    q = p * p + bc
+    if not math.isfinite(q):
+        return None
+    if q >= 0.0:
+        z = p + math.copysign(math.sqrt(q), p)
+        if z == 0.0:                # p = 0 and bc = 0: a double eigenvalue d
+            return np.array([d, d], dtype=complex)
+        return np.array([d + z, d - bc / z], dtype=complex)
+    m, r = 0.5 * (a + d), math.sqrt(-q)
+    return np.array([complex(m, r), complex(m, -r)])
+
+
 def eigvals(A: np.ndarray, check_finite: bool = True) -> np.ndarray:
     """Eigenvalues of the square matrix ``A`` as a complex array (order as LAPACK returns them).
 
@@ -109,6 +130,10 @@ def eigvals(A: np.ndarray, check_finite: bool = True) -> np.ndarray:
     else:
         if check_finite and not math.isfinite(A.sum()):
             raise LinAlgError("Array must not contain infs or NaNs")
+        if A.shape == (2, 2):
+            w = _eigvals_2x2(A)
+            if w is not None:
+                return w
         wr, wi, _, _, info = _dgeev(A, compute_vl=0, compute_vr=0)
         w = wr.astype(complex)           # w = wr + i wi without two temporaries
         w.imag = wi

@@ -50,3 +50,22 @@ def test_singular_and_non_finite_are_errors():
     assert la.det(np.zeros((3, 3))) == 0.0
     with pytest.raises(np.linalg.LinAlgError, match="NaN"):
         la.eigvals(np.array([[np.nan, 1.0], [0.0, 1.0]]))
+
+
+@pytest.mark.parametrize("A", [
+    [[1.0, 2.0], [3.0, 4.0]], [[0.0, -1.0], [1.0, 0.0]], [[1.0, 1.0], [0.0, 1.0]], [[2.0, 0.0], [0.0, 2.0]],
+    [[0.0, 0.0], [0.0, 0.0]], [[1e-8, 1e8], [-1e-8, 0.0]], [[1e6, 1.0], [1.0, -1e-6]], [[-3.0, 1e-12], [5.0, -3.0]],
+    [[1.0, 1e150], [1e150, 1.0]], [[0.5, -2.0], [2.0, 0.5 + 1e-14]]])
+def test_2x2_closed_form_agrees_with_numpy(A):
+    A = np.array(A)
+    scale = 1.0 + np.abs(A).max()
+    np.testing.assert_allclose(np.sort_complex(la.eigvals(A)), np.sort_complex(np.linalg.eigvals(A)),
+                               rtol=1e-12, atol=1e-12 * scale)
+
+
+def test_2x2_closed_form_random():
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        A = rng.standard_normal((2, 2)) * 10.0 ** rng.uniform(-3, 3, (2, 2))
+        ref = np.sort_complex(np.linalg.eigvals(A))
+        np.testing.assert_allclose(np.sort_complex(la.eigvals(A)), ref, rtol=1e-11, atol=1e-13 * np.abs(A).max())
