@@ -42,6 +42,18 @@ from the bordered solutions and directional derivatives of ``[f_x f_a]``
 (:meth:`~.problem.ContinuationProblem.jac_dir`: central differences, or one-sided ones from the known
 Jacobian with ``settings.one_sided_gradients``).  The Newton-chord iterations of the event location
 refresh only the ``f`` rows (:meth:`partial_jacobian`).
+
+**Cost per point.**  The analysis of an accepted point computes the directional derivatives once
+and uses them twice: for the exact rows of ``g`` (written into the tracer's Jacobian, tangent
+recomputed) and for the test functions -- fold: ``D_v [f_x f_a]`` (one-sided, 1 Jacobian) gives
+the row and ``B(v, v) = (D_v f_x) v`` for CP; Hopf: central differences along ``Re q, Im q`` (4
+Jacobians; ``q, p`` from the bordered ``V, W``) give all four rows of ``G`` (``V`` and ``A V`` lie
+in ``span(Re q, Im q)``) and the cheap ``l1``.  The corrector then runs Newton-chord on those rows,
+extrapolated along the secant of the last two points (:class:`_Codim2`); the f rows and the
+residual are exact at every iterate, so the tolerances mean what they mean with exact rows.  With
+the engine's extrapolation predictor (``predictor_order``) a step typically costs two residual
+evaluations (one Jacobian each) plus the analysis.  Located points use the exact rows and the
+accurate ``l1`` / ``B``.
 Both curves are continued in both directions from the start point and merged (the backward run is
 skipped when the forward one closed the curve).  Closed curves are detected by the engine.
 """
