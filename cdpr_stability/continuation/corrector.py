@@ -63,16 +63,30 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
     z = z.copy()
     N = z.size
     A = np.empty((N, N))        # bordered matrix [F_z; v^T], refreshed in place
-    R = np.zeros((N, 2))        # right-hand sides [F, F_z v; 0, 0]
-    J = J0
-    n_chord = 0
-    if J0 is not None:
-        A[:-1] = J0
-        n_chord = 1
-        rhs = np.zeros(N)
+    A[-1] = v
+    J = None
     fn = dz_norm = prev = math.inf
-    for it in range(max_iters + 1):
-        fresh = it >= n_chord and (J is None or it - n_chord < max_newton_iters)
+    it0 = 0
+    if J0 is not None:          # the chord iteration: J0 v = 0, so only the point is corrected
+        F = res(z)
+        fn = math.sqrt(F @ F)
+        if not math.isfinite(fn):
+            return Correction(False, z, iterations=0, reason="non-finite residual or Jacobian")
+        A[:-1] = J0
+        rhs = np.zeros(N)
+        rhs[:-1] = F
+        try:
+            dz = solve(A, rhs)
+        except np.linalg.LinAlgError:
+            return Correction(False, z, iterations=0, reason="singular corrector matrix")
+        z -= dz
+        dz_norm = prev = math.sqrt(dz @ dz)
+        if not math.isfinite(dz_norm):
+            return Correction(False, z, iterations=0, reason="non-finite residual or Jacobian")
+        it0 = 1
+    R = np.zeros((N, 2))        # right-hand sides [F, F_z v; 0, 0]
+    for it in range(it0, max_iters + 1):
+        fresh = J is None or it - it0 < max_newton_iters
         if fresh:
             F, J = resjac(z)
         else:
@@ -88,25 +102,17 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
             break
         if fresh:
             A[:-1] = J
+        R[:-1, 0] = F
+        R[:-1, 1] = J @ v
+        try:
+            sol = solve(A, R)
+        except np.linalg.LinAlgError:
+            return Correction(False, z, iterations=it, reason="singular corrector matrix")
+        dz = sol[:, 0]
+        v = v - sol[:, 1]
+        nv = math.sqrt(v @ v)
+        v /= nv
         A[-1] = v
-        if it < n_chord:                        # J0 v = 0: only the point is corrected
-            rhs[:-1] = F
-            try:
-                dz = solve(A, rhs)
-            except np.linalg.LinAlgError:
-                return Correction(False, z, iterations=it, reason="singular corrector matrix")
-            nv = 1.0
-        else:
-            R[:-1, 0] = F
-            R[:-1, 1] = J @ v
-            try:
-                sol = solve(A, R)
-            except np.linalg.LinAlgError:
-                return Correction(False, z, iterations=it, reason="singular corrector matrix")
-            dz = sol[:, 0]
-            v = v - sol[:, 1]
-            nv = math.sqrt(v @ v)
-            v /= nv
         z -= dz
         dz_norm = math.sqrt(dz @ dz)
         if not math.isfinite(dz_norm + nv):     # a non-finite Jacobian poisons the solution
