@@ -37,22 +37,34 @@ def rhs_raw(state, q_ref, g: Gains, m, inertia, radius, b, winders, unilateral: 
     """
     state = np.asarray(state)
     q_ref = np.asarray(q_ref)
-    q, v = state[..., 0:2], state[..., 2:4]
     gam = torques_raw(state, q_ref, g)
     if unilateral:
         gam = np.maximum(gam, 0.0)
-    diff = q[..., None, :] - winders
-    d = np.sqrt(np.sum(diff * diff, axis=-1))
-    u = diff / d[..., None]
-    uv = np.sum(u * v[..., None, :], axis=-1)
-    c = (np.sum(v * v, axis=-1)[..., None] - uv * uv) / (radius * d)
-    J = u / radius
-    h = -np.sum(J * (inertia * c + gam)[..., None], axis=-2) - b * v
-    a = _solve_mass(m, inertia, J, h)
-    parts = [v, a]
+    # component by component (x, y of every 2-vector; cables along the last axis): the operations of the
+    # vector form d = |q − A_k|, u = (q − A_k)/d, … in the same order (sums over 2 or 3 terms in index
+    # order; equal to it bit for bit on batches, to rounding otherwise), without numpy's reductions over
+    # tiny axes (~2x faster on the batched complex-step Jacobians)
+    q0, q1, v0, v1 = state[..., 0], state[..., 1], state[..., 2], state[..., 3]
+    w = np.asarray(winders)
+    dx = q0[..., None] - w[:, 0]
+    dy = q1[..., None] - w[:, 1]
+    d = np.sqrt(dx * dx + dy * dy)
+    u0, u1 = dx / d, dy / d
+    uv = u0 * v0[..., None] + u1 * v1[..., None]
+    c = ((v0 * v0 + v1 * v1)[..., None] - uv * uv) / (radius * d)
+    J0, J1 = u0 / radius, u1 / radius
+    t = inertia * c + gam
+    h0 = -((J0[..., 0] * t[..., 0] + J0[..., 1] * t[..., 1]) + J0[..., 2] * t[..., 2]) - b * v0
+    h1 = -((J1[..., 0] * t[..., 0] + J1[..., 1] * t[..., 1]) + J1[..., 2] * t[..., 2]) - b * v1
+    # q̈ = M⁻¹ h, M = m I₂ + I JᵀJ (the explicit 2×2 inverse of plant._solve_mass)
+    m11 = m + inertia * ((J0[..., 0] * J0[..., 0] + J0[..., 1] * J0[..., 1]) + J0[..., 2] * J0[..., 2])
+    m12 = inertia * ((J0[..., 0] * J1[..., 0] + J0[..., 1] * J1[..., 1]) + J0[..., 2] * J1[..., 2])
+    m22 = m + inertia * ((J1[..., 0] * J1[..., 0] + J1[..., 1] * J1[..., 1]) + J1[..., 2] * J1[..., 2])
+    det = m11 * m22 - m12 * m12
+    parts = [v0, v1, (m22 * h0 - m12 * h1) / det, (m11 * h1 - m12 * h0) / det]
     if g.Ki is not None:
-        parts.append(q - q_ref)
-    return np.concatenate(parts, axis=-1)
+        parts += [q0 - q_ref[..., 0], q1 - q_ref[..., 1]]
+    return np.stack(parts, axis=-1)
 
 
 def jacobians_raw(state, q_ref, g: Gains, m, inertia, radius, b, winders) -> tuple[np.ndarray, np.ndarray]:

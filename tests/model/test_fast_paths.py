@@ -115,3 +115,42 @@ def test_scalar_newton_equals_generic_newton(kind, omega0):
         for cl in (fast, ref):
             with pytest.raises(EquilibriumNotFoundError):
                 cl.solve_equilibrium(np.array([0.0, -0.9]), guess=np.zeros(fast.n_states))
+
+
+def _rhs_vector_form(state, q_ref, g, m, inertia, radius, b, winders, unilateral=False):
+    """The closed-loop rhs in its vector form (the reference for the component-wise rhs_raw)."""
+    from cdpr_stability.model.closed_loop import torques_raw
+    from cdpr_stability.model.plant import _solve_mass
+
+    state, q_ref = np.asarray(state), np.asarray(q_ref)
+    q, v = state[..., 0:2], state[..., 2:4]
+    gam = torques_raw(state, q_ref, g)
+    if unilateral:
+        gam = np.maximum(gam, 0.0)
+    diff = q[..., None, :] - winders
+    d = np.sqrt(np.sum(diff * diff, axis=-1))
+    u = diff / d[..., None]
+    uv = np.sum(u * v[..., None, :], axis=-1)
+    c = (np.sum(v * v, axis=-1)[..., None] - uv * uv) / (radius * d)
+    J = u / radius
+    h = -np.sum(J * (inertia * c + gam)[..., None], axis=-2) - b * v
+    parts = [v, _solve_mass(m, inertia, J, h)] + ([q - q_ref] if g.Ki is not None else [])
+    return np.concatenate(parts, axis=-1)
+
+
+@pytest.mark.parametrize("kind", list(ControllerKind))
+def test_rhs_raw_equals_the_vector_form(kind):
+    cl = ClosedLoop(PARAMS, kind, 0.7)
+    g, phys, W = cl.design.gains, (PARAMS.m, PARAMS.inertia, PARAMS.radius, PARAMS.b), cl.winders
+    rng = np.random.default_rng(13)
+    n = cl.n_states
+    for shape in [(n,), (40, n), (5, 3, n)]:
+        X = rng.normal(size=shape) * 0.2
+        Q = rng.normal(size=shape[:-1] + (2,)) * 0.2
+        for Xc, uni in ((X, False), (X, True), (X + 1e-30j * rng.normal(size=shape), False)):
+            got, ref = rhs_raw(Xc, Q, g, *phys, W, uni), _rhs_vector_form(Xc, Q, g, *phys, W, uni)
+            assert got.shape == ref.shape and got.dtype == ref.dtype
+            if len(shape) > 1:
+                np.testing.assert_array_equal(got, ref)        # batches: bit for bit
+            np.testing.assert_allclose(got.real, ref.real, rtol=1e-15, atol=1e-300)
+            np.testing.assert_allclose(got.imag, ref.imag, rtol=1e-14, atol=1e-300)
