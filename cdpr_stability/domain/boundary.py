@@ -78,6 +78,7 @@ class EngineCurve:
         self._inv_s_col = self._inv_s[:, None]
         self._S = self.s[None, :] * self._inv_s[:, None]        # Ã = diag(1/s) A diag(s) = A ⊙ S
         self._dq_cart = self.rho0 * np.eye(2)
+        self._scalar = cl.has_scalar_path
         self.names = ("phi", "rho") if polar else ("a", "b")
         self._key = None
         self._val = None
@@ -110,12 +111,16 @@ class EngineCurve:
             ph, rho = p.tolist()
             c, sn = math.cos(ph), math.sin(ph)
             r = self.rho0 * rho
-            q = np.array([r * c, r * sn])
-            dq = np.array([[-r * sn, self.rho0 * c], [r * c, self.rho0 * sn]])
+            q0, q1 = r * c, r * sn
+            dq = np.array([[-q1, self.rho0 * c], [q0, self.rho0 * sn]])
         else:
-            q = self.rho0 * p
+            q0, q1 = (self.rho0 * p).tolist()
             dq = self._dq_cart
-        f, A, B = self.cl.rhs_and_jacobians(x, q)
+        if self._scalar and xt.shape == (self.s.size,):
+            fl, A, B = self.cl.fjac_floats(x.tolist(), q0, q1)
+            f = np.array(fl)
+        else:
+            f, A, B = self.cl.rhs_and_jacobians(x, np.array([q0, q1]))
         self._val = (f * self._inv_s, A * self._S, (B @ dq) * self._inv_s_col)
         self._key = key
         return self._val

@@ -183,6 +183,18 @@ class ClosedLoop:
             return A, B
         return jacobians_raw(state, q_ref, self.design.gains, *self._phys, self._winders)
 
+    @property
+    def has_scalar_path(self) -> bool:
+        """Whether :meth:`fjac_floats` computes this closed loop's f and Jacobians (an exact ClosedLoop,
+        or a subclass that overrides neither :meth:`rhs` nor :meth:`jacobians`)."""
+        cls = type(self)
+        return cls.rhs is ClosedLoop.rhs and cls.jacobians is ClosedLoop.jacobians
+
+    def fjac_floats(self, x: list, r0: float, r1: float) -> tuple[list, np.ndarray, np.ndarray]:
+        """(f as a list, ∂f/∂x, ∂f/∂q_r) for a state given as Python floats and q_r = (r0, r1): the
+        scalar pass without argument checks (callers test :attr:`has_scalar_path` once)."""
+        return fjac_scalar(x, r0, r1, self._cables, *self._phys_f, self._pid)
+
     def rhs_and_jacobians(self, state: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(f, ∂f/∂x, ∂f/∂q_r) at one state: one scalar pass for a real state (f is a by-product of the
         Jacobians); a subclass that overrides :meth:`rhs` or :meth:`jacobians` gets its own methods."""
