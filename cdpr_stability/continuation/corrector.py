@@ -28,7 +28,7 @@ from typing import Callable
 
 import numpy as np
 
-from .linalg import lu_det, solve, solve_lu
+from .linalg import lu_det, norm, solve, solve_lu
 
 ResJac = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 Res = Callable[[np.ndarray], np.ndarray]
@@ -69,7 +69,7 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
     it0 = 0
     if J0 is not None:          # the chord iteration: J0 v = 0, so only the point is corrected
         F = res(z)
-        fn = math.sqrt(F @ F)
+        fn = norm(F)
         if not math.isfinite(fn):
             return Correction(False, z, iterations=0, reason="non-finite residual or Jacobian")
         A[:-1] = J0
@@ -80,7 +80,7 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
         except np.linalg.LinAlgError:
             return Correction(False, z, iterations=0, reason="singular corrector matrix")
         z -= dz
-        dz_norm = prev = math.sqrt(dz @ dz)
+        dz_norm = prev = norm(dz)
         if not math.isfinite(dz_norm):
             return Correction(False, z, iterations=0, reason="non-finite residual or Jacobian")
         it0 = 1
@@ -91,7 +91,7 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
             F, J = resjac(z)
         else:
             F = res(z)
-        fn = math.sqrt(F @ F)
+        fn = norm(F)
         if not math.isfinite(fn):
             return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
         if it > 0 and dz_norm < var_tol and fn < fun_tol:
@@ -103,18 +103,18 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
         if fresh:
             A[:-1] = J
         R[:-1, 0] = F
-        R[:-1, 1] = J @ v
+        R[:-1, 1] = J.dot(v)
         try:
             sol = solve(A, R)
         except np.linalg.LinAlgError:
             return Correction(False, z, iterations=it, reason="singular corrector matrix")
         dz = sol[:, 0]
         v = v - sol[:, 1]
-        nv = math.sqrt(v @ v)
+        nv = norm(v)
         v /= nv
         A[-1] = v
         z -= dz
-        dz_norm = math.sqrt(dz @ dz)
+        dz_norm = norm(dz)
         if not math.isfinite(dz_norm + nv):     # a non-finite Jacobian poisons the solution
             return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
         if it >= 2 and dz_norm > 2.0 * prev:
@@ -141,7 +141,7 @@ def _converged(z: np.ndarray, F: np.ndarray, J: np.ndarray, v: np.ndarray, A: np
     A[-1] = v
     try:
         t, factors = solve_lu(A, _unit_last(z.size))
-        nt = math.sqrt(t @ t)
+        nt = norm(t)
     except np.linalg.LinAlgError:
         nt = math.nan
     if not math.isfinite(nt) or nt == 0.0:
@@ -182,7 +182,7 @@ def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: fl
             F, J = partial(z, J)
         else:
             F, J = resjac(z)
-        fn = math.sqrt(F @ F)
+        fn = norm(F)
         if not (math.isfinite(fn) and math.isfinite(J.sum())):
             break
         if best is None or fn < best[0]:
@@ -195,8 +195,8 @@ def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: fl
         except np.linalg.LinAlgError:
             dz = np.linalg.lstsq(A, rhs, rcond=None)[0]
         z = z - dz
-        dn = math.sqrt(dz @ dz)
-        if dn < tol * (1.0 + math.sqrt(z @ z)):
+        dn = norm(dz)
+        if dn < tol * (1.0 + norm(z)):
             if chord and not final_full:
                 F, J = partial(z, J)
                 return Correction(True, z, F, J, None, it + 1, reason="partial")

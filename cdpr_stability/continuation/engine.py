@@ -44,6 +44,7 @@ from scipy.optimize import brentq
 
 from .corrector import hyperplane_newton, moore_penrose
 from .errors import LocationError, StepSizeTooSmallError, TimeLimitError
+from .linalg import norm
 from .predictor import Extrapolator, tangent, tangent_det
 from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason
 from .settings import ContinuationSettings
@@ -290,8 +291,8 @@ class CurveTracer:
                         else:
                             tn, det_t = tangent_det(corr.J, t)
                         dzc = corr.z - z
-                        L = math.sqrt(dzc @ dzc)
-                        cos_t = float(tn @ t)
+                        L = norm(dzc)
+                        cos_t = float(tn.dot(t))
                         if cos_t < st.min_tangent_cos:
                             reason = f"tangent turned by {np.degrees(np.arccos(np.clip(cos_t, -1, 1))):.1f} deg"
                         elif L > 2.0 * h + 10 * st.var_tol:
@@ -362,14 +363,14 @@ class CurveTracer:
                 tol = st.closed_tol if st.closed_tol is not None else 0.25 * L + 10 * st.var_tol
                 if not left_start or d_lb <= max(L + tol, 3.0 * max(max_chord, L)):
                     back = zB - z_start
-                    d_lb = math.sqrt(back @ back)
+                    d_lb = norm(back)
                 if detect_closed and left_start:
                     # the chord [z, zB] lies within L of zB: only then can it pass within tol of z_start
                     if d_lb <= L + tol and t_start @ tn > 0:
                         seg = dzc
                         tau = min(max(float((z_start - z) @ seg) / float(seg @ seg), 0.0), 1.0)
                         gap = z + tau * seg - z_start
-                        if math.sqrt(gap @ gap) < tol:
+                        if norm(gap) < tol:
                             stop_closed = tau * L
                 if events:
                     limit = min(stop_bound[0] if stop_bound else np.inf,

@@ -10,7 +10,9 @@ Continuation works with tiny matrices (``N`` = 3 .. 30), where ``numpy.linalg``'
   it is wanted (a corrector needs it at its last iteration only);
 * :func:`det`     ``det A``    (``?getrf``);
 * :func:`eigvals` eigenvalues of a real or complex square matrix (``?geev``, no eigenvectors),
-  :class:`numpy.linalg.LinAlgError` for non-finite input or no convergence.
+  :class:`numpy.linalg.LinAlgError` for non-finite input or no convergence;
+* :func:`norm`    the Euclidean norm of a real vector, ``math.hypot`` of its entries (a quarter of
+  ``sqrt(x @ x)``'s cost on short vectors, and without its overflow).
 
 Inputs are not modified.
 """
@@ -62,6 +64,11 @@ def _gesv(A: np.ndarray, B: np.ndarray):
     if info < 0:
         raise ValueError(f"illegal argument {-info} to ?gesv")
     return lu, piv, x
+
+
+def norm(x: np.ndarray) -> float:
+    """``|x|_2 = sqrt(sum_i x_i^2)`` of a real vector (NaN / inf propagate)."""
+    return math.hypot(*x.tolist())
 
 
 def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:

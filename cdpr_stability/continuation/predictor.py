@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from .errors import SingularSystemError
-from .linalg import det, lu_det, solve_lu
+from .linalg import det, lu_det, norm, solve_lu
 
 
 def tangent(J: np.ndarray, t_ref: np.ndarray) -> np.ndarray:
@@ -50,7 +50,7 @@ def tangent_det(J: np.ndarray, t_ref: np.ndarray) -> tuple[np.ndarray, float]:
     rhs[-1] = 1.0
     try:
         t, factors = solve_lu(A, rhs)
-        nt = math.sqrt(t @ t)
+        nt = norm(t)
     except np.linalg.LinAlgError:
         nt = math.nan
     if not math.isfinite(nt) or nt == 0.0:
@@ -144,7 +144,7 @@ class Extrapolator:
         if 0.0 in d:                    # s is a node: that point itself
             return self.Z[d.index(0.0)].copy()
         P = math.prod(d)
-        return np.array([P / (dj * Dj) for dj, Dj in zip(d, self.D)]) @ self.Z
+        return np.array([P / (dj * Dj) for dj, Dj in zip(d, self.D)]).dot(self.Z)
 
 
 def predict(z: np.ndarray, t: np.ndarray, h: float) -> np.ndarray:
@@ -155,7 +155,7 @@ def predict(z: np.ndarray, t: np.ndarray, h: float) -> np.ndarray:
 def secant(z_prev: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Unit secant ``(z - z_prev)/|z - z_prev|``."""
     d = z - z_prev
-    n = math.sqrt(d @ d)
+    n = norm(d)
     if n == 0.0:
         raise SingularSystemError("secant of two identical points")
     return d / n

@@ -69,3 +69,12 @@ def test_2x2_closed_form_random():
         A = rng.standard_normal((2, 2)) * 10.0 ** rng.uniform(-3, 3, (2, 2))
         ref = np.sort_complex(np.linalg.eigvals(A))
         np.testing.assert_allclose(np.sort_complex(la.eigvals(A)), ref, rtol=1e-11, atol=1e-13 * np.abs(A).max())
+
+
+def test_norm_agrees_with_numpy():
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 40):
+        x = rng.standard_normal(n) * 10.0 ** rng.uniform(-5, 5)
+        assert la.norm(x) == pytest.approx(np.linalg.norm(x), rel=1e-14)
+    assert la.norm(np.array([1e200, 1e200])) == pytest.approx(np.sqrt(2) * 1e200, rel=1e-14)   # no overflow
+    assert np.isnan(la.norm(np.array([1.0, np.nan]))) and la.norm(np.array([np.inf, 1.0])) == np.inf
