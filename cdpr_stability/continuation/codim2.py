@@ -119,13 +119,6 @@ def _pair_sum(eig: np.ndarray) -> float:
     return float(np.prod((eig[i] + eig[j]) / (1.0 + a[i] + a[j])).real)
 
 
-def _align(Q: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """Basis of span(Q) closest to ``ref`` (orthogonal Procrustes; a sign flip for one vector)."""
-    M = Q.T @ ref
-    U, _, Vt = np.linalg.svd(M)
-    return Q @ (U @ Vt)
-
-
 def _qr2(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Thin QR of an ``n x 2`` matrix by Gram-Schmidt: ``V = Q R``, ``Q^T Q = I``, ``R`` upper triangular."""
     v0, v1 = V[:, 0], V[:, 1]
@@ -575,15 +568,6 @@ class HopfCurveSystem(_Codim2):
         np.matmul(A, A, out=M[:n, :n])
         M.flat[: n * (n + 3): n + 3] += kappa      # the diagonal of the A^2 block
         return M
-
-    def _rhs2(self):
-        return self._E.copy()
-
-    def _G(self, z, A=None):
-        x, p = self.split(z)
-        if A is None:
-            A = self.problem.jac_x(x, p)
-        return la.solve(self._bordered(A, z[-1]), self._E)[self.n:, :].ravel()
 
     def g(self, z, A=None):
         if A is None:
