@@ -227,10 +227,11 @@ class ContinuationProblem:
         if self._jac_p is None:
             J[:, n:] = self._fd_p(np.asarray(x, dtype=float), np.asarray(p, dtype=float), (i,))
             return f0, J
-        P = self._jac_p(x, p, free=[i]) if self._jac_p_free else self._jac_p(x, p)
-        if type(P) is np.ndarray and P.ndim == 2 and P.shape[0] == n:
-            J[:, n] = P[:, 0 if self._jac_p_free else i]
-        elif self._jac_p_free:
+        free = self._jac_p_free
+        P = self._jac_p(x, p, free=[i]) if free else self._jac_p(x, p)
+        if type(P) is np.ndarray and P.ndim == 2 and P.shape[0] == n and (P.shape[1] == 1 or not free):
+            J[:, n] = P[:, 0 if free else i]
+        elif free:              # (a wrongly shaped answer fails here, as in f_and_jacobians)
             J[:, n:] = np.asarray(P, dtype=float).reshape(n, 1)
         else:
             J[:, n] = np.asarray(P, dtype=float).reshape(n, -1)[:, i]
