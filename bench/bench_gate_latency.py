@@ -2,11 +2,16 @@
 
 Runs the real plant and monitor as separate processes. Baseline in the same run: a bare echo node
 (a process that republishes each PointStamped it receives), i.e. the DDS round trip with no work.
+Echo and monitor requests alternate in blocks of BLOCK, so both see the same machine load (other
+processes on a shared 2-core machine come and go within seconds); each monitor request is timed to
+its verdict and to its margin. Also printed: the CPU time the monitor spent per request.
 Target: monitor p99 <= 5 ms. Prints one table.
 """
 
 from __future__ import annotations
 
+import gc
+import os
 import random
 import subprocess
 import sys
@@ -20,7 +25,8 @@ from cdpr_stability.rosenv import child_environment, ensure_localhost
 
 ROOT = Path(__file__).resolve().parents[1]
 RATE_HZ = 200.0
-COUNT = 1000
+COUNT = 1000  # requests per path
+BLOCK = 100   # requests per block; echo and monitor blocks alternate
 
 ECHO = """
 import rclpy
@@ -42,51 +48,79 @@ def percentiles(samples_s: list[float]) -> tuple[float, float]:
     return float(np.percentile(ms, 50)), float(np.percentile(ms, 99))
 
 
-def measure(node, request_topic: str, reply_type, reply_topic: str, key) -> list[float]:
-    """Publish COUNT requests at RATE_HZ; latency = first reply carrying the request's id."""
+def cpu_seconds(pid: int) -> float:
+    """utime + stime of a process (/proc/<pid>/stat)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class Probe:
+    """One request topic and the replies timed against it: reply topic -> (id of a reply, latencies)."""
+
+    def __init__(self, node, request_topic: str, replies: dict) -> None:
+        from geometry_msgs.msg import PointStamped
+
+        self.pub = node.create_publisher(PointStamped, request_topic, 100)
+        self.sent: dict[str, dict[float, float]] = {name: {} for name in replies}
+        self.latencies: dict[str, list[float]] = {name: [] for name in replies}
+        for name, (reply_type, topic, key) in replies.items():
+            node.create_subscription(reply_type, topic, self._on_reply(name, key), 100)
+
+    def _on_reply(self, name: str, key):
+        sent, latencies = self.sent[name], self.latencies[name]
+
+        def on_reply(msg) -> None:
+            t = sent.pop(key(msg), None)
+            if t is not None:
+                latencies.append(time.perf_counter() - t)
+        return on_reply
+
+    def publish(self, node, x: float) -> None:
+        from geometry_msgs.msg import PointStamped
+
+        msg = PointStamped()
+        msg.header.frame_id = "cdpr_base"
+        msg.header.stamp = node.get_clock().now().to_msg()
+        msg.point.x = x  # unique id, inside the domain
+        now = time.perf_counter()
+        for sent in self.sent.values():
+            sent[x] = now
+        self.pub.publish(msg)
+
+
+def run(node, paths: list[Probe]) -> None:
+    """COUNT requests per path at RATE_HZ, paths alternating by blocks of BLOCK."""
     import rclpy
-    from geometry_msgs.msg import PointStamped
 
-    sent: dict[float, float] = {}
-    latencies: list[float] = []
-
-    def on_reply(msg) -> None:
-        ident = key(msg)
-        if ident in sent:
-            latencies.append(time.perf_counter() - sent.pop(ident))
-
-    node.create_subscription(reply_type, reply_topic, on_reply, 100)
-    pub = node.create_publisher(PointStamped, request_topic, 100)
     deadline = time.monotonic() + 30
-    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+    while any(p.pub.get_subscription_count() == 0 for p in paths) and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
     time.sleep(0.5)
     period = 1.0 / RATE_HZ
     next_time = time.perf_counter()
-    for i in range(COUNT):
-        msg = PointStamped()
-        msg.header.frame_id = "cdpr_base"
-        msg.header.stamp = node.get_clock().now().to_msg()
-        msg.point.x = 0.02 + 1e-6 * i  # unique id, inside the domain
-        sent[msg.point.x] = time.perf_counter()
-        pub.publish(msg)
+    for i in range(COUNT * len(paths)):
+        block, j = divmod(i, BLOCK)
+        path = paths[block % len(paths)]
+        path.publish(node, 0.02 + 1e-6 * (block // len(paths) * BLOCK + j))
         next_time += period
         while time.perf_counter() < next_time:
             rclpy.spin_once(node, timeout_sec=max(0.0, next_time - time.perf_counter()))
     end = time.monotonic() + 2.0
-    while sent and time.monotonic() < end:
+    while any(s for p in paths for s in p.sent.values()) and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
-    return latencies
 
 
 def main() -> None:
     ensure_localhost()
-    import rclpy
-    from cdpr_stability_msgs.msg import ReferenceVerdict, StabilityMargin
-    from geometry_msgs.msg import PointStamped
-
     domain_id = random.randint(1, 100)
-    env = child_environment(domain_id)
+    log_dir = tempfile.mkdtemp(prefix="cdpr_bench_log_")
+    env = child_environment(domain_id, log_dir)
+    os.environ.update(ROS_DOMAIN_ID=str(domain_id), ROS_LOG_DIR=log_dir)
+    import rclpy
+    from cdpr_stability_msgs.msg import DomainDescription, ReferenceVerdict, StabilityMargin
+    from geometry_msgs.msg import PointStamped
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
     cache = tempfile.mkdtemp(prefix="cdpr_bench_cache_")
     args = ["--ros-args", "-r", "__ns:=/cdpr"]
     procs = [
@@ -96,16 +130,11 @@ def main() -> None:
         subprocess.Popen([sys.executable, "-m", "cdpr_stability.nodes.monitor", *args, "-p", f"cache_dir:={cache}"],
                          env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
     ]
-    import os
-
-    os.environ["ROS_DOMAIN_ID"] = str(domain_id)
+    monitor_pid = procs[2].pid
     rclpy.init()
     node = rclpy.create_node("latency_bench")
     try:
         ready = []
-        from cdpr_stability_msgs.msg import DomainDescription
-        from rclpy.qos import DurabilityPolicy, QoSProfile
-
         node.create_subscription(DomainDescription, "/cdpr/domain", ready.append,
                                  QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         deadline = time.monotonic() + 120
@@ -113,11 +142,16 @@ def main() -> None:
             rclpy.spin_once(node, timeout_sec=0.1)
         if not ready:
             raise SystemExit("monitor did not publish a domain in 120 s")
-        echo = measure(node, "/cdpr/echo_in", PointStamped, "/cdpr/echo_out", lambda m: m.point.x)
-        verdict = measure(node, "/cdpr/reference_request", ReferenceVerdict, "/cdpr/verdict",
-                          lambda m: m.request.point.x)
-        margin = measure(node, "/cdpr/reference_request", StabilityMargin, "/cdpr/margin",
-                         lambda m: m.reference.x)
+        echo = Probe(node, "/cdpr/echo_in", {"echo": (PointStamped, "/cdpr/echo_out", lambda m: m.point.x)})
+        monitor = Probe(node, "/cdpr/reference_request", {
+            "verdict": (ReferenceVerdict, "/cdpr/verdict", lambda m: m.request.point.x),
+            "margin": (StabilityMargin, "/cdpr/margin", lambda m: m.reference.x)})
+        gc.collect()
+        gc.freeze()  # the bench's own collections would land in the samples of both paths
+        cpu0, wall0 = cpu_seconds(monitor_pid), time.monotonic()
+        run(node, [echo, monitor])
+        cpu1, wall1 = cpu_seconds(monitor_pid), time.monotonic()
+        load = os.getloadavg()[0]
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -125,12 +159,15 @@ def main() -> None:
             proc.terminate()
         for proc in procs:
             proc.wait(timeout=10)
-    base50, base99 = percentiles(echo)
+    base50, base99 = percentiles(echo.latencies["echo"])
     print(f"{'path (200 Hz, loopback DDS)':40} {'n':>5} {'p50 ms':>8} {'p99 ms':>8} {'p99 ratio':>10}  target p99 <= 5 ms")
-    for name, samples in (("echo node (baseline)", echo), ("request -> verdict", verdict),
-                          ("request -> margin", margin)):
+    for name, samples in (("echo node (baseline)", echo.latencies["echo"]),
+                          ("request -> verdict", monitor.latencies["verdict"]),
+                          ("request -> margin", monitor.latencies["margin"])):
         p50, p99 = percentiles(samples)
         print(f"{name:40} {len(samples):5d} {p50:8.3f} {p99:8.3f} {p99 / base99:10.2f}")
+    print(f"monitor CPU {cpu1 - cpu0:.2f} s in {wall1 - wall0:.1f} s ({(cpu1 - cpu0) / (wall1 - wall0):.0%} of a core) "
+          f"for {COUNT} requests + plant state + timers; machine load average {load:.2f}")
 
 
 if __name__ == "__main__":

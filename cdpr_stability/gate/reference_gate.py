@@ -37,7 +37,10 @@ _REASON_OF_CLASS = {"tension_infeasible": Reason.TENSION_INFEASIBLE, "outside_wo
 
 
 class DomainView(Protocol):
-    """What the gate needs of a StabilityDomain."""
+    """What the gate needs of a StabilityDomain.
+
+    A domain may also offer ``margin_at(x, y) -> (margin, kind, (nearest x, nearest y))``, the same values
+    for one point as Python scalars; the gate then uses it (no array round trip per request)."""
 
     domain_id: str
 
@@ -79,7 +82,16 @@ class ReferenceGate:
     def __init__(self, policy: GatePolicy, initial_reference: tuple[float, float] = (0.0, 0.0)) -> None:
         self.policy = policy
         self.reference_in_force = (float(initial_reference[0]), float(initial_reference[1]))
-        self.domain: DomainView | None = None
+        self.domain = None
+
+    @property
+    def domain(self) -> DomainView | None:
+        return self._domain
+
+    @domain.setter
+    def domain(self, domain: DomainView | None) -> None:
+        self._domain = domain
+        self._margin_at = getattr(domain, "margin_at", None)   # resolved once per domain, not per request
 
     def set_domain(self, domain: DomainView | None) -> None:
         """None while no domain matching the plant is ready: every request is then refused."""
@@ -125,6 +137,10 @@ class ReferenceGate:
         return Decision(False, reason, text, margin, kind, nearest, self.reference_in_force, domain_id=domain_id)
 
     def _margin(self, x: float, y: float) -> tuple[float, int, tuple[float, float]]:
+        """(signed margin, boundary kind, nearest boundary point) of the request (x, y)."""
+        if self._margin_at is not None:
+            d, kind, (nx, ny) = self._margin_at(x, y)
+            return float(d), int(kind), (float(nx), float(ny))
         distance, kinds, nearest = self.domain.margin(np.array([[x, y]]))
         return float(distance[0]), int(kinds[0]), (float(nearest[0, 0]), float(nearest[0, 1]))
 

@@ -6,11 +6,19 @@ Subscribes ``configuration`` (PlantConfiguration, latched), ``state`` (PlantStat
 and on every change), ``domain`` (DomainDescription, latched) and ``/diagnostics``. Service
 ``check_reference`` (CheckReference) evaluates a reference without applying it.
 Until a domain matching the plant's configuration is ready, every request is refused.
+
+Request path (one executor wake-up per request, budget p99 <= 5 ms request -> verdict over loopback DDS):
+decide (scalar margin query) -> publish the verdict -> the reference in force -> its margin -> a
+rate-limited log line.  Everything that does not depend on the request is done once: message objects
+are reused (``publish`` serialises synchronously), the clock and the read-mostly parameters are held,
+the topics of the hot path carry no QoS-event waitables (the rclpy executor walks every waitable on every
+wake-up), and the heap built at start-up is frozen out of the cyclic GC once a domain is installed.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
+import gc
 import sys
 import time
 from dataclasses import replace
@@ -29,9 +37,10 @@ from cdpr_stability_msgs.srv import CheckReference
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PointStamped
 from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.time import Time
+from rclpy.serialization import deserialize_message
 
 from cdpr_stability import __version__
 from cdpr_stability.domain import load_or_compute
@@ -42,6 +51,15 @@ from cdpr_stability.nodes.descriptors import declare_float, declare_value
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 GATE_PARAMETERS = {"safety_margin", "clamp", "max_reference_age_s"}
+#: At most one rejection is logged per this interval [s], with the count of those not logged since: a
+#: log call costs ~0.5 ms in rclpy (it inspects the caller's source), a flood of bad requests must not.
+REJECTION_LOG_INTERVAL_S = 1.0
+# No QoS-event handlers on the hot-path topics: each is a waitable the executor handles on every
+# wake-up (18 of them doubled the cost of a wake-up, 120 -> 60 µs).  A peer with incompatible QoS still
+# warns on its side; the latched configuration subscription keeps them (a mismatch there would leave
+# the monitor without a domain).
+_QUIET_PUB = PublisherEventCallbacks(use_default_callbacks=False)
+_QUIET_SUB = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 USAGE = """monitor: stability domain of the plant's configuration, reference gate and margin.
 
@@ -75,15 +93,28 @@ class MonitorNode(Node):
                                   "Domain cache folder ('' = ~/.cache/cdpr_stability).", read_only=True)
         self.cache_dir = cache_dir or None
 
+        self._clock = self.get_clock()
+        self._stale_timeout_s = float(self.get_parameter("stale_timeout_s").value)
+        self._warn_margin = float(self.get_parameter("warn_margin").value)
         self.gate = ReferenceGate(self._policy())
-        self.reference_pub = self.create_publisher(PointStamped, "reference", LATCHED)
-        self.verdict_pub = self.create_publisher(ReferenceVerdict, "verdict", 10)
-        self.margin_pub = self.create_publisher(StabilityMargin, "margin", 10)
-        self.domain_pub = self.create_publisher(DomainDescription, "domain", LATCHED)
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # reused message objects of the request path (filled in place, serialised by publish)
+        self._verdict_msg = ReferenceVerdict()
+        self._reference_msg = PointStamped()
+        self._margin_msg = StabilityMargin()
+        for msg in (self._verdict_msg, self._reference_msg, self._margin_msg):
+            msg.header.frame_id = self.frame_id
+        self._rejections_unlogged = 0
+        self._next_rejection_log = 0.0
+        self.reference_pub = self.create_publisher(PointStamped, "reference", LATCHED, event_callbacks=_QUIET_PUB)
+        self.verdict_pub = self.create_publisher(ReferenceVerdict, "verdict", 10, event_callbacks=_QUIET_PUB)
+        self.margin_pub = self.create_publisher(StabilityMargin, "margin", 10, event_callbacks=_QUIET_PUB)
+        self.domain_pub = self.create_publisher(DomainDescription, "domain", LATCHED, event_callbacks=_QUIET_PUB)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=_QUIET_PUB)
         self.create_subscription(PlantConfiguration, "configuration", self._on_configuration, LATCHED)
-        self.create_subscription(PlantState, "state", self._on_state, 10)
-        self.create_subscription(PointStamped, "reference_request", self._on_request, 10)
+        # The plant state (100 Hz) only feeds the diagnostics (10 Hz): taken serialised, decoded when read.
+        self.create_subscription(PlantState, "state", self._on_state, 10, event_callbacks=_QUIET_SUB, raw=True)
+        self.create_subscription(PointStamped, "reference_request", self._on_request, 10,
+                                 event_callbacks=_QUIET_SUB)
         self.create_service(CheckReference, "check_reference", self._on_check)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -93,7 +124,7 @@ class MonitorNode(Node):
         self._wanted_key: tuple | None = None
         self._configuration: PlantConfiguration | None = None
         self._domain_error = ""
-        self._last_state: PlantState | None = None
+        self._last_state_raw: bytes | None = None
         self._last_state_time: float | None = None
         self.counts = {"accepted": 0, "rejected": 0}
         self._publish_reference()
@@ -151,10 +182,17 @@ class MonitorNode(Node):
             return
         self._domain_error = ""
         self.gate.set_domain(domain)
+        origin = {"built": "computed", "loaded": "loaded from the cache"}.get(domain.index_origin,
+                                                                               f"cached, index {domain.index_origin}")
         self.get_logger().info(f"domain {domain.domain_id} ready in {time.monotonic() - started:.2f} s "
-                               f"(area {domain.area:.4f} m^2)")
+                               f"(area {domain.area:.4f} m^2, {origin})")
         self._publish_domain(domain)
         self._publish_margin()
+        # The long-lived heap (modules, messages, the domain and its index) is final now: a full collection
+        # here, then freezing it out of the cyclic GC, keeps later collections small and the tail of the
+        # request latency free of multi-millisecond generation-2 pauses.
+        gc.collect()
+        gc.freeze()
 
     def _publish_domain(self, domain) -> None:
         msg = DomainDescription()
@@ -188,28 +226,47 @@ class MonitorNode(Node):
         )
 
     def _on_request(self, request: PointStamped) -> None:
+        """Verdict first (what the requester waits for), then the reference in force and its margin, then the log."""
+        now = self._clock.now()
+        stamp = now.to_msg()
         before = self.gate.reference_in_force
-        decision = self._decide(self.gate.submit, request)
-        self.counts["accepted" if decision.accepted else "rejected"] += 1
-        self.verdict_pub.publish(self._verdict(request, decision))
+        decision = self._decide(self.gate.submit, request, now.nanoseconds)
+        self.verdict_pub.publish(self._fill_verdict(self._verdict_msg, request, decision, stamp))
+        if decision.accepted:
+            self.counts["accepted"] += 1
+        else:
+            self.counts["rejected"] += 1
         if self.gate.reference_in_force != before or decision.accepted:
-            self._publish_reference()
-            self._publish_margin(decision if decision.accepted else None)
+            self._publish_reference(stamp)
+            self._publish_margin(decision if decision.accepted else None, stamp)
         if not decision.accepted:
-            self.get_logger().warn(f"rejected ({request.point.x:.4f}, {request.point.y:.4f}): {decision.text}")
+            self._log_rejection(request, decision)
+
+    def _log_rejection(self, request: PointStamped, decision: Decision) -> None:
+        """Log the first rejection of each REJECTION_LOG_INTERVAL_S, with how many were not logged before it."""
+        now = time.monotonic()
+        if now < self._next_rejection_log:
+            self._rejections_unlogged += 1
+            return
+        more = f" ({self._rejections_unlogged} more rejections not logged)" if self._rejections_unlogged else ""
+        self._rejections_unlogged = 0
+        self._next_rejection_log = now + REJECTION_LOG_INTERVAL_S
+        self.get_logger().warn(f"rejected ({request.point.x:.4f}, {request.point.y:.4f}): {decision.text}{more}")
 
     def _on_check(self, request: CheckReference.Request, response: CheckReference.Response):
-        decision = self._decide(self.gate.evaluate, request.reference)
-        response.verdict = self._verdict(request.reference, decision)
+        now = self._clock.now()
+        stamp = now.to_msg()
+        decision = self._decide(self.gate.evaluate, request.reference, now.nanoseconds)
+        self._fill_verdict(response.verdict, request.reference, decision, stamp)
         response.verdict.reference_in_force = _point(self.gate.reference_in_force)
-        response.margin = self._margin_message((request.reference.point.x, request.reference.point.y))
+        response.margin = self._margin_message((request.reference.point.x, request.reference.point.y), stamp)
         return response
 
-    def _decide(self, gate_call, request: PointStamped) -> Decision:
+    def _decide(self, gate_call, request: PointStamped, now_ns: int) -> Decision:
         """The gate's decision; a request the gate cannot evaluate is refused, the node stays up (fail-safe)."""
         x, y = request.point.x, request.point.y
         try:
-            return gate_call(x, y, request.header.frame_id, self._age_s(request))
+            return gate_call(x, y, request.header.frame_id, _age_s(request.header.stamp, now_ns))
         except Exception as error:  # noqa: BLE001 - e.g. a margin query overflowing on |q| ~ 1e308
             self.get_logger().error(f"cannot evaluate request ({x!r}, {y!r}): {type(error).__name__}: {error}")
             winders = [] if self._configuration is None else self._configuration.winders
@@ -221,75 +278,76 @@ class MonitorNode(Node):
                             float("nan"), 0, (float("nan"), float("nan")), self.gate.reference_in_force,
                             domain_id=domain_id)
 
-    def _age_s(self, request: PointStamped) -> float:
-        try:
-            stamp = Time.from_msg(request.header.stamp, clock_type=self.get_clock().clock_type)
-        except (ValueError, OverflowError):  # e.g. a negative stamp: not a valid time, hence infinitely stale
-            return float("inf")
-        return (self.get_clock().now() - stamp).nanoseconds * 1e-9
-
-    def _verdict(self, request: PointStamped, decision: Decision) -> ReferenceVerdict:
-        msg = ReferenceVerdict()
-        msg.header.stamp = self.get_clock().now().to_msg()
+    def _fill_verdict(self, msg: ReferenceVerdict, request: PointStamped, decision: Decision,
+                      stamp) -> ReferenceVerdict:
+        msg.header.stamp = stamp
         msg.header.frame_id = self.frame_id
         msg.request = request
         msg.accepted = decision.accepted
         msg.clamped = decision.clamped
         msg.reason = int(decision.reason)
         msg.reason_text = decision.text
-        msg.boundary_kind = BoundaryKind(value=int(decision.boundary_kind))
+        msg.boundary_kind.value = int(decision.boundary_kind)
         msg.margin = float(decision.margin)
-        msg.reference_in_force = _point(decision.reference_in_force)
+        msg.reference_in_force.x, msg.reference_in_force.y = decision.reference_in_force
         msg.domain_id = decision.domain_id
         return msg
 
-    def _publish_reference(self) -> None:
-        msg = PointStamped()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = self.frame_id
-        msg.point = _point(self.gate.reference_in_force)
+    def _publish_reference(self, stamp=None) -> None:
+        msg = self._reference_msg
+        msg.header.stamp = stamp if stamp is not None else self._clock.now().to_msg()
+        msg.point.x, msg.point.y = self.gate.reference_in_force
         self.reference_pub.publish(msg)
 
     # -- margin and diagnostics --------------------------------------------------------------
-    def _margin_message(self, q_ref: tuple[float, float]) -> StabilityMargin:
-        msg = StabilityMargin()
-        msg.header.stamp = self.get_clock().now().to_msg()
+    def _margin_message(self, q_ref: tuple[float, float], stamp=None, msg: StabilityMargin | None = None
+                        ) -> StabilityMargin:
+        """Margin of q_ref: m(q) = ± min distance to the usable boundary (+ inside), its nearest point and kind."""
+        msg = StabilityMargin() if msg is None else msg
+        msg.header.stamp = stamp if stamp is not None else self._clock.now().to_msg()
         msg.header.frame_id = self.frame_id
         msg.reference = _point(q_ref)
         domain = self.gate.domain
         if domain is None or not np.all(np.isfinite(q_ref)):
             msg.margin = float("nan")
+            msg.inside = False
             msg.nearest_kind = BoundaryKind(value=BoundaryKind.NONE)
             msg.nearest_point = Point(x=float("nan"), y=float("nan"))
+            msg.domain_id = ""
             return msg
-        distance, kinds, nearest = domain.margin(np.array([q_ref], dtype=float))
-        msg.margin = float(distance[0])
-        msg.inside = bool(distance[0] > 0.0)
-        msg.nearest_kind = BoundaryKind(value=int(kinds[0]))
-        msg.nearest_point = Point(x=float(nearest[0, 0]), y=float(nearest[0, 1]))
+        distance, kind, nearest = domain.margin_at(float(q_ref[0]), float(q_ref[1]))
+        msg.margin = float(distance)
+        msg.inside = distance > 0.0
+        msg.nearest_kind = BoundaryKind(value=int(kind))
+        msg.nearest_point = _point(nearest)
         msg.domain_id = domain.domain_id
         return msg
 
-    def _publish_margin(self, accepted: Decision | None = None) -> StabilityMargin:
+    def _publish_margin(self, accepted: Decision | None = None, stamp=None) -> StabilityMargin:
         """Margin of the reference in force; an accepted decision already carries it (no recomputation)."""
+        msg = self._margin_msg
         if accepted is None:
-            msg = self._margin_message(self.gate.reference_in_force)
+            self._margin_message(self.gate.reference_in_force, stamp, msg)
         else:
-            msg = StabilityMargin()
-            msg.header.stamp = self.get_clock().now().to_msg()
-            msg.header.frame_id = self.frame_id
-            msg.reference = _point(accepted.reference_in_force)
+            msg.header.stamp = stamp if stamp is not None else self._clock.now().to_msg()
+            msg.reference.x, msg.reference.y = accepted.reference_in_force
             msg.margin = float(accepted.margin)
-            msg.inside = bool(accepted.margin > 0.0)
-            msg.nearest_kind = BoundaryKind(value=int(accepted.boundary_kind))
-            msg.nearest_point = _point(accepted.nearest_point)
+            msg.inside = accepted.margin > 0.0
+            msg.nearest_kind.value = int(accepted.boundary_kind)
+            msg.nearest_point.x, msg.nearest_point.y = accepted.nearest_point
             msg.domain_id = accepted.domain_id
         self.margin_pub.publish(msg)
         return msg
 
-    def _on_state(self, msg: PlantState) -> None:
-        self._last_state = msg
+    def _on_state(self, raw: bytes) -> None:
+        """Serialised PlantState: its arrival time is what staleness needs; the content is decoded on demand."""
+        self._last_state_raw = raw
         self._last_state_time = time.monotonic()
+
+    @property
+    def last_state(self) -> PlantState | None:
+        """The latest plant state received (decoded from its serialised form)."""
+        return None if self._last_state_raw is None else deserialize_message(self._last_state_raw, PlantState)
 
     def _on_timer(self) -> None:
         margin = self._publish_margin()
@@ -297,18 +355,18 @@ class MonitorNode(Node):
 
     def _diagnostics(self, margin: StabilityMargin) -> DiagnosticArray:
         status = DiagnosticStatus(name="cdpr_stability: monitor", hardware_id="cdpr")
-        stale_after = float(self.get_parameter("stale_timeout_s").value)
+        stale_after = self._stale_timeout_s
         if self._last_state_time is None or time.monotonic() - self._last_state_time > stale_after:
             status.level, status.message = DiagnosticStatus.STALE, f"no plant state for more than {stale_after} s"
         elif self._domain_error:
             status.level, status.message = DiagnosticStatus.ERROR, self._domain_error
-        elif self._last_state.status != PlantState.STATUS_OK:
-            status.level, status.message = DiagnosticStatus.ERROR, f"plant stopped: {self._last_state.status_text}"
+        elif (state := self.last_state).status != PlantState.STATUS_OK:
+            status.level, status.message = DiagnosticStatus.ERROR, f"plant stopped: {state.status_text}"
         elif self.gate.domain is None:
             status.level, status.message = DiagnosticStatus.WARN, "stability domain not ready: refusing references"
         elif margin.margin < 0.0:
             status.level, status.message = DiagnosticStatus.ERROR, "reference in force is outside the usable domain"
-        elif margin.margin < float(self.get_parameter("warn_margin").value):
+        elif margin.margin < self._warn_margin:
             status.level, status.message = DiagnosticStatus.WARN, f"margin {margin.margin:.4f} m below warn_margin"
         else:
             status.level, status.message = DiagnosticStatus.OK, f"margin {margin.margin:.4f} m"
@@ -320,7 +378,7 @@ class MonitorNode(Node):
             KeyValue(key="rejected", value=str(self.counts["rejected"])),
         ]
         array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
+        array.header.stamp = self._clock.now().to_msg()
         return array
 
     # -- parameters ----------------------------------------------------------------------------
@@ -336,6 +394,8 @@ class MonitorNode(Node):
         names = {p.name for p in parameters}
         if names & GATE_PARAMETERS:
             self.gate.policy = self._policy()
+        self._stale_timeout_s = float(self.get_parameter("stale_timeout_s").value)
+        self._warn_margin = float(self.get_parameter("warn_margin").value)
         if "min_tension" in names:
             self._request_domain()
 
@@ -349,6 +409,15 @@ _POLICY_FIELDS = {"safety_margin": "safety_margin", "clamp": "clamp", "max_refer
 
 def _point(xy: tuple[float, float]) -> Point:
     return Point(x=float(xy[0]), y=float(xy[1]))
+
+
+def _age_s(stamp, now_ns: int) -> float:
+    """Age of a header stamp at now [s]: (now − (sec·10⁹ + nanosec))·10⁻⁹; a stamp before the epoch is not a
+    valid time (rclpy's Time refuses it), hence infinitely stale."""
+    stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+    if stamp_ns < 0:
+        return float("inf")
+    return (now_ns - stamp_ns) * 1e-9
 
 
 def main() -> int:

@@ -75,9 +75,13 @@ def test_monitor_killed_and_restarted_reloads_its_cached_domain_and_refuses_unti
     (fresh_compute,), (cached_load,) = ready_seconds(fresh.log_path), ready_seconds(restarted.log_path)
     print(f"start -> domain: fresh {fresh_s:.2f} s (compute {fresh_compute:.2f} s), "
           f"restart {cached_s:.2f} s (load {cached_load:.2f} s); refused after restart: {refused}")
-    # the ratio is the property (both measured here, under the same load); the cap guards against a recompute
-    assert cached_load < 0.5 * fresh_compute and cached_load < 1.5
-    assert cached_s < fresh_s
+    # the restart read the domain and its margin index from the file (nothing rebuilt) ...
+    assert "loaded from the cache" in restarted.log_path.read_text()
+    # ... hence a fraction of a fresh compute, both measured here under the same load (0.04-0.14 s against
+    # 0.5-2 s seen on a loaded 2-core machine: the ratio reaches ~0.3 when the compute is fast, hence 0.5)
+    assert cached_load < 0.5 * fresh_compute and cached_load < 1.0
+    # (start -> domain is now process start-up + DDS matching on both sides, ~1 s of noise on a loaded machine:
+    # not compared; the log line and the load time above are what tell a cache hit from a recompute)
     assert restarted.poll() is None
 
 
