@@ -16,8 +16,8 @@ pairs (fff24a1, bc80ce5).  Then ~0.3 s per PD level: ~40% the start point (``ray
 engine on the numpy ``ClosedLoop.jacobians`` (~0.07 ms per call).  With the model's scalar path for one
 real state (:mod:`cdpr_stability.model.fast_paths`: f, ∂f/∂x, ∂f/∂q_r in one ~8 µs pass, used by
 :class:`.boundary.EngineCurve` and by ``solve_equilibrium``; ee27114, f7743aa) and the engine's
-Newton-chord fold / Hopf curves (8c3229d): 0.05–0.08 s per level, a 20-level sweep 1.0 s (PID) / 1.1 s
-(PD) on one core, 0.6 s / 0.7 s wall on two.  The process pool costs ~20 ms (fork): one task per level
+Newton-chord fold / Hopf curves (8c3229d and after): 0.04–0.08 s per level, a 20-level sweep 0.9 s
+(PID) / 1.0 s (PD) on one core, 0.5 s / 0.6 s wall on two (83e06a9 + c0c2ff9).  The process pool costs ~20 ms (fork): one task per level
 keeps both workers busy to the end.
 """
 
