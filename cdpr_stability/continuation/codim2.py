@@ -60,6 +60,7 @@ skipped when the forward one closed the curve).  Closed curves are detected by t
 
 from __future__ import annotations
 
+import math
 from itertools import combinations
 from typing import Sequence
 
@@ -70,7 +71,7 @@ from .corrector import gauss_newton
 from .engine import Analysis, CurveSystem, CurveTracer, merge_directions
 from .errors import NoConvergenceError, ProblemDefinitionError
 from .events import imaginary_pair, n_unstable, remove_nearest
-from .normal_forms import first_lyapunov, lyapunov_from_derivatives
+from .normal_forms import first_lyapunov, lyapunov_real
 from .predictor import initial_tangent
 from .problem import ContinuationProblem
 from .results import Branch, BranchPoint, SpecialPoint
@@ -147,8 +148,10 @@ def _inv2(R: np.ndarray) -> np.ndarray:
     return np.array([[d, -b], [-c, a]]) / det
 
 
-def _retangent(J: np.ndarray, t: np.ndarray) -> None:
-    """``t <- null vector of J`` oriented along ``t`` (the bordered solve of :func:`~.predictor.tangent`), in place."""
+def _retangent(J: np.ndarray, t: np.ndarray) -> float:
+    """``t <- null vector of J`` oriented along ``t`` (the bordered solve of :func:`~.predictor.tangent`),
+    in place; returns ``det([J; t_new^T]) = |t_raw| det([J; t_old^T])`` from the same LU factors
+    (:func:`~.predictor.tangent_det`; NaN when the bordered matrix is singular, ``t`` then unchanged)."""
     N = t.size
     M = np.empty((N, N))
     M[:-1] = J
@@ -156,12 +159,15 @@ def _retangent(J: np.ndarray, t: np.ndarray) -> None:
     rhs = np.zeros(N)
     rhs[-1] = 1.0
     try:
-        tn = la.solve(M, rhs)
+        tn, fac = la.solve_lu(M, rhs)
     except np.linalg.LinAlgError:
-        return
-    nt = float(np.sqrt(tn @ tn))
-    if np.isfinite(nt) and nt > 0.0:
-        t[:] = tn / nt
+        return float("nan")
+    nt = la.norm(tn)
+    if not (math.isfinite(nt) and nt > 0.0):
+        return float("nan")
+    tn /= nt
+    t[:] = tn
+    return float(la.lu_det(fac)) * nt
 
 
 class _Codim2(CurveSystem):
@@ -220,7 +226,7 @@ class _Codim2(CurveSystem):
         x, p = self.split(z)
         f, A, _ = self.problem.f_and_jacobians(x, p, ())
         gv = self.g(z, A)
-        self._last = (z.copy(), f, A, gv)
+        self._last = (z.tobytes(), f, A, gv)
         return np.concatenate([f, gv])
 
     def _g_grad_fd(self, z) -> np.ndarray:
@@ -240,7 +246,7 @@ class _Codim2(CurveSystem):
         n = self.n
         last = self._last
         gv = None
-        if last is not None and self.problem._jac_p is not None and np.array_equal(last[0], z):
+        if last is not None and self.problem._jac_p is not None and last[0] == z.tobytes():
             # the corrector's convergence check evaluated the residual here just before
             f, A, gv = last[1], last[2], last[3]
             P = self.problem.jac_p(x, p, self.idx)
@@ -340,12 +346,12 @@ class _Codim2(CurveSystem):
         Jn[:n, n: n + 2] = P
         return F, Jn
 
-    def _set_rows(self, J: np.ndarray, t: np.ndarray, rows: np.ndarray) -> None:
+    def _set_rows(self, J: np.ndarray, t: np.ndarray, rows: np.ndarray) -> float:
         """Exact rows of ``g`` into the tracer's Jacobian (its corrector may have used chord rows) and
         the tangent recomputed from it, in place: both serve the next prediction and the event
-        location as the Jacobian / tangent at this point."""
+        location as the Jacobian / tangent at this point.  Returns ``det([J; t^T])`` (:func:`_retangent`)."""
         J[self.n:] = rows
-        _retangent(J, t)
+        return _retangent(J, t)
 
     def _jac_dirs(self, x, p, U: np.ndarray, A0: np.ndarray, P0: np.ndarray, second: bool):
         """Directional derivatives ``D_u [f_x f_a]`` along the columns ``u`` of ``U``, stacked as
@@ -449,8 +455,8 @@ class FoldCurveSystem(_Codim2):
         v, _, w = self._vw(A)
         DA, DP = self.problem.jac_dir(x, p, v, self.idx, base=None if accurate else (A, J[:n, n: n + 2]))
         row = self._row(w, DA, DP)
-        self._set_rows(J, t, row)
-        nv, nw = float(np.sqrt(v @ v)), float(np.sqrt(w @ w))
+        bp = self._set_rows(J, t, row)          # det [G_z; t^T] with the exact rows and tangent
+        nv, nw = la.norm(v), la.norm(w)
         vn, wn = v / nv, w / nw
         if accurate or not self._exact:
             Bvv = self.problem.B(x, p, vn, vn)
@@ -460,16 +466,18 @@ class FoldCurveSystem(_Codim2):
         wv = float(wn @ vn)
         eig = la.eigvals(A)
         n_un, _, zh = _spectrum_tests(eig, (0.0,))      # ZH: the spectrum without the eigenvalue nearest 0
-        M = np.empty((self.N, self.N))
-        M[:-1] = J
-        M[-1] = t
-        tests = {"CP": cp, "BT": wv, "ZH": zh, "BP": float(la.det(M))}
+        if not math.isfinite(bp):
+            M = np.empty((self.N, self.N))
+            M[:-1] = J
+            M[-1] = t
+            bp = float(la.det(M))
+        tests = {"CP": cp, "BT": wv, "ZH": zh, "BP": bp}
         a = 0.5 * cp / wv if abs(wv) > 1e-12 else float("nan")
         return Analysis(eig, n_un, tests, {"a": a}), (v, w, row)
 
     def analyse(self, z, J, t):
         an, data = self._analysis(z, J, t, False)
-        self._pending = (z.copy(), data)
+        self._pending = (z.tobytes(), data)
         self._post = True
         return an
 
@@ -505,7 +513,7 @@ class FoldCurveSystem(_Codim2):
         chord row is the analysed row rescaled to them (``v' = v/|v|``, ``w' = w/|w|``, so
         ``dg' = dg / (|v| |w|)`` at the curve point)."""
         pend, self._pending = self._pending, None
-        if pend is not None and np.array_equal(pend[0], z):
+        if pend is not None and pend[0] == z.tobytes():
             v, w, row = pend[1]
         else:
             v, _, w = self._vw(J[: self.n, : self.n])
@@ -544,6 +552,7 @@ class HopfCurveSystem(_Codim2):
         z0 = np.concatenate([x0, p[self.idx], [kappa0]])
         A = problem.jac_x(*self.split(z0))
         self._tpl = None                      # bordered-matrix template (borders filled in)
+        self._gsol = None                     # (z bytes, B, solution, LU factors) of the last g() solve
         self.Bb, self.Cb = self._borders(A, kappa0)
         self._E = np.zeros((self.n + 2, 2))
         self._E[self.n, 0] = self._E[self.n + 1, 1] = 1.0
@@ -572,7 +581,9 @@ class HopfCurveSystem(_Codim2):
     def g(self, z, A=None):
         if A is None:
             A = self.problem.jac_x(*self.split(z))
-        G = la.solve(self._bordered(A, z[-1]), self._E)
+        G, fac = la.solve_lu(self._bordered(A, z[-1]), self._E)
+        # the analysis of this point (if it becomes one) reuses the solution and the LU factors
+        self._gsol = (z.tobytes(), self.Bb, G, fac)
         (r0, c0), (r1, c1) = self._rc
         n = self.n
         return np.array([G[n + r0, c0], G[n + r1, c1]])
@@ -634,11 +645,15 @@ class HopfCurveSystem(_Codim2):
 
     def _choose_from(self, A, P, grads):
         """:meth:`choose_pair` with the ``f`` rows ``[A P 0]`` and the four gradients ``grads`` known."""
-        Jf = np.zeros((self.n, self.N))
-        Jf[:, : self.n] = A
-        Jf[:, self.n: self.n + 2] = P
-        svs = {pr: np.linalg.svd(np.vstack([Jf, grads[list(pr)]]), compute_uv=False)[-1]
-               for pr in combinations(range(4), 2)}
+        n = self.n
+        M = np.zeros((n + 2, self.N))
+        M[:n, :n] = A
+        M[:n, n: n + 2] = P
+        svs = {}
+        for pr in combinations(range(4), 2):
+            M[n] = grads[pr[0]]
+            M[n + 1] = grads[pr[1]]
+            svs[pr] = float(la.svdvals(M)[-1])
         best = max(svs, key=svs.get)
         # a pair from one column of G needs half the directional derivatives: take the better of
         # (G00, G10) and (G01, G11) unless it is much worse conditioned than the best pair
@@ -666,7 +681,18 @@ class HopfCurveSystem(_Codim2):
         ``L = B^T A^T W`` (``C^T V = B^T W = I`` by construction); ``q = V xi`` (``K xi = lambda xi``,
         ``Im lambda > 0``), ``p = W eta`` (``L eta = conj(lambda) eta``), ``<q, q> = 1``, ``<p, q> = 1``,
         the phase of ``q`` such that ``Re q  _|_  Im q``.  ``None`` if ``K`` or ``L`` has real
-        eigenvalues (not a Hopf point)."""
+        eigenvalues (not a Hopf point).  (:meth:`_hopf_bases` as complex vectors.)"""
+        b = self._hopf_bases(V, W, AV, WA, W.T @ V)
+        if b is None:
+            return None
+        U, Pm = b
+        return U[:, 0] + 1j * U[:, 1], Pm[:, 0] + 1j * Pm[:, 1]
+
+    def _hopf_bases(self, V, W, AV, WA, WtV):
+        """``(U, Pm)`` with ``q = U[:, 0] + i U[:, 1]``, ``p = Pm[:, 0] + i Pm[:, 1]`` of
+        :meth:`_hopf_vectors` (or ``None``), as ``U = V T_q``, ``Pm = W T_p`` with real 2x2
+        ``T``: the normalisations need only the Gram matrices ``V^T V`` and ``W^T V`` (``WtV``):
+        ``<q, q> = xi^H (V^T V) xi``, ``q^T q = xi^T (V^T V) xi``, ``<p, q> = eta^H (W^T V) xi``."""
         (k00, k01), (k10, k11) = (self.Cb.T @ AV).tolist()
         tr, det = k00 + k11, k00 * k11 - k01 * k10
         disc = 0.25 * tr * tr - det
@@ -675,23 +701,27 @@ class HopfCurveSystem(_Codim2):
         discL = 0.25 * trL * trL - detL
         if not (disc < 0 and discL < 0):
             return None
-        lam = complex(0.5 * tr, np.sqrt(-disc))
+        lam = complex(0.5 * tr, math.sqrt(-disc))
         a0, a1, b0, b1 = k01, lam - k00, lam - k11, k10     # eigenvector: a column of adj(K - lam I)
-        xi = (a0, a1) if abs(a0) + abs(a1) >= abs(b0) + abs(b1) else (b0, b1)
-        q = V[:, 0] * xi[0] + V[:, 1] * xi[1]
-        qq = complex(q @ q)                      # |r|^2 - |s|^2 + 2i r.s
-        nq = float(np.sqrt(np.vdot(q, q).real))
+        x0, x1 = (a0, a1) if abs(a0) + abs(a1) >= abs(b0) + abs(b1) else (b0, b1)
+        (g00, g01), (_, g11) = (V.T @ V).tolist()
+        qq = g00 * x0 * x0 + 2.0 * g01 * x0 * x1 + g11 * x1 * x1            # q^T q (|r|^2 - |s|^2 + 2i r.s)
+        nq2 = (g00 * abs(x0) ** 2 + g11 * abs(x1) ** 2
+               + 2.0 * g01 * (x0.conjugate() * x1).real)                   # <q, q>
         rot = (abs(qq) / qq) ** 0.5 if qq != 0 else 1.0
-        q *= rot / nq
-        mu = complex(0.5 * trL, -np.sqrt(-discL))
+        c = rot / math.sqrt(nq2)
+        x0, x1 = x0 * c, x1 * c                     # q = V (x0, x1)
+        mu = complex(0.5 * trL, -math.sqrt(-discL))
         a0, a1, b0, b1 = l01, mu - l00, mu - l11, l10
-        eta = (a0, a1) if abs(a0) + abs(a1) >= abs(b0) + abs(b1) else (b0, b1)
-        pv = W[:, 0] * eta[0] + W[:, 1] * eta[1]
-        sc = complex(np.vdot(pv, q))
+        e0, e1 = (a0, a1) if abs(a0) + abs(a1) >= abs(b0) + abs(b1) else (b0, b1)
+        (m00, m01), (m10, m11) = WtV.tolist()
+        sc = (e0.conjugate() * (m00 * x0 + m01 * x1) + e1.conjugate() * (m10 * x0 + m11 * x1))  # <p, q>
         if sc == 0:
             return None
-        pv /= sc.conjugate()
-        return q, pv
+        sc = sc.conjugate()
+        e0, e1 = e0 / sc, e1 / sc
+        return (V.dot(np.array([[x0.real, x0.imag], [x1.real, x1.imag]])),
+                W.dot(np.array([[e0.real, e0.imag], [e1.real, e1.imag]])))
 
     def _analysis(self, z, J, t, accurate):
         r"""Eigenvalues, test functions and the exact rows of ``G`` (all four entries), written into ``J``.
@@ -701,7 +731,7 @@ class HopfCurveSystem(_Codim2):
         derivatives along a basis ``(u_1, u_2)`` of it give every row by linearity
         (``V = U C_V``, ``A V = U C_{AV}`` by least squares).  For ``kappa > 0`` the basis is
         ``(Re q, Im q)`` and the central differences also give ``D_rr + D_ss`` (4 Jacobians): the
-        rows and the GH test ``l1`` (:func:`~.normal_forms.lyapunov_from_derivatives`, relative
+        rows and the GH test ``l1`` (:func:`~.normal_forms.lyapunov_real`, relative
         error ~1e-8) come from the same evaluations.  ``accurate``: ``l1`` from
         :func:`~.normal_forms.first_lyapunov` (Richardson, ~1e-11)."""
         n = self.n
@@ -709,20 +739,21 @@ class HopfCurveSystem(_Codim2):
         A = J[:n, :n]
         P = J[:n, n: n + 2]
         kappa = float(z[-1])
-        M = self._bordered(A, kappa)
-        V = la.solve(M, self._E)[:n]
-        W = la.solve(M.T, self._E)[:n]
+        gs = self._gsol
+        if gs is not None and gs[1] is self.Bb and gs[0] == z.tobytes():
+            # the residual at this point solved the same bordered system (same A, kappa, borders)
+            X, fac = gs[2], gs[3]
+        else:
+            X, fac = la.solve_lu(self._bordered(A, kappa), self._E)
+        V = X[:n]
+        W = la.lu_solve(fac, self._E, trans=True)[:n]      # M^T [W; .] = [0; I] from the same factors
         AV = A @ V
         WA = W.T @ A
         eig = la.eigvals(A)
+        WtV = W.T @ V
         gh = kappa > 0 and self.settings.detects("GH")
-        qp = self._hopf_vectors(V, W, AV, WA) if kappa > 0 else None
-        if qp is not None:
-            U = np.empty((n, 2))
-            U[:, 0] = qp[0].real
-            U[:, 1] = qp[0].imag
-        else:
-            U = _qr2(V)[0]
+        qp = self._hopf_bases(V, W, AV, WA, WtV) if kappa > 0 else None
+        U = qp[0] if qp is not None else _qr2(V)[0]
         second = gh and qp is not None and self._exact
         D, D2 = self._jac_dirs(x, p, U, A, P, second)
         # rows of G: dG_rc = -(W_r^T D_{A V_c} + (A^T W_r)^T D_{V_c}) - W_r^T V_c dkappa, with
@@ -739,7 +770,7 @@ class HopfCurveSystem(_Codim2):
         Cm = C.reshape(4, 2)                          # [(k, w), c]
         rows4 = np.empty((2, 2, self.N))
         rows4[:, :, : n + 2] = -(Cm.T @ Q.reshape(4, 2 * (n + 2))).reshape(2, 2, n + 2).transpose(1, 0, 2)
-        rows4[:, :, n + 2] = -(W.T @ V)
+        rows4[:, :, n + 2] = -WtV
         self._set_rows(J, t, rows4.reshape(4, self.N)[self._pair_list])
         # ZH and HH over the spectrum without the Hopf (or neutral-saddle) pair
         n_un, zh, hh = _spectrum_tests(eig, self._hopf_pair(kappa))
@@ -748,7 +779,7 @@ class HopfCurveSystem(_Codim2):
             l1 = self._l1(z, A, accurate)
         else:
             try:
-                l1 = lyapunov_from_derivatives(A, omega, qp[0], qp[1], D[0, :, :n], D[1, :, :n], D2)
+                l1 = lyapunov_real(A, omega, U, qp[1], D[0, :, :n], D[1, :, :n], D2)
             except np.linalg.LinAlgError:
                 l1 = float("nan")
         data = {"kappa": kappa, "omega": omega, "l1": l1}
@@ -759,7 +790,7 @@ class HopfCurveSystem(_Codim2):
         """Eigenvalues and test functions; ``l1`` (the GH test) by the cheap sign-reliable formula
         (located points: :meth:`analyse_special`)."""
         an, data = self._analysis(z, J, t, False)
-        self._pending = (z.copy(), data)
+        self._pending = (z.tobytes(), data)
         self._post = True
         return an
 
@@ -785,7 +816,7 @@ class HopfCurveSystem(_Codim2):
         at the curve point; the chord rows of the next steps are the entries ``pair`` of it."""
         pend, self._pending = self._pending, None
         rows4 = None
-        if pend is not None and np.array_equal(pend[0], z):
+        if pend is not None and pend[0] == z.tobytes():
             V, W, rows4 = pend[1]
         else:
             n = self.n

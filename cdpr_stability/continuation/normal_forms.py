@@ -128,16 +128,36 @@ def lyapunov_from_derivatives(A: np.ndarray, omega: float, q: np.ndarray, pv: np
                + \langle p, D_{\bar q} h_{20}\rangle\big)
 
     (``B(q, qbar)`` is real; ``<q,q> = 1``, ``<p,q> = 1`` as in :func:`hopf_vectors`)."""
+    U = np.empty((A.shape[0], 2))
+    U[:, 0] = q.real
+    U[:, 1] = q.imag
+    Pm = np.empty((A.shape[0], 2))
+    Pm[:, 0] = pv.real
+    Pm[:, 1] = pv.imag
+    return lyapunov_real(A, omega, U, Pm, Dr, Di, D2)
+
+
+def lyapunov_real(A: np.ndarray, omega: float, U: np.ndarray, Pm: np.ndarray, Dr: np.ndarray, Di: np.ndarray,
+                  D2: np.ndarray) -> float:
+    r""":func:`lyapunov_from_derivatives` in real arithmetic: ``U = [r s]`` (``q = r + i s``),
+    ``Pm = [p_r p_i]`` (``p = p_r + i p_i``).  With ``D_q q = (D_r r - D_s s) + i (D_r s + D_s r)``,
+    ``h_{11} = -A^{-1}(D_r r + D_s s)``, ``h_{20} = h_r + i h_i = (2 i\omega I - A)^{-1} D_q q`` and
+    ``v = D_2 q + 2 D_q h_{11} + D_{ar q} h_{20}``:
+
+    .. math::  \mathrm{Re}\, v = D_2 r + 2 D_r h_{11} + D_r h_r + D_s h_i, \quad
+               \mathrm{Im}\, v = D_2 s + 2 D_s h_{11} + D_r h_i - D_s h_r, \quad
+               l_1 = rac{p_r \cdot \mathrm{Re}\, v + p_i \cdot \mathrm{Im}\, v}{2\omega}."""
     n = A.shape[0]
-    a, b = Dr @ q, Di @ q                      # D_q q = a + i b, D_qbar q = a - i b
-    H = np.empty((n, 2), dtype=complex)
-    H[:, 0] = -la.solve(A, a.real + b.imag)    # h11 = -A^{-1} Re(D_qbar q)
-    S = np.empty((n, n), dtype=complex)
-    S.real = -A
-    S.imag = 0.0
+    DrU, DiU = Dr.dot(U), Di.dot(U)            # [D_r r, D_r s], [D_s r, D_s s]
+    H = np.empty((n, 3))
+    H[:, 0] = la.solve(A, DrU[:, 0] + DiU[:, 1])
+    H[:, 0] *= -1.0                            # h11
+    S = A * -1.0 + 0j                          # 2 i omega I - A
     S.flat[:: n + 1] += 2j * omega
-    H[:, 1] = la.solve(S, a + 1j * b)          # h20
-    DrH, DiH = Dr @ H, Di @ H
-    # <p, D2 q> + 2 <p, D_q h11> + <p, D_qbar h20>
-    c = np.vdot(pv, D2 @ q + 2.0 * (DrH[:, 0] + 1j * DiH[:, 0]) + (DrH[:, 1] - 1j * DiH[:, 1]))
-    return float(c.real / (2 * omega))
+    h20 = la.solve(S, (DrU[:, 0] - DiU[:, 1]) + 1j * (DrU[:, 1] + DiU[:, 0]))
+    H[:, 1] = h20.real
+    H[:, 2] = h20.imag
+    DrH, DiH, D2U = Dr.dot(H), Di.dot(H), D2.dot(U)
+    re = D2U[:, 0] + 2.0 * DrH[:, 0] + DrH[:, 1] + DiH[:, 2]
+    im = D2U[:, 1] + 2.0 * DiH[:, 0] + DrH[:, 2] - DiH[:, 1]
+    return (float(Pm[:, 0].dot(re)) + float(Pm[:, 1].dot(im))) / (2.0 * omega)

@@ -78,3 +78,33 @@ def test_norm_agrees_with_numpy():
         assert la.norm(x) == pytest.approx(np.linalg.norm(x), rel=1e-14)
     assert la.norm(np.array([1e200, 1e200])) == pytest.approx(np.sqrt(2) * 1e200, rel=1e-14)   # no overflow
     assert np.isnan(la.norm(np.array([1.0, np.nan]))) and la.norm(np.array([np.inf, 1.0])) == np.inf
+
+
+@pytest.mark.parametrize("shape", [(3, 3), (8, 9), (9, 8), (1, 4)])
+def test_svdvals_matches_numpy(shape):
+    A = np.random.default_rng(7).standard_normal(shape)
+    np.testing.assert_allclose(la.svdvals(A), np.linalg.svd(A, compute_uv=False), rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("trans", [False, True])
+def test_lu_solve_reuses_the_factors_for_a_and_its_transpose(trans):
+    rng = np.random.default_rng(3)
+    A, B = rng.standard_normal((7, 7)), rng.standard_normal((7, 2))
+    _, fac = la.solve_lu(A, rng.standard_normal(7))
+    ref = np.linalg.solve(A.T if trans else A, B)
+    np.testing.assert_allclose(la.lu_solve(fac, B, trans=trans), ref, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(la.lu_solve(fac, B[:, 0], trans=trans), ref[:, 0], rtol=1e-10, atol=1e-12)
+
+
+def test_retangent_returns_the_bordered_determinant():
+    from cdpr_stability.continuation.codim2 import _retangent
+
+    rng = np.random.default_rng(11)
+    J = rng.standard_normal((5, 6))
+    t = rng.standard_normal(6)
+    t0 = t.copy()
+    d = _retangent(J, t)
+    _, _, Vt = np.linalg.svd(J)
+    ref = Vt[-1] * np.sign(Vt[-1] @ t0)
+    np.testing.assert_allclose(t, ref, atol=1e-12)
+    assert d == pytest.approx(np.linalg.det(np.vstack([J, t])), rel=1e-10)
