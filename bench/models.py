@@ -21,8 +21,11 @@ if str(ROOT) not in sys.path:
 
 
 class Model:
-    def __init__(self, name, f, jac_x, jac_p, x0, p0, param_names):
-        self.name, self.f, self.jac_x, self.jac_p = name, f, jac_x, jac_p
+    """f, its Jacobians and, optionally, ``fjac(x, p[, free=]) -> (f, f_x, f_p)`` in one call (AUTO's
+    FUNC with IJAC = 1; passed to the engine as ``f_and_jacobians``)."""
+
+    def __init__(self, name, f, jac_x, jac_p, x0, p0, param_names, fjac=None):
+        self.name, self.f, self.jac_x, self.jac_p, self.fjac = name, f, jac_x, jac_p, fjac
         self.x0 = np.asarray(x0, dtype=float)
         self.p0 = np.asarray(p0, dtype=float)
         self.param_names = tuple(param_names)
@@ -43,9 +46,20 @@ def bru_jac_p(x, p):
     return np.array([[-x[0], 1.0], [x[0], 0.0]])
 
 
+def bru_fjac(x, p):
+    """(f, f_x, f_p) in one pass, sharing x^2 y and x y (the formulas of bru_f / bru_jac_x / bru_jac_p)."""
+    x0, x1 = float(x[0]), float(x[1])
+    b, a = float(p[0]), float(p[1])
+    xx, xy = x0 * x0, x0 * x1
+    xxy = xx * x1
+    return (np.array([a - (b + 1.0) * x0 + xxy, b * x0 - xxy]),
+            np.array([[-(b + 1.0) + 2 * xy, xx], [b - 2 * xy, -xx]]),
+            np.array([[-x0, 1.0], [x0, 0.0]]))
+
+
 def brusselator() -> Model:
     a, b = 1.0, 0.5
-    return Model("brusselator", bru_f, bru_jac_x, bru_jac_p, [a, b / a], [b, a], ("b", "a"))
+    return Model("brusselator", bru_f, bru_jac_x, bru_jac_p, [a, b / a], [b, a], ("b", "a"), fjac=bru_fjac)
 
 
 # ----------------------------------------------------------------------------- Lorenz
@@ -63,9 +77,18 @@ def lor_jac_p(x, p):
     return np.array([[0.0, x[1] - x[0], 0.0], [x[0], 0.0, 0.0], [0.0, 0.0, -x[2]]])
 
 
+def lor_fjac(x, p):
+    """(f, f_x, f_p) in one pass (the formulas of lor_f / lor_jac_x / lor_jac_p)."""
+    x0, x1, x2 = float(x[0]), float(x[1]), float(x[2])
+    r, s, be = float(p[0]), float(p[1]), float(p[2])
+    return (np.array([s * (x1 - x0), r * x0 - x1 - x0 * x2, x0 * x1 - be * x2]),
+            np.array([[-s, s, 0.0], [r - x2, -1.0, -x0], [x1, x0, -be]]),
+            np.array([[0.0, x1 - x0, 0.0], [x0, 0.0, 0.0], [0.0, 0.0, -x2]]))
+
+
 def lorenz() -> Model:
     return Model("lorenz", lor_f, lor_jac_x, lor_jac_p, [0.0, 0.0, 0.0], [0.0, 10.0, 8.0 / 3.0],
-                 ("r", "sigma", "beta"))
+                 ("r", "sigma", "beta"), fjac=lor_fjac)
 
 
 # ----------------------------------------------------------------------------- CDPR
@@ -82,7 +105,7 @@ def cdpr(kind: str) -> Model:
     names = tuple(vf.param_names)
     values = {"x_r": 0.0, "y_r": 0.0, "omega0": STUDY_OMEGA0[kind], **TABLE_I}
     p0 = [values[n] for n in names]
-    return Model(f"cdpr_{kind}", vf.f, vf.jac_x, vf.jac_p, np.zeros(vf.n_states), p0, names)
+    return Model(f"cdpr_{kind}", vf.f, vf.jac_x, vf.jac_p, np.zeros(vf.n_states), p0, names, fjac=vf.f_and_jacobians)
 
 
 def cdpr_auto_par(kind: str) -> list[float]:

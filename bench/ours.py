@@ -36,8 +36,9 @@ def _engine():
 
 
 def _problem(cont, m: models.Model, free):
+    kw = {} if getattr(m, "fjac", None) is None else {"f_and_jacobians": m.fjac}
     return cont.ContinuationProblem(m.f, m.x0, m.p0, param_names=m.param_names, free=free,
-                                    jac_x=m.jac_x, jac_p=m.jac_p, name=m.name)
+                                    jac_x=m.jac_x, jac_p=m.jac_p, name=m.name, **kw)
 
 
 def _kind(sp) -> str:
@@ -110,7 +111,8 @@ def ours_lorenz(ids):
     # nontrivial branch: start on it (x = y = sqrt(beta (r-1)), z = r - 1) at r = 2
     r0, beta = 2.0, 8.0 / 3.0
     c = math.sqrt(beta * (r0 - 1.0))
-    m2 = models.Model("lorenz_nontrivial", m.f, m.jac_x, m.jac_p, [c, c, r0 - 1.0], [r0, 10.0, beta], m.param_names)
+    m2 = models.Model("lorenz_nontrivial", m.f, m.jac_x, m.jac_p, [c, c, r0 - 1.0], [r0, 10.0, beta], m.param_names,
+                      fjac=m.fjac)
     br2, t2 = _eq(m2, "r", (-1.0, 30.0), max_step=0.5, init_step=0.05, max_points=400)
     out["HB r"] = (float(_first(br2, "H").p[0]), t2, len(br2))
     return out

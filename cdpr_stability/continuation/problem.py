@@ -2,7 +2,9 @@
 
 Derivatives, best available first:
 
-1. user-supplied ``jac_x(x, p)`` (n x n) and ``jac_p(x, p)`` (n x n_params);
+1. user-supplied ``jac_x(x, p)`` (n x n) and ``jac_p(x, p)`` (n x n_params), or a combined
+   ``f_and_jacobians(x, p) -> (f, f_x, f_p)`` (AUTO's FUNC with IJAC = 1: one pass of the model gives
+   all three; the continuation inner loop, which needs them at the same point, then calls only it);
 2. complex step, ``f_x e_j = Im f(x + i h e_j, p) / h`` with ``h = 1e-20`` (exact to rounding), used
    when f is *complex-safe*.  This is detected once at construction by comparing a complex-step
    directional derivative with a central difference (functions using ``abs``, ``max``, ``np.real``...
@@ -24,6 +26,8 @@ import numpy as np
 from .errors import ProblemDefinitionError
 
 ArrayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+#: ``(x, p[, free=indices]) -> (f (n,), f_x (n, n), f_p (n, n_params) or (n, len(indices)))``
+FJacFn = Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 _EPS = np.finfo(float).eps
 _FLOAT = np.dtype(float)
@@ -58,12 +62,24 @@ class ContinuationProblem:
     jac_x, jac_p : optional analytic Jacobians ``(n, n)`` and ``(n, n_params)``.  If ``jac_p`` accepts a
         keyword ``free`` (``jac_p(x, p, free=indices) -> (n, len(indices))``, detected once), only the
         columns of the free parameters are requested.
+    f_and_jacobians : optional ``(x, p) -> (f(x, p), f_x(x, p), f_p(x, p))`` in one call, shapes ``(n,)``,
+        ``(n, n)``, ``(n, n_params)``; if it accepts ``free=`` (as ``jac_p``) it gets the parameter
+        indices wanted and returns ``f_p[:, indices]``, shape ``(n, len(indices))`` (possibly 0 columns).
+        Its f must be the same function as ``f`` (still used alone: corrector residuals, complex-free
+        differences).  When given, :meth:`f_and_jacobians`, :meth:`f_and_extended_jacobian` and
+        :meth:`jacobians` (the per-point calls of the curve systems) call only it; ``jac_x`` / ``jac_p``
+        default to its blocks, so everything else (``jac_dir``, ``B``, ``C``, normal forms) treats the
+        derivatives as analytic.  Checked once at ``(x0, p0)``: shapes, finiteness, ``f`` agreeing with
+        ``f(x0, p0)``, the blocks agreeing with ``jac_x`` / ``jac_p`` if those are given too, and a
+        central difference of ``f`` along a random direction agreeing with ``f_x u + f_p w``.  The arrays
+        it returns are handed on to the engine, which may keep them: return fresh ones, not a cache.
     diff : ``'auto'`` (default: analytic > complex step > finite differences), ``'complex'`` or ``'fd'``.
     """
 
     def __init__(self, f: ArrayFn, x0: Sequence[float], p0: Sequence[float], param_names: Sequence[str] | None = None,
                  free: str | Sequence[str] | None = None, jac_x: ArrayFn | None = None,
-                 jac_p: ArrayFn | None = None, diff: str = "auto", name: str = "") -> None:
+                 jac_p: ArrayFn | None = None, diff: str = "auto", name: str = "",
+                 f_and_jacobians: FJacFn | None = None) -> None:
         self.f = f
         self.x0 = np.atleast_1d(np.asarray(x0, dtype=float)).copy()
         self.p0 = np.atleast_1d(np.asarray(p0, dtype=float)).copy()
@@ -73,6 +89,13 @@ class ContinuationProblem:
             raise ProblemDefinitionError(f"{len(self.param_names)} parameter names for {self.p0.size} parameters")
         self.free = free
         self.name = name
+        self._fjac = f_and_jacobians
+        self._fjac_free = _accepts_free(f_and_jacobians)
+        user_jac_x, user_jac_p = jac_x, jac_p
+        if f_and_jacobians is not None:
+            # the blocks of the combined callback stand in for missing separate Jacobians
+            jac_x = self._fjac_x if jac_x is None else jac_x
+            jac_p = self._fjac_p if jac_p is None else jac_p
         self._jac_x, self._jac_p = jac_x, jac_p
         self._jac_p_free = _accepts_free(jac_p)
         self.n_evals = 0
@@ -81,6 +104,8 @@ class ContinuationProblem:
             raise ProblemDefinitionError(f"f(x0, p0) has shape {f0.shape}, expected ({self.n},)")
         if not np.all(np.isfinite(f0)):
             raise ProblemDefinitionError(f"f(x0, p0) is not finite: {f0}")
+        if f_and_jacobians is not None:
+            self._check_fjac(f0, user_jac_x, user_jac_p)
         if diff not in ("auto", "complex", "fd"):
             raise ProblemDefinitionError(f"diff must be 'auto', 'complex' or 'fd', not {diff!r}")
         # with both Jacobians supplied nothing is differentiated by complex step: skip the check
@@ -158,7 +183,10 @@ class ContinuationProblem:
         return self.f_and_jacobians(x, p, idx)[2]
 
     def f_and_jacobians(self, x: np.ndarray, p: np.ndarray, idx: Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(f, f_x, f_p[:, idx])`` at one point, computing f only once where possible."""
+        """``(f, f_x, f_p[:, idx])`` at one point, computing f only once where possible (one call of
+        the user's ``f_and_jacobians`` if given)."""
+        if self._fjac is not None:
+            return self._call_fjac(x, p, list(idx))
         x = np.asarray(x, dtype=float)
         p = np.asarray(p, dtype=float)
         idx = list(idx)
@@ -212,7 +240,10 @@ class ContinuationProblem:
     def f_and_extended_jacobian(self, x: np.ndarray, p: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
         """``(f, [f_x  f_p[:, i]])`` (shape (n,) and (n, n+1)) at one point: the residual and Jacobian of
         an equilibrium curve in parameter ``i``.  With analytic ``jac_x`` the blocks are written straight
-        into the (n, n+1) result (the continuation inner loop calls this once or twice per point)."""
+        into the (n, n+1) result (the continuation inner loop calls this once or twice per point); with
+        ``f_and_jacobians`` all three come from one call of it."""
+        if self._fjac is not None:
+            return self._fjac_extended(x, p, i)
         if self._jac_x is None:
             f0, A, P = self.f_and_jacobians(x, p, (i,))
             return f0, np.hstack([A, P])
@@ -237,6 +268,109 @@ class ContinuationProblem:
             J[:, n] = np.asarray(P, dtype=float).reshape(n, -1)[:, i]
         return f0, J
 
+    # --------------------------------------------- the combined user callback
+    def _call_fjac(self, x: np.ndarray, p: np.ndarray, idx: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(f, f_x, f_p[:, idx])`` from one call of the user's ``f_and_jacobians`` as float arrays of
+        the documented shapes (answers that already are such arrays are passed on, not copied)."""
+        n = self.n
+        self.n_evals += 1
+        if self._fjac_free:
+            f, A, P = self._fjac(x, p, free=idx)
+            if not (type(P) is np.ndarray and P.dtype is _FLOAT and P.shape == (n, len(idx))):
+                P = np.asarray(P, dtype=float).reshape(n, len(idx))
+        else:
+            f, A, P = self._fjac(x, p)
+            P = np.asarray(P, dtype=float).reshape(n, -1)[:, idx]
+        if not (type(f) is np.ndarray and f.dtype is _FLOAT and f.ndim == 1):
+            f = np.asarray(f, dtype=float).reshape(n)
+        if not (type(A) is np.ndarray and A.dtype is _FLOAT and A.shape == (n, n)):
+            A = np.asarray(A, dtype=float).reshape(n, n)
+        return f, A, P
+
+    def _fjac_extended(self, x: np.ndarray, p: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`f_and_extended_jacobian` from one call of the user's ``f_and_jacobians``."""
+        n = self.n
+        self.n_evals += 1
+        if self._fjac_free:
+            f, A, P = self._fjac(x, p, free=[i])
+            if (type(A) is np.ndarray and type(P) is np.ndarray and A.dtype is _FLOAT and P.dtype is _FLOAT
+                    and A.shape == (n, n) and P.shape == (n, 1)):
+                J = np.concatenate((A, P), axis=1)          # the common case: one copy of each block
+            else:               # a wrongly shaped answer fails here, as in _call_fjac
+                J = np.empty((n, n + 1))
+                J[:, :n] = np.asarray(A, dtype=float).reshape(n, n)
+                J[:, n:] = np.asarray(P, dtype=float).reshape(n, 1)
+        else:
+            f, A, P = self._fjac(x, p)
+            J = np.empty((n, n + 1))
+            J[:, :n] = np.asarray(A, dtype=float).reshape(n, n)
+            J[:, n] = np.asarray(P, dtype=float).reshape(n, -1)[:, i]
+        if not (type(f) is np.ndarray and f.dtype is _FLOAT and f.ndim == 1):
+            f = np.asarray(f, dtype=float).reshape(n)
+        return f, J
+
+    def _fjac_x(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """``jac_x`` when only ``f_and_jacobians`` is given: its ``f_x`` (no parameter column asked)."""
+        return self._call_fjac(x, p, [])[1]
+
+    def _fjac_p(self, x: np.ndarray, p: np.ndarray, free: Sequence[int] | None = None) -> np.ndarray:
+        """``jac_p`` when only ``f_and_jacobians`` is given: its ``f_p`` (columns ``free``, default all)."""
+        return self._call_fjac(x, p, list(range(self.p0.size)) if free is None else [int(j) for j in free])[2]
+
+    def _check_fjac(self, f0: np.ndarray, jac_x: ArrayFn | None, jac_p: ArrayFn | None) -> None:
+        """Construction-time checks of ``f_and_jacobians`` at ``(x0, p0)`` (see the class docstring);
+        raises :class:`ProblemDefinitionError`.  Columns checked: those of ``free`` if set, else all."""
+        x, p, n = self.x0, self.p0, self.n
+        names = [self.free] if isinstance(self.free, str) else list(self.free or ())
+        if names and all(nm in self.param_names for nm in names):
+            idx = [self.param_names.index(nm) for nm in names]
+        else:
+            idx = list(range(p.size))
+        out = self._fjac(x.copy(), p.copy(), free=list(idx)) if self._fjac_free else self._fjac(x.copy(), p.copy())
+        try:
+            f1, A, P = out
+        except (TypeError, ValueError):
+            raise ProblemDefinitionError("f_and_jacobians must return a triple (f, f_x, f_p)") from None
+        f1, A, P = (np.asarray(a, dtype=float) for a in (f1, A, P))
+        wp = len(idx) if self._fjac_free else p.size
+        for nm, a, shape in (("f", f1, (n,)), ("f_x", A, (n, n)), ("f_p", P, (n, wp))):
+            if a.shape != shape:
+                raise ProblemDefinitionError(f"f_and_jacobians(x0, p0): {nm} has shape {a.shape}, expected {shape}")
+            if not np.all(np.isfinite(a)):
+                raise ProblemDefinitionError(f"f_and_jacobians(x0, p0): {nm} is not finite: {a}")
+        if not self._fjac_free:
+            P = P[:, idx]
+        # magnitude of the terms of f (near an equilibrium f itself is ~0): the scale of the rounding
+        # differences between two codings of the same f
+        scale = 1.0 + float(np.max(np.abs(f0))) + float(np.max(np.abs(A), initial=0.0)) * float(np.max(np.abs(x))) \
+            + float(np.max(np.abs(P), initial=0.0)) * float(np.max(np.abs(p[idx]), initial=0.0))
+        err = float(np.max(np.abs(f1 - f0)))
+        if err > 1e-8 * scale:
+            raise ProblemDefinitionError(f"f_and_jacobians(x0, p0) gives f = {f1}, but f(x0, p0) = {f0} "
+                                         f"(difference {err:.3g})")
+        for nm, user, mine in (("jac_x", jac_x, A), ("jac_p", jac_p, P)):
+            if user is None:
+                continue
+            ref = np.asarray(user(x.copy(), p.copy()), dtype=float)
+            ref = ref.reshape(n, n) if nm == "jac_x" else ref.reshape(n, -1)[:, idx]
+            if not np.allclose(mine, ref, rtol=1e-8, atol=1e-8 * (1.0 + float(np.max(np.abs(ref), initial=0.0)))):
+                raise ProblemDefinitionError(f"f_and_jacobians(x0, p0): its block differs from {nm}(x0, p0) "
+                                             f"by {float(np.max(np.abs(mine - ref))):.3g}")
+        # the blocks are derivatives of f: central difference along a random direction (u, w), w in the
+        # checked columns; truncation ~h^2 |D^3 f|, rounding ~eps |f| / h, both far below the tolerance
+        rng = np.random.default_rng(2024)
+        u = rng.standard_normal(n)
+        w = np.zeros(p.size)
+        w[idx] = rng.standard_normal(len(idx))
+        h = 1e-6 * max(1.0, float(np.max(np.abs(x))), float(np.max(np.abs(p[idx]), initial=0.0)))
+        fp, fm = self.rhs(x + h * u, p + h * w), self.rhs(x - h * u, p - h * w)
+        d_fd = (fp - fm) / (2 * h)
+        d_an = A @ u + P @ w[idx]
+        tol = 1e-5 * (1.0 + np.abs(d_fd) + np.abs(d_an)) + 1e3 * _EPS * (np.abs(fp) + np.abs(fm)) / h
+        if not np.all(np.abs(d_fd - d_an) <= tol):
+            raise ProblemDefinitionError("f_and_jacobians(x0, p0): f_x u + f_p w differs from a central "
+                                         f"difference of f ({d_an} vs {d_fd})")
+
     def _user_jac_p(self, x, p, idx) -> np.ndarray:
         """Columns ``idx`` of the user's ``jac_p`` (only those are requested when it takes ``free=``)."""
         if self._jac_p_free:
@@ -244,7 +378,10 @@ class ContinuationProblem:
         return np.asarray(self._jac_p(x, p), dtype=float).reshape(self.n, -1)[:, idx]
 
     def jacobians(self, x: np.ndarray, p: np.ndarray, idx: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
-        """``(f_x, f_p[:, idx])`` (f itself is not needed: with an analytic ``jac_x`` it is not evaluated)."""
+        """``(f_x, f_p[:, idx])`` (f itself is not needed: with an analytic ``jac_x`` it is not evaluated;
+        with ``f_and_jacobians`` one call of it, f thrown away, is cheaper than ``jac_x`` + ``jac_p``)."""
+        if self._fjac is not None:
+            return self._call_fjac(x, p, list(idx))[1:]
         if self._jac_x is not None:
             A = np.asarray(self._jac_x(x, p), dtype=float).reshape(self.n, self.n)
             if not idx:

@@ -136,7 +136,8 @@ class EngineCurve:
 
     def problem(self, x: np.ndarray, q: np.ndarray) -> ContinuationProblem:
         return ContinuationProblem(self.f, x0=np.asarray(x) / self.s, p0=self.p_of(q), param_names=self.names,
-                                   jac_x=self.jac_x, jac_p=self.jac_p, name=f"cdpr-{self.cl.kind.value}-domain")
+                                   jac_x=self.jac_x, jac_p=self.jac_p, name=f"cdpr-{self.cl.kind.value}-domain",
+                                   f_and_jacobians=lambda xt, p: tuple(a.copy() for a in self._eval(xt, p)))
 
     def unpack(self, X: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(q_ref (N, 2), states (N, n)) from engine points (x̃, p)."""

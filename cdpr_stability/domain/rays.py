@@ -161,10 +161,23 @@ def ray_problem(cl: ClosedLoop, phi: float, r0: float = 0.0, x0: np.ndarray | No
         e, ep = np.array([np.cos(ph), np.sin(ph)]), np.array([-np.sin(ph), np.cos(ph)])
         return np.column_stack([jp[:, 0:2] @ e, jp[:, 0:2] @ (r * ep), jp[:, 2:]])
 
+    def f_and_jacobians(x, p, free=None):
+        # (f, f_x, f_p[:, free]) from one model pass (vf.f_and_jacobians): only the requested
+        # physical columns are complex-stepped, (r, φ) by the chain rule above
+        ks = range(len(RAY_PARAM_NAMES)) if free is None else [int(k) for k in free]
+        phys = [k for k in ks if k >= 2]
+        fv, A, Pq = vf.f_and_jacobians(x, full(p), [0, 1, *phys])
+        r, ph = float(p[0]), float(p[1])
+        e, ep = np.array([np.cos(ph), np.sin(ph)]), np.array([-np.sin(ph), np.cos(ph)])
+        out = np.empty((fv.size, len(ks)))
+        for c, k in enumerate(ks):
+            out[:, c] = Pq[:, 0:2] @ e if k == 0 else Pq[:, 0:2] @ (r * ep) if k == 1 else Pq[:, 2 + phys.index(k)]
+        return fv, A, out
+
     p0 = np.array([r0, phi, cl.omega0, *cl.params.physical_tuple()])
     x0 = np.zeros(cl.n_states) if x0 is None else x0
     return ContinuationProblem(f, x0=x0, p0=p0, param_names=RAY_PARAM_NAMES, free="r", jac_x=jac_x, jac_p=jac_p,
-                               name=f"cdpr-{cl.kind.value}-ray")
+                               f_and_jacobians=f_and_jacobians, name=f"cdpr-{cl.kind.value}-ray")
 
 
 @dataclass

@@ -11,6 +11,8 @@ per (parameter tuple, column), so a physical-parameter column costs one complex 
 ``jac_x`` and the (x_r, y_r) columns come from one ``jacobians_raw`` call, remembered for the last
 (x, p) so that ``jac_x`` followed by ``jac_p`` at the same point evaluates it once; ``f`` of one real
 state is the scalar-Python :mod:`.fast_paths` (complex / batched arguments: ``rhs_raw``).
+``f_and_jacobians(x, p, free=)`` returns ``(f, jac_x, jac_p[:, free])`` from one
+:func:`.fast_paths.fjac_scalar` pass (the engine's combined callback, AUTO's FUNC with IJAC = 1).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from .parameters import CDPRParams, validate_omega0
 
 PARAM_NAMES: tuple[str, ...] = ("x_r", "y_r", "omega0", "m", "inertia", "radius", "b", "xi", "c_moy")
 _COMPLEX_STEP = 1e-30
+_FLOAT = np.dtype(float)
 _CACHE_SIZE = 256
 
 
@@ -44,6 +47,10 @@ class CDPRVectorField:
         self._last_key: bytes | None = None
         self._glist: dict[int, tuple] = {}
         self._last_jac: tuple[np.ndarray, np.ndarray] | None = None
+        self._pid = self.kind is ControllerKind.PID
+        # cable table of the last physical parameter tuple p[2:9] (consecutive calls share it)
+        self._last_phys: tuple | None = None
+        self._last_table: CableTable | None = None
 
     @property
     def n_states(self) -> int:
@@ -80,21 +87,63 @@ class CDPRVectorField:
         return rhs_raw(x, p[0:2], g, p[3], p[4], p[5], p[6], self._winders)
 
     def f(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Closed-loop rhs ẋ = f(x, p), shape (n,) (scalar Python for one real state: :func:`_rhs_fast`)."""
-        x = np.asarray(x)
-        p = np.asarray(p)
+        """Closed-loop rhs ẋ = f(x, p), shape (n,) (scalar Python for one real state: :func:`.fast_paths.rhs_scalar`)."""
+        if not (type(x) is np.ndarray and type(p) is np.ndarray):
+            x = np.asarray(x)
+            p = np.asarray(p)
         if x.ndim == 1 and x.dtype.kind == "f" and p.dtype.kind == "f":
-            return _rhs_fast(x, p, self._cable_table(p), self.kind is ControllerKind.PID)
+            pl = p.tolist()
+            return np.array(rhs_scalar(x.tolist(), pl[0], pl[1], self._table(pl, p), pl[3], pl[4], pl[5], pl[6],
+                                       self._pid))
         p = np.asarray(p, dtype=float)
         return self._eval(np.asarray(x, dtype=float), p, self._gains(p))
+
+    def f_and_jacobians(self, x: np.ndarray, p: np.ndarray, free: Sequence[int] | None = None
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(f(x, p), ∂f/∂x, ∂f/∂p[:, free])``, shapes (n,), (n, n), (n, len(free)) (default: all 9
+        columns), equal to :meth:`f`, :meth:`jac_x`, :meth:`jac_p`.
+
+        One real state: f, ∂f/∂x and ∂f/∂(x_r, y_r) from one :func:`.fast_paths.fjac_scalar` pass
+        (remembered for the last (x, p), as :meth:`jac_x` does), the other columns by the cached
+        complex-step designs of :meth:`jac_p`; other arguments (not one real state): the three
+        separate methods."""
+        if not (type(x) is np.ndarray and x.dtype is _FLOAT and x.ndim == 1
+                and type(p) is np.ndarray and p.dtype is _FLOAT):      # (the engine's case: no conversions)
+            xa, pa = np.asarray(x), np.asarray(p)
+            if not (xa.ndim == 1 and xa.dtype.kind == "f" and pa.dtype.kind == "f"):
+                return self.f(x, p), self.jac_x(x, p), self.jac_p(x, p, free)
+            x, p = np.asarray(xa, dtype=float), np.asarray(pa, dtype=float)
+        pl = p.tolist()
+        fl, A, B = fjac_scalar(x.tolist(), pl[0], pl[1], self._table(pl, p), pl[3], pl[4], pl[5], pl[6], self._pid)
+        # jac_x / jac_p at this point (a curve system may ask for them next) reuse the pass; the
+        # caller owns the returned A, so the remembered one is a copy
+        self._last_key = x.tobytes() + p.tobytes()
+        self._last_jac = (A.copy(), B)
+        if free is not None and len(free) == 1 and 0 <= free[0] < 2:
+            j = int(free[0])                  # one equilibrium-curve column: a slice of B
+            return np.array(fl), A, B[:, j: j + 1].copy()
+        cols = range(len(PARAM_NAMES)) if free is None else [int(j) for j in free]
+        P = np.empty((len(fl), len(cols)))
+        for k, j in enumerate(cols):
+            P[:, k] = B[:, j] if j < 2 else self._cs_column(x, p, j)
+        return np.array(fl), A, P
 
     def _jacobians(self, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(∂f/∂x, ∂f/∂(x_r, y_r)) from one ``jacobians_raw`` call, remembered for the last (x, p)."""
         key = x.tobytes() + p.tobytes()
         if key != self._last_key:
-            self._last_jac = _jacobians_fast(x, p, self._cable_table(p), self.kind is ControllerKind.PID)
+            self._last_jac = _jacobians_fast(x, p, self._cable_table(p), self._pid)
             self._last_key = key
         return self._last_jac
+
+    def _table(self, pl: list, p: np.ndarray) -> CableTable:
+        """:meth:`_cable_table` of ``p`` (``pl = p.tolist()``), the last one reused when ``p[2:9]`` is the same."""
+        key = tuple(pl[2:9])
+        if key == self._last_phys:
+            return self._last_table
+        table = self._cable_table(p)
+        self._last_phys, self._last_table = key, table
+        return table
 
     def _cable_table(self, p: np.ndarray) -> CableTable:
         """The gains of ``_gains(p)`` and the winders as per-cable float tuples (for the scalar path)."""
@@ -141,18 +190,16 @@ class CDPRVectorField:
                     Jr = self._jacobians(x, p)[1]
                 out[:, k] = Jr[:, j]
             else:
-                pc, g = self._complex_design(p, j)
-                # x_r, y_r enter pc as copies of p at design time: take them from the current p
-                pc = pc.copy()
-                pc[0:2] = p[0:2]
-                out[:, k] = self._eval(x, pc, g).imag / _COMPLEX_STEP
+                out[:, k] = self._cs_column(x, p, j)
         return out
 
-
-def _rhs_fast(x: np.ndarray, p: np.ndarray, cables: CableTable, pid: bool) -> np.ndarray:
-    """``rhs_raw(x, p[0:2], g, m, I, R, b, winders)`` for one real state: :func:`.fast_paths.rhs_scalar`."""
-    m, inertia, R, b = (float(v) for v in p[3:7])
-    return np.array(rhs_scalar(x.tolist(), float(p[0]), float(p[1]), cables, m, inertia, R, b, pid))
+    def _cs_column(self, x: np.ndarray, p: np.ndarray, j: int) -> np.ndarray:
+        """∂f/∂p_j (j ≥ 2) by complex step through the cached design for (p[2:9], j)."""
+        pc, g = self._complex_design(p, j)
+        # x_r, y_r enter pc as copies of p at design time: take them from the current p
+        pc = pc.copy()
+        pc[0:2] = p[0:2]
+        return self._eval(x, pc, g).imag / _COMPLEX_STEP
 
 
 def _jacobians_fast(x: np.ndarray, p: np.ndarray, cables: CableTable, pid: bool) -> tuple[np.ndarray, np.ndarray]:
