@@ -203,7 +203,7 @@ class _Codim2(CurveSystem):
         self._chord = False                           # Newton-chord rows in residual_jacobian
         self._prev_fn: float | None = None           # |F| at the previous residual_jacobian call
         self._pending = None                          # analysis data of the point about to be accepted
-        self._last = None                             # (z, f, A, g) of the last residual() call
+        self._last = None                             # (z bytes, f, A, f_a or None, g) of the last residual() call
         self._fresh_step = False                      # exact rows until the next accept
         self._post = False                            # the step's point is analysed (event location)
         self._z_acc = None                            # the last accepted point
@@ -213,8 +213,13 @@ class _Codim2(CurveSystem):
 
     def split(self, z):
         p = self.p.copy()
-        p[self.idx] = z[self.n: self.n + 2]
-        return z[: self.n], p
+        i0, i1 = self.idx
+        n = self.n
+        if i1 == i0 + 1:
+            p[i0: i0 + 2] = z[n: n + 2]         # a slice: cheaper than the fancy assignment
+        else:
+            p[i0], p[i1] = z[n], z[n + 1]
+        return z[:n], p
 
     def free_values(self, z):
         return z[self.n: self.n + 2]
@@ -224,9 +229,11 @@ class _Codim2(CurveSystem):
 
     def residual(self, z):
         x, p = self.split(z)
-        f, A, _ = self.problem.f_and_jacobians(x, p, ())
+        # f_a too when it is cheap (analytic): the corrector asks for the Jacobian here next
+        idx = self.idx if self.problem._jac_p is not None else ()
+        f, A, P = self.problem.f_and_jacobians(x, p, idx)
         gv = self.g(z, A)
-        self._last = (z.tobytes(), f, A, gv)
+        self._last = (z.tobytes(), f, A, P if idx else None, gv)
         return np.concatenate([f, gv])
 
     def _g_grad_fd(self, z) -> np.ndarray:
@@ -246,10 +253,9 @@ class _Codim2(CurveSystem):
         n = self.n
         last = self._last
         gv = None
-        if last is not None and self.problem._jac_p is not None and last[0] == z.tobytes():
+        if last is not None and last[3] is not None and last[0] == z.tobytes():
             # the corrector's convergence check evaluated the residual here just before
-            f, A, gv = last[1], last[2], last[3]
-            P = self.problem.jac_p(x, p, self.idx)
+            f, A, P, gv = last[1], last[2], last[3], last[4]
         else:
             f, A, P = self.problem.f_and_jacobians(x, p, self.idx)
         F = np.empty(self.N - 1)
@@ -257,7 +263,8 @@ class _Codim2(CurveSystem):
         F[:n] = f
         J[:n, :n] = A
         J[:n, n: n + 2] = P
-        J[:n, n + 2:] = 0.0
+        if self.n_extra:
+            J[:n, n + 2:] = 0.0
         if not self._chord or self._fresh_step:
             F[n:], J[n:] = self._g_and_grad(x, p, A, P)
             return F, J
@@ -266,9 +273,8 @@ class _Codim2(CurveSystem):
             # event location after the step converged: the analysis refreshes the located point
             J[n:] = self._chord_at(z)
             return F, J
-        fn = float(np.sqrt(F @ F))
-        dz = z - self._z_acc
-        d = float(np.sqrt(dz @ dz))
+        fn = la.norm(F)
+        d = la.norm(z - self._z_acc)
         prev, d_prev = self._prev_fn, self._d_prev
         self._prev_fn, self._d_prev = fn, d
         if prev is not None and (abs(d - d_prev) > 0.25 * d_prev or (fn > 0.25 * prev and fn > self.settings.fun_tol)):
@@ -453,7 +459,16 @@ class FoldCurveSystem(_Codim2):
         x, p = self.split(z)
         A = J[:n, :n]
         v, _, w = self._vw(A)
-        DA, DP = self.problem.jac_dir(x, p, v, self.idx, base=None if accurate else (A, J[:n, n: n + 2]))
+        if accurate or not self._exact:
+            DA, DP = self.problem.jac_dir(x, p, v, self.idx)
+        else:
+            # :meth:`~.problem.ContinuationProblem.jac_dir` with ``base``: the one-sided difference
+            # ``([f_x f_a](x + h v) - [f_x f_a](x)) / h``, ``h = eps^(1/2) max(1, |x|) / |v|``
+            h = _EPS ** 0.5 * max(1.0, la.norm(x)) / la.norm(v)
+            Ap, Pp = self.problem.jacobians(x + h * v, p, self.idx)
+            ih = 1.0 / h
+            DA = (Ap - A) * ih
+            DP = (Pp - J[:n, n: n + 2]) * ih
         row = self._row(w, DA, DP)
         bp = self._set_rows(J, t, row)          # det [G_z; t^T] with the exact rows and tangent
         nv, nw = la.norm(v), la.norm(w)
