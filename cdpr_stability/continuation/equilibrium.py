@@ -50,6 +50,9 @@ class EquilibriumSystem(CurveSystem):
         self.free = (problem.param_names[self.i],)
         self.param_names = problem.param_names
         self.settings = settings
+        # bound once: residual / residual_jacobian run once or twice per point
+        self._rhs = problem.rhs
+        self._f_ext = problem.f_and_extended_jacobian
 
     def split(self, z):
         p = self.p.copy()
@@ -62,12 +65,13 @@ class EquilibriumSystem(CurveSystem):
     def residual(self, z):
         p = self.p.copy()          # split(z), inlined: these two run once or twice per point
         p[self.i] = z[-1]
-        return self.problem.rhs(z[:-1], p)
+        return self._rhs(z[:-1], p)
 
     def residual_jacobian(self, z):
         p = self.p.copy()
-        p[self.i] = z[-1]
-        return self.problem.f_and_extended_jacobian(z[:-1], p, self.i)
+        i = self.i
+        p[i] = z[-1]
+        return self._f_ext(z[:-1], p, i)
 
     def analyse(self, z, J, t):
         At = np.empty((self.N, self.N))

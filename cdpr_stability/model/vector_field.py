@@ -88,7 +88,7 @@ class CDPRVectorField:
 
     def f(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Closed-loop rhs ẋ = f(x, p), shape (n,) (scalar Python for one real state: :func:`.fast_paths.rhs_scalar`)."""
-        if not (type(x) is np.ndarray and type(p) is np.ndarray):
+        if type(x) is not np.ndarray or type(p) is not np.ndarray:
             x = np.asarray(x)
             p = np.asarray(p)
         if x.ndim == 1 and x.dtype.kind == "f" and p.dtype.kind == "f":
@@ -119,9 +119,10 @@ class CDPRVectorField:
         # caller owns the returned A, so the remembered one is a copy
         self._last_key = x.tobytes() + p.tobytes()
         self._last_jac = (A.copy(), B)
-        if free is not None and len(free) == 1 and 0 <= free[0] < 2:
-            j = int(free[0])                  # one equilibrium-curve column: a slice of B
-            return np.array(fl), A, B[:, j: j + 1].copy()
+        if free is not None and len(free) == 1:
+            j = free[0]
+            if j == 0 or j == 1:              # one equilibrium-curve column: a slice of B
+                return np.array(fl), A, B[:, j: j + 1].copy()
         cols = range(len(PARAM_NAMES)) if free is None else [int(j) for j in free]
         P = np.empty((len(fl), len(cols)))
         for k, j in enumerate(cols):
