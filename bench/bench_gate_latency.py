@@ -110,6 +110,18 @@ def run(node, paths: list[Probe]) -> None:
         rclpy.spin_once(node, timeout_sec=0.05)
 
 
+def stop(procs: list[subprocess.Popen]) -> None:
+    """SIGTERM, then SIGKILL what is still running after 10 s (no orphan keeps DDS traffic or a pipe alive)."""
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+
+
 def main() -> None:
     ensure_localhost()
     domain_id = random.randint(1, 100)
@@ -155,10 +167,7 @@ def main() -> None:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-        for proc in procs:
-            proc.terminate()
-        for proc in procs:
-            proc.wait(timeout=10)
+        stop(procs)
     base50, base99 = percentiles(echo.latencies["echo"])
     print(f"{'path (200 Hz, loopback DDS)':40} {'n':>5} {'p50 ms':>8} {'p99 ms':>8} {'p99 ratio':>10}  target p99 <= 5 ms")
     for name, samples in (("echo node (baseline)", echo.latencies["echo"]),

@@ -4,6 +4,7 @@ the brute force (all segments + matplotlib point-in-polygon) and the previous cK
 vertices + their 12 segments, not exact in general).  Exactness is checked against the brute force.
 
 Targets: scalar ≤ 20 µs, vectorised ≥ 1e6/s, sub-linear in the number of vertices, max error ≤ 1e-9.
+Also shown: the index build and its restore from the stored state (what a cached domain load pays).
 
     PYTHONPATH=. .venv/bin/python bench/bench_margin.py
 """
@@ -87,7 +88,7 @@ def main() -> None:
         span = float(np.max(np.abs(V0)))
         print(f"\n== {kind} ω0={w}: {len(V0)} vertices; queries uniform in ±{1.5 * span:.3f} m, "
               f"'near' = vertices scaled by U(0.9, 1.1); ratios = baseline time / new time")
-        print(f"{'vertices':>9}{'build':>8}{'leaves':>8} | {'vec/s':>9}{'÷brute':>8}{'÷kdtree':>8} | "
+        print(f"{'vertices':>9}{'build':>8}{'restore':>8}{'leaves':>8} | {'vec/s':>9}{'÷brute':>8}{'÷kdtree':>8} | "
               f"{'scalar':>8}{'near':>8}{'brute':>8}{'kdtree':>8}{'÷brute':>8}{'÷kdtree':>8} | "
               f"{'err':>8}{'kd err':>8}")
         base = None
@@ -96,6 +97,10 @@ def main() -> None:
             t = time.perf_counter()
             ix = MarginIndex(V, K)
             tb = time.perf_counter() - t
+            state = ix.state()   # what a cached domain stores; restoring it is a cache hit's cost
+            t = time.perf_counter()
+            MarginIndex.from_state(V, K, state)
+            tr = time.perf_counter() - t
             kd = KDTreeIndex(V, K)
             Q = rng.uniform(-1.5 * span, 1.5 * span, size=(200000, 2))
             Qn = V[rng.integers(0, len(V), 2000)] * rng.uniform(0.9, 1.1, (2000, 1))
@@ -113,7 +118,7 @@ def main() -> None:
             tn = per_query(lambda: [ix.query(q) for q in qn], len(qn))
             tsk = per_query(lambda: [kd.query(q) for q in qs[:2000]], 2000, reps=1)
             tsb = per_query(lambda: [brute(V, q) for q in qs[:200]], 200, reps=1)
-            print(f"{len(V):>9}{tb:>7.2f}s{ix.n_leaves:>8} | {1 / tv:>9.3g}{tvb / tv:>7.0f}x{tvk / tv:>7.1f}x | "
+            print(f"{len(V):>9}{tb:>7.2f}s{tr:>7.3f}s{ix.n_leaves:>8} | {1 / tv:>9.3g}{tvb / tv:>7.0f}x{tvk / tv:>7.1f}x | "
                   f"{ts * 1e6:>6.1f}µs{tn * 1e6:>6.1f}µs{tsb * 1e6:>6.0f}µs{tsk * 1e6:>6.0f}µs{tsb / ts:>7.1f}x"
                   f"{tsk / ts:>7.1f}x | {err:>8.1e}{errk:>8.1e}")
             if base is None:
