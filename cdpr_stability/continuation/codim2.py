@@ -185,6 +185,9 @@ class _Codim2(CurveSystem):
     correction, the domain code's Newton solves) always get exact rows."""
 
     n_extra = 0   # extra unknowns after (x, a1, a2)
+    # the engine's chord start: the first corrector iteration with the last point's (analysed)
+    # Jacobian; the residual there costs the same Jacobian of f (g needs f_x), but no rows are built
+    chord_start = True
 
     def __init__(self, problem: ContinuationProblem, idx: Sequence[int], p: np.ndarray,
                  settings: ContinuationSettings) -> None:
@@ -567,7 +570,7 @@ class HopfCurveSystem(_Codim2):
         z0 = np.concatenate([x0, p[self.idx], [kappa0]])
         A = problem.jac_x(*self.split(z0))
         self._tpl = None                      # bordered-matrix template (borders filled in)
-        self._gsol = None                     # (z bytes, B, solution, LU factors) of the last g() solve
+        self._gsol = None                     # (z bytes, B, solution, matrix) of the last g() solve
         self.Bb, self.Cb = self._borders(A, kappa0)
         self._E = np.zeros((self.n + 2, 2))
         self._E[self.n, 0] = self._E[self.n + 1, 1] = 1.0
@@ -596,9 +599,10 @@ class HopfCurveSystem(_Codim2):
     def g(self, z, A=None):
         if A is None:
             A = self.problem.jac_x(*self.split(z))
-        G, fac = la.solve_lu(self._bordered(A, z[-1]), self._E)
-        # the analysis of this point (if it becomes one) reuses the solution and the LU factors
-        self._gsol = (z.tobytes(), self.Bb, G, fac)
+        M = self._bordered(A, z[-1])
+        G = la.solve(M, self._E)
+        # the analysis of this point (if it becomes one) reuses the matrix and the solution
+        self._gsol = (z.tobytes(), self.Bb, G, M)
         (r0, c0), (r1, c1) = self._rc
         n = self.n
         return np.array([G[n + r0, c0], G[n + r1, c1]])
@@ -757,11 +761,13 @@ class HopfCurveSystem(_Codim2):
         gs = self._gsol
         if gs is not None and gs[1] is self.Bb and gs[0] == z.tobytes():
             # the residual at this point solved the same bordered system (same A, kappa, borders)
-            X, fac = gs[2], gs[3]
+            X, M = gs[2], gs[3]
         else:
-            X, fac = la.solve_lu(self._bordered(A, kappa), self._E)
+            M = self._bordered(A, kappa)
+            X = la.solve(M, self._E)
         V = X[:n]
-        W = la.lu_solve(fac, self._E, trans=True)[:n]      # M^T [W; .] = [0; I] from the same factors
+        # (not ?getrs on the LU of M: OpenBLAS runs it multi-threaded at any size, ~10x slower here)
+        W = la.solve(M.T, self._E)[:n]
         AV = A @ V
         WA = W.T @ A
         eig = la.eigvals(A)

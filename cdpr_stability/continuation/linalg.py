@@ -8,8 +8,6 @@ Continuation works with tiny matrices (``N`` = 3 .. 30), where ``numpy.linalg``'
 * :func:`solve_det` the same plus ``det A = prod(diag U) * (-1)^{#row swaps}`` from the LU factors;
 * :func:`solve_lu` the solution and the LU factors, whose determinant :func:`lu_det` gives only when
   it is wanted (a corrector needs it at its last iteration only);
-* :func:`lu_solve` ``A X = B`` or ``A^T X = B`` from those factors (``?getrs``: a second solve with
-  the same or the transposed matrix without a second factorisation);
 * :func:`det`     ``det A``    (``?getrf``);
 * :func:`svdvals` the singular values of a real matrix, descending (``?gesdd``, no vectors);
 * :func:`eigvals` eigenvalues of a real or complex square matrix (``?geev``, no eigenvectors),
@@ -32,7 +30,7 @@ from scipy.linalg import lapack
 _dgesv, _zgesv = lapack.dgesv, lapack.zgesv
 _dgetrf, _zgetrf = lapack.dgetrf, lapack.zgetrf
 _dgeev, _zgeev = lapack.dgeev, lapack.zgeev
-_dgetrs, _dgesdd = lapack.dgetrs, lapack.dgesdd
+_dgesdd = lapack.dgesdd     # (no ?getrs: OpenBLAS threads it at any size, ~10x slower on tiny systems)
 
 
 _REAL = np.dtype(float)
@@ -95,15 +93,6 @@ def solve_lu(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray
 def lu_det(factors: tuple[np.ndarray, np.ndarray]) -> float | complex:
     """``det A = prod(diag U) (-1)^{#row swaps}`` from the factors returned by :func:`solve_lu`."""
     return _lu_det(*factors)
-
-
-def lu_solve(factors: tuple[np.ndarray, np.ndarray], B: np.ndarray, trans: bool = False) -> np.ndarray:
-    """``X`` with ``A X = B`` (``trans``: ``A^T X = B``) for the real ``A`` whose :func:`solve_lu`
-    factors ``P A = L U`` are given (``A^T = U^T L^T P``: the same factors serve both)."""
-    x, info = _dgetrs(factors[0], factors[1], B, trans=1 if trans else 0)
-    if info != 0:
-        raise ValueError(f"illegal argument {-info} to dgetrs")
-    return x
 
 
 def svdvals(A: np.ndarray) -> np.ndarray:

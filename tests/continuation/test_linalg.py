@@ -86,16 +86,6 @@ def test_svdvals_matches_numpy(shape):
     np.testing.assert_allclose(la.svdvals(A), np.linalg.svd(A, compute_uv=False), rtol=1e-12, atol=1e-14)
 
 
-@pytest.mark.parametrize("trans", [False, True])
-def test_lu_solve_reuses_the_factors_for_a_and_its_transpose(trans):
-    rng = np.random.default_rng(3)
-    A, B = rng.standard_normal((7, 7)), rng.standard_normal((7, 2))
-    _, fac = la.solve_lu(A, rng.standard_normal(7))
-    ref = np.linalg.solve(A.T if trans else A, B)
-    np.testing.assert_allclose(la.lu_solve(fac, B, trans=trans), ref, rtol=1e-10, atol=1e-12)
-    np.testing.assert_allclose(la.lu_solve(fac, B[:, 0], trans=trans), ref[:, 0], rtol=1e-10, atol=1e-12)
-
-
 def test_retangent_returns_the_bordered_determinant():
     from cdpr_stability.continuation.codim2 import _retangent
 
