@@ -81,7 +81,10 @@ class EquilibriumSystem(CurveSystem):
 
     def analyse_step(self, z, J, t, det_Jt):
         # J is finite here: its bordered solve gave a finite tangent, which a NaN / inf entry prevents
-        return self._analysis(J, t, det_Jt, check_finite=False)
+        # (_analysis inlined: once per point)
+        eig = eigvals(J[:, : self.n], check_finite=False)
+        n_un, psi_h = stability_and_pair_sum(eig)
+        return Analysis(eig, n_un, {"LP": float(t[-1]), "BP": float(det_Jt), "H": psi_h})
 
     def _analysis(self, J, t, det_Jt, check_finite: bool) -> Analysis:
         """Eigenvalues of ``f_x`` and the tests ``psi_LP = t_alpha``, ``psi_BP = det([J; t^T])`` (given),

@@ -49,7 +49,7 @@ class CDPRVectorField:
         self._last_jac: tuple[np.ndarray, np.ndarray] | None = None
         self._pid = self.kind is ControllerKind.PID
         # cable table of the last physical parameter tuple p[2:9] (consecutive calls share it)
-        self._last_phys: tuple | None = None
+        self._last_phys: list | None = None
         self._last_table: CableTable | None = None
 
     @property
@@ -139,7 +139,7 @@ class CDPRVectorField:
 
     def _table(self, pl: list, p: np.ndarray) -> CableTable:
         """:meth:`_cable_table` of ``p`` (``pl = p.tolist()``), the last one reused when ``p[2:9]`` is the same."""
-        key = tuple(pl[2:9])
+        key = pl[2:9]
         if key == self._last_phys:
             return self._last_table
         table = self._cable_table(p)
