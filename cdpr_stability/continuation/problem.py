@@ -65,8 +65,8 @@ class ContinuationProblem:
     f_and_jacobians : optional ``(x, p) -> (f(x, p), f_x(x, p), f_p(x, p))`` in one call, shapes ``(n,)``,
         ``(n, n)``, ``(n, n_params)``; if it accepts ``free=`` (as ``jac_p``) it gets the parameter
         indices wanted and returns ``f_p[:, indices]``, shape ``(n, len(indices))`` (possibly 0 columns).
-        Its f must be the same function as ``f`` (still used alone: corrector residuals, complex-free
-        differences).  When given, :meth:`f_and_jacobians`, :meth:`f_and_extended_jacobian` and
+        Its f must be the same function as ``f`` (which is still evaluated alone: corrector residuals,
+        finite differences).  When given, :meth:`f_and_jacobians`, :meth:`f_and_extended_jacobian` and
         :meth:`jacobians` (the per-point calls of the curve systems) call only it; ``jac_x`` / ``jac_p``
         default to its blocks, so everything else (``jac_dir``, ``B``, ``C``, normal forms) treats the
         derivatives as analytic.  Checked once at ``(x0, p0)``: shapes, finiteness, ``f`` agreeing with
