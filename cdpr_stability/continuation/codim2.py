@@ -684,14 +684,29 @@ class HopfCurveSystem(_Codim2):
         return [1j * r, -1j * r] if kappa >= 0 else [r, -r]
 
     def _l1(self, z, A, accurate):
+        """``l1`` at the curve point ``z`` (``A = f_x`` there): :func:`~.normal_forms.first_lyapunov`'s
+        formula with ``q, p`` from the bordered solutions (:meth:`_hopf_bases`; on the curve they are
+        the eigenvectors to rounding, and cheaper than its two complex SVDs) and, with ``accurate``
+        and an analytic ``f_x``, the Richardson-extrapolated derivatives
+        (:meth:`~.problem.ContinuationProblem.dA_d2A`); otherwise ``first_lyapunov`` itself."""
         kappa = float(z[-1])
-        if kappa > 0 and self.settings.detects("GH"):
-            x, p = self.split(z)
-            try:
-                return first_lyapunov(self.problem, x, p, float(np.sqrt(kappa)), A=A, accurate=accurate)["l1"]
-            except (np.linalg.LinAlgError, ValueError):
-                pass
-        return float("nan")
+        if not (kappa > 0 and self.settings.detects("GH")):
+            return float("nan")
+        x, p = self.split(z)
+        omega = math.sqrt(kappa)
+        try:
+            if accurate and self.problem._jac_x is not None:
+                M = self._bordered(A, kappa)
+                n = self.n
+                V, W = la.solve(M, self._E)[:n], la.solve(M.T, self._E)[:n]
+                b = self._hopf_bases(V, W, A @ V, W.T @ A, W.T @ V)
+                if b is not None:
+                    U, Pm = b
+                    Dr, Di, D2 = self.problem.dA_d2A(x, p, U[:, 0], U[:, 1], A0=A)
+                    return lyapunov_real(A, omega, U, Pm, Dr, Di, D2)
+            return first_lyapunov(self.problem, x, p, omega, A=A, accurate=accurate)["l1"]
+        except (np.linalg.LinAlgError, ValueError):
+            return float("nan")
 
     def _hopf_vectors(self, V, W, AV, WA):
         """``(q, p)`` of :func:`~.normal_forms.hopf_vectors` from the bordered solutions: ``V`` and ``W``

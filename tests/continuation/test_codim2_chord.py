@@ -145,3 +145,16 @@ def test_fold_curve_chord_matches_the_analytic_cusp_curve():
     assert np.allclose(4 * b2 ** 3, 27 * b1 ** 2, atol=1e-10)
     cps = fc.special("CP")
     assert len(cps) == 1 and np.all(np.abs(cps[0].p) < 1e-9)
+
+
+def test_accurate_l1_from_the_bordered_vectors_matches_the_svd_construction():
+    # _l1(accurate) takes q, p from the bordered solutions; first_lyapunov (SVD eigenvectors, the
+    # same Richardson derivatives) is the independent reference
+    from cdpr_stability.continuation.normal_forms import first_lyapunov
+
+    pb = ContinuationProblem(bautin3, [0, 0, 0], [0.0, 0.3], ["b1", "b2"], jac_x=bautin3_jac)
+    x, p, kappa = _hopf_point(pb)
+    sys_ = HopfCurveSystem(pb, [0, 1], p, ContinuationSettings(), x, kappa)
+    z = np.concatenate([x, p, [kappa]])
+    ref = first_lyapunov(pb, x, p, float(np.sqrt(kappa)))["l1"]
+    assert sys_._l1(z, pb.jac_x(x, p), True) == pytest.approx(ref, rel=1e-9, abs=1e-12)
