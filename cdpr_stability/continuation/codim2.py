@@ -188,6 +188,9 @@ class _Codim2(CurveSystem):
     # the engine's chord start: the first corrector iteration with the last point's (analysed)
     # Jacobian; the residual there costs the same Jacobian of f (g needs f_x), but no rows are built
     chord_start = True
+    # converged when the Newton correction at an iterate is below var_tol (engine): saves the
+    # third residual + Jacobian of a step whose prediction was off by more than var_tol
+    posterior_convergence = True
 
     def __init__(self, problem: ContinuationProblem, idx: Sequence[int], p: np.ndarray,
                  settings: ContinuationSettings) -> None:

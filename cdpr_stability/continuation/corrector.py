@@ -52,14 +52,21 @@ class Correction:
 
 
 def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_tol: float, var_tol: float,
-                  max_iters: int, max_newton_iters: int, J0: np.ndarray | None = None) -> Correction:
+                  max_iters: int, max_newton_iters: int, J0: np.ndarray | None = None,
+                  posterior: bool = False) -> Correction:
     """Moore-Penrose corrector from prediction ``z`` with tangent guess ``v`` (see module docstring).
 
     ``J0`` (optional): a Jacobian for the first iteration instead of a fresh one -- a chord start from
     a nearby curve point's Jacobian, worth it when the prediction is already within ~``var_tol`` of
     the curve (one residual instead of residual + Jacobian); the ``max_newton_iters`` fresh-Jacobian
     iterations follow it.  ``v`` must then be the unit null vector of ``J0`` (the tangent at that
-    point), so that the first iteration's tangent update ``J0 v = 0`` vanishes and is skipped."""
+    point), so that the first iteration's tangent update ``J0 v = 0`` vanishes and is skipped.
+
+    ``posterior``: also converged at an iterate ``z`` whose own correction, computed with the fresh
+    Jacobian at ``z``, is below ``var_tol`` while ``|F(z)| < fun_tol`` -- ``z`` is returned without
+    that correction (its size is the Newton estimate of ``z``'s distance to the curve, the same
+    bound the usual test puts on the step that led to the point), saving the evaluation at the
+    corrected point.  The reported ``iterations`` count that correction, as the usual test would."""
     z = z.copy()
     N = z.size
     A = np.empty((N, N))        # bordered matrix [F_z; v^T], refreshed in place
@@ -109,6 +116,10 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
         except np.linalg.LinAlgError:
             return Correction(False, z, iterations=it, reason="singular corrector matrix")
         dz = sol[:, 0]
+        if posterior and fresh and fn < fun_tol:
+            dzp = norm(dz)
+            if dzp < var_tol:
+                return _converged(z, F, J, v, A, it + 1)
         v = v - sol[:, 1]
         nv = norm(v)
         v /= nv

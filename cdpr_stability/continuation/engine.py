@@ -12,7 +12,10 @@ normal-form computation of located special points.  The driver does
   retried with the tangent at the same step) or needed more than two; a system with
   ``chord_start = True`` starts the corrector with the previous point's Jacobian (one Jacobian
   evaluation saved per step; a failed chord-started correction is retried with fresh Newton at the
-  same step).  Either way every accepted point meets ``|dz| < var_tol``, ``|G| < fun_tol`` and is
+  same step); a system with ``posterior_convergence = True`` lets the corrector stop at an iterate
+  whose own Newton correction (fresh Jacobian there) is below ``var_tol``
+  (:func:`~.corrector.moore_penrose`, ``posterior``), which saves the evaluation at the corrected
+  point.  Either way every accepted point meets ``|dz| < var_tol``, ``|G| < fun_tol`` and is
   analysed with its own fresh Jacobian.  Step control: grow by
   ``step_increase`` when the corrector needed ``<= easy_iters`` iterations, multiply by
   ``step_decrease`` on failure or when the tangent turned by more than ``arccos(min_tangent_cos)``;
@@ -70,6 +73,7 @@ class CurveSystem(ABC):
     test_kinds: tuple[str, ...] = ()
     predictor_order: int = 1        # > 1: polynomial extrapolation predictor of this degree (see module doc)
     chord_start: bool = False       # first corrector iteration with the last point's Jacobian (module doc)
+    posterior_convergence: bool = False   # corrector converged on the correction at the iterate (module doc)
 
     @abstractmethod
     def residual(self, z: np.ndarray) -> np.ndarray: ...
@@ -266,6 +270,7 @@ class CurveTracer:
         extrapolate = False         # switched on by the first tangent step needing > 1 iteration
         allow_chord = bool(sys.chord_start)
         chord_start = allow_chord   # off for the retry of a step whose chord-started correction failed
+        posterior = bool(sys.posterior_convergence)
         try:
             while n_regular < st.max_points:
                 # ------------------------------------------------ one step
@@ -284,7 +289,7 @@ class CurveTracer:
                     poly = extrapolate and tries == 0 and history.ready
                     zp = history(arclen + h) if poly else z + h * t
                     J0 = J if chord_start else None
-                    corr = moore_penrose(resjac, res, zp, t, fun_tol, var_tol, max_corr, max_newton, J0)
+                    corr = moore_penrose(resjac, res, zp, t, fun_tol, var_tol, max_corr, max_newton, J0, posterior)
                     if corr.ok:
                         if corr.v is not None:          # the corrector's tangent and det([J; t^T])
                             tn, det_t = corr.v, corr.det
