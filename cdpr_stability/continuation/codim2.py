@@ -381,18 +381,31 @@ class _Codim2(CurveSystem):
             for k in range(U.shape[1]):
                 D[k, :, :n], D[k, :, n:] = pb.jac_dir(x, p, U[:, k], idx, base=base)
             return D, None
-        D2 = np.zeros((n, n))
-        hx = _EPS ** 0.25 * max(1.0, float(np.sqrt(np.sqrt(x @ x))))
+        D2 = None
+        hx = _EPS ** 0.25 * max(1.0, math.sqrt(la.norm(x)))
+        c_sum = 0.0
         for k in range(U.shape[1]):
             u = U[:, k]
-            h = hx / float(np.sqrt(u @ u))
-            Ap, Pp = pb.jacobians(x + h * u, p, idx)
-            Am, Pm = pb.jacobians(x - h * u, p, idx)
-            s = 0.5 / h
-            D[k, :, :n] = Ap - Am
-            D[k, :, n:] = Pp - Pm
-            D2 += (Ap + Am - 2.0 * A0) * (1.0 / (h * h))
-            D[k] *= s
+            h = hx / la.norm(u)
+            hu = u * h
+            Ap, Pp = pb.jacobians(x + hu, p, idx)
+            Am, Pm = pb.jacobians(x - hu, p, idx)
+            Dk = D[k]
+            np.subtract(Ap, Am, out=Dk[:, :n])
+            np.subtract(Pp, Pm, out=Dk[:, n:])
+            Dk *= 0.5 / h
+            # D2 = sum_k (Ap + Am) / h_k^2 - 2 A0 sum_k 1/h_k^2
+            c = 1.0 / (h * h)
+            c_sum += c
+            Ap = Ap + Am
+            Ap *= c
+            if D2 is None:
+                D2 = Ap
+            else:
+                D2 += Ap
+        if D2 is None:
+            return D, np.zeros((n, n))
+        D2 -= (2.0 * c_sum) * A0
         return D, D2
 
     def test_needs_full_jacobian(self, kind):
