@@ -67,7 +67,7 @@ from typing import Sequence
 import numpy as np
 
 from . import linalg as la
-from .corrector import gauss_newton
+from .corrector import _unit_last, gauss_newton
 from .engine import Analysis, CurveSystem, CurveTracer, merge_directions
 from .errors import NoConvergenceError, ProblemDefinitionError
 from .events import imaginary_pair, n_unstable, remove_nearest
@@ -95,7 +95,12 @@ def _spectrum_tests(eig: np.ndarray, targets: Sequence[complex]) -> tuple[int, f
     idx = list(range(len(ev)))
     for tg in targets:
         if idx:
-            idx.remove(min(idx, key=lambda i: abs(ev[i] - tg)))
+            best, dmin = idx[0], math.inf
+            for i in idx:               # the first of the nearest, as min() would pick
+                d = abs(ev[i] - tg)
+                if d < dmin:
+                    best, dmin = i, d
+            idx.remove(best)
     prod1 = 1.0
     prod2 = 1.0
     for a, i in enumerate(idx):
@@ -156,10 +161,8 @@ def _retangent(J: np.ndarray, t: np.ndarray) -> float:
     M = np.empty((N, N))
     M[:-1] = J
     M[-1] = t
-    rhs = np.zeros(N)
-    rhs[-1] = 1.0
     try:
-        tn, fac = la.solve_lu(M, rhs)
+        tn, fac = la.solve_lu(M, _unit_last(N))
     except np.linalg.LinAlgError:
         return float("nan")
     nt = la.norm(tn)
