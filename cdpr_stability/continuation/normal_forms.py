@@ -149,15 +149,15 @@ def lyapunov_real(A: np.ndarray, omega: float, U: np.ndarray, Pm: np.ndarray, Dr
                l_1 = rac{p_r \cdot \mathrm{Re}\, v + p_i \cdot \mathrm{Im}\, v}{2\omega}."""
     n = A.shape[0]
     DrU, DiU = Dr.dot(U), Di.dot(U)            # [D_r r, D_r s], [D_s r, D_s s]
-    H = np.empty((n, 3))
-    H[:, 0] = la.solve(A, DrU[:, 0] + DiU[:, 1])
-    H[:, 0] *= -1.0                            # h11
+    h11 = la.solve(A, DrU[:, 0] + DiU[:, 1])   # -h11
     S = A * -1.0 + 0j                          # 2 i omega I - A
     S.flat[:: n + 1] += 2j * omega
     h20 = la.solve(S, (DrU[:, 0] - DiU[:, 1]) + 1j * (DrU[:, 1] + DiU[:, 0]))
-    H[:, 1] = h20.real
-    H[:, 2] = h20.imag
-    DrH, DiH, D2U = Dr.dot(H), Di.dot(H), D2.dot(U)
-    re = D2U[:, 0] + 2.0 * DrH[:, 0] + DrH[:, 1] + DiH[:, 2]
-    im = D2U[:, 1] + 2.0 * DiH[:, 0] + DrH[:, 2] - DiH[:, 1]
-    return (float(Pm[:, 0].dot(re)) + float(Pm[:, 1].dot(im))) / (2.0 * omega)
+    # p_r.Re v + p_i.Im v by the adjoints: p_r.(D_r h) = (D_r^T p_r).h etc.
+    aP, bP = Pm.T.dot(Dr), Pm.T.dot(Di)        # rows: D_r^T p_r, D_r^T p_i; D_s^T p_r, D_s^T p_i
+    ar, ai = aP[0], aP[1]
+    br, bi = bP[0], bP[1]
+    num = (float(np.vdot(Pm, D2.dot(U)))                      # p_r.D2 r + p_i.D2 s
+           - 2.0 * float(h11.dot(ar + bi))
+           + float(h20.real.dot(ar - bi)) + float(h20.imag.dot(br + ai)))
+    return num / (2.0 * omega)

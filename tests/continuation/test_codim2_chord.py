@@ -148,13 +148,21 @@ def test_fold_curve_chord_matches_the_analytic_cusp_curve():
 
 
 def test_accurate_l1_from_the_bordered_vectors_matches_the_svd_construction():
-    # _l1(accurate) takes q, p from the bordered solutions; first_lyapunov (SVD eigenvectors, the
-    # same Richardson derivatives) is the independent reference
+    # _l1(accurate) takes q, p from the bordered solutions and the Jacobian-derivative formula
+    # (lyapunov_real); the reference is first_lyapunov without an analytic Jacobian: SVD
+    # eigenvectors and the vector formula with B(u, v), C(u, v, w) of the complex-step f
     from cdpr_stability.continuation.normal_forms import first_lyapunov
 
     pb = ContinuationProblem(bautin3, [0, 0, 0], [0.0, 0.3], ["b1", "b2"], jac_x=bautin3_jac)
     x, p, kappa = _hopf_point(pb)
     sys_ = HopfCurveSystem(pb, [0, 1], p, ContinuationSettings(), x, kappa)
     z = np.concatenate([x, p, [kappa]])
-    ref = first_lyapunov(pb, x, p, float(np.sqrt(kappa)))["l1"]
-    assert sys_._l1(z, pb.jac_x(x, p), True) == pytest.approx(ref, rel=1e-9, abs=1e-12)
+    pb_cs = ContinuationProblem(bautin3, [0, 0, 0], [0.0, 0.3], ["b1", "b2"])
+    assert pb_cs._jac_x is None and pb_cs.complex_safe
+    ref = first_lyapunov(pb_cs, x, p, float(np.sqrt(kappa)))["l1"]
+    assert abs(ref) > 1e-3
+    assert sys_._l1(z, pb.jac_x(x, p), True) == pytest.approx(ref, rel=1e-7)
+    # the cheap l1 of the per-point analysis (central differences, ~1e-8)
+    _, J = sys_.residual_jacobian(z)
+    an = sys_.analyse(z, J.copy(), tangent(J, np.ones(z.size)))
+    assert an.tests["GH"] == pytest.approx(ref, rel=1e-6)
