@@ -319,7 +319,7 @@ class _Codim2(CurveSystem):
         self._last = None
         self._prev_fn = self._d_prev = None
         self._post = False
-        self._z_acc = z.copy()
+        zc = self._z_acc = z.copy()             # (read only from here on: shared with the history)
         if self._fresh_step:
             self._fresh_step = False
             self._skip = self._backoff
@@ -331,7 +331,7 @@ class _Codim2(CurveSystem):
         else:
             if not same_basis:
                 self._hist = []
-            self._hist = self._hist[-1:] + [(z.copy(), rows)]
+            self._hist = self._hist[-1:] + [(zc, rows)]
         self._chord = bool(self._hist) and self._skip == 0
         if self._hist:
             z1, r1 = self._hist[-1]
@@ -340,7 +340,7 @@ class _Codim2(CurveSystem):
             else:
                 z0, r0 = self._hist[0]
                 dl = z1 - z0
-                self._chord_base = (z1, self._pick(r1), self._pick(r1 - r0), dl / float(dl @ dl))
+                self._chord_base = (z1, self._pick(r1), self._pick(r1 - r0), dl * (1.0 / float(dl.dot(dl))))
         if self._skip > 0:
             self._skip -= 1
 
