@@ -431,6 +431,7 @@ class FoldCurveSystem(_Codim2):
         self.b = U[:, -1].copy()
         self._e = np.zeros(self.n + 1)
         self._e[-1] = 1.0
+        self._gsol = None               # (z bytes, b, M, [v; g]) of the last g(z, A) solve
 
     def _bordered(self, A):
         n = self.n
@@ -445,7 +446,11 @@ class FoldCurveSystem(_Codim2):
         if A is None:
             x, p = self.split(z)
             A = self.problem.jac_x(x, p)
-        return la.solve(self._bordered(A), self._e)[self.n:]
+        M = self._bordered(A)
+        sol = la.solve(M, self._e)
+        # the analysis of this point (if it becomes one) reuses the matrix and the solution
+        self._gsol = (z.tobytes(), self.b, M, sol)
+        return sol[self.n:]
 
     def _vw(self, A):
         """``(v, g, w)``: ``[A b; c^T 0] [v; g] = e_{n+1}`` and the transposed system's ``w``
@@ -480,7 +485,13 @@ class FoldCurveSystem(_Codim2):
         n = self.n
         x, p = self.split(z)
         A = J[:n, :n]
-        v, _, w = self._vw(A)
+        gs = self._gsol
+        if gs is not None and gs[1] is self.b and gs[0] == z.tobytes():
+            # the residual at this point solved the same bordered system (same A, borders)
+            M, sol = gs[2], gs[3]
+            v, w = sol[:n], la.solve(M.T, self._e)[:n]
+        else:
+            v, _, w = self._vw(A)
         if accurate or not self._exact:
             DA, DP = self.problem.jac_dir(x, p, v, self.idx)
         else:
