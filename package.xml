@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>cdpr_stability</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>Online stability-domain monitor for a 3-cable planar cable-driven parallel robot: a plant
     simulator with PD/PID control, a monitor that precomputes the stability boundaries by numerical
     continuation and gates references by their margin to the boundary, and an MCAP recorder.</description>

@@ -28,7 +28,7 @@ launch_files = sorted(str(p.relative_to(here)) for p in (here / "launch").glob("
 
 setup(
     name=PACKAGE,
-    version="0.1.0",
+    version="0.2.0",
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     python_requires=">=3.11",
     data_files=[

@@ -5,4 +5,4 @@ Layers (imports point one way, nothing below ``nodes`` imports rclpy):
 ``domain`` (CDPR stability domain and margin) -> ``nodes`` (thin rclpy adapters) -> ``bag`` (MCAP I/O).
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

@@ -37,7 +37,7 @@ USAGE = """scenario_player: plays a reference scenario (YAML) to the monitor and
 
 Topics: pub reference_request (PointStamped); sub verdict, margin, state, domain (latched).
 Parameters: scenario_file, summary_file, time_scale, wait_for_domain_s, wait_for_subscribers,
-wait_for_state_subscribers, wait_timeout_s, linger_s, stale_age_s (all read-only). Exits 0 when the scenario is done."""
+wait_for_state_subscribers, wait_timeout_s, settle_s, linger_s, stale_age_s (all read-only). Exits 0 when the scenario is done."""
 
 
 class ScenarioPlayer(Node):
@@ -63,6 +63,11 @@ class ScenarioPlayer(Node):
             "the launcher adds the recorder and the monitor) and a first state arrived.", read_only=True)
         self.wait_timeout_s = declare_float(self, "wait_timeout_s", 10.0, 0.0, 3600.0,
                                             "Maximum wait for the plant and the subscribers [s].", read_only=True)
+        self.settle_s = declare_float(
+            self, "settle_s", 0.5, 0.0, 60.0,
+            "Once everything waited for is there, wait this long more before playing [s]: the player sees the "
+            "graph, not whether the monitor's publishers have matched the recorder's subscriptions yet.",
+            read_only=True)
         self.linger_s = declare_float(self, "linger_s", 2.0, 0.0, 600.0,
                                       "After the last sample, wait up to this long for outstanding verdicts [s].",
                                       read_only=True)
@@ -82,6 +87,7 @@ class ScenarioPlayer(Node):
         self._state_seen = False
         self.phase = "waiting"
         self._created = time.monotonic()
+        self._ready_since: float | None = None
         self._play_start = 0.0
         self._play_end = 0.0
         self._next = 0
@@ -148,10 +154,19 @@ class ScenarioPlayer(Node):
                 return False
         return True
 
+    def _settled(self, now: float) -> bool:
+        """True once :meth:`_ready` has held for ``settle_s`` without a break."""
+        if not self._ready():
+            self._ready_since = None
+            return False
+        if self._ready_since is None:
+            self._ready_since = now
+        return now - self._ready_since >= self.settle_s
+
     def _tick(self) -> None:
         now = time.monotonic()
         if self.phase == "waiting":
-            if not self._ready():
+            if not self._settled(now):
                 return
             self.phase, self._play_start = "playing", now
             self._say(f"playing {self.scenario.name!r} ({len(self.scenario.samples)} requests)")

@@ -227,6 +227,10 @@ def up_commands(options: UpOptions, log_dir: Path) -> list[tuple[str, list[str],
             "wait_for_domain_s": float(options.wait_for_domain_s) if options.monitor else 0.0,
             "wait_for_subscribers": int(options.monitor) + int(options.recorder),
             "wait_for_state_subscribers": 1 + int(options.monitor) + int(options.recorder),
+            # the recorder must have matched the monitor's verdict publisher, which the player cannot see;
+            # a participant that missed the other's initial announcements waits for the next periodic one
+            # (Fast DDS: every 3 s)
+            "settle_s": 3.5 if options.recorder and options.monitor else 0.5,
         }
         if options.time_scale is not None:
             player["time_scale"] = float(options.time_scale)
