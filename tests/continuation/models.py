@@ -41,3 +41,23 @@ def bt_nf(s):                          # x' = y, y' = b1 + b2 x + x^2 + s x y
         x, y = u
         return np.array([y, p[0] + p[1] * x + x * x + s * x * y])
     return f
+
+
+def bautin3(u, p):
+    """Bautin normal form (GH at (b1, b2) = (0, 0)) with a stable third variable."""
+    x, y, w = u
+    b1, b2 = p
+    r2 = x * x + y * y
+    return np.array([b1 * x - y + b2 * x * r2 - x * r2 * r2 + 0.3 * w * x,
+                     x + b1 * y + b2 * y * r2 - y * r2 * r2 + 0.1 * w * w,
+                     -2.0 * w + x * x])
+
+
+def bautin3_jac(u, p):
+    x, y, w = u
+    b1, b2 = p
+    r2 = x * x + y * y
+    return np.array([
+        [b1 + b2 * r2 + 2 * b2 * x * x - r2 * r2 - 4 * x * x * r2 + 0.3 * w, -1 + 2 * b2 * x * y - 4 * x * y * r2, 0.3 * x],
+        [1 + 2 * b2 * x * y - 4 * x * y * r2, b1 + b2 * r2 + 2 * b2 * y * y - r2 * r2 - 4 * y * y * r2, 0.2 * w],
+        [2 * x, 0.0, -2.0]])

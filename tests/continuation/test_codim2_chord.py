@@ -10,26 +10,7 @@ from cdpr_stability.continuation import (ContinuationProblem, ContinuationSettin
 from cdpr_stability.continuation.codim2 import FoldCurveSystem, HopfCurveSystem
 from cdpr_stability.continuation.normal_forms import hopf_vectors, lyapunov_from_derivatives
 from cdpr_stability.continuation.predictor import tangent
-
-
-def bautin3(u, p):
-    """Bautin normal form with a coupled stable third variable (as in test_fast_paths)."""
-    x, y, w = u
-    b1, b2 = p
-    r2 = x * x + y * y
-    return np.array([b1 * x - y + b2 * x * r2 - x * r2 * r2 + 0.3 * w * x,
-                     x + b1 * y + b2 * y * r2 - y * r2 * r2 + 0.1 * w * w,
-                     -2.0 * w + x * x])
-
-
-def bautin3_jac(u, p):
-    x, y, w = u
-    b1, b2 = p
-    r2 = x * x + y * y
-    return np.array([
-        [b1 + b2 * r2 + 2 * b2 * x * x - r2 * r2 - 4 * x * x * r2 + 0.3 * w, -1 + 2 * b2 * x * y - 4 * x * y * r2, 0.3 * x],
-        [1 + 2 * b2 * x * y - 4 * x * y * r2, b1 + b2 * r2 + 2 * b2 * y * y - r2 * r2 - 4 * y * y * r2, 0.2 * w],
-        [2 * x, 0.0, -2.0]])
+from models import bautin3, bautin3_jac
 
 
 def _hopf_point(pb):

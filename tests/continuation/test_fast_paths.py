@@ -7,30 +7,11 @@ from cdpr_stability.continuation import ContinuationProblem, ContinuationSetting
 from cdpr_stability.continuation.codim2 import HopfCurveSystem
 from cdpr_stability.continuation.corrector import hyperplane_newton
 from cdpr_stability.continuation.normal_forms import first_lyapunov
-
-
-def bautin(u, p):
-    """Bautin normal form (GH at (b1, b2) = (0, 0)) with a stable third variable."""
-    x, y, w = u
-    b1, b2 = p
-    r2 = x * x + y * y
-    return np.array([b1 * x - y + b2 * x * r2 - x * r2 * r2 + 0.3 * w * x,
-                     x + b1 * y + b2 * y * r2 - y * r2 * r2 + 0.1 * w * w,
-                     -2.0 * w + x * x])
-
-
-def bautin_jac(u, p):
-    x, y, w = u
-    b1, b2 = p
-    r2 = x * x + y * y
-    return np.array([
-        [b1 + b2 * r2 + 2 * b2 * x * x - r2 * r2 - 4 * x * x * r2 + 0.3 * w, -1 + 2 * b2 * x * y - 4 * x * y * r2, 0.3 * x],
-        [1 + 2 * b2 * x * y - 4 * x * y * r2, b1 + b2 * r2 + 2 * b2 * y * y - r2 * r2 - 4 * y * y * r2, 0.2 * w],
-        [2 * x, 0.0, -2.0]])
+from models import bautin3, bautin3_jac
 
 
 def _pb():
-    return ContinuationProblem(bautin, [0.1, -0.2, 0.05], [0.0, 0.3], ["b1", "b2"], jac_x=bautin_jac)
+    return ContinuationProblem(bautin3, [0.1, -0.2, 0.05], [0.0, 0.3], ["b1", "b2"], jac_x=bautin3_jac)
 
 
 def test_dA_d2A_matches_dA_and_d2A():
@@ -48,10 +29,10 @@ def test_dA_d2A_matches_dA_and_d2A():
 
 def test_accurate_l1_on_the_bautin_normal_form():
     # at x = 0, omega = 1: l1 = 2 b2 + 3/32 (see the GH test below) = 0.6 + 0.09375
-    pb = ContinuationProblem(bautin, [0, 0, 0], [0.0, 0.3], ["b1", "b2"], jac_x=bautin_jac)
+    pb = ContinuationProblem(bautin3, [0, 0, 0], [0.0, 0.3], ["b1", "b2"], jac_x=bautin3_jac)
     out = first_lyapunov(pb, np.zeros(3), np.array([0.0, 0.3]), 1.0)
     # and the vector-wise path (no jac_x)
-    ref = first_lyapunov(ContinuationProblem(bautin, [0, 0, 0], [0.0, 0.3], ["b1", "b2"]), np.zeros(3),
+    ref = first_lyapunov(ContinuationProblem(bautin3, [0, 0, 0], [0.0, 0.3], ["b1", "b2"]), np.zeros(3),
                          np.array([0.0, 0.3]), 1.0)
     assert out["l1"] == pytest.approx(0.69375, abs=1e-9)
     assert ref["l1"] == pytest.approx(0.69375, abs=1e-7)
