@@ -71,9 +71,18 @@ def rhs_scalar(x: Sequence[float], r0: float, r1: float, cables: CableTable, m: 
     return [v0, v1, a0, a1]
 
 
-def fjac_scalar(x: Sequence[float], r0: float, r1: float, cables: CableTable, m: float, inertia: float, R: float,
-                b: float, pid: bool) -> tuple[list[float], np.ndarray, np.ndarray]:
-    """(f as a list, ∂f/∂x (n, n), ∂f/∂q_r (n, 2)) in one pass (the formulas of the module docstring)."""
+# the constant entries of [∂f/∂x | ∂f/∂q_r]: q̇ = v, and (PID) i̇ = q − q_r
+_J6 = np.zeros((6, 8))
+_J6[0, 2] = _J6[1, 3] = _J6[4, 0] = _J6[5, 1] = 1.0
+_J6[4, 6] = _J6[5, 7] = -1.0
+_J4 = np.zeros((4, 6))
+_J4[0, 2] = _J4[1, 3] = 1.0
+
+
+def fjac_flat(x: Sequence[float], r0: float, r1: float, cables: CableTable, m: float, inertia: float, R: float,
+              b: float, pid: bool) -> tuple[list[float], np.ndarray]:
+    """(f as a list, [∂f/∂x | ∂f/∂q_r] as one (n, n + 2) array) in one pass (the formulas of the module
+    docstring); the constant rows come from a template, the two acceleration rows are written in one go."""
     if pid:
         q0, q1, v0, v1, i0, i1 = x
     else:
@@ -157,17 +166,23 @@ def fjac_scalar(x: Sequence[float], r0: float, r1: float, cables: CableTable, m:
     A32, A33 = n01 * rv00 + n11 * rv10, n01 * rv01 + n11 * rv11
     B20, B21 = -(n00 * kr00 + n01 * kr10), -(n00 * kr01 + n01 * kr11)
     B30, B31 = -(n01 * kr00 + n11 * kr10), -(n01 * kr01 + n11 * kr11)
+    J = _J6.copy() if pid else _J4.copy()
     if pid:
         A24, A25 = -(n00 * ki00 + n01 * ki10), -(n00 * ki01 + n01 * ki11)
         A34, A35 = -(n01 * ki00 + n11 * ki10), -(n01 * ki01 + n11 * ki11)
-        A = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
-                      [A20, A21, A22, A23, A24, A25], [A30, A31, A32, A33, A34, A35],
-                      [1.0, 0.0, 0.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
-        B = np.array([[0.0, 0.0], [0.0, 0.0], [B20, B21], [B30, B31], [-1.0, 0.0], [0.0, -1.0]])
-        return [v0, v1, a0, a1, q0 - r0, q1 - r1], A, B
-    A = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [A20, A21, A22, A23], [A30, A31, A32, A33]])
-    B = np.array([[0.0, 0.0], [0.0, 0.0], [B20, B21], [B30, B31]])
-    return [v0, v1, a0, a1], A, B
+        J.flat[16:32] = [A20, A21, A22, A23, A24, A25, B20, B21, A30, A31, A32, A33, A34, A35, B30, B31]
+        return [v0, v1, a0, a1, q0 - r0, q1 - r1], J
+    J.flat[12:24] = [A20, A21, A22, A23, B20, B21, A30, A31, A32, A33, B30, B31]
+    return [v0, v1, a0, a1], J
+
+
+def fjac_scalar(x: Sequence[float], r0: float, r1: float, cables: CableTable, m: float, inertia: float, R: float,
+                b: float, pid: bool) -> tuple[list[float], np.ndarray, np.ndarray]:
+    """(f as a list, ∂f/∂x (n, n), ∂f/∂q_r (n, 2)) in one pass: the two blocks of :func:`fjac_flat`
+    (views of its one (n, n + 2) array)."""
+    f, J = fjac_flat(x, r0, r1, cables, m, inertia, R, b, pid)
+    n = len(f)
+    return f, J[:, :n], J[:, n:]
 
 
 def jacobian_state_batch(X: np.ndarray, Q: np.ndarray, gains, winders, m: float, inertia: float, R: float,

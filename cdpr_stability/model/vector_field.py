@@ -24,7 +24,7 @@ import numpy as np
 
 from .closed_loop import rhs_raw
 from .controllers import ControllerKind, Gains, synthesise_gains
-from .fast_paths import CableTable, cable_table, fjac_scalar, rhs_scalar
+from .fast_paths import CableTable, cable_table, fjac_flat, fjac_scalar, rhs_scalar
 from .parameters import CDPRParams, validate_omega0
 
 PARAM_NAMES: tuple[str, ...] = ("x_r", "y_r", "omega0", "m", "inertia", "radius", "b", "xi", "c_moy")
@@ -114,7 +114,9 @@ class CDPRVectorField:
                 return self.f(x, p), self.jac_x(x, p), self.jac_p(x, p, free)
             x, p = np.asarray(xa, dtype=float), np.asarray(pa, dtype=float)
         pl = p.tolist()
-        fl, A, B = fjac_scalar(x.tolist(), pl[0], pl[1], self._table(pl, p), pl[3], pl[4], pl[5], pl[6], self._pid)
+        fl, J = fjac_flat(x.tolist(), pl[0], pl[1], self._table(pl, p), pl[3], pl[4], pl[5], pl[6], self._pid)
+        n = len(fl)
+        A, B = J[:, :n], J[:, n:]
         # jac_x / jac_p at this point (a curve system may ask for them next) reuse the pass; the
         # caller owns the returned A, so the remembered one is a copy
         self._last_key = x.tobytes() + p.tobytes()
@@ -123,6 +125,8 @@ class CDPRVectorField:
             j = free[0]
             if j == 0 or j == 1:              # one equilibrium-curve column: a slice of B
                 return np.array(fl), A, B[:, j: j + 1].copy()
+        elif free is not None and len(free) == 2 and free[0] == 0 and free[1] == 1:
+            return np.array(fl), A, B.copy()  # the two-parameter curves in (x_r, y_r): all of B
         cols = range(len(PARAM_NAMES)) if free is None else [int(j) for j in free]
         P = np.empty((len(fl), len(cols)))
         for k, j in enumerate(cols):

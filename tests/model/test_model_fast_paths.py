@@ -5,7 +5,7 @@ import pytest
 
 from cdpr_stability.model import CDPRParams, ClosedLoop, ControllerKind
 from cdpr_stability.model.closed_loop import jacobians_raw, rhs_raw
-from cdpr_stability.model.fast_paths import cable_table, fjac_scalar, rhs_scalar
+from cdpr_stability.model.fast_paths import cable_table, fjac_flat, fjac_scalar, rhs_scalar
 
 PARAMS = CDPRParams(m=1.3, inertia=6e-5, b=0.8, c_moy=0.07,
                     winders=((-0.5, -0.3), (0.6, -0.25), (0.05, 0.55)))   # asymmetric: every term matters
@@ -34,6 +34,9 @@ def test_scalar_functions_equal_reference(kind):
         np.testing.assert_allclose(A, A_ref, rtol=0, atol=1e-14 * sc)
         np.testing.assert_allclose(B, B_ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(B_ref))))
         assert A.shape == A_ref.shape and B.shape == B_ref.shape
+        f3, J = fjac_flat(x.tolist(), q[0], q[1], tab, *phys, kind is ControllerKind.PID)
+        np.testing.assert_allclose(f3, f_ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(f_ref))))
+        np.testing.assert_allclose(J, np.hstack([A_ref, B_ref]), rtol=0, atol=1e-14 * (sc + np.max(np.abs(B_ref))))
 
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
