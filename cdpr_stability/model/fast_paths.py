@@ -10,6 +10,10 @@ d_k = |q − A_k|, u_k = (q − A_k)/d_k, P_k = I₂ − u_k u_kᵀ, c_k = q̇�
   ∂q̈/∂q̇ = M⁻¹ (−Σ_k u_k (I ∂c_k/∂q̇ + Kd_k)ᵀ/R − b I₂),
   ∂q̈/∂q_r = −M⁻¹ Σ_k u_k Kr_kᵀ/R,   ∂q̈/∂I = −M⁻¹ Σ_k u_k Ki_kᵀ/R,   İ = q − q_r (PID).
 (The (I c + Γ) P/(R d) term merges ∂(I Jᵀc)/∂q|_c and ∂(JᵀΓ)/∂q|_Γ, which share ∂u/∂q = P/d.)
+The a-term of ∂q̈/∂q is linear in a: with s_k = I/(R² d_k) and the cable sums S1 = Σ s u0 (1 − u0²),
+S2 = Σ s u1 (1 − 2 u0²), S3 = Σ s u0² u1, S4 = Σ s u0 (1 − 2 u1²), S5 = Σ s u0 u1², S6 = Σ s u1 (1 − u1²),
+  (I/R²) Σ_k [(u_k·a) P_k + u_k (P_k a)ᵀ]/d_k = [[2 S1 a0 + S2 a1, S4 a1 − 2 S3 a0], [S2 a0 − 2 S5 a1, S4 a0 + 2 S6 a1]]
+(one pass over the cables: the sums need u only, a is applied after M⁻¹ h).
 
 Numpy's per-call overhead on 2-vectors is ~10x the arithmetic here: these are ~7x (rhs) / ~8x
 (Jacobians) faster than the broadcasting versions, equal to them to rounding
@@ -96,7 +100,10 @@ def fjac_flat(x: Sequence[float], r0: float, r1: float, cables: CableTable, m: f
     rv00 = rv01 = rv10 = rv11 = 0.0
     kr00 = kr01 = kr10 = kr11 = 0.0
     ki00 = ki01 = ki10 = ki11 = 0.0
-    per = []
+    # the a-dependent part, − (I/R²) Σ [(u·a) P + u (P a)ᵀ]/d, is linear in a: its six cable sums
+    # S1..S6 (module docstring) are gathered here and multiplied by a once it is known
+    S1 = S2 = S3 = S4 = S5 = S6 = 0.0
+    iR2 = inertia / (R * R)
     vv = v0 * v0 + v1 * v1
     for w0, w1, gc, p0, p1, d0, d1, k0, k1, j0, j1 in cables:
         dx, dy = q0 - w0, q1 - w1
@@ -112,9 +119,17 @@ def fjac_flat(x: Sequence[float], r0: float, r1: float, cables: CableTable, m: f
         h0 -= u0 * tR
         h1 -= u1 * tR
         uu01 = u0 * u1
-        s00 += u0 * u0
+        u00, u11 = u0 * u0, u1 * u1
+        s00 += u00
         s01 += uu01
-        s11 += u1 * u1
+        s11 += u11
+        sd = iR2 / d
+        S1 += sd * u0 * (1.0 - u00)
+        S2 += sd * u1 * (1.0 - 2.0 * u00)
+        S3 += sd * u0 * uu01
+        S4 += sd * u0 * (1.0 - 2.0 * u11)
+        S5 += sd * uu01 * u1
+        S6 += sd * u1 * (1.0 - u11)
         # I ∂c/∂q + Kp and I ∂c/∂q̇ + Kd (row vectors), divided by R
         fq = -inertia / (Rd * d)
         cq0 = (fq * (2.0 * uv * pv0 + vpv * u0) + p0) / R
@@ -141,23 +156,17 @@ def fjac_flat(x: Sequence[float], r0: float, r1: float, cables: CableTable, m: f
             ki01 += a0_ * j1
             ki10 += a1_ * j0
             ki11 += a1_ * j1
-        per.append((u0, u1, d))
-    iR2 = inertia / (R * R)
     m00, m01, m11 = m + iR2 * s00, iR2 * s01, m + iR2 * s11
     det = m00 * m11 - m01 * m01
     n00, n01, n11 = m11 / det, -m01 / det, m00 / det        # M⁻¹ (symmetric)
     a0 = (m11 * h0 - m01 * h1) / det                         # as in rhs_scalar: the same f to the bit
     a1 = (m00 * h1 - m01 * h0) / det
-    # − (I/R²) Σ [(u·a) P + u (P a)ᵀ]/d
-    for u0, u1, d in per:
-        ua = u0 * a0 + u1 * a1
-        e = iR2 * ua / d
-        g0, g1 = iR2 * (a0 - ua * u0) / d, iR2 * (a1 - ua * u1) / d
-        uu01 = u0 * u1
-        rq00 -= (1.0 - u0 * u0) * e + u0 * g0
-        rq01 -= -uu01 * e + u0 * g1
-        rq10 -= -uu01 * e + u1 * g0
-        rq11 -= (1.0 - u1 * u1) * e + u1 * g1
+    # − (I/R²) Σ [(u·a) P + u (P a)ᵀ]/d = − [[2 S1 a0 + S2 a1, −2 S3 a0 + S4 a1],
+    #                                        [S2 a0 − 2 S5 a1, S4 a0 + 2 S6 a1]]
+    rq00 -= 2.0 * S1 * a0 + S2 * a1
+    rq01 -= S4 * a1 - 2.0 * S3 * a0
+    rq10 -= S2 * a0 - 2.0 * S5 * a1
+    rq11 -= S4 * a0 + 2.0 * S6 * a1
     rv00 -= b
     rv11 -= b
     A20, A21 = n00 * rq00 + n01 * rq10, n00 * rq01 + n01 * rq11
