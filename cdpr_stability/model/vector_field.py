@@ -44,9 +44,9 @@ class CDPRVectorField:
         self._winders = self.base_params.winders_array
         self._cache: OrderedDict[tuple, Gains] = OrderedDict()
         self._cplx_cache: OrderedDict[tuple, tuple[np.ndarray, Gains]] = OrderedDict()
-        self._last_key: bytes | None = None
+        self._last_key: tuple[list, list] | None = None
         self._glist: dict[int, tuple] = {}
-        self._last_jac: tuple[np.ndarray, np.ndarray] | None = None
+        self._last_jac: tuple[np.ndarray, np.ndarray] | np.ndarray | None = None
         self._pid = self.kind is ControllerKind.PID
         # cable table of the last physical parameter tuple p[2:9] (consecutive calls share it)
         self._last_phys: list | None = None
@@ -114,19 +114,20 @@ class CDPRVectorField:
                 return self.f(x, p), self.jac_x(x, p), self.jac_p(x, p, free)
             x, p = np.asarray(xa, dtype=float), np.asarray(pa, dtype=float)
         pl = p.tolist()
-        fl, J = fjac_flat(x.tolist(), pl[0], pl[1], self._table(pl, p), pl[3], pl[4], pl[5], pl[6], self._pid)
+        xl = x.tolist()
+        fl, J = fjac_flat(xl, pl[0], pl[1], self._table(pl, p), pl[3], pl[4], pl[5], pl[6], self._pid)
         n = len(fl)
-        A, B = J[:, :n], J[:, n:]
         # jac_x / jac_p at this point (a curve system may ask for them next) reuse the pass; the
-        # caller owns the returned A, so the remembered one is a copy
-        self._last_key = x.tobytes() + p.tobytes()
-        self._last_jac = (A.copy(), B)
+        # caller owns the returned blocks (views of J), so the remembered [A | B] is a copy of J
+        self._last_key = (xl, pl)
+        self._last_jac = J.copy()             # (split into (A, B) by _jacobians when asked)
         if free is not None and len(free) == 1:
             j = free[0]
             if j == 0 or j == 1:              # one equilibrium-curve column: a slice of B
-                return np.array(fl), A, B[:, j: j + 1].copy()
+                return np.array(fl), J[:, :n], J[:, n + j: n + j + 1]
         elif free is not None and len(free) == 2 and free[0] == 0 and free[1] == 1:
-            return np.array(fl), A, B.copy()  # the two-parameter curves in (x_r, y_r): all of B
+            return np.array(fl), J[:, :n], J[:, n:]   # the two-parameter curves in (x_r, y_r): all of B
+        A, B = J[:, :n], J[:, n:]
         cols = range(len(PARAM_NAMES)) if free is None else [int(j) for j in free]
         P = np.empty((len(fl), len(cols)))
         for k, j in enumerate(cols):
@@ -135,11 +136,15 @@ class CDPRVectorField:
 
     def _jacobians(self, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(∂f/∂x, ∂f/∂(x_r, y_r)) from one ``jacobians_raw`` call, remembered for the last (x, p)."""
-        key = x.tobytes() + p.tobytes()
+        key = (x.tolist(), p.tolist())     # (== on floats: a NaN never matches, -0.0 matches 0.0)
         if key != self._last_key:
             self._last_jac = _jacobians_fast(x, p, self._cable_table(p), self._pid)
             self._last_key = key
-        return self._last_jac
+        jac = self._last_jac
+        if type(jac) is np.ndarray:           # [A | B] remembered by f_and_jacobians
+            n = self.n_states
+            jac = self._last_jac = (jac[:, :n], jac[:, n:])
+        return jac
 
     def _table(self, pl: list, p: np.ndarray) -> CableTable:
         """:meth:`_cable_table` of ``p`` (``pl = p.tolist()``), the last one reused when ``p[2:9]`` is the same."""
