@@ -81,6 +81,25 @@ class SpinningNode:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
+    def call(self, client, request, timeout: float = 10.0, attempt_s: float = 2.0):
+        """Call an idempotent service and return its response.
+
+        A call made right after discovery can lose its response: ``service_is_ready`` covers the
+        request direction only, and the server's reply writer may not have matched this client's
+        reader yet. An unanswered call is therefore repeated every ``attempt_s`` until ``timeout``.
+        ``request`` may be a zero-argument callable making the request (a fresh stamp per attempt)."""
+        import time
+
+        make = request if callable(request) else (lambda: request)
+        deadline = time.monotonic() + timeout
+        assert self.spin_until(client.service_is_ready, timeout), f"{client.srv_name} not available"
+        while True:
+            future = client.call_async(make())
+            if self.spin_until(future.done, min(attempt_s, max(0.0, deadline - time.monotonic()))):
+                return future.result()
+            client.remove_pending_request(future)
+            assert time.monotonic() < deadline, f"no response from {client.srv_name} in {timeout} s"
+
     def spin_until(self, condition, timeout: float) -> bool:
         import time
 

@@ -53,10 +53,8 @@ def test_check_reference_service_across_processes(ros_processes, test_node):
 
     ros_processes.start([sys.executable, PEER, "serve"], "server")
     client = test_node.node.create_client(CheckReference, "check_reference")
-    assert test_node.spin_until(client.service_is_ready, timeout=30.0)
-    future = client.call_async(CheckReference.Request(reference=PointStamped(point=Point(x=0.25, y=0.5))))
-    assert test_node.spin_until(future.done, timeout=10.0)
-    response = future.result()
+    response = test_node.call(client, CheckReference.Request(reference=PointStamped(point=Point(x=0.25, y=0.5))),
+                              timeout=30.0)
     assert response.verdict.accepted
     assert response.verdict.request.point.x == 0.25
     assert response.margin.margin == pytest.approx(0.75)

@@ -37,8 +37,7 @@ def parameter_value(value) -> ParameterValue:
 def set_parameter(test_node, node_name: str, name: str, value, timeout: float = 10.0):
     """Set one parameter through the node's set_parameters service; returns the SetParametersResult."""
     client = test_node.node.create_client(SetParameters, f"{node_name}/set_parameters")
-    assert test_node.spin_until(client.service_is_ready, timeout), f"{node_name}/set_parameters not available"
-    future = client.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=parameter_value(value))]))
-    assert test_node.spin_until(future.done, timeout)
+    response = test_node.call(client, SetParameters.Request(parameters=[Parameter(name=name, value=parameter_value(value))]),
+                              timeout)
     test_node.node.destroy_client(client)
-    return future.result().results[0]
+    return response.results[0]

@@ -148,14 +148,15 @@ def test_below_safety_margin_and_tension_infeasible(ros_processes, test_node, ca
     client = test_node.node.create_client(CheckReference, "/cdpr/check_reference")
     assert test_node.spin_until(client.service_is_ready, 10.0)
     reasons = []
-    for i in range(1, 150):
+    def probe(x: float) -> CheckReference.Request:
         request = CheckReference.Request()
         request.reference.header.frame_id = "cdpr_base"
         request.reference.header.stamp = s.stamp()
-        request.reference.point.x = 0.002 * i
-        future = client.call_async(request)
-        assert test_node.spin_until(future.done, 10.0)
-        reasons.append(future.result().verdict.reason)
+        request.reference.point.x = x
+        return request
+
+    for i in range(1, 150):
+        reasons.append(test_node.call(client, lambda: probe(0.002 * i)).verdict.reason)
     assert ReferenceVerdict.REASON_BELOW_SAFETY_MARGIN in reasons
     assert ReferenceVerdict.REASON_TENSION_INFEASIBLE in reasons
     first_band = reasons.index(ReferenceVerdict.REASON_BELOW_SAFETY_MARGIN)
@@ -164,14 +165,14 @@ def test_below_safety_margin_and_tension_infeasible(ros_processes, test_node, ca
 
 def test_check_service_does_not_apply(suite):
     client = suite.node.node.create_client(CheckReference, "/cdpr/check_reference")
-    assert suite.node.spin_until(client.service_is_ready, 10.0)
-    request = CheckReference.Request()
-    request.reference.header.frame_id = "cdpr_base"
-    request.reference.header.stamp = suite.stamp()
-    request.reference.point.x = 0.05
-    future = client.call_async(request)
-    assert suite.node.spin_until(future.done, 10.0)
-    response = future.result()
+    def check() -> CheckReference.Request:
+        request = CheckReference.Request()
+        request.reference.header.frame_id = "cdpr_base"
+        request.reference.header.stamp = suite.stamp()
+        request.reference.point.x = 0.05
+        return request
+
+    response = suite.node.call(client, check)
     assert response.verdict.accepted and response.margin.margin > 0.0
     assert (response.verdict.reference_in_force.x, response.verdict.reference_in_force.y) == (0.0, 0.0)
     suite.settle(0.5)
