@@ -415,6 +415,22 @@ class _Codim2(CurveSystem):
         # every test function uses f_x only; the BP test of the fold curve computes its exact rows itself
         return False
 
+    def analyse(self, z, J, t):
+        """Eigenvalues and test functions by the cheap forms (e.g. the sign-reliable ``l1`` of the GH
+        test; located points: :meth:`analyse_special`); the analysis data are kept for :meth:`accept`."""
+        an, data = self._analysis(z, J, t, False)
+        self._pending = (z.tobytes(), data)
+        self._post = True
+        return an
+
+    def analyse_special(self, z, J, t):
+        return self._analysis(z, J, t, True)[0]
+
+    def _take_pending(self, z: np.ndarray):
+        """The analysis data of ``z`` if it is the point analysed last, else ``None``; consumed either way."""
+        pend, self._pending = self._pending, None
+        return pend[1] if pend is not None and pend[0] == z.tobytes() else None
+
 
 class FoldCurveSystem(_Codim2):
     """Minimally augmented fold curve (see module docstring)."""
@@ -523,15 +539,6 @@ class FoldCurveSystem(_Codim2):
         a = 0.5 * cp / wv if abs(wv) > 1e-12 else float("nan")
         return Analysis(eig, n_un, tests, {"a": a}), (v, w, row)
 
-    def analyse(self, z, J, t):
-        an, data = self._analysis(z, J, t, False)
-        self._pending = (z.tobytes(), data)
-        self._post = True
-        return an
-
-    def analyse_special(self, z, J, t):
-        return self._analysis(z, J, t, True)[0]
-
     def test_value(self, kind, z, J, t):
         n = self.n
         A = J[:n, :n]
@@ -560,9 +567,9 @@ class FoldCurveSystem(_Codim2):
         ``c^T v = 1``, ``|c| = 1``), new borders ``c = v/|v|``, ``b = w/|w|`` (sign-continuous); the
         chord row is the analysed row rescaled to them (``v' = v/|v|``, ``w' = w/|w|``, so
         ``dg' = dg / (|v| |w|)`` at the curve point)."""
-        pend, self._pending = self._pending, None
-        if pend is not None and pend[0] == z.tobytes():
-            v, w, row = pend[1]
+        data = self._take_pending(z)
+        if data is not None:
+            v, w, row = data
         else:
             v, _, w = self._vw(J[: self.n, : self.n])
             row = None
@@ -852,17 +859,6 @@ class HopfCurveSystem(_Codim2):
         tests = {"BT": kappa, "ZH": zh, "HH": hh, "GH": l1}
         return Analysis(eig, n_un, tests, data), (V, W, rows4)
 
-    def analyse(self, z, J, t):
-        """Eigenvalues and test functions; ``l1`` (the GH test) by the cheap sign-reliable formula
-        (located points: :meth:`analyse_special`)."""
-        an, data = self._analysis(z, J, t, False)
-        self._pending = (z.tobytes(), data)
-        self._post = True
-        return an
-
-    def analyse_special(self, z, J, t):
-        return self._analysis(z, J, t, True)[0]
-
     def test_value(self, kind, z, J, t):
         if kind == "GH":
             return self._l1(z, J[: self.n, : self.n], True)
@@ -880,10 +876,10 @@ class HopfCurveSystem(_Codim2):
         ``W = Q_W R_W``; continuous, since ``C_old^T V = I``).  The analysed rows follow the change
         of normalisation: ``V' = V R_V^{-1}``, ``W' = W R_W^{-1}``, so ``dG' = R_W^{-T} dG R_V^{-1}``
         at the curve point; the chord rows of the next steps are the entries ``pair`` of it."""
-        pend, self._pending = self._pending, None
+        data = self._take_pending(z)
         rows4 = None
-        if pend is not None and pend[0] == z.tobytes():
-            V, W, rows4 = pend[1]
+        if data is not None:
+            V, W, rows4 = data
         else:
             n = self.n
             M = self._bordered(J[:n, :n], float(z[-1]))

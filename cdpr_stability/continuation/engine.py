@@ -238,6 +238,15 @@ class CurveTracer:
         return s_star, z, J, t
 
     # -------------------------------------------------------------------- run
+    def _end_early(self, err: Exception, reason: TerminationReason, n_regular: int) -> None:
+        """Raise ``err`` when the run has no step yet or ``raise_on_failure`` asks for it; otherwise end
+        the branch at its last point with ``reason`` and the error's message."""
+        if n_regular <= 1 or self.settings.raise_on_failure:
+            raise err
+        self.branch.termination = reason
+        self.branch.message = str(err)
+        self.branch.points[-1].label = "EP"
+
     def _run(self) -> Iterator[BranchPoint]:
         sys, st = self.system, self.settings
         br = self.branch
@@ -280,11 +289,7 @@ class CurveTracer:
                     if deadline is not None and time.monotonic() > deadline:
                         x, p = sys.split(z)
                         err = TimeLimitError(st.max_time_s, x=x, p=p, free_value=sys.free_values(z), steps=n_regular)
-                        if n_regular <= 1 or st.raise_on_failure:
-                            raise err
-                        br.termination = TerminationReason.TIME_LIMIT
-                        br.message = str(err)
-                        br.points[-1].label = "EP"
+                        self._end_early(err, TerminationReason.TIME_LIMIT, n_regular)
                         return
                     poly = extrapolate and tries == 0 and history.ready
                     zp = history(arclen + h) if poly else z + h * t
@@ -317,11 +322,7 @@ class CurveTracer:
                         x, p = sys.split(z)
                         err = StepSizeTooSmallError(x=x, p=p, step=h, free_value=sys.free_values(z),
                                                     reason=f"{reason} (after {tries} attempts)")
-                        if n_regular <= 1 or st.raise_on_failure:
-                            raise err
-                        br.termination = TerminationReason.STEP_TOO_SMALL
-                        br.message = str(err)
-                        br.points[-1].label = "EP"
+                        self._end_early(err, TerminationReason.STEP_TOO_SMALL, n_regular)
                         return
                 zB, JB = corr.z, corr.J
                 anB = sys.analyse_step(zB, JB, tn, det_t)

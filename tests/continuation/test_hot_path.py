@@ -27,6 +27,11 @@ def _circle():
     return res, resjac
 
 
+def _on_circle(phi: float):
+    """The circle point at angle phi and its counter-clockwise unit tangent."""
+    return np.array([np.cos(phi), np.sin(phi)]), np.array([-np.sin(phi), np.cos(phi)])
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_tangent_det_is_the_null_vector_and_bordered_determinant(seed):
     rng = np.random.default_rng(seed)
@@ -39,9 +44,7 @@ def test_tangent_det_is_the_null_vector_and_bordered_determinant(seed):
 
 def test_moore_penrose_returns_the_tangent_and_determinant_at_its_point():
     res, resjac = _circle()
-    phi = 0.3
-    z0 = np.array([np.cos(phi), np.sin(phi)])
-    t0 = np.array([-np.sin(phi), np.cos(phi)])
+    z0, t0 = _on_circle(0.3)
     pred = z0 + 0.1 * t0
     corr = moore_penrose(resjac, res, pred, t0, 1e-12, 1e-12, 10, 3)
     assert corr.ok and abs(np.linalg.norm(corr.z) - 1) < 1e-12
@@ -52,9 +55,7 @@ def test_moore_penrose_returns_the_tangent_and_determinant_at_its_point():
 
 def test_chord_started_corrector_converges_to_the_same_point():
     res, resjac = _circle()
-    phi = 1.1
-    z0 = np.array([np.cos(phi), np.sin(phi)])
-    t0 = np.array([-np.sin(phi), np.cos(phi)])
+    z0, t0 = _on_circle(1.1)
     pred = z0 + 0.05 * t0
     fresh = moore_penrose(resjac, res, pred, t0, 1e-12, 1e-12, 10, 3)
     chord = moore_penrose(resjac, res, pred, t0, 1e-12, 1e-12, 10, 3, J0=resjac(z0)[1])
