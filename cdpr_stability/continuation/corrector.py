@@ -11,8 +11,8 @@ which converges to the point of the curve nearest to the prediction (minimum-nor
 updates the tangent at the same time.  The first ``max_newton_iters`` iterations use a fresh
 Jacobian, later ones reuse it (Newton-chord).  Converged when ``|dz| < var_tol`` and
 ``|F| < fun_tol`` (the last correction, and the residual at the corrected point).  At the converged
-point the exact unit tangent and the branch-point determinant come from one more bordered solve
-with the fresh Jacobian (:func:`~.predictor.tangent_det`, here on the corrector's own work matrix).
+point the exact unit tangent and the branch-point determinant come from a third right-hand side
+``e_N`` of the same bordered solve with the fresh Jacobian (:func:`~.predictor.tangent_det`).
 
 **Hyperplane corrector** (used to locate special points): Newton on
 ``F(z) = 0, d^T (z - z_pred) = 0`` for a fixed direction ``d``, so that a scalar ``s`` along a chord
@@ -34,7 +34,7 @@ ResJac = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 Res = Callable[[np.ndarray], np.ndarray]
 
 
-@dataclass
+@dataclass(slots=True)
 class Correction:
     """Result of a corrector call.
 
@@ -49,12 +49,17 @@ class Correction:
     iterations: int = 0
     reason: str = ""
     det: float | None = None
+    first_correction: float = math.inf
 
 
 def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_tol: float, var_tol: float,
                   max_iters: int, max_newton_iters: int, J0: np.ndarray | None = None,
-                  posterior: bool = False) -> Correction:
+                  posterior: bool = False, apply_last: bool = False) -> Correction:
     """Moore-Penrose corrector from prediction ``z`` with tangent guess ``v`` (see module docstring).
+
+    Each iteration solves ``[F_z; v^T] (dz, dv, t_raw) = (F, F_z v, e_N)`` with one LU factorisation:
+    the third column is the tangent of the point being tested (:func:`_accepted`), so a converged
+    point costs no extra solve.
 
     ``J0`` (optional): a Jacobian for the first iteration instead of a fresh one -- a chord start from
     a nearby curve point's Jacobian, worth it when the prediction is already within ~``var_tol`` of
@@ -62,17 +67,25 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
     iterations follow it.  ``v`` must then be the unit null vector of ``J0`` (the tangent at that
     point), so that the first iteration's tangent update ``J0 v = 0`` vanishes and is skipped.
 
-    ``posterior``: also converged at an iterate ``z`` whose own correction, computed with the fresh
-    Jacobian at ``z``, is below ``var_tol`` while ``|F(z)| < fun_tol`` -- ``z`` is returned without
-    that correction (its size is the Newton estimate of ``z``'s distance to the curve, the same
-    bound the usual test puts on the step that led to the point), saving the evaluation at the
-    corrected point.  The reported ``iterations`` count that correction, as the usual test would."""
+    ``posterior``: also converged at an iterate ``z`` whose own correction ``dz``, computed with the
+    fresh Jacobian at ``z``, is below ``var_tol`` while ``|F(z)| < fun_tol`` (the size of ``dz`` is
+    the Newton estimate of ``z``'s distance to the curve, the same bound the usual test puts on the
+    step that led to the point).  ``z`` itself is returned, or with ``apply_last`` the corrected
+    ``z - dz`` (distance to the curve ``O(|dz|^2)``: smoother points, hence better extrapolated
+    predictions) with ``F``, ``J``, tangent and determinant still those of ``z``, ``|dz|`` away --
+    for a caller that does not difference against ``J`` at the returned point.  That saves the
+    evaluation at the corrected point; without ``J0`` the iterate can be the prediction itself (one
+    evaluation, one solve).  The reported ``iterations`` count that correction, as the usual test
+    would.
+
+    ``Correction.first_correction`` is ``|dz|`` of the first iteration: the prediction's distance to
+    the curve (a caller decides from it whether a chord start is worth it next time)."""
     z = z.copy()
     N = z.size
     A = np.empty((N, N))        # bordered matrix [F_z; v^T], refreshed in place
     A[-1] = v
     J = None
-    fn = dz_norm = prev = math.inf
+    fn = dz_norm = prev = first = math.inf
     it0 = 0
     if J0 is not None:          # the chord iteration: J0 v = 0, so only the point is corrected
         F = res(z)
@@ -87,11 +100,12 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
         except np.linalg.LinAlgError:
             return Correction(False, z, iterations=0, reason="singular corrector matrix")
         z -= dz
-        dz_norm = prev = norm(dz)
+        dz_norm = prev = first = norm(dz)
         if not math.isfinite(dz_norm):
             return Correction(False, z, iterations=0, reason="non-finite residual or Jacobian")
         it0 = 1
-    R = np.zeros((N, 2))        # right-hand sides [F, F_z v; 0, 0]
+    R = np.zeros((N, 3))        # right-hand sides [F, F_z v, 0; 0, 0, 1]
+    R[-1, 2] = 1.0
     for it in range(it0, max_iters + 1):
         fresh = J is None or it - it0 < max_newton_iters
         if fresh:
@@ -101,31 +115,39 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
         fn = norm(F)
         if not math.isfinite(fn):
             return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
-        if it > 0 and dz_norm < var_tol and fn < fun_tol:
-            if not fresh:
-                F, J = resjac(z)
-            return _converged(z, F, J, v, A, it)
-        if it == max_iters:
+        converged = it > 0 and dz_norm < var_tol and fn < fun_tol
+        if converged and not fresh:
+            F, J = resjac(z)    # the accepted point's own Jacobian
+            fresh = True
+        if it == max_iters and not converged:
             break
         if fresh:
             A[:-1] = J
         R[:-1, 0] = F
         R[:-1, 1] = J.dot(v)
         try:
-            sol = solve(A, R)
+            sol, factors = solve_lu(A, R)
         except np.linalg.LinAlgError:
+            if converged and math.isfinite(J.sum()):
+                return Correction(True, z, F, J, None, it, first_correction=first)   # the caller's tangent fallback
             return Correction(False, z, iterations=it, reason="singular corrector matrix")
+        if converged:
+            return _accepted(z, F, J, sol[:, 2], factors, it, first)
         dz = sol[:, 0]
         if posterior and fresh and fn < fun_tol:
             dzp = norm(dz)
+            if first == math.inf:
+                first = dzp
             if dzp < var_tol:
-                return _converged(z, F, J, v, A, it + 1)
+                return _accepted(z - dz if apply_last else z, F, J, sol[:, 2], factors, it + 1, first)
         v = v - sol[:, 1]
         nv = norm(v)
         v /= nv
         A[-1] = v
         z -= dz
         dz_norm = norm(dz)
+        if first == math.inf:
+            first = dz_norm
         if not math.isfinite(dz_norm + nv):     # a non-finite Jacobian poisons the solution
             return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
         if it >= 2 and dz_norm > 2.0 * prev:
@@ -144,22 +166,17 @@ def _unit_last(N: int) -> np.ndarray:
     return e
 
 
-def _converged(z: np.ndarray, F: np.ndarray, J: np.ndarray, v: np.ndarray, A: np.ndarray, it: int) -> Correction:
+def _accepted(z: np.ndarray, F: np.ndarray, J: np.ndarray, t_raw: np.ndarray, factors, it: int,
+              first: float) -> Correction:
     """The successful :class:`Correction` at ``z``, with the unit tangent ``t`` oriented along ``v``
-    and ``det([J; t^T])``: ``[J; v^T] t_raw = e_N``, ``t = t_raw/|t_raw|``,
-    ``det([J; t^T]) = |t_raw| det([J; v^T])`` (see :func:`~.predictor.tangent_det`)."""
-    A[:-1] = J
-    A[-1] = v
-    try:
-        t, factors = solve_lu(A, _unit_last(z.size))
-        nt = norm(t)
-    except np.linalg.LinAlgError:
-        nt = math.nan
+    and ``det([J; t^T])``, from ``[J; v^T] t_raw = e_N`` (solved with the iteration's factors):
+    ``t = t_raw/|t_raw|``, ``det([J; t^T]) = |t_raw| det([J; v^T])`` (see :func:`~.predictor.tangent_det`)."""
+    nt = norm(t_raw)
     if not math.isfinite(nt) or nt == 0.0:
         if not math.isfinite(J.sum()):
             return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
-        return Correction(True, z, F, J, None, it)       # singular border: the caller's tangent fallback
-    return Correction(True, z, F, J, t / nt, it, det=float(lu_det(factors)) * nt)
+        return Correction(True, z, F, J, None, it, first_correction=first)    # the caller's tangent fallback
+    return Correction(True, z, F, J, t_raw / nt, it, det=float(lu_det(factors)) * nt, first_correction=first)
 
 
 def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: float = 1e-12,

@@ -15,8 +15,12 @@ normal-form computation of located special points.  The driver does
   same step); a system with ``posterior_convergence = True`` lets the corrector stop at an iterate
   whose own Newton correction (fresh Jacobian there) is below ``var_tol``
   (:func:`~.corrector.moore_penrose`, ``posterior``), which saves the evaluation at the corrected
-  point.  Either way every accepted point meets ``|dz| < var_tol``, ``|G| < fun_tol`` and is
-  analysed with its own fresh Jacobian.  Step control: grow by
+  point, and skips the chord start after a prediction that was already within ``var_tol / 4`` of
+  the curve (the next one is then usually accepted as it is: one evaluation per point); with
+  ``posterior_applies_correction = True`` the point is that iterate's Newton-corrected successor
+  (``apply_last``: for a system whose analysis does not difference against the point's Jacobian).
+  Every accepted point meets ``|dz| < var_tol``, ``|G| < fun_tol`` and is analysed with a fresh
+  Jacobian (its own, or that of the last iterate, less than ``var_tol`` away).  Step control: grow by
   ``step_increase`` when the corrector needed ``<= easy_iters`` iterations, multiply by
   ``step_decrease`` on failure or when the tangent turned by more than ``arccos(min_tangent_cos)``;
 * **termination** (``Branch.termination``): ``max_points``; ``parameter_bound`` (EP located exactly
@@ -74,6 +78,7 @@ class CurveSystem(ABC):
     predictor_order: int = 1        # > 1: polynomial extrapolation predictor of this degree (see module doc)
     chord_start: bool = False       # first corrector iteration with the last point's Jacobian (module doc)
     posterior_convergence: bool = False   # corrector converged on the correction at the iterate (module doc)
+    posterior_applies_correction: bool = False   # ... and returns the corrected iterate (module doc)
 
     @abstractmethod
     def residual(self, z: np.ndarray) -> np.ndarray: ...
@@ -280,6 +285,7 @@ class CurveTracer:
         allow_chord = bool(sys.chord_start)
         chord_start = allow_chord   # off for the retry of a step whose chord-started correction failed
         posterior = bool(sys.posterior_convergence)
+        apply_last = bool(sys.posterior_applies_correction)
         try:
             while n_regular < st.max_points:
                 # ------------------------------------------------ one step
@@ -294,7 +300,8 @@ class CurveTracer:
                     poly = extrapolate and tries == 0 and history.ready
                     zp = history(arclen + h) if poly else z + h * t
                     J0 = J if chord_start else None
-                    corr = moore_penrose(resjac, res, zp, t, fun_tol, var_tol, max_corr, max_newton, J0, posterior)
+                    corr = moore_penrose(resjac, res, zp, t, fun_tol, var_tol, max_corr, max_newton, J0, posterior,
+                                         apply_last)
                     if corr.ok:
                         if corr.v is not None:          # the corrector's tangent and det([J; t^T])
                             tn, det_t = corr.v, corr.det
@@ -406,7 +413,10 @@ class CurveTracer:
                     yield pt
                     return
                 arclen += L
-                chord_start = allow_chord
+                # a prediction already within var_tol / 4 of the curve: the next one is likely as good, and
+                # then the posterior test accepts it outright (one evaluation) -- a chord start would
+                # spend a residual and a solve on a correction it does not need
+                chord_start = allow_chord and not (posterior and corr.first_correction < 0.25 * var_tol)
                 if history is not None:
                     history.push(zB, arclen)
                     if poly:
