@@ -57,9 +57,10 @@ from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationRe
 from .settings import ContinuationSettings
 
 
-@dataclass
+@dataclass(slots=True)
 class Analysis:
-    """Per-point quantities computed by a :class:`CurveSystem`."""
+    """Per-point quantities computed by a :class:`CurveSystem` (its arrays are handed over: the
+    system does not modify them afterwards)."""
 
     eigenvalues: np.ndarray
     n_unstable: int
@@ -88,7 +89,8 @@ class CurveSystem(ABC):
 
     @abstractmethod
     def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(x, full parameter vector)`` of a curve point."""
+        """``(x, full parameter vector)`` of a curve point; ``x`` may be a view of ``z``, the
+        parameter vector is a new array."""
 
     @abstractmethod
     def free_values(self, z: np.ndarray) -> np.ndarray: ...
@@ -165,8 +167,8 @@ class CurveTracer:
         data = dict(an.data)
         if extra:
             data.update(extra)
-        # copies: the point must not share memory with the system's work arrays
-        return BranchPoint(x.copy(), p.copy(), an.eigenvalues.copy(), an.n_unstable, float(s), label, data)
+        # x is a view of z (which the system may keep); p and the eigenvalues are the point's own
+        return BranchPoint(x.copy(), p, an.eigenvalues, an.n_unstable, float(s), label, data)
 
     def _add(self, pt: BranchPoint, kind: str | None = None, data: dict | None = None, message: str = "") -> BranchPoint:
         self.branch.points.append(pt)
@@ -276,6 +278,10 @@ class CurveTracer:
         d_lb = 0.0                  # lower bound of the distance to the start point (closed-curve test)
         deadline = time.monotonic() + st.max_time_s if st.max_time_s is not None else None
         fun_tol, var_tol, max_corr, max_newton = st.fun_tol, st.var_tol, st.max_corr_iters, st.max_newton_iters
+        min_cos, easy_iters, grow, max_step = st.min_tangent_cos, st.easy_iters, st.step_increase, st.max_step
+        closed_tol, max_points = st.closed_tol, st.max_points
+        jump_slack = 10 * var_tol
+        split, point_list = sys.split, br.points
         resjac, res = sys.residual_jacobian, sys.residual
         order = int(sys.predictor_order)
         history = Extrapolator(order, z.size) if order > 1 else None
@@ -287,7 +293,7 @@ class CurveTracer:
         posterior = bool(sys.posterior_convergence)
         apply_last = bool(sys.posterior_applies_correction)
         try:
-            while n_regular < st.max_points:
+            while n_regular < max_points:
                 # ------------------------------------------------ one step
                 tries = 0
                 reason = ""
@@ -297,22 +303,21 @@ class CurveTracer:
                         err = TimeLimitError(st.max_time_s, x=x, p=p, free_value=sys.free_values(z), steps=n_regular)
                         self._end_early(err, TerminationReason.TIME_LIMIT, n_regular)
                         return
-                    poly = extrapolate and tries == 0 and history.ready
+                    poly = extrapolate and tries == 0 and history.count >= history.k
                     zp = history(arclen + h) if poly else z + h * t
                     J0 = J if chord_start else None
                     corr = moore_penrose(resjac, res, zp, t, fun_tol, var_tol, max_corr, max_newton, J0, posterior,
                                          apply_last)
                     if corr.ok:
-                        if corr.v is not None:          # the corrector's tangent and det([J; t^T])
-                            tn, det_t = corr.v, corr.det
-                        else:
+                        tn, det_t = corr.v, corr.det        # the corrector's tangent and det([J; t^T])
+                        if tn is None:
                             tn, det_t = tangent_det(corr.J, t)
                         dzc = corr.z - z
                         L = norm(dzc)
-                        cos_t = float(tn.dot(t))
-                        if cos_t < st.min_tangent_cos:
+                        cos_t = tn.dot(t)
+                        if cos_t < min_cos:
                             reason = f"tangent turned by {np.degrees(np.arccos(np.clip(cos_t, -1, 1))):.1f} deg"
-                        elif L > 2.0 * h + 10 * st.var_tol:
+                        elif L > 2.0 * h + jump_slack:
                             reason = f"corrected point jumped {L:.2e} for step {h:.2e}"
                         else:
                             break
@@ -335,10 +340,13 @@ class CurveTracer:
                 anB = sys.analyse_step(zB, JB, tn, det_t)
                 # ------------------------------------- special points in (z, zB]
                 events = []
+                testsA, testsB = an.tests, anB.tests
                 for kind in kinds:
-                    gA, gB = an.tests.get(kind, math.nan), anB.tests.get(kind, math.nan)
-                    if not (gA * gB < 0.0 and math.isfinite(gA) and math.isfinite(gB)):
-                        continue                # no sign change (or an undefined value)
+                    gA, gB = testsA.get(kind, math.nan), testsB.get(kind, math.nan)
+                    if not gA * gB < 0.0:       # no sign change, or an undefined value (NaN)
+                        continue
+                    if not (math.isfinite(gA) and math.isfinite(gB)):
+                        continue
                     try:
                         s_star, zs, Js, ts = self._locate(
                             lambda zz, JJ, tt, kind=kind: sys.test_value(kind, zz, JJ, tt), z, zB, gA, gB,
@@ -373,7 +381,7 @@ class CurveTracer:
                 # |zB - z_start|, or a lower bound of it by the triangle inequality (d_lb - L) while
                 # that keeps the start point out of reach: an exact distance every few steps only
                 d_lb -= L
-                tol = st.closed_tol if st.closed_tol is not None else 0.25 * L + 10 * st.var_tol
+                tol = closed_tol if closed_tol is not None else 0.25 * L + jump_slack
                 if not left_start or d_lb <= max(L + tol, 3.0 * max(max_chord, L)):
                     back = zB - z_start
                     d_lb = norm(back)
@@ -423,7 +431,9 @@ class CurveTracer:
                         extrapolate = corr.iterations <= 2     # worse than a tangent step typically is
                     elif corr.iterations > 1:
                         extrapolate = True
-                pt = self._add(self._point(zB, anB, arclen))
+                xB, pB = split(zB)          # (self._point, inlined: once per point)
+                pt = BranchPoint(xB.copy(), pB, anB.eigenvalues, anB.n_unstable, arclen, None, dict(anB.data))
+                point_list.append(pt)
                 n_regular += 1
                 sys.accept(zB, JB, tn, anB)
                 z, t, J, an = zB, tn, JB, anB
@@ -431,8 +441,8 @@ class CurveTracer:
                     max_chord = L
                 if not left_start:
                     left_start = d_lb > 3.0 * max_chord
-                if corr.iterations <= st.easy_iters:
-                    h = min(h * st.step_increase, st.max_step)
+                if corr.iterations <= easy_iters:
+                    h = min(h * grow, max_step)
                 yield pt
             br.termination = TerminationReason.MAX_POINTS
             br.message = f"maximum number of points ({st.max_points}) reached"

@@ -47,7 +47,7 @@ def _c(a) -> np.ndarray:
     return np.asarray(a)
 
 
-@dataclass
+@dataclass(slots=True)
 class BranchPoint:
     """One point on a curve.
 
