@@ -67,11 +67,11 @@ from typing import Sequence
 import numpy as np
 
 from . import linalg as la
-from .corrector import _unit_last, gauss_newton
+from .corrector import gauss_newton
 from .engine import Analysis, CurveSystem, CurveTracer, merge_directions
 from .errors import NoConvergenceError, ProblemDefinitionError
 from .events import imaginary_pair, n_unstable, remove_nearest
-from .normal_forms import first_lyapunov, lyapunov_real
+from .normal_forms import first_lyapunov, lyapunov_products, lyapunov_real
 from .predictor import initial_tangent
 from .problem import ContinuationProblem
 from .results import Branch, BranchPoint, SpecialPoint
@@ -80,6 +80,18 @@ from .settings import ContinuationSettings
 _EPS = np.finfo(float).eps
 _BORDER_DRIFT = 1.02     # borders are renewed when a bordered null vector is this much longer than 1
 _TRIU: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+_E_LAST: dict[int, np.ndarray] = {}
+
+
+def _unit_last(N: int) -> np.ndarray:
+    """``e_N`` (read-only, cached per size; LAPACK gets a copy)."""
+    e = _E_LAST.get(N)
+    if e is None:
+        e = np.zeros(N)
+        e[-1] = 1.0
+        e.flags.writeable = False
+        _E_LAST[N] = e
+    return e
 
 
 def _spectrum_tests(eig: np.ndarray, targets: Sequence[complex]) -> tuple[int, float, float]:
@@ -153,10 +165,48 @@ def _inv2(R: np.ndarray) -> np.ndarray:
     return np.array([[d, -b], [-c, a]]) / det
 
 
-def _retangent(J: np.ndarray, t: np.ndarray) -> float:
+def _hopf_transforms(K: list, Lt: list, gV: list, WtV: list) -> tuple[list, list] | None:
+    r"""The real 2x2 ``(T_q, T_p)`` (nested lists) with ``q = V (T_q[:, 0] + i T_q[:, 1])`` and
+    ``p = W (T_p[:, 0] + i T_p[:, 1])`` of :meth:`HopfCurveSystem._hopf_vectors`, from 2x2 Python
+    floats only: ``K = C^T A V``, ``Lt = L^T = W^T A B``, the Gram matrices ``gV = V^T V`` and
+    ``WtV = W^T V``.  ``K xi = lambda xi`` (``Im lambda > 0``), ``L eta = conj(lambda) eta``; the
+    normalisations ``<q, q> = xi^H gV xi = 1``, ``q^T q = xi^T gV xi`` real positive (``Re q _|_ Im q``),
+    ``<p, q> = eta^H WtV xi = 1``.  ``None`` if ``K`` or ``L`` has real eigenvalues (not a Hopf point)."""
+    (k00, k01), (k10, k11) = K
+    tr, det = k00 + k11, k00 * k11 - k01 * k10
+    disc = 0.25 * tr * tr - det
+    (l00, l10), (l01, l11) = Lt
+    trL, detL = l00 + l11, l00 * l11 - l01 * l10
+    discL = 0.25 * trL * trL - detL
+    if not (disc < 0 and discL < 0):
+        return None
+    lam = complex(0.5 * tr, math.sqrt(-disc))
+    a0, a1, b0, b1 = k01, lam - k00, lam - k11, k10     # eigenvector: a column of adj(K - lam I)
+    x0, x1 = (a0, a1) if abs(a0) + abs(a1) >= abs(b0) + abs(b1) else (b0, b1)
+    (g00, g01), (_, g11) = gV
+    qq = g00 * x0 * x0 + 2.0 * g01 * x0 * x1 + g11 * x1 * x1            # q^T q (|r|^2 - |s|^2 + 2i r.s)
+    nq2 = (g00 * abs(x0) ** 2 + g11 * abs(x1) ** 2
+           + 2.0 * g01 * (x0.conjugate() * x1).real)                   # <q, q>
+    rot = (abs(qq) / qq) ** 0.5 if qq != 0 else 1.0
+    c = rot / math.sqrt(nq2)
+    x0, x1 = x0 * c, x1 * c                     # q = V (x0, x1)
+    mu = complex(0.5 * trL, -math.sqrt(-discL))
+    a0, a1, b0, b1 = l01, mu - l00, mu - l11, l10
+    e0, e1 = (a0, a1) if abs(a0) + abs(a1) >= abs(b0) + abs(b1) else (b0, b1)
+    (m00, m01), (m10, m11) = WtV
+    sc = (e0.conjugate() * (m00 * x0 + m01 * x1) + e1.conjugate() * (m10 * x0 + m11 * x1))  # <p, q>
+    if sc == 0:
+        return None
+    sc = sc.conjugate()
+    e0, e1 = e0 / sc, e1 / sc
+    return [[x0.real, x0.imag], [x1.real, x1.imag]], [[e0.real, e0.imag], [e1.real, e1.imag]]
+
+
+def _retangent(J: np.ndarray, t: np.ndarray, want_det: bool = True) -> float:
     """``t <- null vector of J`` oriented along ``t`` (the bordered solve of :func:`~.predictor.tangent`),
     in place; returns ``det([J; t_new^T]) = |t_raw| det([J; t_old^T])`` from the same LU factors
-    (:func:`~.predictor.tangent_det`; NaN when the bordered matrix is singular, ``t`` then unchanged)."""
+    (:func:`~.predictor.tangent_det`; NaN when the bordered matrix is singular, ``t`` then unchanged).
+    Without ``want_det`` the determinant is not formed (the return value is then 1.0 or NaN)."""
     N = t.size
     M = np.empty((N, N))
     M[:-1] = J
@@ -168,9 +218,8 @@ def _retangent(J: np.ndarray, t: np.ndarray) -> float:
     nt = la.norm(tn)
     if not (math.isfinite(nt) and nt > 0.0):
         return float("nan")
-    tn /= nt
-    t[:] = tn
-    return float(la.lu_det(fac)) * nt
+    np.divide(tn, nt, out=t)
+    return float(la.lu_det(fac)) * nt if want_det else 1.0
 
 
 class _Codim2(CurveSystem):
@@ -361,16 +410,19 @@ class _Codim2(CurveSystem):
         Jn[:n, n: n + 2] = P
         return F, Jn
 
-    def _set_rows(self, J: np.ndarray, t: np.ndarray, rows: np.ndarray) -> float:
+    def _set_rows(self, J: np.ndarray, t: np.ndarray, rows: np.ndarray, want_det: bool = True) -> float:
         """Exact rows of ``g`` into the tracer's Jacobian (its corrector may have used chord rows) and
         the tangent recomputed from it, in place: both serve the next prediction and the event
         location as the Jacobian / tangent at this point.  Returns ``det([J; t^T])`` (:func:`_retangent`)."""
         J[self.n:] = rows
-        return _retangent(J, t)
+        return _retangent(J, t, want_det)
 
     def _jac_dirs(self, x, p, U: np.ndarray, A0: np.ndarray, P0: np.ndarray, second: bool):
         """Directional derivatives ``D_u [f_x f_a]`` along the columns ``u`` of ``U``, stacked as
-        ``D[k] = [D_u f_x, D_u f_a]`` (``k x n x (n+2)``), and with ``second`` also ``sum_u D_uu f_x``.
+        ``D[k] = [D_u f_x, D_u f_a]`` (``k x n x (n+2)``), and with ``second`` also the second
+        differences ``sum_u D_uu f_x = S2 - 2 c A0`` as ``(S2, c)``:
+        ``S2 = sum_u (f_x(x + h_u u) + f_x(x - h_u u)) / h_u^2``, ``c = sum_u 1/h_u^2`` (the caller
+        projects ``S2`` before the cancelling subtraction); else ``(None, 0.0)``.
 
         ``second``: central first and second differences from ``f_x(x +- h u)`` with
         ``h = eps^(1/4) max(1, |x|^(1/2)) / |u|`` (relative error ~1e-8 for both, as
@@ -378,38 +430,36 @@ class _Codim2(CurveSystem):
         :meth:`~.problem.ContinuationProblem.jac_dir` (one-sided from ``(A0, P0)`` with
         ``settings.one_sided_gradients``: 1 Jacobian per direction)."""
         pb, idx, n = self.problem, self.idx, self.n
-        D = np.empty((U.shape[1], n, n + 2))
+        K = U.shape[1]
+        D = np.empty((K, n, n + 2))
         if not second:
             base = (A0, P0) if self._one_sided else None
-            for k in range(U.shape[1]):
+            for k in range(K):
                 D[k, :, :n], D[k, :, n:] = pb.jac_dir(x, p, U[:, k], idx, base=base)
-            return D, None
-        D2 = None
+            return D, None, 0.0
+        S2 = None
         hx = _EPS ** 0.25 * max(1.0, math.sqrt(la.norm(x)))
         c_sum = 0.0
-        for k in range(U.shape[1]):
-            u = U[:, k]
-            h = hx / la.norm(u)
-            hu = u * h
+        for k, u in enumerate(U.T.tolist()):
+            h = hx / math.hypot(*u)
+            hu = U[:, k] * h
             Ap, Pp = pb.jacobians(x + hu, p, idx)
             Am, Pm = pb.jacobians(x - hu, p, idx)
             Dk = D[k]
             np.subtract(Ap, Am, out=Dk[:, :n])
             np.subtract(Pp, Pm, out=Dk[:, n:])
             Dk *= 0.5 / h
-            # D2 = sum_k (Ap + Am) / h_k^2 - 2 A0 sum_k 1/h_k^2
             c = 1.0 / (h * h)
             c_sum += c
             Ap = Ap + Am
             Ap *= c
-            if D2 is None:
-                D2 = Ap
+            if S2 is None:
+                S2 = Ap
             else:
-                D2 += Ap
-        if D2 is None:
-            return D, np.zeros((n, n))
-        D2 -= (2.0 * c_sum) * A0
-        return D, D2
+                S2 += Ap
+        if S2 is None:
+            return D, np.zeros((n, n)), 0.0
+        return D, S2, c_sum
 
     def test_needs_full_jacobian(self, kind):
         # every test function uses f_x only; the BP test of the fold curve computes its exact rows itself
@@ -653,6 +703,7 @@ class HopfCurveSystem(_Codim2):
     def pair(self, pr) -> None:
         self._pair = tuple(int(k) for k in pr)
         self._pair_list = list(self._pair)
+        self._pair_idx = np.array(self._pair, dtype=np.intp)
         self._rc = [divmod(k, 2) for k in self._pair]
 
     def _G_grads(self, x, p, A, P, kappa, entries):
@@ -761,54 +812,31 @@ class HopfCurveSystem(_Codim2):
 
     def _hopf_bases(self, V, W, AV, WA, WtV):
         """``(U, Pm)`` with ``q = U[:, 0] + i U[:, 1]``, ``p = Pm[:, 0] + i Pm[:, 1]`` of
-        :meth:`_hopf_vectors` (or ``None``), as ``U = V T_q``, ``Pm = W T_p`` with real 2x2
-        ``T``: the normalisations need only the Gram matrices ``V^T V`` and ``W^T V`` (``WtV``):
-        ``<q, q> = xi^H (V^T V) xi``, ``q^T q = xi^T (V^T V) xi``, ``<p, q> = eta^H (W^T V) xi``."""
-        (k00, k01), (k10, k11) = (self.Cb.T @ AV).tolist()
-        tr, det = k00 + k11, k00 * k11 - k01 * k10
-        disc = 0.25 * tr * tr - det
-        (l00, l10), (l01, l11) = (WA @ self.Bb).tolist()     # L^T = W^T A B
-        trL, detL = l00 + l11, l00 * l11 - l01 * l10
-        discL = 0.25 * trL * trL - detL
-        if not (disc < 0 and discL < 0):
+        :meth:`_hopf_vectors` (or ``None``), as ``U = V T_q``, ``Pm = W T_p`` (:func:`_hopf_transforms`)."""
+        T = _hopf_transforms((self.Cb.T.dot(AV)).tolist(), WA.dot(self.Bb).tolist(), V.T.dot(V).tolist(),
+                             WtV.tolist())
+        if T is None:
             return None
-        lam = complex(0.5 * tr, math.sqrt(-disc))
-        a0, a1, b0, b1 = k01, lam - k00, lam - k11, k10     # eigenvector: a column of adj(K - lam I)
-        x0, x1 = (a0, a1) if abs(a0) + abs(a1) >= abs(b0) + abs(b1) else (b0, b1)
-        (g00, g01), (_, g11) = (V.T @ V).tolist()
-        qq = g00 * x0 * x0 + 2.0 * g01 * x0 * x1 + g11 * x1 * x1            # q^T q (|r|^2 - |s|^2 + 2i r.s)
-        nq2 = (g00 * abs(x0) ** 2 + g11 * abs(x1) ** 2
-               + 2.0 * g01 * (x0.conjugate() * x1).real)                   # <q, q>
-        rot = (abs(qq) / qq) ** 0.5 if qq != 0 else 1.0
-        c = rot / math.sqrt(nq2)
-        x0, x1 = x0 * c, x1 * c                     # q = V (x0, x1)
-        mu = complex(0.5 * trL, -math.sqrt(-discL))
-        a0, a1, b0, b1 = l01, mu - l00, mu - l11, l10
-        e0, e1 = (a0, a1) if abs(a0) + abs(a1) >= abs(b0) + abs(b1) else (b0, b1)
-        (m00, m01), (m10, m11) = WtV.tolist()
-        sc = (e0.conjugate() * (m00 * x0 + m01 * x1) + e1.conjugate() * (m10 * x0 + m11 * x1))  # <p, q>
-        if sc == 0:
-            return None
-        sc = sc.conjugate()
-        e0, e1 = e0 / sc, e1 / sc
-        return (V.dot(np.array([[x0.real, x0.imag], [x1.real, x1.imag]])),
-                W.dot(np.array([[e0.real, e0.imag], [e1.real, e1.imag]])))
+        return V.dot(np.array(T[0])), W.dot(np.array(T[1]))
 
     def _analysis(self, z, J, t, accurate):
         r"""Eigenvalues, test functions and the exact rows of ``G`` (all four entries), written into ``J``.
 
         ``V, W`` from the bordered system and its transpose; the rows need ``D_u [f_x f_a]`` along
         ``u = V_c`` and ``A V_c``, all in the 2-D invariant subspace ``span(V)``, so two directional
-        derivatives along a basis ``(u_1, u_2)`` of it give every row by linearity
-        (``V = U C_V``, ``A V = U C_{AV}`` by least squares).  For ``kappa > 0`` the basis is
-        ``(Re q, Im q)`` and the central differences also give ``D_rr + D_ss`` (4 Jacobians): the
-        rows and the GH test ``l1`` (:func:`~.normal_forms.lyapunov_real`, relative
-        error ~1e-8) come from the same evaluations.  ``accurate``: ``l1`` from
-        :func:`~.normal_forms.first_lyapunov` (Richardson, ~1e-11)."""
+        derivatives along a basis ``U = V T`` of it give every row by linearity
+        (``V = U C_V``, ``A V = U C_{AV}`` by least squares, ``C = diag(U^T U)^{-1} T^T V^T [A V | V]``:
+        ``U^T U`` is diagonal).  For ``kappa > 0`` the basis is ``(Re q, Im q)`` and the central
+        differences also give ``D_rr + D_ss`` (4 Jacobians): the rows and the GH test ``l1``
+        (:func:`~.normal_forms.lyapunov_products`, relative error ~1e-8) come from the same
+        evaluations.  ``accurate``: ``l1`` from :func:`~.normal_forms.first_lyapunov` (Richardson, ~1e-11).
+
+        Rows: ``dG_rc = -sum_k (CAV[k, c] W_r^T D_k + CV[k, c] (A^T W_r)^T D_k) - W_r^T V_c dkappa``;
+        the projections ``[W^T; W^T A; Pm^T] D_k`` are one batched product, the 2x2 algebra
+        (Gram matrices, ``T``, ``C``) is done on Python floats."""
         n = self.n
         x, p = self.split(z)
         A = J[:n, :n]
-        P = J[:n, n: n + 2]
         kappa = float(z[-1])
         gs = self._gsol
         if gs is not None and gs[1] is self.Bb and gs[0] == z.tobytes():
@@ -820,44 +848,71 @@ class HopfCurveSystem(_Codim2):
         V = X[:n]
         # (not ?getrs on the LU of M: OpenBLAS runs it multi-threaded at any size, ~10x slower here)
         W = la.solve(M.T, self._E)[:n]
-        AV = A @ V
-        WA = W.T @ A
+        AV = A.dot(V)
+        WA = W.T.dot(A)
         eig = la.eigvals(A)
-        WtV = W.T @ V
+        VWA = np.concatenate((V, W, AV), axis=1)
+        # [V W]^T [V W AV]: V^T V, V^T W, V^T A V / W^T V, W^T W, W^T A V (2x2 blocks, Python floats)
+        (g00, g01, _, _, va00, va01), (_, g11, _, _, va10, va11), \
+            (m00, m01, w00, w01, wa00, wa01), (m10, m11, _, w11, wa10, wa11) = VWA[:, :4].T.dot(VWA).tolist()
+        gV = [[g00, g01], [g01, g11]]
+        WtV = [[m00, m01], [m10, m11]]
         gh = kappa > 0 and self.settings.detects("GH")
-        qp = self._hopf_bases(V, W, AV, WA, WtV) if kappa > 0 else None
-        U = qp[0] if qp is not None else _qr2(V)[0]
-        second = gh and qp is not None and self._exact
-        D, D2 = self._jac_dirs(x, p, U, A, P, second)
-        # rows of G: dG_rc = -(W_r^T D_{A V_c} + (A^T W_r)^T D_{V_c}) - W_r^T V_c dkappa, with
-        # D_{V_c} = sum_k CV[k, c] D_k, D_{A V_c} = sum_k CAV[k, c] D_k (U^T U is diagonal)
-        VV = np.empty((n, 4))
-        VV[:, :2] = AV
-        VV[:, 2:] = V
-        C = (U.T @ VV) / (U * U).sum(axis=0)[:, None]    # U^T U is diagonal: [CAV | CV], 2 x 4
-        WW = np.empty((4, n))
-        WW[:2] = W.T
-        WW[2:] = WA
-        Q = (WW @ D).reshape(4, 2, n + 2)            # [k, (W^T | W^T A), r, :] = W_r^T D_k, (A^T W_r)^T D_k
-        # rows4[r, c] = -sum_k (CAV[k, c] W_r^T D_k + CV[k, c] (A^T W_r)^T D_k)
-        Cm = C.reshape(4, 2)                          # [(k, w), c]
-        rows4 = np.empty((2, 2, self.N))
-        rows4[:, :, : n + 2] = -(Cm.T @ Q.reshape(4, 2 * (n + 2))).reshape(2, 2, n + 2).transpose(1, 0, 2)
-        rows4[:, :, n + 2] = -WtV
-        self._set_rows(J, t, rows4.reshape(4, self.N)[self._pair_list])
+        T = (_hopf_transforms(self.Cb.T.dot(AV).tolist(), WA.dot(self.Bb).tolist(), gV, WtV)
+             if kappa > 0 else None)
+        if T is not None:
+            (t00, t01), (t10, t11) = Tq = T[0]
+            TT = np.zeros((4, 4))
+            TT[:2, :2] = Tq
+            TT[2:, 2:] = T[1]
+            UP = VWA[:, :4].dot(TT)                   # [U | Pm]
+            U, Pm = UP[:, :2], UP[:, 2:]
+        else:
+            U, R = _qr2(V)                            # U = V R^{-1}
+            (r00, r01), (_, r11) = R.tolist()
+            t00, t01, t10, t11 = 1.0 / r00, -r01 / (r00 * r11), 0.0, 1.0 / r11
+            Pm = None
+        second = gh and T is not None and self._exact
+        D, S2, c_sum = self._jac_dirs(x, p, U, A, J[:n, n: n + 2], second)
+        # C[k] = (U^T [A V | V])[k] / |u_k|^2 with U^T Y = T^T (V^T Y)
+        uu0 = t00 * t00 * g00 + 2.0 * t00 * t10 * g01 + t10 * t10 * g11
+        uu1 = t01 * t01 * g00 + 2.0 * t01 * t11 * g01 + t11 * t11 * g11
+        C0 = [(t00 * a + t10 * b) / uu0 for a, b in ((va00, va10), (va01, va11), (g00, g01), (g01, g11))]
+        C1 = [(t01 * a + t11 * b) / uu1 for a, b in ((va00, va10), (va01, va11), (g00, g01), (g01, g11))]
+        # Y[k] = [W^T; W^T A; Pm^T] D_k; rows4[(r, c)] = -sum_k (C[k][c] Y[k, r] + C[k][2 + c] Y[k, 2 + r])
+        LL = np.concatenate((W.T, WA) if Pm is None else (W.T, WA, Pm.T))
+        m = LL.shape[0]
+        Y = np.matmul(LL, D)
+        Cf = np.zeros((4, 2 * m))
+        for r in range(2):
+            for c in range(2):
+                row = Cf[2 * r + c]
+                row[r], row[2 + r] = -C0[c], -C0[2 + c]
+                row[m + r], row[m + 2 + r] = -C1[c], -C1[2 + c]
+        rows4 = np.empty((4, self.N))
+        rows4[:, : n + 2] = Cf.dot(Y.reshape(2 * m, n + 2))
+        rows4[:, n + 2] = (-m00, -m01, -m10, -m11)
+        self._set_rows(J, t, rows4.take(self._pair_idx, axis=0), want_det=False)
         # ZH and HH over the spectrum without the Hopf (or neutral-saddle) pair
         n_un, zh, hh = _spectrum_tests(eig, self._hopf_pair(kappa))
-        omega = float(np.sqrt(kappa)) if kappa > 0 else float("nan")
+        omega = math.sqrt(kappa) if kappa > 0 else float("nan")
         if accurate or not second:
             l1 = self._l1(z, A, accurate)
         else:
+            # s2 = <Pm, D2 U> with D2 = S2 - 2 c_sum A and <Pm, A U> = tr(T_p^T (W^T A V) T_q)
+            Tp, wav = T[1], ((wa00, wa01), (wa10, wa11))
+            pau = sum(Tp[a][i] * wav[a][b] * Tq[b][i] for i in range(2) for a in range(2) for b in range(2))
+            s2 = float(np.vdot(Pm, S2.dot(U))) - 2.0 * c_sum * pau
             try:
-                l1 = lyapunov_real(A, omega, U, qp[1], D[0, :, :n], D[1, :, :n], D2)
+                l1 = lyapunov_products(A, omega, np.matmul(D[:, :, :n], U), Y[:, 4:, :n], s2)
             except np.linalg.LinAlgError:
                 l1 = float("nan")
         data = {"kappa": kappa, "omega": omega, "l1": l1}
         tests = {"BT": kappa, "ZH": zh, "HH": hh, "GH": l1}
-        return Analysis(eig, n_un, tests, data), (V, W, rows4)
+        tol = _BORDER_DRIFT - 1.0     # (accept: the borders stay while V^T V and W^T W are within tol of I)
+        ortho = (abs(g00 - 1.0) < tol and abs(g11 - 1.0) < tol and abs(g01) < tol
+                 and abs(w00 - 1.0) < tol and abs(w11 - 1.0) < tol and abs(w01) < tol)
+        return Analysis(eig, n_un, tests, data), (V, W, rows4, ortho)
 
     def test_value(self, kind, z, J, t):
         if kind == "GH":
@@ -879,12 +934,12 @@ class HopfCurveSystem(_Codim2):
         data = self._take_pending(z)
         rows4 = None
         if data is not None:
-            V, W, rows4 = data
+            V, W, rows4, ortho = data
         else:
             n = self.n
             M = self._bordered(J[:n, :n], float(z[-1]))
             V, W = la.solve(M, self._E)[:n], la.solve(M.T, self._E)[:n]
-        same = rows4 is not None and _near_orthonormal(V) and _near_orthonormal(W)
+        same = rows4 is not None and ortho
         if not same:
             (self.Cb, RV), (self.Bb, RW) = _qr2(V), _qr2(W)
         # the Hopf test functions do not depend on which G entries are used, so the pair can be
@@ -897,8 +952,7 @@ class HopfCurveSystem(_Codim2):
                 self.choose_pair(z)
             return
         if not same:
-            rows4 = np.einsum("kr,klj,lc->rcj", _inv2(RW), rows4, _inv2(RV))
-        rows4 = rows4.reshape(4, self.N)
+            rows4 = np.einsum("kr,klj,lc->rcj", _inv2(RW), rows4.reshape(2, 2, self.N), _inv2(RV)).reshape(4, self.N)
         pair = self.pair
         if self._since_choice >= 10:
             self._since_choice = 0

@@ -140,24 +140,48 @@ def lyapunov_from_derivatives(A: np.ndarray, omega: float, q: np.ndarray, pv: np
 def lyapunov_real(A: np.ndarray, omega: float, U: np.ndarray, Pm: np.ndarray, Dr: np.ndarray, Di: np.ndarray,
                   D2: np.ndarray) -> float:
     r""":func:`lyapunov_from_derivatives` in real arithmetic: ``U = [r s]`` (``q = r + i s``),
-    ``Pm = [p_r p_i]`` (``p = p_r + i p_i``).  With ``D_q q = (D_r r - D_s s) + i (D_r s + D_s r)``,
+    ``Pm = [p_r p_i]`` (``p = p_r + i p_i``); the formula in :func:`lyapunov_products`, from the
+    products ``D_k U``, ``Pm^T D_k`` (``D_0 = Dr``, ``D_1 = Di``) and ``<Pm, D_2 U>``."""
+    DU = np.empty((2, A.shape[0], 2))
+    DU[0] = Dr.dot(U)
+    DU[1] = Di.dot(U)
+    PD = np.empty((2, 2, A.shape[0]))
+    PD[0] = Pm.T.dot(Dr)
+    PD[1] = Pm.T.dot(Di)
+    return lyapunov_products(A, omega, DU, PD, float(np.vdot(Pm, D2.dot(U))))
+
+
+_ICPLX: dict[int, np.ndarray] = {}
+
+
+def lyapunov_products(A: np.ndarray, omega: float, DU: np.ndarray, PD: np.ndarray, s2: float) -> float:
+    r"""``l1`` of :func:`lyapunov_real` from projections of the directional derivatives
+    ``D_r = D_r f_x``, ``D_s = D_s f_x`` and ``D_2 = D_rr f_x + D_ss f_x`` (``q = r + i s``,
+    ``p = p_r + i p_i``): ``DU[k] = D_k [r s]`` (``2 x n x 2``), ``PD[k] = [p_r p_i]^T D_k``
+    (``2 x 2 x n``) and ``s2 = p_r . D_2 r + p_i . D_2 s``.  With ``D_q q = (D_r r - D_s s) + i (D_r s + D_s r)``,
     ``h_{11} = -A^{-1}(D_r r + D_s s)``, ``h_{20} = h_r + i h_i = (2 i\omega I - A)^{-1} D_q q`` and
-    ``v = D_2 q + 2 D_q h_{11} + D_{ar q} h_{20}``:
+    ``v = D_2 q + 2 D_q h_{11} + D_{\bar q} h_{20}``:
 
     .. math::  \mathrm{Re}\, v = D_2 r + 2 D_r h_{11} + D_r h_r + D_s h_i, \quad
                \mathrm{Im}\, v = D_2 s + 2 D_s h_{11} + D_r h_i - D_s h_r, \quad
-               l_1 = rac{p_r \cdot \mathrm{Re}\, v + p_i \cdot \mathrm{Im}\, v}{2\omega}."""
+               l_1 = \frac{p_r \cdot \mathrm{Re}\, v + p_i \cdot \mathrm{Im}\, v}{2\omega},
+
+    where ``p_r . (D_r h) = (D_r^T p_r) . h`` etc. come from the rows of ``PD``."""
     n = A.shape[0]
-    DrU, DiU = Dr.dot(U), Di.dot(U)            # [D_r r, D_r s], [D_s r, D_s s]
-    h11 = la.solve(A, DrU[:, 0] + DiU[:, 1])   # -h11
-    S = A * -1.0 + 0j                          # 2 i omega I - A
-    S.flat[:: n + 1] += 2j * omega
-    h20 = la.solve(S, (DrU[:, 0] - DiU[:, 1]) + 1j * (DrU[:, 1] + DiU[:, 0]))
-    # p_r.Re v + p_i.Im v by the adjoints: p_r.(D_r h) = (D_r^T p_r).h etc.
-    aP, bP = Pm.T.dot(Dr), Pm.T.dot(Di)        # rows: D_r^T p_r, D_r^T p_i; D_s^T p_r, D_s^T p_i
-    ar, ai = aP[0], aP[1]
-    br, bi = bP[0], bP[1]
-    num = (float(np.vdot(Pm, D2.dot(U)))                      # p_r.D2 r + p_i.D2 s
-           - 2.0 * float(h11.dot(ar + bi))
-           + float(h20.real.dot(ar - bi)) + float(h20.imag.dot(br + ai)))
+    Dr_r, Dr_s = DU[0, :, 0], DU[0, :, 1]
+    Ds_r, Ds_s = DU[1, :, 0], DU[1, :, 1]
+    h11 = la.solve(A, Dr_r + Ds_s)             # -h11
+    Ic = _ICPLX.get(n)
+    if Ic is None:
+        Ic = _ICPLX[n] = np.eye(n, dtype=complex)
+    S = Ic * (2j * omega)                      # 2 i omega I - A
+    S -= A
+    rhs = np.empty(n, dtype=complex)
+    np.subtract(Dr_r, Ds_s, out=rhs.real)
+    np.add(Dr_s, Ds_r, out=rhs.imag)
+    h20 = la.solve(S, rhs)
+    PD4 = PD.reshape(4, n)                     # rows p_r^T D_r, p_i^T D_r, p_r^T D_s, p_i^T D_s
+    rr11, ir11, rs11, is11 = PD4.dot(h11).tolist()      # p_r.(D_r h11), p_i.(D_r h11), p_r.(D_s h11), ...
+    rr20, ir20, rs20, is20 = PD4.dot(h20).tolist()      # the same with h20 = h_r + i h_i (complex)
+    num = s2 - 2.0 * (rr11 + is11) + (rr20.real - is20.real) + (rs20.imag + ir20.imag)
     return num / (2.0 * omega)
