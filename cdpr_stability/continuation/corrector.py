@@ -57,9 +57,10 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
                   posterior: bool = False, apply_last: bool = False) -> Correction:
     """Moore-Penrose corrector from prediction ``z`` with tangent guess ``v`` (see module docstring).
 
-    Each iteration solves ``[F_z; v^T] (dz, dv, t_raw) = (F, F_z v, e_N)`` with one LU factorisation:
-    the third column is the tangent of the point being tested (:func:`_accepted`), so a converged
-    point costs no extra solve.
+    Each iteration solves ``[F_z; v^T] (dz, t_raw, dv) = (F, e_N, F_z v)`` with one LU factorisation:
+    ``t_raw`` is the tangent of the point being tested (:func:`_accepted`), so a converged point
+    costs no extra solve; an iteration that can end the correction (converged, or a posterior
+    candidate) leaves ``dv`` out and solves for it only if the point is not accepted.
 
     ``J0`` (optional): a Jacobian for the first iteration instead of a fresh one -- a chord start from
     a nearby curve point's Jacobian, worth it when the prediction is already within ~``var_tol`` of
@@ -104,8 +105,8 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
         if not math.isfinite(dz_norm):
             return Correction(False, z, iterations=0, reason="non-finite residual or Jacobian")
         it0 = 1
-    R = np.zeros((N, 3))        # right-hand sides [F, F_z v, 0; 0, 0, 1]
-    R[-1, 2] = 1.0
+    R = np.zeros((N, 3))        # right-hand sides [F, 0, F_z v; 0, 1, 0]
+    R[-1, 1] = 1.0
     for it in range(it0, max_iters + 1):
         fresh = J is None or it - it0 < max_newton_iters
         if fresh:
@@ -124,23 +125,31 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
         if fresh:
             A[:-1] = J
         R[:-1, 0] = F
-        R[:-1, 1] = J.dot(v)
+        # an iteration that may be the last one solves for (dz, t_raw) only: F_z v (the tangent
+        # update) is wanted when it is not
+        final = converged or (posterior and fresh and fn < fun_tol)
+        if not final:
+            R[:-1, 2] = J.dot(v)
         try:
-            sol, factors = solve_lu(A, R)
+            sol, factors = solve_lu(A, R[:, :2] if final else R)
         except np.linalg.LinAlgError:
             if converged and math.isfinite(J.sum()):
                 return Correction(True, z, F, J, None, it, first_correction=first)   # the caller's tangent fallback
             return Correction(False, z, iterations=it, reason="singular corrector matrix")
         if converged:
-            return _accepted(z, F, J, sol[:, 2], factors, it, first)
+            return _accepted(z, F, J, sol[:, 1], factors, it, first)
         dz = sol[:, 0]
-        if posterior and fresh and fn < fun_tol:
+        if final:
             dzp = norm(dz)
             if first == math.inf:
                 first = dzp
             if dzp < var_tol:
-                return _accepted(z - dz if apply_last else z, F, J, sol[:, 2], factors, it + 1, first)
-        v = v - sol[:, 1]
+                return _accepted(z - dz if apply_last else z, F, J, sol[:, 1], factors, it + 1, first)
+            R[:-1, 2] = J.dot(v)
+            dv = solve(A, R[:, 2])      # (not accepted after all: the tangent update by a second solve)
+        else:
+            dv = sol[:, 2]
+        v = v - dv
         nv = norm(v)
         v /= nv
         A[-1] = v

@@ -303,8 +303,12 @@ class ContinuationProblem:
         else:
             f, A, P = self._fjac(x, p)
             J = np.empty((n, n + 1))
-            J[:, :n] = np.asarray(A, dtype=float).reshape(n, n)
-            J[:, n] = np.asarray(P, dtype=float).reshape(n, -1)[:, i]
+            if type(A) is np.ndarray and type(P) is np.ndarray and A.shape == (n, n) and P.ndim == 2 and P.shape[0] == n:
+                J[:, :n] = A            # (float arrays of the documented shapes: no conversions)
+                J[:, n] = P[:, i]
+            else:
+                J[:, :n] = np.asarray(A, dtype=float).reshape(n, n)
+                J[:, n] = np.asarray(P, dtype=float).reshape(n, -1)[:, i]
         if not (type(f) is np.ndarray and f.dtype is _FLOAT and f.ndim == 1):
             f = np.asarray(f, dtype=float).reshape(n)
         return f, J
