@@ -38,8 +38,10 @@ Res = Callable[[np.ndarray], np.ndarray]
 class Correction:
     """Result of a corrector call.
 
-    From :func:`moore_penrose`: ``v`` is the unit tangent at ``z`` (from the fresh ``J``) and ``det`` is
-    ``det([J; v^T])`` (both ``None`` in the rare case of a singular bordered matrix)."""
+    From :func:`moore_penrose`: ``F``, ``J``, the unit tangent ``v`` and ``det = det([J; v^T])`` (``v``
+    and ``det`` ``None`` in the rare case of a singular bordered matrix) are those at ``z_eval``: the
+    point itself (``z_eval is None``), or, after a posterior convergence, the last iterate, whose
+    Newton-corrected successor is ``z`` (less than ``var_tol`` away)."""
 
     ok: bool
     z: np.ndarray
@@ -50,11 +52,12 @@ class Correction:
     reason: str = ""
     det: float | None = None
     first_correction: float = math.inf
+    z_eval: np.ndarray | None = None
 
 
 def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_tol: float, var_tol: float,
                   max_iters: int, max_newton_iters: int, J0: np.ndarray | None = None,
-                  posterior: bool = False, apply_last: bool = False) -> Correction:
+                  posterior: bool = False) -> Correction:
     """Moore-Penrose corrector from prediction ``z`` with tangent guess ``v`` (see module docstring).
 
     Each iteration solves ``[F_z; v^T] (dz, t_raw, dv) = (F, e_N, F_z v)`` with one LU factorisation:
@@ -71,13 +74,12 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
     ``posterior``: also converged at an iterate ``z`` whose own correction ``dz``, computed with the
     fresh Jacobian at ``z``, is below ``var_tol`` while ``|F(z)| < fun_tol`` (the size of ``dz`` is
     the Newton estimate of ``z``'s distance to the curve, the same bound the usual test puts on the
-    step that led to the point).  ``z`` itself is returned, or with ``apply_last`` the corrected
-    ``z - dz`` (distance to the curve ``O(|dz|^2)``: smoother points, hence better extrapolated
-    predictions) with ``F``, ``J``, tangent and determinant still those of ``z``, ``|dz|`` away --
-    for a caller that does not difference against ``J`` at the returned point.  That saves the
-    evaluation at the corrected point; without ``J0`` the iterate can be the prediction itself (one
-    evaluation, one solve).  The reported ``iterations`` count that correction, as the usual test
-    would.
+    step that led to the point).  The corrected ``z - dz`` is returned (distance to the curve
+    ``O(|dz|^2)``: smooth points, hence good extrapolated predictions) with ``F``, ``J``, tangent and
+    determinant of ``z`` (``Correction.z_eval``, ``|dz|`` away: an analysis that differences against
+    ``J`` is done there).  That saves the evaluation at the corrected point; without ``J0`` the
+    iterate can be the prediction itself (one evaluation, one solve).  The reported ``iterations``
+    count that correction, as the usual test would.
 
     ``Correction.first_correction`` is ``|dz|`` of the first iteration: the prediction's distance to
     the curve (a caller decides from it whether a chord start is worth it next time)."""
@@ -144,7 +146,7 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
             if first == math.inf:
                 first = dzp
             if dzp < var_tol:
-                return _accepted(z - dz if apply_last else z, F, J, sol[:, 1], factors, it + 1, first)
+                return _accepted(z - dz, F, J, sol[:, 1], factors, it + 1, first, z)
             R[:-1, 2] = J.dot(v)
             dv = solve(A, R[:, 2])      # (not accepted after all: the tangent update by a second solve)
         else:
@@ -176,16 +178,17 @@ def _unit_last(N: int) -> np.ndarray:
 
 
 def _accepted(z: np.ndarray, F: np.ndarray, J: np.ndarray, t_raw: np.ndarray, factors, it: int,
-              first: float) -> Correction:
-    """The successful :class:`Correction` at ``z``, with the unit tangent ``t`` oriented along ``v``
-    and ``det([J; t^T])``, from ``[J; v^T] t_raw = e_N`` (solved with the iteration's factors):
-    ``t = t_raw/|t_raw|``, ``det([J; t^T]) = |t_raw| det([J; v^T])`` (see :func:`~.predictor.tangent_det`)."""
+              first: float, z_eval: np.ndarray | None = None) -> Correction:
+    """The successful :class:`Correction` at ``z`` (``F``, ``J`` at ``z_eval``, default ``z``), with the
+    unit tangent ``t`` oriented along ``v`` and ``det([J; t^T])``, from ``[J; v^T] t_raw = e_N`` (solved
+    with the iteration's factors): ``t = t_raw/|t_raw|``, ``det([J; t^T]) = |t_raw| det([J; v^T])``
+    (see :func:`~.predictor.tangent_det`)."""
     nt = norm(t_raw)
     if not math.isfinite(nt) or nt == 0.0:
         if not math.isfinite(J.sum()):
             return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
-        return Correction(True, z, F, J, None, it, first_correction=first)    # the caller's tangent fallback
-    return Correction(True, z, F, J, t_raw / nt, it, det=float(lu_det(factors)) * nt, first_correction=first)
+        return Correction(True, z, F, J, None, it, first_correction=first, z_eval=z_eval)   # tangent fallback
+    return Correction(True, z, F, J, t_raw / nt, it, "", float(lu_det(factors)) * nt, first, z_eval)
 
 
 def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: float = 1e-12,

@@ -16,11 +16,12 @@ normal-form computation of located special points.  The driver does
   whose own Newton correction (fresh Jacobian there) is below ``var_tol``
   (:func:`~.corrector.moore_penrose`, ``posterior``), which saves the evaluation at the corrected
   point, and skips the chord start after a prediction that was already within ``var_tol / 4`` of
-  the curve (the next one is then usually accepted as it is: one evaluation per point); with
-  ``posterior_applies_correction = True`` the point is that iterate's Newton-corrected successor
-  (``apply_last``: for a system whose analysis does not difference against the point's Jacobian).
-  Every accepted point meets ``|dz| < var_tol``, ``|G| < fun_tol`` and is analysed with a fresh
-  Jacobian (its own, or that of the last iterate, less than ``var_tol`` away).  Step control: grow by
+  the curve (the next one is then usually accepted as it is: one evaluation per point).  The point
+  stored and extrapolated from is then that iterate's Newton-corrected successor, while the
+  analysis (:meth:`CurveSystem.analyse_step`, :meth:`CurveSystem.accept`) runs at the iterate
+  itself (``Correction.z_eval``, less than ``var_tol`` away), where its Jacobian was evaluated --
+  a system may difference against it.  Every accepted point meets ``|dz| < var_tol``,
+  ``|G| < fun_tol``.  Step control: grow by
   ``step_increase`` when the corrector needed ``<= easy_iters`` iterations, multiply by
   ``step_decrease`` on failure or when the tangent turned by more than ``arccos(min_tangent_cos)``;
 * **termination** (``Branch.termination``): ``max_points``; ``parameter_bound`` (EP located exactly
@@ -79,7 +80,6 @@ class CurveSystem(ABC):
     predictor_order: int = 1        # > 1: polynomial extrapolation predictor of this degree (see module doc)
     chord_start: bool = False       # first corrector iteration with the last point's Jacobian (module doc)
     posterior_convergence: bool = False   # corrector converged on the correction at the iterate (module doc)
-    posterior_applies_correction: bool = False   # ... and returns the corrected iterate (module doc)
 
     @abstractmethod
     def residual(self, z: np.ndarray) -> np.ndarray: ...
@@ -291,7 +291,6 @@ class CurveTracer:
         allow_chord = bool(sys.chord_start)
         chord_start = allow_chord   # off for the retry of a step whose chord-started correction failed
         posterior = bool(sys.posterior_convergence)
-        apply_last = bool(sys.posterior_applies_correction)
         try:
             while n_regular < max_points:
                 # ------------------------------------------------ one step
@@ -306,8 +305,7 @@ class CurveTracer:
                     poly = extrapolate and tries == 0 and history.count >= history.k
                     zp = history(arclen + h) if poly else z + h * t
                     J0 = J if chord_start else None
-                    corr = moore_penrose(resjac, res, zp, t, fun_tol, var_tol, max_corr, max_newton, J0, posterior,
-                                         apply_last)
+                    corr = moore_penrose(resjac, res, zp, t, fun_tol, var_tol, max_corr, max_newton, J0, posterior)
                     if corr.ok:
                         tn, det_t = corr.v, corr.det        # the corrector's tangent and det([J; t^T])
                         if tn is None:
@@ -337,7 +335,8 @@ class CurveTracer:
                         self._end_early(err, TerminationReason.STEP_TOO_SMALL, n_regular)
                         return
                 zB, JB = corr.z, corr.J
-                anB = sys.analyse_step(zB, JB, tn, det_t)
+                zE = corr.z_eval if corr.z_eval is not None else zB     # where JB was evaluated
+                anB = sys.analyse_step(zE, JB, tn, det_t)
                 # ------------------------------------- special points in (z, zB]
                 events = []
                 testsA, testsB = an.tests, anB.tests
@@ -435,7 +434,7 @@ class CurveTracer:
                 pt = BranchPoint(xB.copy(), pB, anB.eigenvalues, anB.n_unstable, arclen, None, dict(anB.data))
                 point_list.append(pt)
                 n_regular += 1
-                sys.accept(zB, JB, tn, anB)
+                sys.accept(zE, JB, tn, anB)
                 z, t, J, an = zB, tn, JB, anB
                 if L > max_chord:
                     max_chord = L

@@ -40,7 +40,6 @@ class EquilibriumSystem(CurveSystem):
     predictor_order = 6        # extrapolation predictor (engine): one corrector iteration instead of two
     chord_start = True         # ... and that iteration with the last point's Jacobian
     posterior_convergence = True   # ... or none, when the prediction is within var_tol (engine)
-    posterior_applies_correction = True   # the analysis takes eigenvalues of J, no differences
 
     def __init__(self, problem: ContinuationProblem, free_index: int, p: np.ndarray,
                  settings: ContinuationSettings) -> None:

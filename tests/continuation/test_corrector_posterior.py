@@ -41,23 +41,22 @@ def test_posterior_convergence_meets_the_tolerances_with_fewer_evaluations(offse
 
 
 @pytest.mark.parametrize("offset", [1e-11, 3e-11])
-def test_apply_last_returns_the_newton_corrected_iterate_with_the_iterates_jacobian(offset):
-    """A prediction within var_tol: accepted after one evaluation either way; with apply_last the
-    returned point is the corrected one (distance O(offset^2) instead of ~offset), while J and the
-    tangent stay those of the prediction (J = 2 z_pred^T)."""
+def test_posterior_returns_the_newton_corrected_iterate_and_where_its_jacobian_is(offset):
+    """A prediction within var_tol: accepted after one evaluation; the returned point is the
+    corrected one (distance O(offset^2) instead of ~offset), while J and the tangent are those of
+    the prediction (J = 2 z_pred^T), which z_eval names."""
     th = 1.2
     zp = (1.0 + offset) * np.array([math.cos(th), math.sin(th)])
     v = np.array([-math.sin(th), math.cos(th)])
-    got = {}
-    for apply in (False, True):
-        res, resjac, calls = _circle()
-        c = moore_penrose(resjac, res, zp, v, 1e-10, 1e-10, 10, 3, posterior=True, apply_last=apply)
-        assert c.ok and calls["resjac"] + calls["res"] == 1 and c.iterations == 1
-        assert np.array_equal(c.J, 2.0 * zp[None, :])
-        assert c.first_correction == pytest.approx(offset, rel=1e-3)     # the prediction's distance to the curve
-        got[apply] = abs(np.linalg.norm(c.z) - 1.0)
-    assert got[False] == pytest.approx(offset, rel=1e-3)
-    assert got[True] < 1e-15
+    res, resjac, calls = _circle()
+    c = moore_penrose(resjac, res, zp, v, 1e-10, 1e-10, 10, 3, posterior=True)
+    assert c.ok and calls["resjac"] + calls["res"] == 1 and c.iterations == 1
+    assert np.array_equal(c.z_eval, zp) and np.array_equal(c.J, 2.0 * zp[None, :])
+    assert abs(c.v @ zp) < 1e-15                                      # the tangent at z_eval
+    assert c.first_correction == pytest.approx(offset, rel=1e-3)     # the prediction's distance to the curve
+    assert abs(np.linalg.norm(c.z) - 1.0) < 1e-15
+    plain = moore_penrose(resjac, res, zp, v, 1e-10, 1e-10, 10, 3)
+    assert plain.z_eval is None                                       # F, J at the returned point itself
 
 
 def test_a_straight_equilibrium_branch_costs_one_evaluation_per_point():
