@@ -103,23 +103,22 @@ def _spectrum_tests(eig: np.ndarray, targets: Sequence[complex]) -> tuple[int, f
         return 0, 1.0, 1.0
     mag = [abs(lam) for lam in ev]
     thr = 1e-11 * (1.0 + max(mag))
-    n_un = sum(1 for lam in ev if lam.real > thr)
-    idx = list(range(len(ev)))
+    n_un = 0
+    for lam in ev:
+        if lam.real > thr:
+            n_un += 1
+    rest = list(zip(ev, mag))
     for tg in targets:
-        if idx:
-            best, dmin = idx[0], math.inf
-            for i in idx:               # the first of the nearest, as min() would pick
-                d = abs(ev[i] - tg)
-                if d < dmin:
-                    best, dmin = i, d
-            idx.remove(best)
+        if rest:
+            dist = [abs(lam - tg) for lam, _ in rest]
+            del rest[dist.index(min(dist))]         # the first of the nearest, as min() would pick
     prod1 = 1.0
     prod2 = 1.0
-    for a, i in enumerate(idx):
-        li, mi = ev[i], 1.0 + mag[i]
+    for a, (li, ai) in enumerate(rest):
+        mi = 1.0 + ai
         prod1 *= li / mi
-        for j in idx[a + 1:]:
-            prod2 *= (li + ev[j]) / (mi + mag[j])
+        for lj, aj in rest[a + 1:]:
+            prod2 *= (li + lj) / (mi + (1.0 + aj))
     return n_un, float(complex(prod1).real), float(complex(prod2).real)
 
 
@@ -317,12 +316,10 @@ class _Codim2(CurveSystem):
         else:
             f, A, P = self.problem.f_and_jacobians(x, p, self.idx)
         F = np.empty(self.N - 1)
-        J = np.empty((self.N - 1, self.N))
+        J = np.zeros((self.N - 1, self.N)) if self.n_extra else np.empty((self.N - 1, self.N))
         F[:n] = f
         J[:n, :n] = A
         J[:n, n: n + 2] = P
-        if self.n_extra:
-            J[:n, n + 2:] = 0.0
         if not self._chord or self._fresh_step:
             F[n:], J[n:] = self._g_and_grad(x, p, A, P)
             return F, J
@@ -389,7 +386,8 @@ class _Codim2(CurveSystem):
             else:
                 z0, r0 = self._hist[0]
                 dl = z1 - z0
-                self._chord_base = (z1, self._pick(r1), self._pick(r1 - r0), dl * (1.0 / float(dl.dot(dl))))
+                R1 = self._pick(r1)
+                self._chord_base = (z1, R1, R1 - self._pick(r0), dl * (1.0 / float(dl.dot(dl))))
         if self._skip > 0:
             self._skip -= 1
 
@@ -498,14 +496,18 @@ class FoldCurveSystem(_Codim2):
         self._e = np.zeros(self.n + 1)
         self._e[-1] = 1.0
         self._gsol = None               # (z bytes, b, M, [v; g]) of the last g(z, A) solve
+        self._tpl = None                # bordered-matrix template (borders filled in)
 
     def _bordered(self, A):
         n = self.n
-        M = np.empty((n + 1, n + 1))
+        tpl = self._tpl
+        if tpl is None or tpl[0] is not self.b or tpl[1] is not self.c:
+            M = np.zeros((n + 1, n + 1))
+            M[:n, n] = self.b
+            M[n, :n] = self.c
+            tpl = self._tpl = (self.b, self.c, M)
+        M = tpl[2].copy()
         M[:n, :n] = A
-        M[:n, n] = self.b
-        M[n, :n] = self.c
-        M[n, n] = 0.0
         return M
 
     def g(self, z, A=None):
@@ -550,7 +552,7 @@ class FoldCurveSystem(_Codim2):
         (Richardson-extrapolated) for CP."""
         n = self.n
         x, p = self.split(z)
-        A = J[:n, :n]
+        A = J[:n, :n].copy()     # contiguous: eigvals and the products on a strided view cost ~2x
         gs = self._gsol
         if gs is not None and gs[1] is self.b and gs[0] == z.tobytes():
             # the residual at this point solved the same bordered system (same A, borders)
@@ -558,26 +560,27 @@ class FoldCurveSystem(_Codim2):
             v, w = sol[:n], la.solve(M.T, self._e)[:n]
         else:
             v, _, w = self._vw(A)
+        nv, nw = la.norm(v), la.norm(w)
         if accurate or not self._exact:
             DA, DP = self.problem.jac_dir(x, p, v, self.idx)
+            row = self._row(w, DA, DP)
+            vn = v / nv
+            cp = float(w.dot(self.problem.B(x, p, vn, vn))) / nw
         else:
             # :meth:`~.problem.ContinuationProblem.jac_dir` with ``base``: the one-sided difference
-            # ``([f_x f_a](x + h v) - [f_x f_a](x)) / h``, ``h = eps^(1/2) max(1, |x|) / |v|``
-            h = _EPS ** 0.5 * max(1.0, la.norm(x)) / la.norm(v)
+            # ``([f_x f_a](x + h v) - [f_x f_a](x)) / h``, ``h = eps^(1/2) max(1, |x|) / |v|``, projected
+            # on w first: ``row = -(w^T [f_x f_a](x + h v) - w^T [f_x f_a](x)) / h``; then
+            # ``w^T B(v, v) = w^T (D_v f_x) v = -row_x . v``
+            h = _EPS ** 0.5 * max(1.0, la.norm(x)) / nv
             Ap, Pp = self.problem.jacobians(x + h * v, p, self.idx)
-            ih = 1.0 / h
-            DA = (Ap - A) * ih
-            DP = (Pp - J[:n, n: n + 2]) * ih
-        row = self._row(w, DA, DP)
+            row = np.empty((1, self.N))
+            row[0, :n] = w.dot(Ap)
+            row[0, n:] = w.dot(Pp)
+            row[0] -= w.dot(J[:n])
+            row *= -1.0 / h
+            cp = -float(row[0, :n].dot(v)) / (nv * nv * nw)
         bp = self._set_rows(J, t, row)          # det [G_z; t^T] with the exact rows and tangent
-        nv, nw = la.norm(v), la.norm(w)
-        vn, wn = v / nv, w / nw
-        if accurate or not self._exact:
-            Bvv = self.problem.B(x, p, vn, vn)
-        else:
-            Bvv = (DA @ v) / (nv * nv)
-        cp = float(wn @ Bvv)
-        wv = float(wn @ vn)
+        wv = float(w.dot(v)) / (nv * nw)
         eig = la.eigvals(A)
         n_un, _, zh = _spectrum_tests(eig, (0.0,))      # ZH: the spectrum without the eigenvalue nearest 0
         if not math.isfinite(bp):
@@ -587,11 +590,11 @@ class FoldCurveSystem(_Codim2):
             bp = float(la.det(M))
         tests = {"CP": cp, "BT": wv, "ZH": zh, "BP": bp}
         a = 0.5 * cp / wv if abs(wv) > 1e-12 else float("nan")
-        return Analysis(eig, n_un, tests, {"a": a}), (v, w, row)
+        return Analysis(eig, n_un, tests, {"a": a}), (v, w, row, nv, nw)
 
     def test_value(self, kind, z, J, t):
         n = self.n
-        A = J[:n, :n]
+        A = J[:n, :n].copy()
         if kind == "ZH":
             return _pair_sum(remove_nearest(la.eigvals(A), [0.0]))
         v, _, w = self._vw(A)
@@ -619,11 +622,11 @@ class FoldCurveSystem(_Codim2):
         ``dg' = dg / (|v| |w|)`` at the curve point)."""
         data = self._take_pending(z)
         if data is not None:
-            v, w, row = data
+            v, w, row, nv, nw = data
         else:
             v, _, w = self._vw(J[: self.n, : self.n])
             row = None
-        nv, nw = float(np.sqrt(v @ v)), float(np.sqrt(w @ w))
+            nv, nw = la.norm(v), la.norm(w)
         same = nv < _BORDER_DRIFT and nw < _BORDER_DRIFT
         if not same:
             self.c, self.b = v / nv, w / nw
@@ -662,6 +665,7 @@ class HopfCurveSystem(_Codim2):
         self._E = np.zeros((self.n + 2, 2))
         self._E[self.n, 0] = self._E[self.n + 1, 1] = 1.0
         self.pair = (0, 3)
+        self._detect_gh = settings.detects("GH")
         self._since_choice = 0
         self.choose_pair(z0)
 
@@ -690,9 +694,7 @@ class HopfCurveSystem(_Codim2):
         G = la.solve(M, self._E)
         # the analysis of this point (if it becomes one) reuses the matrix and the solution
         self._gsol = (z.tobytes(), self.Bb, G, M)
-        (r0, c0), (r1, c1) = self._rc
-        n = self.n
-        return np.array([G[n + r0, c0], G[n + r1, c1]])
+        return G.take(self._g_flat)
 
     @property
     def pair(self) -> tuple[int, int]:
@@ -704,6 +706,7 @@ class HopfCurveSystem(_Codim2):
         self._pair = tuple(int(k) for k in pr)
         self._pair_list = list(self._pair)
         self._pair_idx = np.array(self._pair, dtype=np.intp)
+        self._g_flat = self._pair_idx + 2 * self.n      # the entries in the raveled (n + 2) x 2 solution
         self._rc = [divmod(k, 2) for k in self._pair]
 
     def _G_grads(self, x, p, A, P, kappa, entries):
@@ -836,7 +839,7 @@ class HopfCurveSystem(_Codim2):
         (Gram matrices, ``T``, ``C``) is done on Python floats."""
         n = self.n
         x, p = self.split(z)
-        A = J[:n, :n]
+        A = J[:n, :n].copy()     # contiguous: eigvals and the products on a strided view cost ~2x
         kappa = float(z[-1])
         gs = self._gsol
         if gs is not None and gs[1] is self.Bb and gs[0] == z.tobytes():
@@ -851,21 +854,21 @@ class HopfCurveSystem(_Codim2):
         AV = A.dot(V)
         WA = W.T.dot(A)
         eig = la.eigvals(A)
-        VWA = np.concatenate((V, W, AV), axis=1)
-        # [V W]^T [V W AV]: V^T V, V^T W, V^T A V / W^T V, W^T W, W^T A V (2x2 blocks, Python floats)
-        (g00, g01, _, _, va00, va01), (_, g11, _, _, va10, va11), \
-            (m00, m01, w00, w01, wa00, wa01), (m10, m11, _, w11, wa10, wa11) = VWA[:, :4].T.dot(VWA).tolist()
-        gV = [[g00, g01], [g01, g11]]
-        WtV = [[m00, m01], [m10, m11]]
-        gh = kappa > 0 and self.settings.detects("GH")
-        T = (_hopf_transforms(self.Cb.T.dot(AV).tolist(), WA.dot(self.Bb).tolist(), gV, WtV)
-             if kappa > 0 else None)
+        # every 2x2 product needed, from one: [C  A^T W  V  W]^T [V  W  A V  B] (Python floats);
+        # row blocks C, A^T W, V, W; column blocks V, W, A V, B
+        big = np.concatenate((self.Cb, WA.T, V, W, AV, self.Bb), axis=1)
+        G8 = big[:, :8].T.dot(big[:, 4:]).tolist()
+        K = [G8[0][4:6], G8[1][4:6]]                  # C^T A V
+        Lt = [G8[2][6:8], G8[3][6:8]]                 # W^T A B
+        (g00, g01, _, _, va00, va01), (_, g11, _, _, va10, va11) = G8[4][:6], G8[5][:6]     # V^T [V W AV]
+        (m00, m01, w00, w01, wa00, wa01), (m10, m11, _, w11, wa10, wa11) = G8[6][:6], G8[7][:6]
+        gh = kappa > 0 and self._detect_gh
+        T = _hopf_transforms(K, Lt, [[g00, g01], [g01, g11]], [[m00, m01], [m10, m11]]) if kappa > 0 else None
         if T is not None:
             (t00, t01), (t10, t11) = Tq = T[0]
-            TT = np.zeros((4, 4))
-            TT[:2, :2] = Tq
-            TT[2:, 2:] = T[1]
-            UP = VWA[:, :4].dot(TT)                   # [U | Pm]
+            (p00, p01), (p10, p11) = T[1]
+            UP = big[:, 4:8].dot(np.array([[t00, t01, 0.0, 0.0], [t10, t11, 0.0, 0.0],
+                                           [0.0, 0.0, p00, p01], [0.0, 0.0, p10, p11]]))    # [U | Pm] = [V W] T
             U, Pm = UP[:, :2], UP[:, 2:]
         else:
             U, R = _qr2(V)                            # U = V R^{-1}
@@ -883,14 +886,15 @@ class HopfCurveSystem(_Codim2):
         LL = np.concatenate((W.T, WA) if Pm is None else (W.T, WA, Pm.T))
         m = LL.shape[0]
         Y = np.matmul(LL, D)
-        Cf = np.zeros((4, 2 * m))
+        Cf = []
         for r in range(2):
             for c in range(2):
-                row = Cf[2 * r + c]
+                row = [0.0] * (2 * m)
                 row[r], row[2 + r] = -C0[c], -C0[2 + c]
                 row[m + r], row[m + 2 + r] = -C1[c], -C1[2 + c]
+                Cf.append(row)
         rows4 = np.empty((4, self.N))
-        rows4[:, : n + 2] = Cf.dot(Y.reshape(2 * m, n + 2))
+        rows4[:, : n + 2] = np.array(Cf).dot(Y.reshape(2 * m, n + 2))
         rows4[:, n + 2] = (-m00, -m01, -m10, -m11)
         self._set_rows(J, t, rows4.take(self._pair_idx, axis=0), want_det=False)
         # ZH and HH over the spectrum without the Hopf (or neutral-saddle) pair
@@ -919,7 +923,7 @@ class HopfCurveSystem(_Codim2):
             return self._l1(z, J[: self.n, : self.n], True)
         if kind == "BT":
             return float(z[-1])
-        eig = la.eigvals(J[: self.n, : self.n])
+        eig = la.eigvals(J[: self.n, : self.n].copy())
         rest = remove_nearest(eig, self._hopf_pair(float(z[-1])))
         if kind == "ZH":
             return float(np.prod(rest / (1.0 + np.abs(rest))).real) if rest.size else 1.0
@@ -962,7 +966,7 @@ class HopfCurveSystem(_Codim2):
         self._next_step(z, rows4, same)
 
     def _pick(self, rows_all):
-        return rows_all[self._pair_list]
+        return rows_all.take(self._pair_idx, axis=0)
 
     def confirm(self, kind, z, J, t, an):
         kappa = float(z[-1])
