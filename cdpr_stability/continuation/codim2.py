@@ -329,7 +329,8 @@ class _Codim2(CurveSystem):
             J[n:] = self._chord_at(z)
             return F, J
         fn = la.norm(F)
-        d = la.norm(z - self._z_acc)
+        dz = z - self._z_acc
+        d = la.norm(dz)
         prev, d_prev = self._prev_fn, self._d_prev
         self._prev_fn, self._d_prev = fn, d
         if prev is not None and (abs(d - d_prev) > 0.25 * d_prev or (fn > 0.25 * prev and fn > self.settings.fun_tol)):
@@ -339,18 +340,26 @@ class _Codim2(CurveSystem):
             self._fresh_step = True
             F[n:], J[n:] = self._g_and_grad(x, p, A, P)
             return F, J
-        J[n:] = self._chord_at(z)
+        self._chord_at(z, out=J[n:], dz=dz)
         return F, J
 
-    def _chord_at(self, z: np.ndarray) -> np.ndarray:
+    def _chord_at(self, z: np.ndarray, out: np.ndarray | None = None, dz: np.ndarray | None = None) -> np.ndarray:
         """Rows of the ``g`` entries in use at ``z`` by linear extrapolation along the secant through
         the last two accepted points (``r_1 + theta (r_1 - r_0)``,
         ``theta = (z - z_1).(z_1 - z_0)/|z_1 - z_0|^2``; error ``O(h^2)`` instead of the ``O(h)`` of
-        the last point's rows)."""
+        the last point's rows).  ``out``: written there; ``dz = z - z_1`` if known."""
         z1, R1, dR, dl = self._chord_base
         if dR is None:
-            return R1
-        return R1 + float((z - z1) @ dl) * dR
+            if out is None:
+                return R1
+            out[...] = R1
+            return out
+        theta = float((z - z1 if dz is None else dz).dot(dl))
+        if out is None:
+            return R1 + theta * dR
+        np.multiply(dR, theta, out=out)
+        out += R1
+        return out
 
     def _pick(self, rows_all: np.ndarray) -> np.ndarray:
         """The rows of the ``g`` entries in use among ``rows_all``."""
@@ -418,9 +427,9 @@ class _Codim2(CurveSystem):
     def _jac_dirs(self, x, p, U: np.ndarray, A0: np.ndarray, P0: np.ndarray, second: bool):
         """Directional derivatives ``D_u [f_x f_a]`` along the columns ``u`` of ``U``, stacked as
         ``D[k] = [D_u f_x, D_u f_a]`` (``k x n x (n+2)``), and with ``second`` also the second
-        differences ``sum_u D_uu f_x = S2 - 2 c A0`` as ``(S2, c)``:
-        ``S2 = sum_u (f_x(x + h_u u) + f_x(x - h_u u)) / h_u^2``, ``c = sum_u 1/h_u^2`` (the caller
-        projects ``S2`` before the cancelling subtraction); else ``(None, 0.0)``.
+        differences ``sum_u D_uu f_x = sum_u c_u S_u - 2 (sum_u c_u) A0`` as the list of
+        ``(c_u, S_u)``, ``S_u = f_x(x + h_u u) + f_x(x - h_u u)``, ``c_u = 1/h_u^2`` (the caller
+        projects ``S_u`` before the cancelling subtraction); else ``None``.
 
         ``second``: central first and second differences from ``f_x(x +- h u)`` with
         ``h = eps^(1/4) max(1, |x|^(1/2)) / |u|`` (relative error ~1e-8 for both, as
@@ -434,10 +443,9 @@ class _Codim2(CurveSystem):
             base = (A0, P0) if self._one_sided else None
             for k in range(K):
                 D[k, :, :n], D[k, :, n:] = pb.jac_dir(x, p, U[:, k], idx, base=base)
-            return D, None, 0.0
-        S2 = None
+            return D, None
+        sums = []
         hx = _EPS ** 0.25 * max(1.0, math.sqrt(la.norm(x)))
-        c_sum = 0.0
         for k, u in enumerate(U.T.tolist()):
             h = hx / math.hypot(*u)
             hu = U[:, k] * h
@@ -447,17 +455,8 @@ class _Codim2(CurveSystem):
             np.subtract(Ap, Am, out=Dk[:, :n])
             np.subtract(Pp, Pm, out=Dk[:, n:])
             Dk *= 0.5 / h
-            c = 1.0 / (h * h)
-            c_sum += c
-            Ap = Ap + Am
-            Ap *= c
-            if S2 is None:
-                S2 = Ap
-            else:
-                S2 += Ap
-        if S2 is None:
-            return D, np.zeros((n, n)), 0.0
-        return D, S2, c_sum
+            sums.append((1.0 / (h * h), Ap + Am))
+        return D, sums
 
     def test_needs_full_jacobian(self, kind):
         # every test function uses f_x only; the BP test of the fold curve computes its exact rows itself
@@ -876,7 +875,7 @@ class HopfCurveSystem(_Codim2):
             t00, t01, t10, t11 = 1.0 / r00, -r01 / (r00 * r11), 0.0, 1.0 / r11
             Pm = None
         second = gh and T is not None and self._exact
-        D, S2, c_sum = self._jac_dirs(x, p, U, A, J[:n, n: n + 2], second)
+        D, sums = self._jac_dirs(x, p, U, A, J[:n, n: n + 2], second)
         # C[k] = (U^T [A V | V])[k] / |u_k|^2 with U^T Y = T^T (V^T Y)
         uu0 = t00 * t00 * g00 + 2.0 * t00 * t10 * g01 + t10 * t10 * g11
         uu1 = t01 * t01 * g00 + 2.0 * t01 * t11 * g01 + t11 * t11 * g11
@@ -903,10 +902,14 @@ class HopfCurveSystem(_Codim2):
         if accurate or not second:
             l1 = self._l1(z, A, accurate)
         else:
-            # s2 = <Pm, D2 U> with D2 = S2 - 2 c_sum A and <Pm, A U> = tr(T_p^T (W^T A V) T_q)
-            Tp, wav = T[1], ((wa00, wa01), (wa10, wa11))
-            pau = sum(Tp[a][i] * wav[a][b] * Tq[b][i] for i in range(2) for a in range(2) for b in range(2))
-            s2 = float(np.vdot(Pm, S2.dot(U))) - 2.0 * c_sum * pau
+            # s2 = <Pm, D2 U> with D2 = sum_u c_u S_u - 2 (sum_u c_u) A and
+            # <Pm, A U> = tr(T_p^T (W^T A V) T_q)
+            r00, r01 = wa00 * t00 + wa01 * t10, wa00 * t01 + wa01 * t11
+            r10, r11 = wa10 * t00 + wa11 * t10, wa10 * t01 + wa11 * t11
+            pau = p00 * r00 + p10 * r10 + p01 * r01 + p11 * r11
+            s2 = 0.0
+            for c_u, S_u in sums:
+                s2 += c_u * (float(np.vdot(Pm, S_u.dot(U))) - 2.0 * pau)
             try:
                 l1 = lyapunov_products(A, omega, np.matmul(D[:, :, :n], U), Y[:, 4:, :n], s2)
             except np.linalg.LinAlgError:
