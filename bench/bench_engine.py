@@ -5,8 +5,10 @@
 
 One table:
   (a) 300-point equilibrium runs: Brusselator (b free) and the CDPR PID ray along +x (x_r free);
-  (b) the closed two-parameter curves in (x_r, y_r): PID Hopf curve, PD fold curve, at the engine's
-      default step settings (max_step 0.1) and at the compare_auto settings (max_step 0.005);
+  (b) the closed two-parameter curves in (x_r, y_r): PID Hopf curve, PD fold curve, both tools with
+      tolerances 1e-10: at the same step limit (max_step = DSMAX = 0.005, compare_auto's setting),
+      and each at its fastest step limit (ours: the default max_step 0.1; AUTO: the fastest of
+      DSMAX 0.005 / 0.02 / 0.05 / 0.1), plus ours at the MatCont default tolerances (1e-6);
   (c) cost growth: closed-curve time vs number of points (max_step varied).
 Columns: time (best of --repeat), points, ms/point, and the ratio ours/AUTO of the whole run and
 per point, AUTO timed in the same run (executable wall time, process start included; the one-off
@@ -64,6 +66,15 @@ def auto_run_text(am: autorun.AutoModel, tag: str, text: str, restart_from: str 
     return res
 
 
+AUTO_DSMAX = (0.005, 0.02, 0.05, 0.1)
+
+
+def _dsmax_of(auto: dict, kind: str) -> str:
+    """The DSMAX of AUTO's fastest closed-curve run."""
+    bestrun = auto[f"{kind}curvebest"]
+    return next(f"{ds:g}" for ds in AUTO_DSMAX if auto[f"{kind}curve{ds:g}"] is bestrun)
+
+
 def best(fn, repeat):
     out, tmin = None, float("inf")
     for _ in range(repeat):
@@ -97,10 +108,16 @@ def main(argv=None) -> int:
             for kind in ("pid", "pd"):
                 name = f"cdpr_{kind}"
                 cd.run(name)
-                r2 = cd.run(f"{name}.2", restart_from=name)
-                r3 = cd.run(f"{name}.3", restart_from=name)
-                auto[f"{kind}curve"] = autorun.RunResult(f"{name}.2+3", r2.rows + r3.rows, r2.wall_s + r3.wall_s,
-                                                         float("nan"), "", r2.workdir, r2.columns)
+                for ds in AUTO_DSMAX:
+                    halves = [min((auto_run_text(cd, f"{name}{half}_{ds}_{i}", _auto_text(f"{name}{half}", DSMAX=ds),
+                                                 restart_from=name) for i in range(args.repeat)),
+                                  key=lambda r: r.wall_s) for half in (".2", ".3")]
+                    r2, r3 = halves
+                    auto[f"{kind}curve{ds:g}"] = autorun.RunResult(f"{name}.2+3", r2.rows + r3.rows,
+                                                                   r2.wall_s + r3.wall_s, float("nan"), "",
+                                                                   r2.workdir, r2.columns)
+                auto[f"{kind}curvebest"] = min((auto[f"{kind}curve{ds:g}"] for ds in AUTO_DSMAX),
+                                               key=lambda r: r.wall_s)
         except autorun.AutoUnavailable as exc:
             print(f"AUTO not available ({exc}); ours only", file=sys.stderr)
 
@@ -134,13 +151,18 @@ def main(argv=None) -> int:
         return fn(pbk, sp, free=("x_r", "y_r"), settings=s)
 
     labels = {"pid": "CDPR PID Hopf curve", "pd": "CDPR PD fold curve"}
+    tight = dict(init_step=0.002, locate_tol=1e-12, fun_tol=1e-10, var_tol=1e-10)
     for kind in ("pid", "pd"):
-        c, t = best(lambda: curve(kind), args.repeat)
-        rows.append(("(b) closed curve", f"{labels[kind]}, defaults", t, len(c), *ar(f"{kind}curve")))
-        c, t = best(lambda: curve(kind, max_step=0.005, init_step=0.002, locate_tol=1e-12, fun_tol=1e-10,
-                                  var_tol=1e-10), args.repeat)
-        rows.append(("(b) closed curve", f"{labels[kind]}, compare_auto set", t, len(c), *ar(f"{kind}curve")))
+        c, t = best(lambda: curve(kind, max_step=0.005, **tight), args.repeat)
         assert c.closed, c.message
+        rows.append(("(b) closed curve", f"{labels[kind]}, both step <= 0.005", t, len(c), *ar(f"{kind}curve0.005")))
+        c, t = best(lambda: curve(kind, **tight), args.repeat)
+        assert c.closed, c.message
+        best_auto = auto.get(f"{kind}curvebest")
+        tag = f" vs DSMAX {_dsmax_of(auto, kind)}" if best_auto is not None else ""
+        rows.append(("(b) closed curve", f"{labels[kind]}, fastest{tag}", t, len(c), *ar(f"{kind}curvebest")))
+        c, t = best(lambda: curve(kind), args.repeat)
+        rows.append(("(b) closed curve", f"{labels[kind]}, MatCont tolerances", t, len(c), *ar(f"{kind}curvebest")))
 
     # (c) cost growth
     for kind in ("pid", "pd"):
@@ -160,7 +182,11 @@ def main(argv=None) -> int:
         print(line)
     print("-" * len(hdr))
     print(f"best of {args.repeat}; ratio = ours / AUTO (whole run), ratio/pt = per point; AUTO = executable wall time "
-          "(process start included). (b) AUTO = runs .2 + .3 of compare_auto (DSMAX 0.005) for both rows.")
+          "(process start included).\n(b) AUTO = runs .2 + .3 of compare_auto (the two halves of the closed curve), "
+          "EPSL = EPSU = 1e-10, at DSMAX 0.005 (first row) or its fastest DSMAX (other rows); ours with "
+          "fun_tol = var_tol = 1e-10 except the 'MatCont tolerances' row (1e-6).\nAt different step limits the "
+          "two tools take different numbers of points: the whole-curve ratio is the comparison, per point is "
+          "for information.")
     for am in ams:
         am.cleanup()
     shutil.rmtree(tmp, ignore_errors=True)
