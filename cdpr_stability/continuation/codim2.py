@@ -118,7 +118,7 @@ def _spectrum_tests(eig: np.ndarray, targets: Sequence[complex]) -> tuple[int, f
         mi = 1.0 + ai
         prod1 *= li / mi
         for lj, aj in rest[a + 1:]:
-            prod2 *= (li + lj) / (mi + (1.0 + aj))
+            prod2 *= (li + lj) / (mi + aj)
     return n_un, float(complex(prod1).real), float(complex(prod2).real)
 
 
