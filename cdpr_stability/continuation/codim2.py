@@ -446,11 +446,12 @@ class _Codim2(CurveSystem):
             return D, None
         sums = []
         hx = _EPS ** 0.25 * max(1.0, math.sqrt(la.norm(x)))
-        for k, u in enumerate(U.T.tolist()):
-            h = hx / math.hypot(*u)
-            hu = U[:, k] * h
-            Ap, Pp = pb.jacobians(x + hu, p, idx)
-            Am, Pm = pb.jacobians(x - hu, p, idx)
+        hs = [hx / math.hypot(*u) for u in U.T.tolist()]
+        HU = (U * hs).T                     # rows h_u u
+        Xp, Xm = x + HU, x - HU
+        for k, h in enumerate(hs):
+            Ap, Pp = pb.jacobians(Xp[k], p, idx)
+            Am, Pm = pb.jacobians(Xm[k], p, idx)
             Dk = D[k]
             np.subtract(Ap, Am, out=Dk[:, :n])
             np.subtract(Pp, Pm, out=Dk[:, n:])
@@ -682,8 +683,8 @@ class HopfCurveSystem(_Codim2):
             M[n:, :n] = self.Cb.T
             tpl = self._tpl = (self.Bb, self.Cb, M)
         M = tpl[2].copy()
-        np.matmul(A, A, out=M[:n, :n])
-        M.flat[: n * (n + 3): n + 3] += kappa      # the diagonal of the A^2 block
+        M[:n, :n] = A.dot(A)
+        M.reshape(-1)[: n * (n + 3): n + 3] += kappa      # the diagonal of the A^2 block (a view)
         return M
 
     def g(self, z, A=None):
@@ -895,7 +896,8 @@ class HopfCurveSystem(_Codim2):
         rows4 = np.empty((4, self.N))
         rows4[:, : n + 2] = np.array(Cf).dot(Y.reshape(2 * m, n + 2))
         rows4[:, n + 2] = (-m00, -m01, -m10, -m11)
-        self._set_rows(J, t, rows4.take(self._pair_idx, axis=0), want_det=False)
+        rows4.take(self._pair_idx, axis=0, out=J[n:])     # (:meth:`_set_rows`, without the det)
+        _retangent(J, t, False)
         # ZH and HH over the spectrum without the Hopf (or neutral-saddle) pair
         n_un, zh, hh = _spectrum_tests(eig, self._hopf_pair(kappa))
         omega = math.sqrt(kappa) if kappa > 0 else float("nan")

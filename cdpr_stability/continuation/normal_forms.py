@@ -180,8 +180,8 @@ def lyapunov_products(A: np.ndarray, omega: float, DU: np.ndarray, PD: np.ndarra
     np.subtract(Dr_r, Ds_s, out=rhs.real)
     np.add(Dr_s, Ds_r, out=rhs.imag)
     h20 = la.solve(S, rhs)
-    PD4 = PD.reshape(4, n)                     # rows p_r^T D_r, p_i^T D_r, p_r^T D_s, p_i^T D_s
-    rr11, ir11, rs11, is11 = PD4.dot(h11).tolist()      # p_r.(D_r h11), p_i.(D_r h11), p_r.(D_s h11), ...
-    rr20, ir20, rs20, is20 = PD4.dot(h20).tolist()      # the same with h20 = h_r + i h_i (complex)
+    # PD rows: p_r^T D_r, p_i^T D_r / p_r^T D_s, p_i^T D_s
+    (rr11, ir11), (rs11, is11) = PD.dot(h11).tolist()   # p_r.(D_r h11), p_i.(D_r h11), p_r.(D_s h11), ...
+    (rr20, ir20), (rs20, is20) = PD.dot(h20).tolist()   # the same with h20 = h_r + i h_i (complex)
     num = s2 - 2.0 * (rr11 + is11) + (rr20.real - is20.real) + (rs20.imag + ir20.imag)
     return num / (2.0 * omega)
