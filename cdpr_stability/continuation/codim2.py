@@ -315,15 +315,13 @@ class _Codim2(CurveSystem):
             f, A, P, gv = last[1], last[2], last[3], last[4]
         else:
             f, A, P = self.problem.f_and_jacobians(x, p, self.idx)
-        F = np.empty(self.N - 1)
         J = np.zeros((self.N - 1, self.N)) if self.n_extra else np.empty((self.N - 1, self.N))
-        F[:n] = f
         J[:n, :n] = A
         J[:n, n: n + 2] = P
         if not self._chord or self._fresh_step:
-            F[n:], J[n:] = self._g_and_grad(x, p, A, P)
-            return F, J
-        F[n:] = self.g(z, A) if gv is None else gv
+            gv, J[n:] = self._g_and_grad(x, p, A, P)
+            return np.concatenate((f, gv)), J
+        F = np.concatenate((f, self.g(z, A) if gv is None else gv))
         if self._post:
             # event location after the step converged: the analysis refreshes the located point
             J[n:] = self._chord_at(z)
