@@ -58,6 +58,14 @@ from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationRe
 from .settings import ContinuationSettings
 
 
+class _NoiseFloor(Exception):
+    """Ends a root search whose test function is resolved to its noise floor at ``s``."""
+
+    def __init__(self, s: float) -> None:
+        super().__init__(s)
+        self.s = s
+
+
 @dataclass(slots=True)
 class Analysis:
     """Per-point quantities computed by a :class:`CurveSystem` (its arrays are handed over: the
@@ -210,7 +218,13 @@ class CurveTracer:
         ``ends = ((JA, tA), (JB, tB))``: Jacobians and tangents at the two points, so that each Newton
         solve starts from the nearest point already on the curve (tangent predictor, Newton-chord with
         its Jacobian); ``full=False``: ``g`` only needs the cheap rows of ``J``
-        (:meth:`CurveSystem.test_needs_full_jacobian`), the returned point's Jacobian is still full."""
+        (:meth:`CurveSystem.test_needs_full_jacobian`), the returned point's Jacobian is still full.
+
+        Brent's method to ``locate_tol``, or until ``g`` is resolved to its noise floor: an iterate
+        within ``1e-6 |zB - zA|`` of the best one so far (smallest ``|g|``) that does not improve on it
+        ends the search at the best one -- a test function computed by finite differences (``l1`` of
+        a GH point, ~1e-10 absolute) cannot locate its zero more finely, and further iterations only
+        sample the noise."""
         L = float(np.linalg.norm(zB - zA))
         d = (zB - zA) / L
         cache: dict[float, tuple] = {}
@@ -218,6 +232,9 @@ class CurveTracer:
         if ends is not None:
             (JA, tA), (JB, tB) = ends
             known = [(0.0, zA, JA, tA), (L, zB, JB, tB)]
+
+        best = [math.inf, 0.0]     # smallest |g| so far and its s
+        floor_ds = 1e-6 * L
 
         def fun(s):
             if s <= 0.0:
@@ -229,10 +246,18 @@ class CurveTracer:
             cache[s] = (z, J, t, isfull)
             if known:
                 known.append((s, z, J, t))
-            return g(z, J, t)
+            val = g(z, J, t)
+            if abs(val) < best[0]:
+                best[0], best[1] = abs(val), s
+            elif abs(s - best[1]) <= floor_ds:
+                raise _NoiseFloor(best[1])
+            return val
 
-        s_star = brentq(fun, 0.0, L, xtol=self.settings.locate_tol * max(1.0, L), rtol=4 * np.finfo(float).eps,
-                        maxiter=100)
+        try:
+            s_star = brentq(fun, 0.0, L, xtol=self.settings.locate_tol * max(1.0, L), rtol=4 * np.finfo(float).eps,
+                            maxiter=100)
+        except _NoiseFloor as stop:
+            s_star = stop.s
         s_star = min(max(s_star, 1e-15 * L), L * (1 - 1e-15))
         hit = cache.get(s_star)
         if hit is None:
