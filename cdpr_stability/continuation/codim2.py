@@ -150,13 +150,6 @@ def _qr2(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return Q, np.array([[r00, r01], [0.0, r11]])
 
 
-def _near_orthonormal(V: np.ndarray) -> bool:
-    """``max |V^T V - I| < _BORDER_DRIFT - 1`` for an ``n x 2`` matrix."""
-    (a, b), (_, d) = (V.T @ V).tolist()
-    tol = _BORDER_DRIFT - 1.0
-    return abs(a - 1.0) < tol and abs(d - 1.0) < tol and abs(b) < tol
-
-
 def _inv2(R: np.ndarray) -> np.ndarray:
     """Inverse of a 2x2 matrix (adjugate / determinant)."""
     a, b, c, d = R[0, 0], R[0, 1], R[1, 0], R[1, 1]
@@ -702,10 +695,8 @@ class HopfCurveSystem(_Codim2):
     @pair.setter
     def pair(self, pr) -> None:
         self._pair = tuple(int(k) for k in pr)
-        self._pair_list = list(self._pair)
         self._pair_idx = np.array(self._pair, dtype=np.intp)
         self._g_flat = self._pair_idx + 2 * self.n      # the entries in the raveled (n + 2) x 2 solution
-        self._rc = [divmod(k, 2) for k in self._pair]
 
     def _G_grads(self, x, p, A, P, kappa, entries):
         """Entries ``k`` of ``G`` (raveled 2x2) and their gradients in ``z = (x, a1, a2, kappa)``.
@@ -965,7 +956,7 @@ class HopfCurveSystem(_Codim2):
             self._since_choice = 0
             self._choose_from(J[: self.n, : self.n], J[: self.n, self.n: self.n + 2], rows4)
         if not same or pair != self.pair:
-            J[self.n:] = rows4[self._pair_list]   # G = 0 along the curve: every entry's row annihilates t
+            J[self.n:] = rows4[self._pair_idx]    # G = 0 along the curve: every entry's row annihilates t
         self._next_step(z, rows4, same)
 
     def _pick(self, rows_all):
