@@ -39,9 +39,9 @@ class Correction:
     """Result of a corrector call.
 
     From :func:`moore_penrose`: ``F``, ``J``, the unit tangent ``v`` and ``det = det([J; v^T])`` (``v``
-    and ``det`` ``None`` in the rare case of a singular bordered matrix) are those at ``z_eval``: the
-    point itself (``z_eval is None``), or, after a posterior convergence, the last iterate, whose
-    Newton-corrected successor is ``z`` (less than ``var_tol`` away)."""
+    and ``det`` ``None`` in the rare case of a singular bordered matrix) are those at ``z_eval``, the
+    last iterate, whose Newton-corrected successor (the solve that tested convergence there) is the
+    returned point ``z``, less than ``var_tol`` away (``z_eval is None``: ``z`` itself)."""
 
     ok: bool
     z: np.ndarray
@@ -63,7 +63,11 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
     Each iteration solves ``[F_z; v^T] (dz, t_raw, dv) = (F, e_N, F_z v)`` with one LU factorisation:
     ``t_raw`` is the tangent of the point being tested (:func:`_accepted`), so a converged point
     costs no extra solve; an iteration that can end the correction (converged, or a posterior
-    candidate) leaves ``dv`` out and solves for it only if the point is not accepted.
+    candidate) leaves ``dv`` out and solves for it only if the point is not accepted.  An accepted
+    iterate is returned with its last Newton step applied (``z - dz``, distance to the curve
+    ``O(|dz|^2)``: smooth points, hence good extrapolated predictions), ``F``, ``J``, tangent and
+    determinant being those of the iterate (``Correction.z_eval``): an analysis that differences
+    against ``J`` is done there.
 
     ``J0`` (optional): a Jacobian for the first iteration instead of a fresh one -- a chord start from
     a nearby curve point's Jacobian, worth it when the prediction is already within ~``var_tol`` of
@@ -74,12 +78,9 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
     ``posterior``: also converged at an iterate ``z`` whose own correction ``dz``, computed with the
     fresh Jacobian at ``z``, is below ``var_tol`` while ``|F(z)| < fun_tol`` (the size of ``dz`` is
     the Newton estimate of ``z``'s distance to the curve, the same bound the usual test puts on the
-    step that led to the point).  The corrected ``z - dz`` is returned (distance to the curve
-    ``O(|dz|^2)``: smooth points, hence good extrapolated predictions) with ``F``, ``J``, tangent and
-    determinant of ``z`` (``Correction.z_eval``, ``|dz|`` away: an analysis that differences against
-    ``J`` is done there).  That saves the evaluation at the corrected point; without ``J0`` the
-    iterate can be the prediction itself (one evaluation, one solve).  The reported ``iterations``
-    count that correction, as the usual test would.
+    step that led to the point), which saves the evaluation at the corrected point; without ``J0``
+    the iterate can be the prediction itself (one evaluation, one solve).  The reported
+    ``iterations`` count that correction, as the usual test would.
 
     ``Correction.first_correction`` is ``|dz|`` of the first iteration: the prediction's distance to
     the curve (a caller decides from it whether a chord start is worth it next time)."""
@@ -139,7 +140,7 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
                 return Correction(True, z, F, J, None, it, first_correction=first)   # the caller's tangent fallback
             return Correction(False, z, iterations=it, reason="singular corrector matrix")
         if converged:
-            return _accepted(z, F, J, sol[:, 1], factors, it, first)
+            return _accepted(z - sol[:, 0], F, J, sol[:, 1], factors, it, first, z)   # (Newton-polished)
         dz = sol[:, 0]
         if final:
             dzp = norm(dz)

@@ -17,11 +17,11 @@ normal-form computation of located special points.  The driver does
   (:func:`~.corrector.moore_penrose`, ``posterior``), which saves the evaluation at the corrected
   point, and skips the chord start after a prediction that was already within ``var_tol / 4`` of
   the curve (the next one is then usually accepted as it is: one evaluation per point).  The point
-  stored and extrapolated from is then that iterate's Newton-corrected successor, while the
-  analysis (:meth:`CurveSystem.analyse_step`, :meth:`CurveSystem.accept`) runs at the iterate
-  itself (``Correction.z_eval``, less than ``var_tol`` away), where its Jacobian was evaluated --
-  a system may difference against it.  Every accepted point meets ``|dz| < var_tol``,
-  ``|G| < fun_tol``.  Step control: grow by
+  stored and extrapolated from is the accepted iterate's Newton-corrected successor (from the solve
+  that tested convergence), while the analysis (:meth:`CurveSystem.analyse_step`,
+  :meth:`CurveSystem.accept`) runs at the iterate itself (``Correction.z_eval``, less than
+  ``var_tol`` away), where its Jacobian was evaluated -- a system may difference against it.  Every
+  accepted point meets ``|dz| < var_tol``, ``|G| < fun_tol``.  Step control: grow by
   ``step_increase`` when the corrector needed ``<= easy_iters`` iterations, multiply by
   ``step_decrease`` on failure or when the tangent turned by more than ``arccos(min_tangent_cos)``;
 * **termination** (``Branch.termination``): ``max_points``; ``parameter_bound`` (EP located exactly

@@ -55,8 +55,11 @@ def test_posterior_returns_the_newton_corrected_iterate_and_where_its_jacobian_i
     assert abs(c.v @ zp) < 1e-15                                      # the tangent at z_eval
     assert c.first_correction == pytest.approx(offset, rel=1e-3)     # the prediction's distance to the curve
     assert abs(np.linalg.norm(c.z) - 1.0) < 1e-15
-    plain = moore_penrose(resjac, res, zp, v, 1e-10, 1e-10, 10, 3)
-    assert plain.z_eval is None                                       # F, J at the returned point itself
+    res, resjac, calls = _circle()
+    plain = moore_penrose(resjac, res, zp, v, 1e-10, 1e-10, 10, 3)    # the usual test: one more evaluation
+    assert plain.ok and calls["resjac"] + calls["res"] == 2
+    assert np.array_equal(plain.J, 2.0 * plain.z_eval[None, :])       # F, J at the last iterate ...
+    assert abs(np.linalg.norm(plain.z) - 1.0) < 1e-15                 # ... whose Newton step is applied
 
 
 def test_a_straight_equilibrium_branch_costs_one_evaluation_per_point():
