@@ -543,7 +543,7 @@ class FoldCurveSystem(_Codim2):
         (Richardson-extrapolated) for CP."""
         n = self.n
         x, p = self.split(z)
-        A = J[:n, :n].copy()     # contiguous: eigvals and the products on a strided view cost ~2x
+        A = J[:n, :n].copy()     # contiguous: eigvals, the solves and the products are ~1 us cheaper in all
         gs = self._gsol
         if gs is not None and gs[1] is self.b and gs[0] == z.tobytes():
             # the residual at this point solved the same bordered system (same A, borders)
@@ -828,7 +828,7 @@ class HopfCurveSystem(_Codim2):
         (Gram matrices, ``T``, ``C``) is done on Python floats."""
         n = self.n
         x, p = self.split(z)
-        A = J[:n, :n].copy()     # contiguous: eigvals and the products on a strided view cost ~2x
+        A = J[:n, :n].copy()     # contiguous: eigvals, the solves and the products are ~1 us cheaper in all
         kappa = float(z[-1])
         gs = self._gsol
         if gs is not None and gs[1] is self.Bb and gs[0] == z.tobytes():
