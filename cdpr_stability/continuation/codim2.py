@@ -56,6 +56,11 @@ evaluations (one Jacobian each) plus the analysis.  Located points use the exact
 accurate ``l1`` / ``B``.
 Both curves are continued in both directions from the start point and merged (the backward run is
 skipped when the forward one closed the curve).  Closed curves are detected by the engine.
+
+**Data of located points** (with ``settings.compute_normal_forms``): CP ``a`` (the fold coefficient,
+~0) and the cusp coefficient ``c``; BT the coefficients ``a, b`` of
+``w0' = w1, w1' = beta1 + beta2 w0 + a w0^2 + b w0 w1`` (:mod:`.normal_forms_codim2`, MatCont's
+``nf_CP`` / ``nf_BT`` normalisations); ZH ``omega``; HH ``omega1, omega2``; GH ``omega, l1``.
 """
 
 from __future__ import annotations
@@ -72,6 +77,7 @@ from .engine import Analysis, CurveSystem, CurveTracer, merge_directions
 from .errors import NoConvergenceError, ProblemDefinitionError
 from .events import imaginary_pair, n_unstable, remove_nearest
 from .normal_forms import first_lyapunov, lyapunov_products, lyapunov_real
+from .normal_forms_codim2 import bogdanov_takens_coefficients, cusp_coefficient
 from .predictor import initial_tangent
 from .problem import ContinuationProblem
 from .results import Branch, BranchPoint, SpecialPoint
@@ -465,6 +471,17 @@ class _Codim2(CurveSystem):
     def analyse_special(self, z, J, t):
         return self._analysis(z, J, t, True)[0]
 
+    def _bt_data(self, z: np.ndarray) -> dict:
+        """Normal-form coefficients ``a, b`` at a located BT point (:func:`~.normal_forms_codim2.bogdanov_takens_coefficients`;
+        NaN where the Jordan chain cannot be formed), when ``compute_normal_forms``."""
+        if not self.settings.compute_normal_forms:
+            return {}
+        try:
+            nf = bogdanov_takens_coefficients(self.problem, *self.split(z))
+            return {"a": nf["a"], "b": nf["b"]}
+        except (ValueError, np.linalg.LinAlgError):
+            return {"a": float("nan"), "b": float("nan")}
+
     def _take_pending(self, z: np.ndarray):
         """The analysis data of ``z`` if it is the point analysed last, else ``None``; consumed either way."""
         pend, self._pending = self._pending, None
@@ -632,8 +649,17 @@ class FoldCurveSystem(_Codim2):
             return (omega is not None), {"omega": omega}, None
         if kind == "BT":
             small = np.sort(np.abs(an.eigenvalues))[:2]
-            return bool(small[-1] < 1e-4 * (1 + np.max(np.abs(an.eigenvalues)))), {}, None
-        return True, {"a": an.data.get("a", float("nan"))} if kind == "CP" else {}, None
+            ok = bool(small[-1] < 1e-4 * (1 + np.max(np.abs(an.eigenvalues))))
+            return ok, (self._bt_data(z) if ok else {}), None
+        if kind == "CP":
+            data = {"a": an.data.get("a", float("nan"))}
+            if self.settings.compute_normal_forms:
+                try:
+                    data["c"] = cusp_coefficient(self.problem, *self.split(z))["c"]
+                except (ValueError, np.linalg.LinAlgError):
+                    data["c"] = float("nan")     # a borderline point: no coefficient rather than no point
+            return True, data, None
+        return True, {}, None
 
 
 class HopfCurveSystem(_Codim2):
@@ -966,7 +992,7 @@ class HopfCurveSystem(_Codim2):
         kappa = float(z[-1])
         rest = remove_nearest(an.eigenvalues, self._hopf_pair(kappa))
         if kind == "BT":
-            return True, {}, None
+            return True, self._bt_data(z), None
         if kappa <= 0:
             return False, {}, None          # on the neutral-saddle part of the curve
         omega = float(np.sqrt(kappa))

@@ -23,6 +23,7 @@ def test_cusp_fold_curve_and_cp():
     cps = fc.special("CP")
     assert len(cps) == 1
     assert np.all(np.abs(cps[0].p) < 1e-8) and abs(cps[0].x[0]) < 1e-8
+    assert cps[0].data["c"] == pytest.approx(-1.0, abs=1e-6)       # x' = b1 + b2 x - x^3: c = -1
     assert b1.min() < -0.7 and b1.max() > 0.7      # both fold branches, merged through the cusp
     assert not fc.special("BT") and not fc.special("ZH")
 
@@ -38,9 +39,12 @@ def test_bogdanov_takens_fold_and_hopf_curves(s):
     assert np.allclose(fc.param("b1"), fc.param("b2") ** 2 / 4, atol=1e-9)
     bts = fc.special("BT")
     assert len(bts) == 1 and np.all(np.abs(bts[0].p) < 1e-8)
+    # x' = y, y' = b1 + b2 x + x^2 + s x y is the normal form itself: (a, b) = (1, s)
+    assert bts[0].data["a"] == pytest.approx(1.0, abs=1e-6) and bts[0].data["b"] == pytest.approx(s, abs=1e-6)
     hc = continue_hopf_curve(pb, h, ("b1", "b2"), st.copy(bounds={"b2": (-1.5, 0.5)}))
     bt_h = hc.special("BT")
     assert len(bt_h) == 1 and np.all(np.abs(bt_h[0].p) < 1e-8)
+    assert bt_h[0].data["a"] == pytest.approx(1.0, abs=1e-6) and bt_h[0].data["b"] == pytest.approx(s, abs=1e-6)
     on_hopf = [pt for pt in hc if pt.data["kappa"] > 0]
     # omega = sqrt(-b2); abs tolerance for the BT point itself (kappa ~ 1e-29: b2 and kappa are 0 to rounding)
     assert all(abs(pt.p[0]) < 1e-9 and pt.data["omega"] == pytest.approx(np.sqrt(max(-pt.p[1], 0.0)), rel=1e-7, abs=1e-12)

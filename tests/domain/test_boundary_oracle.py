@@ -41,6 +41,12 @@ def test_symmetric_sector_equals_full_curve(loops, kind):
     assert [k for _, k in ks] == [k for _, k in kf]
     assert np.max(np.abs(np.array([p for p, _ in ks]) - np.array([p for p, _ in kf]))) < 1e-7
     assert [c.kind for c in bs.codim2].count("GH" if kind == "pid" else "CP") == (6 if kind == "pid" else 3)
+    if kind == "pd":
+        # the cusp coefficient is invariant under the D3 symmetry (a rotation of the state, orthogonal):
+        # the three cusps of the full curve, computed independently, share one c
+        cs = [c.data["c"] for c in bf.codim2 if c.kind == "CP"]
+        assert len(cs) == 3 and all(np.isfinite(cs)) and abs(cs[0]) > 1e-3
+        assert max(cs) - min(cs) < 1e-7 * abs(cs[0])
 
 
 def test_pd_low_omega_boundary_is_star_shaped(params):
