@@ -75,7 +75,7 @@ from . import linalg as la
 from .corrector import gauss_newton
 from .engine import Analysis, CurveSystem, CurveTracer, merge_directions
 from .errors import NoConvergenceError, ProblemDefinitionError
-from .events import imaginary_pair, n_unstable, remove_nearest
+from .events import closest_pair, imaginary_pair, n_unstable, remove_nearest
 from .normal_forms import first_lyapunov, lyapunov_products, lyapunov_real
 from .normal_forms_codim2 import bogdanov_takens_coefficients, cusp_coefficient
 from .predictor import initial_tangent
@@ -1061,19 +1061,27 @@ def continue_hopf_curve(problem: ContinuationProblem, point, free: Sequence[str]
     ``BranchPoint`` or an ``(x, p)`` pair near a Hopf point; ``omega`` defaults to the point's
     ``data['omega']`` or the eigenvalue pair nearest the imaginary axis).  Detects BT, ZH, HH, GH.
     Points carry ``data['omega']`` (NaN on the neutral-saddle part), ``data['kappa'] = omega^2`` and
-    ``data['l1']``."""
+    ``data['l1']``.
+
+    Branch switching at a Bogdanov-Takens point (MatCont's BT -> Hopf): ``point`` may be a BT point
+    (e.g. located on a fold curve) or a neutral saddle; ``kappa`` then starts from the eigenvalue
+    pair with the smallest sum, ``kappa_0 = Re(l_i l_j)`` (``omega^2`` for ``+-i omega``, ``-l^2``
+    for ``+-l``, 0 at BT), and the curve is continued through it both ways (Hopf part ``kappa > 0``,
+    neutral-saddle part ``kappa < 0``)."""
     st = settings or ContinuationSettings()
     idx = problem.free_indices(free, 2)
     x0, p0, sp = _start_of(problem, point, free)
     if omega is None and sp is not None and "omega" in sp.data and np.isfinite(sp.data["omega"]):
         omega = float(sp.data["omega"])
-    if omega is None:
+    if omega is not None:
+        kappa0 = float(omega) ** 2
+    else:
         ev = np.linalg.eigvals(problem.jac_x(x0, p0))
-        cand = ev[ev.imag > 0]
-        if cand.size == 0:
-            raise ProblemDefinitionError("no complex eigenvalue pair at the start of the Hopf curve")
-        omega = float(cand[np.argmin(np.abs(cand.real))].imag)
-    z0 = np.concatenate([x0, p0[idx], [omega ** 2]])
+        if ev.size < 2:
+            raise ProblemDefinitionError("a Hopf curve needs at least two state variables")
+        i, j = closest_pair(ev)
+        kappa0 = float((ev[i] * ev[j]).real)
+    z0 = np.concatenate([x0, p0[idx], [kappa0]])
 
     def make(z=None):
         zz = z0 if z is None else z

@@ -159,3 +159,22 @@ def test_branch_point_of_fold_curve():
     bps = fc.special("BP")
     assert len(bps) == 1 and np.all(np.abs(bps[0].p) < 1e-8)
     assert np.allclose(fc.param("b1"), fc.param("b2"), atol=1e-9)    # went straight through the BP
+
+
+@pytest.mark.parametrize("s", [-1.0, 1.0])
+def test_hopf_curve_started_at_a_bogdanov_takens_point(s):
+    """Branch switching at BT: from the BT point located on the fold curve of
+    x' = y, y' = b1 + b2 x + x^2 + s x y onto the curve b1 = 0 through it -- the Hopf part
+    (b2 < 0, equilibrium x = 0 with trace 0 and det -b2 = omega^2) and the neutral-saddle part (b2 > 0)."""
+    pb = ContinuationProblem(bt_nf(s), [-0.5, 0.0], [-0.75, -1.0], ["b1", "b2"], free="b1")
+    lp = _eq(pb, "b1", -1, 1).special("LP")[0]
+    st = ContinuationSettings(max_points=200, bounds={"b2": (-1.0, 1.0)}, fun_tol=1e-10, var_tol=1e-10)
+    bt = continue_fold_curve(pb, lp, ("b1", "b2"), st).special("BT")[0]
+    hc = continue_hopf_curve(pb, bt, ("b1", "b2"), st)
+    b1, b2 = hc.param("b1"), hc.param("b2")
+    kappa = np.array([pt.data["kappa"] for pt in hc])
+    assert b2.min() < -0.9 and b2.max() > 0.9                  # both parts, to the bounds
+    assert np.allclose(b1, 0.0, atol=1e-10) and np.allclose(kappa, -b2, atol=1e-9)
+    hopf = [pt for pt in hc if pt.data["kappa"] > 1e-6]
+    assert hopf and all(pt.data["omega"] == pytest.approx(np.sqrt(-pt.p[1]), rel=1e-8) for pt in hopf)
+    assert all(np.allclose(pt.x, 0.0, atol=1e-9) for pt in hc)
