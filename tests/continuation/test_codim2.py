@@ -178,3 +178,18 @@ def test_hopf_curve_started_at_a_bogdanov_takens_point(s):
     hopf = [pt for pt in hc if pt.data["kappa"] > 1e-6]
     assert hopf and all(pt.data["omega"] == pytest.approx(np.sqrt(-pt.p[1]), rel=1e-8) for pt in hopf)
     assert all(np.allclose(pt.x, 0.0, atol=1e-9) for pt in hc)
+
+
+@pytest.mark.parametrize("s", [-1.0, 1.0])
+def test_fold_curve_started_at_the_bogdanov_takens_point_of_a_hopf_curve(s):
+    """The other switch at BT (Hopf -> fold): from the BT located on the Hopf curve b1 = 0 onto the
+    fold curve b1 = b2^2 / 4 through it, both ways (both of its halves, b2 < 0 and b2 > 0)."""
+    pb = ContinuationProblem(bt_nf(s), [-0.5, 0.0], [-0.75, -1.0], ["b1", "b2"], free="b1")
+    h = _eq(pb, "b1", -1, 1).special("H")[0]
+    st = ContinuationSettings(max_points=200, bounds={"b2": (-1.5, 1.5)}, fun_tol=1e-10, var_tol=1e-10)
+    bt = continue_hopf_curve(pb, h, ("b1", "b2"), st.copy(bounds={"b2": (-1.5, 0.5)})).special("BT")[0]
+    fc = continue_fold_curve(pb, bt, ("b1", "b2"), st)
+    b1, b2 = fc.param("b1"), fc.param("b2")
+    assert b2.min() == pytest.approx(-1.5) and b2.max() == pytest.approx(1.5)
+    assert np.allclose(b1, b2 ** 2 / 4, atol=1e-10)
+    assert len(fc.special("BT")) == 1 and np.all(np.abs(fc.special("BT")[0].p) < 1e-8)
