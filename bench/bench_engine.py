@@ -19,6 +19,7 @@ where a 300-point run is wanted. No assertion on times anywhere (this is a repor
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import re
 import shutil
@@ -125,16 +126,21 @@ def main(argv=None) -> int:
         r = auto.get(key)
         return (r.wall_s, r.n_points) if r is not None else (None, None)
 
-    # (a) 300-point equilibrium runs
+    # AUTO wrote its fort.* files just now: flush them, so that the kernel's write-back does not run
+    # during our timings (it cost the first rows up to 40 % here)
+    os.sync()
+    time.sleep(0.5)
+    # (a) 300-point equilibrium runs: ~15-30 ms each, so more repeats for the same robustness
+    eq_repeat = max(args.repeat, 10)
     m = models.brusselator()
     pb = ours._problem(cont, m, "b")
     st = cont.ContinuationSettings(max_points=300, max_step=0.05, init_step=0.01, fun_tol=1e-10, var_tol=1e-10)
-    br, t = best(lambda: cont.continue_equilibrium(pb, free="b", settings=st), args.repeat)
+    br, t = best(lambda: cont.continue_equilibrium(pb, free="b", settings=st), eq_repeat)
     rows.append(("(a) EQ 300 pts", "Brusselator, b free", t, len(br), *ar("bru300")))
     mp = models.cdpr("pid")
     pbp = ours._problem(cont, mp, "x_r")
     st = cont.ContinuationSettings(max_points=300, max_step=0.002, init_step=0.002, fun_tol=1e-10, var_tol=1e-10)
-    br, t = best(lambda: cont.continue_equilibrium(pbp, free="x_r", settings=st), args.repeat)
+    br, t = best(lambda: cont.continue_equilibrium(pbp, free="x_r", settings=st), eq_repeat)
     rows.append(("(a) EQ 300 pts", "CDPR PID ray +x, x_r free", t, len(br), *ar("pid300")))
 
     # (b) closed curves
