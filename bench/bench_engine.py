@@ -106,6 +106,12 @@ def main(argv=None) -> int:
             auto["pid300"] = min((auto_run_text(cd, f"pid300_{i}", _auto_text("cdpr_pid", NMX=300, STOP=None, DSMAX=0.002,
                                                                               RL1=1e9))
                                   for i in range(args.repeat)), key=lambda r: r.wall_s)
+            # AUTO's fixed cost (process start, set-up, first point): the same runs stopped at 2 points
+            auto["bru2"] = min((auto_run_text(bru, f"bru2_{i}", _auto_text("bru", NMX=2, RL1=1e9, DSMAX=0.05))
+                                for i in range(args.repeat)), key=lambda r: r.wall_s)
+            auto["pid2"] = min((auto_run_text(cd, f"pid2_{i}", _auto_text("cdpr_pid", NMX=2, STOP=None, DSMAX=0.002,
+                                                                          RL1=1e9))
+                                for i in range(args.repeat)), key=lambda r: r.wall_s)
             for kind in ("pid", "pd"):
                 name = f"cdpr_{kind}"
                 cd.run(name)
@@ -137,11 +143,15 @@ def main(argv=None) -> int:
     st = cont.ContinuationSettings(max_points=300, max_step=0.05, init_step=0.01, fun_tol=1e-10, var_tol=1e-10)
     br, t = best(lambda: cont.continue_equilibrium(pb, free="b", settings=st), eq_repeat)
     rows.append(("(a) EQ 300 pts", "Brusselator, b free", t, len(br), *ar("bru300")))
+    br2, t2 = best(lambda: cont.continue_equilibrium(pb, free="b", settings=st.copy(max_points=2)), eq_repeat)
+    marginal = [("Brusselator", t, t2, len(br), "bru")]
     mp = models.cdpr("pid")
     pbp = ours._problem(cont, mp, "x_r")
     st = cont.ContinuationSettings(max_points=300, max_step=0.002, init_step=0.002, fun_tol=1e-10, var_tol=1e-10)
     br, t = best(lambda: cont.continue_equilibrium(pbp, free="x_r", settings=st), eq_repeat)
     rows.append(("(a) EQ 300 pts", "CDPR PID ray +x, x_r free", t, len(br), *ar("pid300")))
+    br2, t2 = best(lambda: cont.continue_equilibrium(pbp, free="x_r", settings=st.copy(max_points=2)), eq_repeat)
+    marginal.append(("CDPR PID ray", t, t2, len(br), "pid"))
 
     # (b) closed curves
     starts = {}
@@ -193,6 +203,14 @@ def main(argv=None) -> int:
           "fun_tol = var_tol = 1e-10 except the 'MatCont tolerances' row (1e-6).\nAt different step limits the "
           "two tools take different numbers of points: the whole-curve ratio is the comparison, per point is "
           "for information.")
+    for what, t, t2, n, key in marginal:
+        a300, a2 = auto.get(f"{key}300"), auto.get(f"{key}2")
+        if a300 is None or a2 is None:
+            continue
+        ours_pt = (t - t2) / (n - 2)
+        auto_pt = (a300.wall_s - a2.wall_s) / (a300.n_points - a2.n_points)
+        print(f"(a) {what}: fixed cost (a 2-point run) ours {1e3 * t2:.2f} ms, AUTO {1e3 * a2.wall_s:.2f} ms; "
+              f"per further point ours {1e6 * ours_pt:.1f} us, AUTO {1e6 * auto_pt:.1f} us, ratio {ours_pt / auto_pt:.2f}")
     for am in ams:
         am.cleanup()
     shutil.rmtree(tmp, ignore_errors=True)
