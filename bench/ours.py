@@ -47,10 +47,11 @@ def _kind(sp) -> str:
 
 
 def _eq(m: models.Model, free: str, bounds: tuple[float, float], stop_kinds=(), **settings):
-    """One-parameter equilibrium run: (branch, seconds)."""
+    """One-parameter equilibrium run: (branch, seconds); ``stop_kinds``: end at the first of these
+    special points, as the AUTO run's STOP does (the same work on both sides)."""
     cont = _engine()
     s = cont.ContinuationSettings(bounds={free: bounds}, locate_tol=1e-12, fun_tol=1e-10, var_tol=1e-10,
-                                  **settings)
+                                  stop_at=frozenset(stop_kinds), **settings)
     prob = _problem(cont, m, free)
     t0 = time.perf_counter()
     branch = cont.continue_equilibrium(prob, free=free, settings=s)
@@ -105,7 +106,7 @@ def ours_brusselator(ids):
 
 def ours_lorenz(ids):
     m = models.lorenz()
-    br, t = _eq(m, "r", (-1.0, 5.0), max_step=0.5, init_step=0.05)
+    br, t = _eq(m, "r", (-1.0, 5.0), ("BP",), max_step=0.5, init_step=0.05)      # c.lor: STOP BP1
     bp = _first(br, "BP")
     out = {"BP r": (float(bp.p[0]), t, len(br))}
     # nontrivial branch: start on it (x = y = sqrt(beta (r-1)), z = r - 1) at r = 2
@@ -123,11 +124,11 @@ def _ours_cdpr(kind: str, ids):
     ix, iy = m.param_names.index("x_r"), m.param_names.index("y_r")
     first = "H" if kind == "pid" else "LP"
     out = {}
-    br, t = _eq(m, "x_r", (-0.1, 0.3), max_step=0.01, init_step=0.002)
+    br, t = _eq(m, "x_r", (-0.1, 0.3), (first,), max_step=0.01, init_step=0.002)     # STOP HB1 / LP1
     sp = _first(br, first)
     out[f"{'HB' if first == 'H' else 'LP'} x_r (+x ray)"] = (float(sp.p[ix]), t, len(br))
-    bry, ty = _eq(m, "y_r", (-0.1, 0.5), max_step=0.01, init_step=0.002)
     yk = "H" if kind == "pid" else "BP"
+    bry, ty = _eq(m, "y_r", (-0.1, 0.5), (yk,), max_step=0.01, init_step=0.002)     # c.cdpr_*.4: STOP HB1 / BP1
     out[f"{'HB' if yk == 'H' else 'BP'} y_r (+y ray)"] = (float(_first(bry, yk).p[iy]), ty, len(bry))
     try:
         curve, tc = _codim2(m, br, sp, first, max_step=0.005, init_step=0.002, max_points=4000)

@@ -25,7 +25,8 @@ normal-form computation of located special points.  The driver does
   ``step_increase`` when the corrector needed ``<= easy_iters`` iterations, multiply by
   ``step_decrease`` on failure or when the tangent turned by more than ``arccos(min_tangent_cos)``;
 * **termination** (``Branch.termination``): ``max_points``; ``parameter_bound`` (EP located exactly
-  on the bound); ``closed_curve`` (the chord of a step passes within ``closed_tol`` of the start point
+  on the bound); ``special_point`` (the first located point of a kind in ``settings.stop_at``, the
+  branch's last point); ``closed_curve`` (the chord of a step passes within ``closed_tol`` of the start point
   with the start tangent's orientation after having left its neighbourhood; the start point is
   appended again so the loop is closed); ``step_too_small``.  **Failure policy**: if the step falls
   below ``min_step`` (or ``max_retries`` corrections failed) before the first step was accepted, a
@@ -299,6 +300,7 @@ class CurveTracer:
         bounds = [(k, bnd) for k, nm in enumerate(sys.free) for bnd in st.bounds.get(nm, (-np.inf, np.inf))
                   if np.isfinite(bnd)]
         kinds = [kind for kind in sys.test_kinds if st.detects(kind)]
+        stop_kinds = frozenset(st.stop_at)
         detect_closed = st.detect_closed
         d_lb = 0.0                  # lower bound of the distance to the start point (closed-curve test)
         deadline = time.monotonic() + st.max_time_s if st.max_time_s is not None else None
@@ -426,6 +428,10 @@ class CurveTracer:
                             continue
                         pt = self._add(self._point(zs, ans, arclen + s_star, label=kind, extra=data), kind, data)
                         yield pt
+                        if kind in stop_kinds:
+                            br.termination = TerminationReason.SPECIAL_POINT
+                            br.message = f"stopped at the first {kind} point (settings.stop_at)"
+                            return
                 if stop_bound is not None and stop_bound[0] <= (stop_closed if stop_closed is not None else np.inf):
                     s_b, zb, Jb, tb, name, bnd = stop_bound
                     anb = sys.analyse(zb, Jb, tb)

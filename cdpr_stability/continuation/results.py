@@ -41,6 +41,7 @@ class TerminationReason(str, Enum):
     STOPPED = "stopped"                  # the caller closed the generator
     SINGULAR = "singular"                # a tangent could not be computed (degenerate curve)
     TIME_LIMIT = "time_limit"            # settings.max_time_s exceeded
+    SPECIAL_POINT = "special_point"      # a special point of a kind in settings.stop_at was located
 
 
 def _c(a) -> np.ndarray:

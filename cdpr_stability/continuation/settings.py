@@ -20,6 +20,8 @@ attribute              MatCont name         default    meaning
 ``backward``           Backward             False      start in the direction of decreasing free
                                                        parameter
 ``detect``             Singularities        all        set of special-point kinds to detect
+``stop_at``            (AUTO's STOP)        none       set of kinds: the run ends at the first one
+                                                       located (``termination = special_point``)
 ``compute_normal_forms`` (always in MatCont) True      l1 at H, fold coefficient at LP, ...
 =====================  ===================  =========  =============================================
 
@@ -63,6 +65,7 @@ class ContinuationSettings:
     locate_tol: float = 1e-11
     closed_tol: float | None = None
     detect: frozenset[str] | None = None
+    stop_at: frozenset[str] = frozenset()
     compute_normal_forms: bool = True
     detect_closed: bool = True
     raise_on_failure: bool = False

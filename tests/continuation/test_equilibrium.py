@@ -75,6 +75,20 @@ def test_brusselator_hopf():
     assert np.allclose(br.x[:, 0], a, atol=1e-8)
 
 
+def test_stop_at_ends_the_run_at_the_first_located_point_of_a_kind():
+    """AUTO's STOP: with stop_at = {"H"} the Brusselator branch ends at its Hopf point b = 1 + a^2
+    (the last point, labelled H), not at the bound; LP/BP kinds not asked for do not stop it."""
+    a = 2.0
+    pb = ContinuationProblem(brusselator, [a, 1.0 / a], [a, 1.0], ["a", "b"], free="b")
+    st = ContinuationSettings(max_points=300, bounds={"b": (0, 8)}, stop_at=frozenset({"H"}))
+    br = continue_equilibrium(pb, settings=st)
+    assert br.termination is TerminationReason.SPECIAL_POINT
+    assert br.points[-1].label == "H" and abs(br.points[-1].p[1] - (1 + a * a)) < 1e-8
+    assert br.param("b").max() == pytest.approx(1 + a * a, abs=1e-8)
+    full = continue_equilibrium(pb, settings=st.copy(stop_at=frozenset({"LP", "BP"})))
+    assert full.termination is TerminationReason.BOUNDARY and full.param("b").max() == pytest.approx(8.0)
+
+
 def test_lorenz_pitchfork_and_hopf():
     sig, b = 10.0, 8.0 / 3.0
     pb0 = ContinuationProblem(lorenz, [0, 0, 0], [sig, 0.5, b], ["sigma", "r", "beta"], free="r")
