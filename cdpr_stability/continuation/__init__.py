@@ -6,8 +6,9 @@ Pieces (BifurcationKit.jl style): :mod:`.problem` (f and its derivatives), :mod:
 (MatCont-like settings), :mod:`.predictor` / :mod:`.corrector` (pseudo-arclength, Moore-Penrose),
 :mod:`.engine` (generic curve tracer with step control, events, bounds, closed curves),
 :mod:`.events` (test functions), :mod:`.equilibrium` (1-parameter equilibrium curves),
-:mod:`.normal_forms` (l1 at H, fold coefficient at LP), :mod:`.branch_switch` (switching at BP),
-:mod:`.codim2` (fold and Hopf curves in two parameters with CP/BT/ZH/HH/GH), :mod:`.results`
+:mod:`.normal_forms` (l1 at H, fold coefficient at LP), :mod:`.normal_forms_codim2` (c at CP, a and b
+at BT), :mod:`.branch_switch` (switching at BP), :mod:`.codim2` (fold and Hopf curves in two
+parameters with CP/BT/ZH/HH/GH; BT -> Hopf and Hopf -> fold switching), :mod:`.results`
 (Branch / BranchPoint / SpecialPoint, JSON and npz), :mod:`.errors` (typed errors).
 
 Worked example -- the Brusselator ``x' = a - (b+1) x + x^2 y``, ``y' = b x - x^2 y``, equilibrium
@@ -40,12 +41,14 @@ from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationRe
 from .engine import Analysis, CurveSystem, CurveTracer, merge_directions
 from .equilibrium import EquilibriumSystem, continue_equilibrium, equilibrium_run
 from .normal_forms import first_lyapunov, fold_coefficient
+from .normal_forms_codim2 import bogdanov_takens_coefficients, cusp_coefficient
 
 __all__ = [
     "ContinuationError", "LocationError", "NoConvergenceError", "ProblemDefinitionError", "SingularSystemError",
     "StepSizeTooSmallError", "TimeLimitError", "ContinuationSettings", "ContinuationProblem", "Branch", "BranchPoint", "PointKind",
     "SpecialPoint", "TerminationReason", "Analysis", "CurveSystem", "CurveTracer", "merge_directions",
     "EquilibriumSystem", "continue_equilibrium", "equilibrium_run", "first_lyapunov", "fold_coefficient",
+    "cusp_coefficient", "bogdanov_takens_coefficients",
 ]
 
 from .branch_switch import branch_tangents, switch_branch  # noqa: E402
