@@ -73,6 +73,26 @@ def test_zero_hopf_on_hopf_and_fold_curves():
     assert np.allclose(fc.param("m2"), 0, atol=1e-10)
 
 
+def test_switching_at_a_zero_hopf_point():
+    """ZH of hopf_plus_fold at m = 0: from the ZH located on the Hopf curve onto the fold curve
+    m2 = 0 (both ways, to the bounds), and from the ZH located on the fold curve onto the Hopf curve
+    m1 = 0 (it exists for m2 >= 0 only: w^2 = m2, so it ends at the ZH on the other side)."""
+    pb = ContinuationProblem(hopf_plus_fold, [0, 0, 1.0], [-0.5, 1.0], ["m1", "m2"])
+    h = _eq(pb, "m1", -1, 1).special("H")[0]
+    zh_h = continue_hopf_curve(pb, h, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m2": (-1, 1.5)})
+                               ).special("ZH")[0]
+    fc = continue_fold_curve(pb, zh_h, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m1": (-1, 1)}))
+    assert fc.param("m1").min() == pytest.approx(-1.0) and fc.param("m1").max() == pytest.approx(1.0)
+    assert np.allclose(fc.param("m2"), 0, atol=1e-10)
+    lp = _eq(pb, "m2", -1, 2, backward=True).special("LP")[0]
+    zh_f = continue_fold_curve(pb, lp, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m1": (-1, 1)})
+                               ).special("ZH")[0]
+    hc = continue_hopf_curve(pb, zh_f, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m2": (-1, 1.5)}))
+    assert hc.param("m2").max() == pytest.approx(1.5) and hc.param("m2").min() > -1e-8
+    assert np.allclose(hc.param("m1"), 0, atol=1e-10)
+    assert all(pt.data["omega"] == pytest.approx(1.0) for pt in hc if pt.data["kappa"] > 0)
+
+
 def two_oscillators(u, p):
     """Hopf oscillators with (mu1, omega 1) and (mu2, omega 2): HH at mu = (0, 0)."""
     x1, y1, x2, y2 = u
