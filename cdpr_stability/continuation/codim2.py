@@ -86,18 +86,6 @@ from .settings import ContinuationSettings
 _EPS = np.finfo(float).eps
 _BORDER_DRIFT = 1.02     # borders are renewed when a bordered null vector is this much longer than 1
 _TRIU: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-_E_LAST: dict[int, np.ndarray] = {}
-
-
-def _unit_last(N: int) -> np.ndarray:
-    """``e_N`` (read-only, cached per size; LAPACK gets a copy)."""
-    e = _E_LAST.get(N)
-    if e is None:
-        e = np.zeros(N)
-        e[-1] = 1.0
-        e.flags.writeable = False
-        _E_LAST[N] = e
-    return e
 
 
 def _spectrum_tests(eig: np.ndarray, targets: Sequence[complex]) -> tuple[int, float, float]:
@@ -210,7 +198,7 @@ def _retangent(J: np.ndarray, t: np.ndarray, want_det: bool = True) -> float:
     M[:-1] = J
     M[-1] = t
     try:
-        tn, fac = la.solve_lu(M, _unit_last(N))
+        tn, fac = la.solve_lu(M, la.unit_last(N))
     except np.linalg.LinAlgError:
         return float("nan")
     nt = la.norm(tn)

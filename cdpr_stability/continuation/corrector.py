@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Callable
 
 import numpy as np
@@ -140,14 +139,14 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
                 return Correction(True, z, F, J, None, it, first_correction=first)   # the caller's tangent fallback
             return Correction(False, z, iterations=it, reason="singular corrector matrix")
         if converged:
-            return _accepted(z - sol[:, 0], F, J, sol[:, 1], factors, it, first, z)   # (Newton-polished)
+            return _accepted(z, sol[:, 0], F, J, sol[:, 1], factors, it, first)
         dz = sol[:, 0]
         if final:
             dzp = norm(dz)
             if first == math.inf:
                 first = dzp
             if dzp < var_tol:
-                return _accepted(z - dz, F, J, sol[:, 1], factors, it + 1, first, z)
+                return _accepted(z, dz, F, J, sol[:, 1], factors, it + 1, first)
             R[:-1, 2] = J.dot(v)
             dv = solve(A, R[:, 2])      # (not accepted after all: the tangent update by a second solve)
         else:
@@ -169,21 +168,13 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
                       reason=f"no convergence in {max_iters} corrector iterations (|F| = {fn:.2e}, |dz| = {dz_norm:.2e})")
 
 
-@lru_cache(maxsize=None)
-def _unit_last(N: int) -> np.ndarray:
-    """``e_N`` (read-only, shared: LAPACK gets a copy)."""
-    e = np.zeros(N)
-    e[-1] = 1.0
-    e.flags.writeable = False
-    return e
-
-
-def _accepted(z: np.ndarray, F: np.ndarray, J: np.ndarray, t_raw: np.ndarray, factors, it: int,
-              first: float, z_eval: np.ndarray | None = None) -> Correction:
-    """The successful :class:`Correction` at ``z`` (``F``, ``J`` at ``z_eval``, default ``z``), with the
-    unit tangent ``t`` oriented along ``v`` and ``det([J; t^T])``, from ``[J; v^T] t_raw = e_N`` (solved
-    with the iteration's factors): ``t = t_raw/|t_raw|``, ``det([J; t^T]) = |t_raw| det([J; v^T])``
-    (see :func:`~.predictor.tangent_det`)."""
+def _accepted(z_eval: np.ndarray, dz: np.ndarray, F: np.ndarray, J: np.ndarray, t_raw: np.ndarray, factors,
+              it: int, first: float) -> Correction:
+    """The successful :class:`Correction` at the iterate ``z_eval`` (where ``F``, ``J`` were evaluated)
+    with its Newton step ``dz`` applied, with the unit tangent ``t`` oriented along ``v`` and
+    ``det([J; t^T])``, from ``[J; v^T] t_raw = e_N`` (solved with the iteration's factors):
+    ``t = t_raw/|t_raw|``, ``det([J; t^T]) = |t_raw| det([J; v^T])`` (see :func:`~.predictor.tangent_det`)."""
+    z = z_eval - dz
     nt = norm(t_raw)
     if not math.isfinite(nt) or nt == 0.0:
         if not math.isfinite(J.sum()):

@@ -308,7 +308,6 @@ class CurveTracer:
         min_cos, easy_iters, grow, max_step = st.min_tangent_cos, st.easy_iters, st.step_increase, st.max_step
         closed_tol, max_points = st.closed_tol, st.max_points
         jump_slack = 10 * var_tol
-        split, point_list = sys.split, br.points
         resjac, res = sys.residual_jacobian, sys.residual
         order = int(sys.predictor_order)
         history = Extrapolator(order, z.size) if order > 1 else None
@@ -329,7 +328,7 @@ class CurveTracer:
                         err = TimeLimitError(st.max_time_s, x=x, p=p, free_value=sys.free_values(z), steps=n_regular)
                         self._end_early(err, TerminationReason.TIME_LIMIT, n_regular)
                         return
-                    poly = extrapolate and tries == 0 and history.count >= history.k
+                    poly = extrapolate and tries == 0 and history.ready
                     zp = history(arclen + h) if poly else z + h * t
                     J0 = J if chord_start else None
                     corr = moore_penrose(resjac, res, zp, t, fun_tol, var_tol, max_corr, max_newton, J0, posterior)
@@ -461,9 +460,7 @@ class CurveTracer:
                         extrapolate = corr.iterations <= 2     # worse than a tangent step typically is
                     elif corr.iterations > 1:
                         extrapolate = True
-                xB, pB = split(zB)          # (self._point, inlined: once per point)
-                pt = BranchPoint(xB.copy(), pB, anB.eigenvalues, anB.n_unstable, arclen, None, dict(anB.data))
-                point_list.append(pt)
+                pt = self._add(self._point(zB, anB, arclen))
                 n_regular += 1
                 sys.accept(zE, JB, tn, anB)
                 z, t, J, an = zB, tn, JB, anB

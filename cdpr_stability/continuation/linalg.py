@@ -13,7 +13,8 @@ Continuation works with tiny matrices (``N`` = 3 .. 30), where ``numpy.linalg``'
 * :func:`eigvals` eigenvalues of a real or complex square matrix (``?geev``, no eigenvectors),
   :class:`numpy.linalg.LinAlgError` for non-finite input or no convergence;
 * :func:`norm`    the Euclidean norm of a real vector, ``math.hypot`` of its entries (a quarter of
-  ``sqrt(x @ x)``'s cost on short vectors, and without its overflow).
+  ``sqrt(x @ x)``'s cost on short vectors, and without its overflow);
+* :func:`unit_last` ``e_N``, the right-hand side of every bordered tangent solve (cached, read-only).
 
 Inputs are not modified.
 """
@@ -66,6 +67,20 @@ def _gesv(A: np.ndarray, B: np.ndarray):
     if info < 0:
         raise ValueError(f"illegal argument {-info} to ?gesv")
     return lu, piv, x
+
+
+_E_LAST: dict[int, np.ndarray] = {}
+
+
+def unit_last(N: int) -> np.ndarray:
+    """``e_N = (0, ..., 0, 1)`` (read-only, one per size: LAPACK gets a copy)."""
+    e = _E_LAST.get(N)
+    if e is None:
+        e = np.zeros(N)
+        e[-1] = 1.0
+        e.flags.writeable = False
+        _E_LAST[N] = e
+    return e
 
 
 def norm(x: np.ndarray) -> float:

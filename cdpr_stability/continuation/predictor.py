@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from .errors import SingularSystemError
-from .linalg import det, lu_det, norm, solve_lu
+from .linalg import det, lu_det, norm, solve_lu, unit_last
 
 
 def tangent(J: np.ndarray, t_ref: np.ndarray) -> np.ndarray:
@@ -46,10 +46,8 @@ def tangent_det(J: np.ndarray, t_ref: np.ndarray) -> tuple[np.ndarray, float]:
     A = np.empty((N, N))
     A[:-1] = J
     A[-1] = t_ref
-    rhs = np.zeros(N)
-    rhs[-1] = 1.0
     try:
-        t, factors = solve_lu(A, rhs)
+        t, factors = solve_lu(A, unit_last(N))
         nt = norm(t)
     except np.linalg.LinAlgError:
         nt = math.nan
