@@ -3,7 +3,14 @@
 
     PYTHONPATH=. .venv/bin/python bench/bench_engine.py [--repeat 3] [--no-auto]
 
-One table:
+Two references, each its own table of the same runs:
+  * bifpy's Python API (bifpy.auto.run / restart, bench/bifpy_api.py): AUTO-07p calling the *same
+    Python model* as ours back through ctypes, in bifpy's worker subprocess -- the package as a
+    Python user runs it, and the comparison issue 4 names ("the ratio to bifpy on the same model");
+  * AUTO-07p's own executable linked with a *Fortran* version of the model (bench/auto/*.f90,
+    autorun.py; bifpy's transpile=True route without its per-call compile): the engine in Fortran
+    and the model compiled -- the strictest reference.
+Rows:
   (a) 300-point equilibrium runs: Brusselator (b free) and the CDPR PID ray along +x (x_r free);
   (b) the closed two-parameter curves in (x_r, y_r): PID Hopf curve, PD fold curve, both tools with
       tolerances 1e-10: at the same step limit (max_step = DSMAX = 0.005, compare_auto's setting),
@@ -33,6 +40,7 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent))
 
 import autorun  # noqa: E402
+import bifpy_api  # noqa: E402
 import models  # noqa: E402
 import ours  # noqa: E402
 
@@ -85,6 +93,46 @@ def best(fn, repeat):
     return out, tmin
 
 
+def _bifpy_runs(repeat: int) -> dict:
+    """The runs of the AUTO columns through bifpy's Python API (bifpy_api.py): key -> (wall s, points,
+    note), fastest of ``repeat``."""
+    def fastest(fn):
+        return min((fn()[:2] for _ in range(repeat)), key=lambda r: r[0])
+
+    out = {"bru300": fastest(bifpy_api.brusselator_300), "bru2": fastest(lambda: bifpy_api.brusselator_300(nmx=2)),
+           "pid300": fastest(bifpy_api.cdpr_ray_300), "pid2": fastest(lambda: bifpy_api.cdpr_ray_300(nmx=2))}
+    for kind in ("pid", "pd"):
+        m, start = bifpy_api.cdpr_start(kind)
+        runs = {ds: fastest(lambda ds=ds: bifpy_api.cdpr_closed_curve(m, start, ds)) for ds in AUTO_DSMAX}
+        for ds, r in runs.items():
+            out[f"{kind}curve{ds:g}"] = (*r, "")
+        ds_best = min(runs, key=lambda ds: runs[ds][0])
+        out[f"{kind}curvebest"] = (*runs[ds_best], f"DSMAX {ds_best:g}")
+    return {k: v if len(v) == 3 else (*v, "") for k, v in out.items()}
+
+
+def _table(title: str, name: str, rows: list, ref: dict, repeat: int, growth: bool) -> None:
+    """One table: our rows, and where ``ref`` has the row's key, the reference run and the ratios;
+    ``growth``: with the rows compared with nothing (section (c))."""
+    hdr = (f"{'section':<17} {'run':<56} {'ours ms':>9} {'pts':>5} {'ms/pt':>7} {name + ' ms':>9} {'pts':>5} "
+           f"{'ms/pt':>7} {'ratio':>6} {'ratio/pt':>8}")
+    print(f"\n{title}; best of {repeat}; ratio = ours / {name} (whole run), ratio/pt = per point; "
+          f"{name} = wall time of the run (process start included)")
+    print(hdr)
+    print("-" * len(hdr))
+    for sec, what, t, n, key in rows:
+        r = ref.get(key) if key is not None else None
+        if (key is not None and r is None) or (key is None and not growth):
+            continue
+        label = f"{what} vs {r[2]}" if r is not None and r[2] else what
+        line = f"{sec:<17} {label:<56} {1e3 * t:9.2f} {n:5d} {1e3 * t / n:7.3f}"
+        if r is not None:
+            ta, na = r[0], r[1]
+            line += f" {1e3 * ta:9.2f} {na:5d} {1e3 * ta / na:7.3f} {t / ta:6.2f} {(t / n) / (ta / na):8.2f}"
+        print(line)
+    print("-" * len(hdr))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=3)
@@ -92,7 +140,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     import cdpr_stability.continuation as cont
 
-    rows = []   # (section, what, ours_s, ours_pts, auto_s, auto_pts)
+    rows = []   # (section, what, ours_s, ours_pts, key of the AUTO / bifpy run compared with, or None)
     auto = {}
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="bench_engine_"))
     ams = []
@@ -128,9 +176,12 @@ def main(argv=None) -> int:
         except autorun.AutoUnavailable as exc:
             print(f"AUTO not available ({exc}); ours only", file=sys.stderr)
 
-    def ar(key):
-        r = auto.get(key)
-        return (r.wall_s, r.n_points) if r is not None else (None, None)
+    bif = {}    # the same runs through bifpy's Python API: key -> (wall s, points) of the fastest repeat
+    if not args.no_auto:
+        try:
+            bif.update(_bifpy_runs(args.repeat))
+        except bifpy_api.BifpyUnavailable as exc:
+            print(f"bifpy not available ({exc}); no bifpy table", file=sys.stderr)
 
     # AUTO wrote its fort.* files just now: flush them, so that the kernel's write-back does not run
     # during our timings (it cost the first rows up to 40 % here)
@@ -142,14 +193,14 @@ def main(argv=None) -> int:
     pb = ours._problem(cont, m, "b")
     st = cont.ContinuationSettings(max_points=300, max_step=0.05, init_step=0.01, fun_tol=1e-10, var_tol=1e-10)
     br, t = best(lambda: cont.continue_equilibrium(pb, free="b", settings=st), eq_repeat)
-    rows.append(("(a) EQ 300 pts", "Brusselator, b free", t, len(br), *ar("bru300")))
+    rows.append(("(a) EQ 300 pts", "Brusselator, b free", t, len(br), "bru300"))
     br2, t2 = best(lambda: cont.continue_equilibrium(pb, free="b", settings=st.copy(max_points=2)), eq_repeat)
     marginal = [("Brusselator", t, t2, len(br), "bru")]
     mp = models.cdpr("pid")
     pbp = ours._problem(cont, mp, "x_r")
     st = cont.ContinuationSettings(max_points=300, max_step=0.002, init_step=0.002, fun_tol=1e-10, var_tol=1e-10)
     br, t = best(lambda: cont.continue_equilibrium(pbp, free="x_r", settings=st), eq_repeat)
-    rows.append(("(a) EQ 300 pts", "CDPR PID ray +x, x_r free", t, len(br), *ar("pid300")))
+    rows.append(("(a) EQ 300 pts", "CDPR PID ray +x, x_r free", t, len(br), "pid300"))
     br2, t2 = best(lambda: cont.continue_equilibrium(pbp, free="x_r", settings=st.copy(max_points=2)), eq_repeat)
     marginal.append(("CDPR PID ray", t, t2, len(br), "pid"))
 
@@ -171,46 +222,41 @@ def main(argv=None) -> int:
     for kind in ("pid", "pd"):
         c, t = best(lambda: curve(kind, max_step=0.005, **tight), args.repeat)
         assert c.closed, c.message
-        rows.append(("(b) closed curve", f"{labels[kind]}, both step <= 0.005", t, len(c), *ar(f"{kind}curve0.005")))
+        rows.append(("(b) closed curve", f"{labels[kind]}, both step <= 0.005", t, len(c), f"{kind}curve0.005"))
         c, t = best(lambda: curve(kind, **tight), args.repeat)
         assert c.closed, c.message
-        best_auto = auto.get(f"{kind}curvebest")
-        tag = f" vs DSMAX {_dsmax_of(auto, kind)}" if best_auto is not None else ""
-        rows.append(("(b) closed curve", f"{labels[kind]}, fastest{tag}", t, len(c), *ar(f"{kind}curvebest")))
+        rows.append(("(b) closed curve", f"{labels[kind]}, fastest", t, len(c), f"{kind}curvebest"))
         c, t = best(lambda: curve(kind), args.repeat)
-        rows.append(("(b) closed curve", f"{labels[kind]}, MatCont tolerances", t, len(c), *ar(f"{kind}curvebest")))
+        rows.append(("(b) closed curve", f"{labels[kind]}, MatCont tolerances", t, len(c), f"{kind}curvebest"))
 
     # (c) cost growth
     for kind in ("pid", "pd"):
         for ms in (0.2, 0.1, 0.05, 0.02, 0.01, 0.005):
             c, t = best(lambda: curve(kind, max_step=ms), args.repeat)
             rows.append(("(c) growth", f"{labels[kind]}, max_step {ms:g}{'' if c.closed else ' (open!)'}", t, len(c),
-                         None, None))
+                         None))
 
-    hdr = (f"{'section':<17} {'run':<42} {'ours ms':>9} {'pts':>5} {'ms/pt':>7} {'AUTO ms':>8} {'pts':>5} "
-           f"{'ms/pt':>7} {'ratio':>6} {'ratio/pt':>8}")
-    print(hdr)
-    print("-" * len(hdr))
-    for sec, what, t, n, ta, na in rows:
-        line = f"{sec:<17} {what:<42} {1e3 * t:9.2f} {n:5d} {1e3 * t / n:7.3f}"
-        if ta is not None:
-            line += f" {1e3 * ta:8.2f} {na:5d} {1e3 * ta / na:7.3f} {t / ta:6.2f} {(t / n) / (ta / na):8.2f}"
-        print(line)
-    print("-" * len(hdr))
-    print(f"best of {args.repeat}; ratio = ours / AUTO (whole run), ratio/pt = per point; AUTO = executable wall time "
-          "(process start included).\n(b) AUTO = runs .2 + .3 of compare_auto (the two halves of the closed curve), "
-          "EPSL = EPSU = 1e-10, at DSMAX 0.005 (first row) or its fastest DSMAX (other rows); ours with "
-          "fun_tol = var_tol = 1e-10 except the 'MatCont tolerances' row (1e-6).\nAt different step limits the "
-          "two tools take different numbers of points: the whole-curve ratio is the comparison, per point is "
-          "for information.")
-    for what, t, t2, n, key in marginal:
-        a300, a2 = auto.get(f"{key}300"), auto.get(f"{key}2")
-        if a300 is None or a2 is None:
-            continue
-        ours_pt = (t - t2) / (n - 2)
-        auto_pt = (a300.wall_s - a2.wall_s) / (a300.n_points - a2.n_points)
-        print(f"(a) {what}: fixed cost (a 2-point run) ours {1e3 * t2:.2f} ms, AUTO {1e3 * a2.wall_s:.2f} ms; "
-              f"per further point ours {1e6 * ours_pt:.1f} us, AUTO {1e6 * auto_pt:.1f} us, ratio {ours_pt / auto_pt:.2f}")
+    native = {}     # AUTO-07p's own executable, Fortran model: key -> (wall s, points, note)
+    for key, r in auto.items():
+        native[key] = (r.wall_s, r.n_points, f"DSMAX {_dsmax_of(auto, key[:-9])}" if key.endswith("curvebest") else "")
+    _table("ours vs bifpy's Python API (bifpy.auto.run / restart: AUTO-07p calling the same Python model as ours, "
+           "JAC = 1 with our one-pass Jacobian)", "bifpy", rows, bif, args.repeat, False)
+    _table("ours vs AUTO-07p's own executable on a Fortran version of the model (bench/auto/*.f90: bifpy's "
+           "transpile=True route without its compile)", "AUTO", rows, native, args.repeat, True)
+    print("(b) AUTO / bifpy = runs .2 + .3 of compare_auto (the two halves of the closed curve), EPSL = EPSU = 1e-10, "
+          "at DSMAX 0.005 (first row) or its fastest DSMAX (other rows); ours with fun_tol = var_tol = 1e-10 except "
+          "the 'MatCont tolerances' row (1e-6).\nAt different step limits the tools take different numbers of "
+          "points: the whole-curve ratio is the comparison, per point is for information.")
+    for name, ref in (("bifpy", bif), ("AUTO", native)):
+        for what, t, t2, n, key in marginal:
+            r300, r2 = ref.get(f"{key}300"), ref.get(f"{key}2")
+            if r300 is None or r2 is None:
+                continue
+            ours_pt = (t - t2) / (n - 2)
+            ref_pt = (r300[0] - r2[0]) / (r300[1] - r2[1])
+            print(f"(a) {what}: fixed cost (a 2-point run) ours {1e3 * t2:.2f} ms, {name} {1e3 * r2[0]:.2f} ms; "
+                  f"per further point ours {1e6 * ours_pt:.1f} us, {name} {1e6 * ref_pt:.1f} us, "
+                  f"ratio {ours_pt / ref_pt:.2f}")
     for am in ams:
         am.cleanup()
     shutil.rmtree(tmp, ignore_errors=True)
