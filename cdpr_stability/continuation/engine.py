@@ -33,6 +33,9 @@ normal-form computation of located special points.  The driver does
   :class:`~.errors.StepSizeTooSmallError` is raised (no usable branch); later, the branch ends with
   ``TerminationReason.STEP_TOO_SMALL`` and the error text (where and why) in ``Branch.message`` and
   on the last point (label EP) -- unless ``settings.raise_on_failure`` asks for the exception;
+* **user functions** (``settings.user_functions``, MatCont's Userfunctions / AUTO's UZR): every
+  ``g(x, p)`` is evaluated at each accepted point; a sign change is located like a test function's
+  and reported as a ``UZ`` point with ``data['function']`` (``'UZ'`` in ``stop_at`` ends the run there);
 * **special points**: a sign change of test function ``psi_k`` between two accepted points is
   located by Brent's method on ``s -> psi_k(z(s))``, where ``z(s)`` is the curve point on the
   hyperplane ``d.(z - z_A - s d) = 0`` (``d`` the unit chord), corrected by Newton to ~1e-12, with
@@ -52,7 +55,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .corrector import hyperplane_newton, moore_penrose
-from .errors import LocationError, StepSizeTooSmallError, TimeLimitError
+from .errors import LocationError, ProblemDefinitionError, StepSizeTooSmallError, TimeLimitError
 from .linalg import norm
 from .predictor import Extrapolator, tangent, tangent_det
 from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason
@@ -158,6 +161,10 @@ class CurveTracer:
         self.settings = settings
         self.branch = Branch(kind=branch_kind, free=tuple(system.free), param_names=tuple(system.param_names))
         self._done = False
+        for name, g in settings.user_functions.items():
+            if not isinstance(name, str) or not callable(g):
+                raise ProblemDefinitionError(f"settings.user_functions maps names to callables g(x, p) -> float; "
+                                             f"got {name!r}: {g!r}")
 
     def __iter__(self) -> Iterator[BranchPoint]:
         if self._done:
@@ -186,6 +193,16 @@ class CurveTracer:
                                                            x=pt.x, p=pt.p, eigenvalues=pt.eigenvalues,
                                                            data=dict(data or {}), message=message))
         return pt
+
+    def _user_value(self, name: str, z: np.ndarray) -> float:
+        """``g(x, p)`` of user function ``name`` at the curve point ``z`` (NaN: undefined there, no
+        detection); a function that raises or returns no number is a :class:`ProblemDefinitionError`."""
+        x, p = self.system.split(z)
+        try:
+            return float(self.settings.user_functions[name](x.copy(), p))
+        except Exception as exc:
+            raise ProblemDefinitionError(f"user function {name!r} failed at x = {np.array2string(x, precision=8)}, "
+                                         f"p = {np.array2string(p, precision=8)}: {exc!r}") from exc
 
     def _chord_point(self, zA, d, s, near=None, full=True):
         """Curve point on the hyperplane ``d.(z - zA) = s``.  ``near = (s_n, z_n, J_n, t_n)``: a corrected
@@ -317,6 +334,8 @@ class CurveTracer:
         allow_chord = bool(sys.chord_start)
         chord_start = allow_chord   # off for the retry of a step whose chord-started correction failed
         posterior = bool(sys.posterior_convergence)
+        user_names = list(st.user_functions)
+        user_vals = [self._user_value(nm, z) for nm in user_names]
         try:
             while n_regular < max_points:
                 # ------------------------------------------------ one step
@@ -387,6 +406,20 @@ class CurveTracer:
                         zs, ts = zref, tangent(Js, ts)
                         ans = sys.analyse_special(zs, Js, ts)
                     events.append((s_star, kind, zs, ans, data))
+                # ------------------------------- user functions (UZ) in (z, zB]
+                if user_names:
+                    user_valsB = [self._user_value(nm, zB) for nm in user_names]
+                    for name, gA, gB in zip(user_names, user_vals, user_valsB):
+                        if not (gA * gB < 0.0 and math.isfinite(gA) and math.isfinite(gB)):
+                            continue
+                        try:
+                            s_star, zs, Js, ts = self._locate(lambda zz, JJ, tt, name=name: self._user_value(name, zz),
+                                                              z, zB, gA, gB, ends=((J, t), (JB, tn)), full=False)
+                        except ProblemDefinitionError:
+                            raise       # the user's function failed: not a location problem
+                        except (LocationError, ValueError, RuntimeError):
+                            continue
+                        events.append((s_star, "UZ", zs, sys.analyse_special(zs, Js, ts), {"function": name}))
                 # ------------------------------------------------ bounds
                 stop_bound = None
                 if bounds:
@@ -462,6 +495,8 @@ class CurveTracer:
                         extrapolate = True
                 pt = self._add(self._point(zB, anB, arclen))
                 n_regular += 1
+                if user_names:
+                    user_vals = user_valsB
                 sys.accept(zE, JB, tn, anB)
                 z, t, J, an = zB, tn, JB, anB
                 if L > max_chord:

@@ -22,6 +22,9 @@ attribute              MatCont name         default    meaning
 ``detect``             Singularities        all        set of special-point kinds to detect
 ``stop_at``            (AUTO's STOP)        none       set of kinds: the run ends at the first one
                                                        located (``termination = special_point``)
+``user_functions``     Userfunctions        none       ``{name: g(x, p) -> float}``: zeros located as
+                       (AUTO's UZR)                    ``UZ`` points (``data['function'] = name``) on
+                                                       any curve; ``'UZ'`` in ``stop_at`` stops there
 ``compute_normal_forms`` (always in MatCont) True      l1 at H, fold coefficient at LP, ...
 =====================  ===================  =========  =============================================
 
@@ -40,6 +43,7 @@ differences from the known Jacobian, one evaluation per direction instead of two
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Callable
 
 
 @dataclass
@@ -66,6 +70,7 @@ class ContinuationSettings:
     closed_tol: float | None = None
     detect: frozenset[str] | None = None
     stop_at: frozenset[str] = frozenset()
+    user_functions: dict[str, Callable] = field(default_factory=dict)
     compute_normal_forms: bool = True
     detect_closed: bool = True
     raise_on_failure: bool = False
