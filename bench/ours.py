@@ -76,24 +76,24 @@ def _codim2(m: models.Model, start_branch, start_point, kind: str, free=("x_r", 
     return branch, time.perf_counter() - t0
 
 
+def _ray_lines(thetas_deg, ix: int, iy: int) -> dict:
+    """User functions (AUTO's UZR on PAR(12) = angle): the signed distance of (x_r, y_r) to the line
+    of each ray, ``-sin(theta) x_r + cos(theta) y_r``; one per line (theta and theta + 180 share it)."""
+    lines = {}
+    for th in thetas_deg:
+        key = f"line{math.remainder(th, 180.0) % 180.0:g}"
+        c, s = math.cos(math.radians(th)), math.sin(math.radians(th))
+        lines.setdefault(key, lambda x, p, c=c, s=s: -s * p[ix] + c * p[iy])
+    return lines
+
+
 def _ray_radius(branch, theta_deg: float, ix: int, iy: int) -> float | None:
-    """|q_r| where the two-parameter curve crosses the ray at theta (cubic through 4 points)."""
-    p = branch.p
-    xr, yr = p[:, ix], p[:, iy]
+    """|q_r| where the two-parameter curve crosses the ray at theta: its UZ point on that ray's line
+    (located by the engine, see _ray_lines) on the ray's side of the origin."""
     c, s = math.cos(math.radians(theta_deg)), math.sin(math.radians(theta_deg))
-    g = -s * xr + c * yr          # signed distance to the line of the ray
-    along = c * xr + s * yr
-    for i in range(len(g) - 1):
-        if g[i] == 0.0 and along[i] > 0:
-            return float(math.hypot(xr[i], yr[i]))
-        if g[i] * g[i + 1] < 0 and along[i] > 0:
-            lo, hi = max(0, i - 1), min(len(g), i + 3)
-            t = np.arange(lo, hi, dtype=float)
-            deg = min(3, len(t) - 1)
-            cg, ca = np.polyfit(t, g[lo:hi], deg), np.polyfit(t, along[lo:hi], deg)
-            roots = [r.real for r in np.roots(cg) if abs(r.imag) < 1e-12 and i - 1e-9 <= r.real <= i + 1 + 1e-9]
-            if roots:
-                return float(np.polyval(ca, roots[0]))
+    for sp in branch.special_points:
+        if _kind(sp) == "UZ" and c * sp.p[ix] + s * sp.p[iy] > 0 and abs(-s * sp.p[ix] + c * sp.p[iy]) < 1e-9:
+            return float(math.hypot(sp.p[ix], sp.p[iy]))
     return None
 
 
@@ -130,8 +130,10 @@ def _ours_cdpr(kind: str, ids):
     yk = "H" if kind == "pid" else "BP"
     bry, ty = _eq(m, "y_r", (-0.1, 0.5), (yk,), max_step=0.01, init_step=0.002)     # c.cdpr_*.4: STOP HB1 / BP1
     out[f"{'HB' if yk == 'H' else 'BP'} y_r (+y ray)"] = (float(_first(bry, yk).p[iy]), ty, len(bry))
+    thetas = [float(q.split()[2].rstrip("deg")) for q in ids if q.startswith("|q_r| at ")]
     try:
-        curve, tc = _codim2(m, br, sp, first, max_step=0.005, init_step=0.002, max_points=4000)
+        curve, tc = _codim2(m, br, sp, first, max_step=0.005, init_step=0.002, max_points=4000,
+                            user_functions=_ray_lines(thetas, ix, iy))
     except EngineUnavailable as exc:   # keep the one-parameter rows
         out["_unavailable"] = f"two-parameter curve: engine not available: {exc}"
         return out
