@@ -100,13 +100,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     dom = subparsers.add_parser(
         "domain", parents=[common], formatter_class=fmt,
-        help="usable-domain boundary, stable boundary, special points, areas, certification",
+        help="usable-domain boundary, stable boundary, special points, areas, certification, Hopf criticality",
         description="The usable domain U = stable ∩ tension-feasible ∩ workspace (load_or_compute, cached). "
+                    "A Hopf stability boundary is cut at its GH points into arcs, each classified by the sign "
+                    "of l1 on its middle ray: supercritical (soft: a small stable oscillation past it) or "
+                    "subcritical (hard: an unstable cycle inside the domain shrinks the basin). "
                     "--plot: the boundary in the reference plane coloured by vertex kind and the stability "
                     "boundary's image in the equilibrium-position plane, with the winder triangle.",
         epilog=_epilog("domain_id, area, stable_area, boundary_curve, kind_counts {kind: vertices}, special_points "
                        "[{kind, q_ref, position, data}], certification {samples, min_decay_rate, certified, pockets}, "
-                       "radial_extent {r_min, r_max}, info (timings), usable_boundary [[x_r, y_r, kind]...]"))
+                       "radial_extent {r_min, r_max}, info (timings), usable_boundary [[x_r, y_r, kind]...], "
+                       "hopf_arcs [{from_deg, to_deg, mid_deg, r_mid, l1, criticality (supercritical|subcritical|"
+                       "undetermined)}] (a Hopf boundary cut at its GH points; [] for a fold boundary)"))
     dom.add_argument("--cache-dir", help="domain cache directory (default ~/.cache/cdpr_stability)")
     dom.set_defaults(handler=_guard(run_domain))
 
@@ -296,6 +301,14 @@ def _domain(args, params, omega0):
                            cache_dir=getattr(args, "cache_dir", None))
 
 
+def _hopf_arcs(params, controller: str, omega0: float, special_points: list[dict]) -> list[dict]:
+    from cdpr_stability.domain.criticality import hopf_arcs
+    from cdpr_stability.model import ClosedLoop
+
+    gh = [s["data"]["phi"] for s in special_points if s["kind"] == "GH"]
+    return [a.to_dict() for a in hopf_arcs(ClosedLoop(params, controller, omega0), gh)]
+
+
 def run_domain(args) -> int:
     import numpy as np
 
@@ -321,6 +334,10 @@ def run_domain(args) -> int:
     for s in sps:
         lines.append(f"  {s['kind']:>2} at q_r={_fmt_xy(s['q_ref'])}, equilibrium {_fmt_xy(s['position'])}"
                      + ("  (branch point on its ray)" if s["data"].get("branch_point") else ""))
+    out["hopf_arcs"] = _hopf_arcs(params, args.controller, omega0, sps) if out["boundary_curve"] == "hopf" else []
+    for a in out["hopf_arcs"]:
+        lines.append(f"  Hopf arc {a['from_deg']:7.2f}° .. {a['to_deg']:7.2f}°: {a['criticality']:<13} "
+                     f"(l1 = {a['l1']:+.4g} at {a['mid_deg']:.1f}°, r = {a['r_mid']:.5f})")
     if args.plot:
         from .plots import plot_domain
 

@@ -85,7 +85,19 @@ def test_domain_json_and_plot(tmp_path, cache_dir):
     assert out["domain_id"] == dom.domain_id and out["area"] == pytest.approx(dom.area, rel=1e-12)
     assert out["boundary_curve"] == "fold" and out["certification"]["certified"]
     assert sorted(sp["kind"] for sp in out["special_points"]).count("CP") == 3
+    assert out["hopf_arcs"] == []                    # a fold boundary
     assert _is_png(png)
+
+
+def test_domain_pid_reports_the_criticality_of_its_hopf_arcs(cache_dir):
+    out = run_json("domain", "--controller", "pid", "--cache-dir", cache_dir, timeout=300)
+    arcs = out["hopf_arcs"]
+    assert out["boundary_curve"] == "hopf" and len(arcs) == 6
+    assert all({"from_deg", "to_deg", "mid_deg", "r_mid", "l1", "criticality"} <= a.keys() for a in arcs)
+    gh = sorted(sp["data"]["phi"] for sp in out["special_points"] if sp["kind"] == "GH")
+    assert sorted(math.radians(a["from_deg"]) for a in arcs) == pytest.approx(gh, abs=1e-12)
+    assert [a["criticality"] for a in arcs].count("subcritical") == 3
+    assert all((a["l1"] > 0) == (a["criticality"] == "subcritical") for a in arcs)
 
 
 def test_margin_json_matches_library(cache_dir):
