@@ -28,6 +28,7 @@ class PointKind(str, Enum):
     ZH = "ZH"   # zero-Hopf (fold-Hopf)
     HH = "HH"   # double Hopf
     GH = "GH"   # generalised Hopf (Bautin, l1 = 0)
+    LPC = "LPC"  # fold (limit point) of limit cycles
     UZ = "UZ"   # zero of a user function (settings.user_functions; data['function'] names it)
     EP = "EP"   # end point of a branch
 

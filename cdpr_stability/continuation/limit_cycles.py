@@ -1,0 +1,254 @@
+r"""Limit cycles ``u' = f(u, alpha)`` in one free parameter, by orthogonal collocation (MatCont's LC).
+
+The cycle is rescaled to unit period, ``u(tau) = x(T tau)``, ``tau in [0, 1]``; unknowns
+``z = (U, T, alpha)``, ``U`` the values of ``u`` at the ``M = ntst ncol + 1`` mesh nodes (``ntst``
+equal intervals, ``ncol + 1`` equidistant nodes each, the ends shared; ``N = n M + 2``). Equations
+(``N - 1``):
+
+* collocation at the ``ncol`` Gauss-Legendre points ``c_i`` of every interval ``j`` (width ``h``):
+  ``(1/h) sum_k L'_k(c_i) U_{j,k} - T f(sum_k L_k(c_i) U_{j,k}, alpha) = 0`` (``L_k`` the Lagrange
+  polynomials of the interval's nodes);
+* periodicity ``U_0 - U_{M-1} = 0``;
+* integral phase condition ``int_0^1 <u(tau), u_old'(tau)> dtau = 0`` (Gauss quadrature), ``u_old``
+  the last accepted cycle (MatCont's choice: the new cycle is the phase shift nearest to it).
+
+Per point: the **Floquet multipliers**, eigenvalues of the monodromy matrix ``Y(1)``, ``Y' = T f_x(u) Y``,
+``Y(0) = I``, solved by the same collocation interval by interval (``Y_{j+1} = G_j Y_j``, ``G_j`` from
+the interval's Jacobian block); the trivial multiplier (closest to 1) is left out of the stability count
+(``n_unstable`` = multipliers with ``|mu| > 1``). Data: ``period`` T, ``amplitude``
+``max_tau |u(tau) - mean(u)|``, and the cycle itself (``profile``, the ``M x n`` node values; ``BranchPoint.x``
+is ``u(0)``). Detected: **LPC**, the fold of cycles (test: the alpha-component of the unit tangent,
+as MatCont). Not (yet) detected: period doubling and Neimark-Sacker.
+
+Start (MatCont's init_H_LC): at a Hopf point ``(x0, alpha0)`` with ``f_x q = i omega q``, the guess
+``u(tau) = x0 + eps Re(q e^{2 pi i tau})``, ``T = 2 pi / omega``, corrected by minimum-norm Newton
+onto the cycle branch, which is then followed away from the equilibrium.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from .corrector import gauss_newton
+from .engine import Analysis, CurveSystem, CurveTracer
+from .errors import NoConvergenceError, ProblemDefinitionError
+from .linalg import eigvals
+from .predictor import tangent
+from .problem import ContinuationProblem
+from .results import Branch
+from .settings import ContinuationSettings
+
+
+def collocation_matrices(ncol: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(L, D, w)`` on the reference interval [0, 1] with nodes ``s_k = k/ncol``: ``L[i, k] = L_k(c_i)``,
+    ``D[i, k] = L'_k(c_i)`` at the Gauss-Legendre points ``c_i`` with weights ``w_i`` (sum 1)."""
+    g, w = np.polynomial.legendre.leggauss(ncol)
+    c, w = 0.5 * (g + 1.0), 0.5 * w
+    s = np.linspace(0.0, 1.0, ncol + 1)
+    L = np.empty((ncol, ncol + 1))
+    D = np.empty((ncol, ncol + 1))
+    for k in range(ncol + 1):
+        others = np.delete(s, k)
+        poly = np.poly1d(others, r=True) / np.prod(s[k] - others)
+        L[:, k] = poly(c)
+        D[:, k] = poly.deriv()(c)
+    return L, D, w
+
+
+class LimitCycleSystem(CurveSystem):
+    """The collocation system of the module docstring for ``problem`` with parameter ``free_index`` free."""
+
+    kind = "LC"
+    test_kinds = ("LPC",)
+
+    def __init__(self, problem: ContinuationProblem, free_index: int, p: np.ndarray, ntst: int, ncol: int,
+                 u_old: np.ndarray) -> None:
+        if ntst < 2 or ncol < 1:
+            raise ProblemDefinitionError(f"ntst >= 2 and ncol >= 1 needed, got ntst={ntst}, ncol={ncol}")
+        self.problem = problem
+        self.i = int(free_index)
+        self.p = np.asarray(p, dtype=float).copy()
+        self.n = n = problem.n
+        self.ntst, self.ncol = ntst, ncol
+        self.M = ntst * ncol + 1
+        self.N = n * self.M + 2
+        self.free = (problem.param_names[self.i],)
+        self.param_names = problem.param_names
+        self.h = 1.0 / ntst
+        self.L, self.D, self.w = collocation_matrices(ncol)
+        # node indices of each interval, (ntst, ncol + 1)
+        self.nodes = np.arange(ntst)[:, None] * ncol + np.arange(ncol + 1)[None, :]
+        self.set_reference(u_old)
+
+    # ------------------------------------------------------------ layout
+    def unpack(self, z: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """``(U (M, n), T, alpha)``."""
+        return z[: -2].reshape(self.M, self.n), float(z[-2]), float(z[-1])
+
+    def split(self, z):
+        U, _, alpha = self.unpack(z)
+        p = self.p.copy()
+        p[self.i] = alpha
+        return U[0], p
+
+    def free_values(self, z):
+        return z[-1:]
+
+    def _at_collocation(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``u(c_ji)`` and ``u'(c_ji)`` (per unit tau), shape (ntst, ncol, n)."""
+        blocks = U[self.nodes]                                  # (ntst, ncol + 1, n)
+        return (np.einsum("ik,jkn->jin", self.L, blocks),
+                np.einsum("ik,jkn->jin", self.D, blocks) / self.h)
+
+    def set_reference(self, U_old: np.ndarray) -> None:
+        """The phase condition's reference cycle (its derivative at the collocation points, weighted)."""
+        _, dU = self._at_collocation(np.asarray(U_old, dtype=float).reshape(self.M, self.n))
+        self._phase = (self.w[None, :, None] * self.h) * dU     # (ntst, ncol, n)
+
+    # ---------------------------------------------------------- residual
+    def _evaluate(self, z: np.ndarray, jac: bool):
+        U, T, alpha = self.unpack(z)
+        p = self.p.copy()
+        p[self.i] = alpha
+        Uc, dUc = self._at_collocation(U)
+        n, shape = self.n, Uc.shape[:2]
+        Fc = np.empty(Uc.shape)
+        A = np.empty(shape + (n, n)) if jac else None
+        P = np.empty(shape + (n,)) if jac else None
+        for j in range(shape[0]):
+            for i in range(shape[1]):
+                if jac:
+                    f, Aji, Pji = self.problem.f_and_jacobians(Uc[j, i], p, (self.i,))
+                    A[j, i], P[j, i] = Aji, Pji[:, 0]
+                else:
+                    f = self.problem.rhs(Uc[j, i], p)
+                Fc[j, i] = f
+        F = np.empty(self.N - 1)
+        m = shape[0] * shape[1] * n
+        F[:m] = (dUc - T * Fc).reshape(-1)
+        F[m: m + n] = U[0] - U[-1]
+        F[-1] = float(np.sum(self._phase * Uc))
+        return F, U, T, Fc, A, P
+
+    def residual(self, z):
+        return self._evaluate(z, False)[0]
+
+    def residual_jacobian(self, z):
+        F, U, T, Fc, A, P = self._evaluate(z, True)
+        n, ncol, ntst, M = self.n, self.ncol, self.ntst, self.M
+        J = np.zeros((self.N - 1, self.N))
+        blocks = self.interval_blocks(A, T)                     # (ntst, ncol n, (ncol + 1) n)
+        rows_per = ncol * n
+        for j in range(ntst):
+            r0, c0 = j * rows_per, j * ncol * n
+            J[r0: r0 + rows_per, c0: c0 + (ncol + 1) * n] = blocks[j]
+        m = ntst * rows_per
+        J[:m, -2] = -Fc.reshape(-1)
+        J[:m, -1] = -T * P.reshape(-1)
+        J[m: m + n, :n] = np.eye(n)
+        J[m: m + n, (M - 1) * n: M * n] = -np.eye(n)
+        # phase row: d/dU_{j,k} sum_i w_i h <L_k(c_i) U_{j,k}, u_old'(c_ji)>
+        row = np.zeros((M, n))
+        np.add.at(row, self.nodes, np.einsum("ik,jin->jkn", self.L, self._phase))
+        J[-1, : M * n] = row.reshape(-1)
+        return F, J
+
+    def interval_blocks(self, A: np.ndarray, T: float) -> np.ndarray:
+        """Jacobian of the collocation equations of each interval with respect to its node values:
+        ``B_j[(i, a), (k, b)] = D[i, k]/h delta_ab - T L[i, k] f_x(u(c_ji))[a, b]``."""
+        n, ncol = self.n, self.ncol
+        eye = np.eye(n)
+        B = (self.D / self.h)[None, :, None, :, None] * eye[None, None, :, None, :] \
+            - T * np.einsum("ik,jiab->jiakb", self.L, A)
+        return B.reshape(self.ntst, ncol * n, (ncol + 1) * n)
+
+    # ----------------------------------------------------------- analysis
+    def monodromy(self, J: np.ndarray) -> np.ndarray:
+        """``Y(1)`` of ``Y' = T f_x(u) Y``, ``Y(0) = I``, by the collocation blocks of ``J``: per interval
+        ``B_j [Y_{j,0}; Y_{j,1..ncol}] = 0``, so ``Y_{j+1} = -(B_j^{(1..)})^{-1} B_j^{(0)} Y_j`` (last node)."""
+        n, ncol = self.n, self.ncol
+        rows_per = ncol * n
+        Y = np.eye(n)
+        for j in range(self.ntst):
+            r0, c0 = j * rows_per, j * ncol * n
+            Bj = J[r0: r0 + rows_per, c0: c0 + (ncol + 1) * n]
+            sol = np.linalg.solve(Bj[:, n:], -Bj[:, :n] @ Y)
+            Y = sol[-n:]
+        return Y
+
+    def analyse(self, z, J, t):
+        U, T, _ = self.unpack(z)
+        mult = eigvals(self.monodromy(J))
+        trivial = int(np.argmin(np.abs(mult - 1.0)))
+        others = np.delete(mult, trivial)
+        n_un = int(np.count_nonzero(np.abs(others) > 1.0 + 1e-9))
+        wq = np.kron(np.ones(self.ntst), self.w) * self.h       # quadrature weights per collocation point
+        Uc, _ = self._at_collocation(U)
+        mean = np.einsum("q,qn->n", wq, Uc.reshape(-1, self.n))
+        amp = float(np.max(np.linalg.norm(U - mean, axis=1)))
+        data = {"period": T, "amplitude": amp, "trivial_multiplier_error": float(abs(mult[trivial] - 1.0)),
+                "profile": U.copy()}
+        return Analysis(mult, n_un, {"LPC": float(t[-1])}, data)
+
+    def confirm(self, kind, z, J, t, an):
+        return True, {"period": an.data["period"], "amplitude": an.data["amplitude"]}, None
+
+    def accept(self, z, J, t, an):
+        self.set_reference(self.unpack(z)[0])
+
+
+def hopf_cycle_guess(problem: ContinuationProblem, x0: np.ndarray, p0: np.ndarray, omega: float, eps: float,
+                     M: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(U, V)``: the nodes of ``x0 + eps Re(q e^{2 pi i tau})`` and of ``Re(q e^{2 pi i tau})``
+    (``f_x q = i omega q``, ``|q| = 1``, ``Re q . Im q = 0``) at ``tau = m/(M - 1)``."""
+    A = problem.jacobians(np.asarray(x0, dtype=float), np.asarray(p0, dtype=float), ())[0]
+    _, _, Vh = np.linalg.svd(A - 1j * omega * np.eye(A.shape[0]))
+    q = Vh[-1].conj()
+    # the phase that makes Re q and Im q orthogonal: q e^{i phi}, tan(2 phi) = -2 Re.Im / (|Re|^2 - |Im|^2)
+    phi = 0.5 * math.atan2(-2.0 * float(q.real @ q.imag), float(q.real @ q.real - q.imag @ q.imag))
+    q = q * np.exp(1j * phi) / np.linalg.norm(q)
+    tau = np.linspace(0.0, 1.0, M)
+    V = np.real(q[None, :] * np.exp(2j * math.pi * tau)[:, None])
+    return np.asarray(x0, dtype=float)[None, :] + eps * V, V
+
+
+def continue_limit_cycles(problem: ContinuationProblem, hopf_point, free: str | None = None,
+                          settings: ContinuationSettings | None = None, *, ntst: int = 20, ncol: int = 4,
+                          amplitude: float = 1e-2) -> Branch:
+    """Limit cycles born at the Hopf point ``hopf_point`` (a :class:`~.results.SpecialPoint` of kind H,
+    with ``data['omega']``), continued in ``free`` (default: the problem's free parameter); the first
+    cycle has amplitude ~``amplitude`` (module docstring). Raises :class:`NoConvergenceError` if no
+    cycle is found near the guess."""
+    st = settings or ContinuationSettings()
+    i = problem.free_indices(free, 1)[0]
+    omega = float(hopf_point.data.get("omega", math.nan))
+    if not (math.isfinite(omega) and omega > 0):
+        raise ProblemDefinitionError("a limit-cycle start needs a Hopf point with a positive data['omega']")
+    x0, p0 = np.asarray(hopf_point.x, dtype=float), np.asarray(hopf_point.p, dtype=float)
+    M = ntst * ncol + 1
+    U, V = hopf_cycle_guess(problem, x0, p0, omega, amplitude, M)
+    sys = LimitCycleSystem(problem, i, p0, ntst, ncol, U)
+    z_guess = np.concatenate([U.reshape(-1), [2.0 * math.pi / omega, p0[i]]])
+    corr = gauss_newton(sys.residual_jacobian, z_guess, min(st.fun_tol, 1e-9), st.max_start_iters)
+    if not corr.ok:
+        raise NoConvergenceError("initial limit cycle", x=x0, p=p0, residual=float(np.linalg.norm(corr.F))
+                                 if corr.F is not None else math.nan, iterations=st.max_start_iters,
+                                 detail=f"no cycle of amplitude ~{amplitude:g} near the Hopf point ({corr.reason})")
+    z0 = corr.z
+    sys.set_reference(sys.unpack(z0)[0])
+    _, J0 = sys.residual_jacobian(z0)
+    away = np.concatenate([V.reshape(-1), [0.0, 0.0]])          # growing amplitude
+    t0 = tangent(J0, away)
+    return CurveTracer(sys, z0, t0, st, "LC").run()
+
+
+def cycle_profile(point) -> np.ndarray:
+    """The ``M x n`` node values of a limit-cycle branch point (``tau = m/(M-1)``)."""
+    return np.asarray(point.data["profile"], dtype=float)
+
+
+__all__: Sequence[str] = ("LimitCycleSystem", "continue_limit_cycles", "collocation_matrices", "hopf_cycle_guess",
+                          "cycle_profile")

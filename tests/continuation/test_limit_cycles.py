@@ -1,0 +1,117 @@
+"""Limit cycles from Hopf points by orthogonal collocation, against analytic cycles and a simulation."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from cdpr_stability.continuation import (Branch, ContinuationProblem, ContinuationSettings, ProblemDefinitionError,
+                                         continue_equilibrium, continue_limit_cycles)
+from cdpr_stability.continuation.limit_cycles import collocation_matrices, cycle_profile
+
+from models import brusselator, hopf_nf
+
+
+def _hopf(pb, lo, hi):
+    return continue_equilibrium(pb, settings=ContinuationSettings(bounds={pb.param_names[0]: (lo, hi)},
+                                                                  max_points=400)).special("H")[0]
+
+
+def test_collocation_matrices_interpolate_and_differentiate_polynomials_exactly():
+    for ncol in (1, 3, 4, 6):
+        L, D, w = collocation_matrices(ncol)
+        s = np.linspace(0, 1, ncol + 1)
+        g, wg = np.polynomial.legendre.leggauss(ncol)
+        c = 0.5 * (g + 1)
+        poly = np.polynomial.Polynomial(np.arange(1.0, ncol + 2))        # degree ncol
+        assert L @ poly(s) == pytest.approx(poly(c), rel=1e-12)
+        assert D @ poly(s) == pytest.approx(poly.deriv()(c), rel=1e-10)
+        assert w.sum() == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("s, omega", [(-1.0, 1.0), (1.0, 2.0)])
+def test_hopf_normal_form_cycles(s, omega):
+    """r' = mu r + s r^3, theta' = omega: cycles r = sqrt(-mu/s), T = 2 pi/omega, on the side mu s < 0;
+    nontrivial Floquet multiplier exp(-2 mu T) (stable iff supercritical, s < 0)."""
+    pb = ContinuationProblem(hopf_nf(s, omega), [0.0, 0.0], [-0.5], ["mu"], free="mu")
+    lc = continue_limit_cycles(pb, _hopf(pb, -1, 1), settings=ContinuationSettings(max_points=40,
+                                                                                   bounds={"mu": (-0.5, 0.5)}))
+    assert lc.kind == "LC" and len(lc) == 40
+    mu = lc.param("mu")
+    assert np.all(mu * s < 0) and abs(mu[-1]) > 0.05                      # away from the Hopf point, on its side
+    amp = np.array([pt.data["amplitude"] for pt in lc])
+    period = np.array([pt.data["period"] for pt in lc])
+    assert amp == pytest.approx(np.sqrt(-mu / s), abs=1e-9)
+    assert period == pytest.approx(2 * math.pi / omega, abs=1e-9)
+    for pt in lc.points[1:]:
+        nontrivial = max(pt.eigenvalues, key=lambda m: abs(abs(m) - 1.0))
+        assert abs(nontrivial) == pytest.approx(math.exp(-2 * pt.p[0] * pt.data["period"]), rel=1e-8)
+        # every node on the circle (to the collocation error of a degree-4 piece over 1/20 of a turn)
+        assert np.linalg.norm(cycle_profile(pt), axis=1) == pytest.approx(pt.data["amplitude"], abs=1e-7)
+    assert set(lc.n_unstable.tolist()) == ({0} if s < 0 else {1})
+
+
+def _quintic(u, p):                    # r' = mu r + r^3 - r^5, theta' = 1
+    x, y = u
+    r2 = x * x + y * y
+    g = p[0] + r2 - r2 * r2
+    return np.array([g * x - y, x + g * y])
+
+
+def test_fold_of_cycles_is_located_where_the_cycle_changes_stability():
+    """Cycles mu = r^4 - r^2 from the subcritical Hopf at mu = 0: LPC at r^2 = 1/2, mu = -1/4; unstable
+    below it (small cycles), stable above (multiplier exp(2 r^2 (1 - 2 r^2) T))."""
+    pb = ContinuationProblem(_quintic, [0.0, 0.0], [-0.5], ["mu"], free="mu")
+    h = _hopf(pb, -1, 1)
+    assert h.data["l1"] > 0
+    lc = continue_limit_cycles(pb, h, settings=ContinuationSettings(max_points=300, max_step=0.2,
+                                                                    bounds={"mu": (-0.5, 0.5)}))
+    (lpc,) = lc.special("LPC")
+    assert lpc.p[0] == pytest.approx(-0.25, abs=1e-9)
+    assert lpc.data["amplitude"] == pytest.approx(math.sqrt(0.5), abs=1e-6)
+    assert lpc.data["period"] == pytest.approx(2 * math.pi, abs=1e-9)
+    amp = np.array([pt.data["amplitude"] for pt in lc])
+    assert lc.param("mu") == pytest.approx(amp ** 4 - amp ** 2, abs=1e-8)
+    small, large = amp < math.sqrt(0.5) - 0.01, amp > math.sqrt(0.5) + 0.01
+    assert small.any() and large.any()
+    assert set(lc.n_unstable[small].tolist()) == {1} and set(lc.n_unstable[large].tolist()) == {0}
+
+
+def test_brusselator_cycle_matches_a_simulation():
+    """a = 1, Hopf at b = 2 (supercritical): the continued cycle at b = 2.5 (a UZ point of b - 2.5) has
+    the period and the orbit of a long simulation, which it attracts (n_unstable = 0)."""
+    pb = ContinuationProblem(lambda u, p: brusselator(u, [p[1], p[0]]), [1.0, 1.5], [1.5, 1.0], ["b", "a"], free="b")
+    h = _hopf(pb, 0.5, 3.0)
+    assert h.p[0] == pytest.approx(2.0, abs=1e-8)
+    st = ContinuationSettings(max_points=300, max_step=0.3, bounds={"b": (1.5, 2.6)},
+                              user_functions={"b25": lambda x, p: p[0] - 2.5})
+    lc = continue_limit_cycles(pb, h, settings=st)
+    (uz,) = lc.special("UZ")
+    pt = lc.points[uz.index]
+    T = pt.data["period"]
+    assert pt.n_unstable == 0
+    f = lambda t, u: brusselator(u, [1.0, 2.5])
+    sol = solve_ivp(f, (0, 60 * T), [1.0, 2.0], rtol=1e-11, atol=1e-12, dense_output=True)
+    # period of the simulated orbit: upward crossings of x = 1 in the last 20 periods
+    t = np.linspace(40 * T, 60 * T, 200001)
+    x = sol.sol(t)[0] - 1.0
+    k = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    tc = t[k] - x[k] * (t[k + 1] - t[k]) / (x[k + 1] - x[k])
+    assert np.mean(np.diff(tc)) == pytest.approx(T, rel=1e-6)
+    # the simulated orbit lies on the computed cycle
+    U = cycle_profile(pt)
+    orbit = sol.sol(np.linspace(50 * T, 51 * T, 400)).T
+    gap = np.min(np.linalg.norm(orbit[:, None, :] - U[None, :, :], axis=2), axis=1)
+    spacing = np.max(np.linalg.norm(np.diff(U, axis=0), axis=1))
+    assert np.max(gap) < spacing
+
+
+def test_round_trip_and_bad_start(tmp_path):
+    pb = ContinuationProblem(hopf_nf(-1.0), [0.0, 0.0], [-0.5], ["mu"], free="mu")
+    h = _hopf(pb, -1, 1)
+    lc = continue_limit_cycles(pb, h, settings=ContinuationSettings(max_points=10), ntst=10, ncol=3)
+    back = Branch.from_json(lc.to_json())
+    assert back.kind == "LC" and np.allclose(cycle_profile(back.points[-1]), cycle_profile(lc.points[-1]))
+    with pytest.raises(ProblemDefinitionError, match="omega"):
+        continue_limit_cycles(pb, lc.points[0])          # not a Hopf point
