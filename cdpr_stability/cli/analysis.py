@@ -115,6 +115,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     dom.add_argument("--cache-dir", help="domain cache directory (default ~/.cache/cdpr_stability)")
     dom.set_defaults(handler=_guard(run_domain))
 
+    cyc = subparsers.add_parser(
+        "cycles", parents=[common], formatter_class=fmt,
+        help="the oscillations born where a ray crosses a Hopf boundary (limit cycles in r)",
+        description="For each --angle, the first Hopf point on the ray and the family of limit cycles born "
+                    "there (engine: orthogonal collocation, Floquet multipliers), continued in r: "
+                    "supercritical (l1 < 0): stable cycles past the boundary, the sustained oscillation a "
+                    "reference there gives; subcritical (l1 > 0): unstable cycles inside the stable domain, "
+                    "each bounding the basin of attraction of the equilibrium at its r. --plot: the orbits in "
+                    "the (x, y) plane and their position amplitude against r − r_H.",
+        epilog=_epilog("rays: [{angle_deg, r_hopf, omega, period_at_onset, l1, criticality, cycles: [{r, period, "
+                       "position_amplitude, stable, state0}]}]"))
+    cyc.add_argument("--angle", type=_finite, action="append", metavar="DEG",
+                     help="direction φ in degrees (repeatable; default 0 and 90)")
+    cyc.add_argument("--points", type=_levels, default=40, help="cycles per ray (default 40)")
+    cyc.set_defaults(handler=_guard(run_cycles))
+
     sur = subparsers.add_parser(
         "surface", parents=[common], formatter_class=fmt,
         help="ω0 sweep of the stability boundary (isolines, 3-D surface) and the (ω0, r) continuation",
@@ -342,6 +358,38 @@ def run_domain(args) -> int:
         from .plots import plot_domain
 
         plot_domain(args.plot, dom, params.winders_array, f"{args.controller.upper()} ω0={omega0:g}")
+        lines.append(f"plot: {args.plot}")
+    _emit(args, out, lines)
+    return 0
+
+
+# -------------------------------------------------------------------------------- cycles
+def run_cycles(args) -> int:
+    from cdpr_stability.domain.cycles import ray_cycles
+    from cdpr_stability.model import ClosedLoop
+
+    params, omega0 = _setup(args)
+    cl = ClosedLoop(params, args.controller, omega0)
+    out = dict(_header(args, params, omega0), rays=[])
+    lines = [f"cycles: {args.controller.upper()} ω0={omega0:g}"]
+    families = []
+    for deg in args.angle or [0.0, 90.0]:
+        fam = ray_cycles(cl, math.radians(deg), max_points=args.points)
+        families.append(fam)
+        out["rays"].append({"angle_deg": deg, "r_hopf": fam.r_hopf, "omega": fam.omega,
+                            "period_at_onset": 2 * math.pi / fam.omega, "l1": fam.l1, "criticality": fam.criticality,
+                            "cycles": [c.to_dict() for c in fam.cycles]})
+        side = "past the boundary (r > r_H)" if fam.criticality == "supercritical" else \
+            "inside the stable domain (r < r_H), each bounding the basin of attraction at its r"
+        lines.append(f"  φ={deg:g}°: Hopf at r={fam.r_hopf:.8f}, ω={fam.omega:.6f} rad/s "
+                     f"(T={2 * math.pi / fam.omega:.4f} s), l1={fam.l1:+.4g}: {fam.criticality}; cycles {side}")
+        for c in fam.cycles[:: max(1, len(fam.cycles) // 8)] + fam.cycles[-1:]:
+            lines.append(f"     r={c.r:.8f} (r − r_H = {c.r - fam.r_hopf:+.3e})  T={c.period:.4f} s  "
+                         f"position amplitude {c.position_amplitude:.4g} m  {'stable' if c.stable else 'unstable'}")
+    if args.plot:
+        from .plots import plot_cycles
+
+        plot_cycles(args.plot, families, f"{args.controller.upper()} ω0={omega0:g}: cycles born at Hopf")
         lines.append(f"plot: {args.plot}")
     _emit(args, out, lines)
     return 0

@@ -5,6 +5,8 @@ domain:   usable boundary in the reference plane coloured by vertex kind + its i
           plane, with the winder triangle
 surface:  ω0 isolines (reference and equilibrium planes), the 3-D surface ω0(x_r, y_r), the (ω0, r) curves
 simulate: time series (position, tensions) and the trajectory in the plane
+cycles:   the periodic orbits born at a Hopf point, in the (x, y) plane (stable solid / unstable dashed),
+          and their position amplitude against r
 """
 
 from __future__ import annotations
@@ -201,4 +203,32 @@ def plot_simulation(path, res, winders, title: str = "") -> Path:
     c.legend(fontsize=8)
     if title:
         fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_cycles(path, families: list, title: str = "") -> Path:
+    """``families``: :class:`~cdpr_stability.domain.cycles.RayCycles`; left the orbits' positions (a
+    few of each family, zoomed on them: they are centimetres wide), right the position amplitude
+    against r - r_H."""
+    plt = _pyplot()
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 5))
+    for fam in families:
+        deg = math.degrees(fam.phi)
+        for k, pt in enumerate(fam.branch.points[:: max(1, len(fam.branch) // 8)]):
+            U = np.asarray(pt.data["profile"])
+            ax.plot(U[:, 0], U[:, 1], "-" if pt.n_unstable == 0 else "--", lw=0.9,
+                    color="tab:green" if pt.n_unstable == 0 else "tab:red")
+        dr = np.array([c.r - fam.r_hopf for c in fam.cycles])
+        amp = np.array([c.position_amplitude for c in fam.cycles])
+        ax2.plot(dr, amp, "o-", ms=3, label=f"φ={deg:g}°, {fam.criticality}")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("orbits (stable solid, unstable dashed)")
+    ax.grid(alpha=0.3)
+    ax2.axvline(0.0, color="0.5", lw=0.8)
+    ax2.set_xlabel("r − r_H [m]")
+    ax2.set_ylabel("position amplitude [m]")
+    ax2.legend(fontsize=8)
+    fig.suptitle(title)
     return _save(fig, path)

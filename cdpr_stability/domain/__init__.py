@@ -12,6 +12,8 @@ from .artifact import (COMPUTE_CALLS, DEFAULT_SETTINGS, StabilityDomain, canonic
 from .boundary import (BoundaryError, Codim2Point, StabilityBoundary, compute_stability_boundary, polyline_radial,
                        ray_crossings)
 from .certify import Certification, certify_interior, certify_pointwise, connected_equilibria
+from .criticality import HopfArc, hopf_arcs
+from .cycles import NoHopfOnRayError, RayCycle, RayCycles, ray_cycles
 from .feasibility import RadialScan, scan_feasibility
 from .kinds import BoundaryKind
 from .margin import MarginIndex
@@ -25,4 +27,5 @@ __all__ = [
     "Certification", "certify_interior", "certify_pointwise", "connected_equilibria", "RadialScan", "scan_feasibility",
     "MarginIndex", "RayBranch", "RayCrossing", "continue_ray", "ray_oracle", "ray_problem",
     "UsableDomain", "compute_usable", "polygon_area", "NonStarShapedDomainError", "solve_corner", "BoundaryError",
+    "HopfArc", "hopf_arcs", "NoHopfOnRayError", "RayCycle", "RayCycles", "ray_cycles",
 ]

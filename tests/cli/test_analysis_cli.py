@@ -36,7 +36,7 @@ def _is_png(path: Path) -> bool:
     return path.is_file() and path.stat().st_size > 1000 and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.mark.parametrize("command", ["ray", "domain", "surface", "margin", "simulate"])
+@pytest.mark.parametrize("command", ["ray", "domain", "cycles", "surface", "margin", "simulate"])
 def test_help_documents_json_keys(command):
     proc = run(command, "--help", timeout=30)
     assert proc.returncode == 0
@@ -98,6 +98,22 @@ def test_domain_pid_reports_the_criticality_of_its_hopf_arcs(cache_dir):
     assert sorted(math.radians(a["from_deg"]) for a in arcs) == pytest.approx(gh, abs=1e-12)
     assert [a["criticality"] for a in arcs].count("subcritical") == 3
     assert all((a["l1"] > 0) == (a["criticality"] == "subcritical") for a in arcs)
+
+
+def test_cycles_json_and_plot(tmp_path):
+    png = tmp_path / "cycles.png"
+    out = run_json("cycles", "--controller", "pid", "--angle", 0, "--angle", 90, "--points", 12, "--plot", png)
+    by = {r["angle_deg"]: r for r in out["rays"]}
+    for deg, crit, stable, side in ((0, "supercritical", True, 1), (90, "subcritical", False, -1)):
+        ray = by[deg]
+        assert {"r_hopf", "omega", "period_at_onset", "l1", "criticality", "cycles"} <= ray.keys()
+        assert ray["criticality"] == crit and len(ray["cycles"]) == 12
+        for c in ray["cycles"][1:]:
+            assert {"r", "period", "position_amplitude", "stable", "state0"} <= c.keys()
+            assert c["stable"] is stable and side * (c["r"] - ray["r_hopf"]) > 0
+    assert _is_png(png)
+    proc = run("cycles", "--controller", "pd", "--angle", 0)
+    assert proc.returncode == 1 and "not a Hopf point" in proc.stderr
 
 
 def test_margin_json_matches_library(cache_dir):
