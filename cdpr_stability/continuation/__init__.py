@@ -9,7 +9,7 @@ Pieces (BifurcationKit.jl style): :mod:`.problem` (f and its derivatives), :mod:
 :mod:`.normal_forms` (l1 at H, fold coefficient at LP), :mod:`.normal_forms_codim2` (c at CP, a and b
 at BT), :mod:`.branch_switch` (switching at BP), :mod:`.codim2` (fold and Hopf curves in two
 parameters with CP/BT/ZH/HH/GH; BT -> Hopf and Hopf -> fold switching), :mod:`.limit_cycles`
-(cycles from a Hopf point by orthogonal collocation, Floquet multipliers, LPC), :mod:`.results`
+(cycles from a Hopf point or an orbit by orthogonal collocation, Floquet multipliers, LPC/PD/NS), :mod:`.results`
 (Branch / BranchPoint / SpecialPoint, JSON and npz), :mod:`.errors` (typed errors).
 
 Worked example -- the Brusselator ``x' = a - (b+1) x + x^2 y``, ``y' = b x - x^2 y``, equilibrium
@@ -60,6 +60,6 @@ from .codim2 import FoldCurveSystem, HopfCurveSystem, continue_fold_curve, conti
 
 __all__ += ["FoldCurveSystem", "HopfCurveSystem", "continue_fold_curve", "continue_hopf_curve"]
 
-from .limit_cycles import LimitCycleSystem, continue_limit_cycles  # noqa: E402
+from .limit_cycles import LimitCycleSystem, continue_limit_cycles, continue_limit_cycles_from_orbit  # noqa: E402
 
-__all__ += ["LimitCycleSystem", "continue_limit_cycles"]
+__all__ += ["LimitCycleSystem", "continue_limit_cycles", "continue_limit_cycles_from_orbit"]

@@ -17,10 +17,13 @@ Per point: the **Floquet multipliers**, eigenvalues of the monodromy matrix ``Y(
 the interval's Jacobian block); the trivial multiplier (closest to 1) is left out of the stability count
 (``n_unstable`` = multipliers with ``|mu| > 1``). Data: ``period`` T, ``amplitude``
 ``max_tau |u(tau) - mean(u)|``, and the cycle itself (``profile``, the ``M x n`` node values; ``BranchPoint.x``
-is ``u(0)``). Detected: **LPC**, the fold of cycles (test: the alpha-component of the unit tangent,
-as MatCont). Not (yet) detected: period doubling and Neimark-Sacker.
+is ``u(0)``). Detected and located (MatCont's test functions): **LPC**, the fold of cycles (the alpha-component
+of the unit tangent), **PD**, period doubling (a multiplier -1: ``prod (1 + mu_i)``), **NS**,
+Neimark-Sacker (a complex pair on the unit circle: ``prod_{i<j} (mu_i mu_j - 1)``, a real pair
+``mu, 1/mu`` rejected), over the nontrivial multipliers.
 
-Start (MatCont's init_H_LC): at a Hopf point ``(x0, alpha0)`` with ``f_x q = i omega q``, the guess
+Starts: from a known periodic orbit (:func:`continue_limit_cycles_from_orbit`, MatCont's init_LC_LC),
+or (MatCont's init_H_LC) at a Hopf point ``(x0, alpha0)`` with ``f_x q = i omega q``, the guess
 ``u(tau) = x0 + eps Re(q e^{2 pi i tau})``, ``T = 2 pi / omega``, corrected by minimum-norm Newton
 onto the cycle branch, which is then followed away from the equilibrium.
 """
@@ -62,7 +65,7 @@ class LimitCycleSystem(CurveSystem):
     """The collocation system of the module docstring for ``problem`` with parameter ``free_index`` free."""
 
     kind = "LC"
-    test_kinds = ("LPC",)
+    test_kinds = ("LPC", "PD", "NS")
 
     def __init__(self, problem: ContinuationProblem, free_index: int, p: np.ndarray, ntst: int, ncol: int,
                  u_old: np.ndarray) -> None:
@@ -191,13 +194,36 @@ class LimitCycleSystem(CurveSystem):
         amp = float(np.max(np.linalg.norm(U - mean, axis=1)))
         data = {"period": T, "amplitude": amp, "trivial_multiplier_error": float(abs(mult[trivial] - 1.0)),
                 "profile": U.copy()}
-        return Analysis(mult, n_un, {"LPC": float(t[-1])}, data)
+        return Analysis(mult, n_un, {"LPC": float(t[-1]), **cycle_tests(others)}, data)
 
     def confirm(self, kind, z, J, t, an):
-        return True, {"period": an.data["period"], "amplitude": an.data["amplitude"]}, None
+        data = {"period": an.data["period"], "amplitude": an.data["amplitude"]}
+        others = np.delete(an.eigenvalues, int(np.argmin(np.abs(an.eigenvalues - 1.0))))
+        if kind == "PD":
+            mu = others[int(np.argmin(np.abs(others + 1.0)))]
+            return abs(mu + 1.0) < 1e-4, dict(data, multiplier=float(mu.real)), None
+        if kind == "NS":
+            # a complex pair on the unit circle; a real pair mu, 1/mu (neutral saddle cycle) is not NS
+            mu = others[int(np.argmin(np.abs(np.abs(others) - 1.0)))]
+            ok = abs(abs(mu) - 1.0) < 1e-4 and abs(mu.imag) > 1e-6
+            return ok, dict(data, theta=abs(float(np.angle(mu)))), None
+        return True, data, None
 
     def accept(self, z, J, t, an):
         self.set_reference(self.unpack(z)[0])
+
+
+def cycle_tests(mult: np.ndarray) -> dict[str, float]:
+    """Test functions on the nontrivial Floquet multipliers ``mult`` (MatCont's): period doubling
+    ``psi_PD = prod_i (1 + mu_i)`` (zero when a multiplier is -1), Neimark-Sacker
+    ``psi_NS = prod_{i<j} (mu_i mu_j - 1)`` (zero when a complex pair, or a real pair mu, 1/mu, is on
+    / across the unit circle: :meth:`LimitCycleSystem.confirm` keeps the complex case). Both real for
+    a real monodromy matrix (conjugate pairs)."""
+    pd = complex(np.prod(1.0 + mult)) if mult.size else 1.0
+    ns = 1.0 + 0j
+    for a in range(mult.size - 1):
+        ns *= complex(np.prod(mult[a] * mult[a + 1:] - 1.0))
+    return {"PD": float(pd.real), "NS": float(ns.real)}
 
 
 def hopf_cycle_guess(problem: ContinuationProblem, x0: np.ndarray, p0: np.ndarray, omega: float, eps: float,
@@ -222,27 +248,57 @@ def continue_limit_cycles(problem: ContinuationProblem, hopf_point, free: str | 
     with ``data['omega']``), continued in ``free`` (default: the problem's free parameter); the first
     cycle has amplitude ~``amplitude`` (module docstring). Raises :class:`NoConvergenceError` if no
     cycle is found near the guess."""
-    st = settings or ContinuationSettings()
-    i = problem.free_indices(free, 1)[0]
     omega = float(hopf_point.data.get("omega", math.nan))
     if not (math.isfinite(omega) and omega > 0):
         raise ProblemDefinitionError("a limit-cycle start needs a Hopf point with a positive data['omega']")
     x0, p0 = np.asarray(hopf_point.x, dtype=float), np.asarray(hopf_point.p, dtype=float)
-    M = ntst * ncol + 1
-    U, V = hopf_cycle_guess(problem, x0, p0, omega, amplitude, M)
+    U, V = hopf_cycle_guess(problem, x0, p0, omega, amplitude, ntst * ncol + 1)
+    return _trace(problem, free, p0, U, 2.0 * math.pi / omega, np.concatenate([V.reshape(-1), [0.0, 0.0]]),
+                  settings, ntst, ncol, f"no cycle of amplitude ~{amplitude:g} near the Hopf point")
+
+
+def continue_limit_cycles_from_orbit(problem: ContinuationProblem, orbit, period: float, p0,
+                                     free: str | None = None, settings: ContinuationSettings | None = None, *,
+                                     ntst: int = 20, ncol: int = 4) -> Branch:
+    """Limit cycles from a known (approximate) periodic orbit at parameters ``p0`` (MatCont's
+    init_LC_LC / init_orb_LC): ``orbit`` is a callable ``u(tau)`` (``tau`` in [0, 1], one period,
+    array in, ``(len(tau), n)`` out) or samples ``(K, n)`` at ``tau = k/(K - 1)`` (first = last),
+    ``period`` its period; continued in ``free`` toward increasing values (``settings.backward``:
+    decreasing)."""
+    st = settings or ContinuationSettings()
+    tau = np.linspace(0.0, 1.0, ntst * ncol + 1)
+    if callable(orbit):
+        U = np.asarray(orbit(tau), dtype=float).reshape(tau.size, problem.n)
+    else:
+        samples = np.asarray(orbit, dtype=float)
+        if samples.ndim != 2 or samples.shape[1] != problem.n or samples.shape[0] < 3:
+            raise ProblemDefinitionError(f"orbit samples must have shape (K >= 3, {problem.n}), got {samples.shape}")
+        ts = np.linspace(0.0, 1.0, samples.shape[0])
+        U = np.column_stack([np.interp(tau, ts, samples[:, a]) for a in range(problem.n)])
+    if not (math.isfinite(period) and period > 0):
+        raise ProblemDefinitionError(f"the orbit's period must be positive, got {period!r}")
+    p0 = np.asarray(p0, dtype=float)
+    direction = np.zeros(U.size + 2)
+    direction[-1] = -1.0 if st.backward else 1.0
+    return _trace(problem, free, p0, U, float(period), direction, st, ntst, ncol, "no cycle near the given orbit")
+
+
+def _trace(problem, free, p0, U, T, direction, settings, ntst, ncol, failure: str) -> Branch:
+    """Correct the guess ``(U, T, p0[free])`` onto the cycle branch (minimum-norm Newton) and follow it,
+    starting along ``direction``."""
+    st = settings or ContinuationSettings()
+    i = problem.free_indices(free, 1)[0]
     sys = LimitCycleSystem(problem, i, p0, ntst, ncol, U)
-    z_guess = np.concatenate([U.reshape(-1), [2.0 * math.pi / omega, p0[i]]])
+    z_guess = np.concatenate([U.reshape(-1), [T, p0[i]]])
     corr = gauss_newton(sys.residual_jacobian, z_guess, min(st.fun_tol, 1e-9), st.max_start_iters)
     if not corr.ok:
-        raise NoConvergenceError("initial limit cycle", x=x0, p=p0, residual=float(np.linalg.norm(corr.F))
+        raise NoConvergenceError("initial limit cycle", x=U[0], p=p0, residual=float(np.linalg.norm(corr.F))
                                  if corr.F is not None else math.nan, iterations=st.max_start_iters,
-                                 detail=f"no cycle of amplitude ~{amplitude:g} near the Hopf point ({corr.reason})")
+                                 detail=f"{failure} ({corr.reason})")
     z0 = corr.z
     sys.set_reference(sys.unpack(z0)[0])
     _, J0 = sys.residual_jacobian(z0)
-    away = np.concatenate([V.reshape(-1), [0.0, 0.0]])          # growing amplitude
-    t0 = tangent(J0, away)
-    return CurveTracer(sys, z0, t0, st, "LC").run()
+    return CurveTracer(sys, z0, tangent(J0, direction), st, "LC").run()
 
 
 def cycle_profile(point) -> np.ndarray:
@@ -250,5 +306,5 @@ def cycle_profile(point) -> np.ndarray:
     return np.asarray(point.data["profile"], dtype=float)
 
 
-__all__: Sequence[str] = ("LimitCycleSystem", "continue_limit_cycles", "collocation_matrices", "hopf_cycle_guess",
-                          "cycle_profile")
+__all__: Sequence[str] = ("LimitCycleSystem", "continue_limit_cycles", "continue_limit_cycles_from_orbit",
+                          "collocation_matrices", "cycle_tests", "hopf_cycle_guess", "cycle_profile")

@@ -29,6 +29,8 @@ class PointKind(str, Enum):
     HH = "HH"   # double Hopf
     GH = "GH"   # generalised Hopf (Bautin, l1 = 0)
     LPC = "LPC"  # fold (limit point) of limit cycles
+    PD = "PD"   # period doubling of limit cycles (a Floquet multiplier -1)
+    NS = "NS"   # Neimark-Sacker (torus) bifurcation of limit cycles (a complex multiplier pair on |mu| = 1)
     UZ = "UZ"   # zero of a user function (settings.user_functions; data['function'] names it)
     EP = "EP"   # end point of a branch
 

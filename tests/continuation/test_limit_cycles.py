@@ -7,7 +7,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cdpr_stability.continuation import (Branch, ContinuationProblem, ContinuationSettings, ProblemDefinitionError,
-                                         continue_equilibrium, continue_limit_cycles)
+                                         continue_equilibrium, continue_limit_cycles,
+                                         continue_limit_cycles_from_orbit)
 from cdpr_stability.continuation.limit_cycles import collocation_matrices, cycle_profile
 
 from models import brusselator, hopf_nf
@@ -115,3 +116,87 @@ def test_round_trip_and_bad_start(tmp_path):
     assert back.kind == "LC" and np.allclose(cycle_profile(back.points[-1]), cycle_profile(lc.points[-1]))
     with pytest.raises(ProblemDefinitionError, match="omega"):
         continue_limit_cycles(pb, lc.points[0])          # not a Hopf point
+
+
+def _twisted(kind, kappa=0.3):
+    """The unit circle of the (X, Y) plane is a cycle of period 2 pi for every mu, with normal
+    coordinates (rho, z) = (R - 1, Z) obeying linear dynamics in a frame that turns with the cycle:
+    'PD': (rho, z) = Rot(theta/2) (a, b), a' = mu a, b' = -b, so after one turn the frame is flipped:
+          multipliers -exp(2 pi mu), -exp(-2 pi) (PD at mu = 0);
+    'NS': rho' = mu rho - kappa z, z' = kappa rho + mu z: exp(2 pi mu) exp(+-2 pi i kappa) (NS at mu = 0);
+    'saddle': rho' = (mu + 1) rho, z' = (mu - 1) z: real exp(2 pi (mu +- 1)), product 1 at mu = 0
+          (a neutral saddle cycle: the NS test function vanishes, but it is no NS point)."""
+    def f(u, p):
+        X, Y, Z = u
+        mu = p[0]
+        R = np.sqrt(X * X + Y * Y)
+        c, s = X / R, Y / R
+        rho, z = R - 1.0, Z
+        if kind == "PD":
+            a, b = 0.5 * (mu - 1.0), 0.5 * (mu + 1.0)      # Rot(th/2) diag(mu, -1) Rot(-th/2) = a I + b [[c, s], [s, -c]]
+            drho = -0.5 * z + a * rho + b * (c * rho + s * z)
+            dz = 0.5 * rho + a * z + b * (s * rho - c * z)
+        elif kind == "NS":
+            drho, dz = mu * rho - kappa * z, kappa * rho + mu * z
+        else:
+            drho, dz = (mu + 1.0) * rho, (mu - 1.0) * z
+        return np.array([drho * c - Y, drho * s + X, dz])
+    return f
+
+
+def _circle(tau):
+    return np.column_stack([np.cos(2 * np.pi * tau), np.sin(2 * np.pi * tau), 0.0 * tau])
+
+
+def _from_circle(kind):
+    pb = ContinuationProblem(_twisted(kind), [1.0, 0.0, 0.0], [-0.5], ["mu"], free="mu")
+    return continue_limit_cycles_from_orbit(pb, _circle, 2 * np.pi, [-0.5], settings=ContinuationSettings(
+        max_points=100, max_step=0.1, bounds={"mu": (-0.5, 0.5)}))
+
+
+def _nontrivial(pt):
+    m = pt.eigenvalues
+    return np.delete(m, int(np.argmin(np.abs(m - 1.0))))
+
+
+def test_period_doubling_is_located_at_the_multiplier_minus_one():
+    lc = _from_circle("PD")
+    (pd,) = lc.special("PD")
+    assert abs(pd.p[0]) < 1e-9 and pd.data["multiplier"] == pytest.approx(-1.0, abs=1e-9)
+    assert pd.data["period"] == pytest.approx(2 * np.pi, abs=1e-9)
+    for pt in lc.points:
+        expected = sorted([-math.exp(2 * np.pi * pt.p[0]), -math.exp(-2 * np.pi)])
+        assert sorted(_nontrivial(pt).real) == pytest.approx(expected, abs=1e-8)
+        assert pt.n_unstable == (1 if pt.p[0] > 1e-9 else 0) or abs(pt.p[0]) < 1e-9
+    assert not lc.special("NS") and not lc.special("LPC")
+
+
+def test_neimark_sacker_is_located_with_its_rotation_angle():
+    lc = _from_circle("NS")
+    (ns,) = lc.special("NS")
+    assert abs(ns.p[0]) < 1e-9 and ns.data["theta"] == pytest.approx(2 * np.pi * 0.3, abs=1e-8)
+    for pt in lc.points:
+        pair = _nontrivial(pt)
+        assert sorted(pair.imag) == pytest.approx(sorted(np.exp(2 * np.pi * pt.p[0]) * np.sin([-0.6 * np.pi, 0.6 * np.pi])),
+                                                  abs=1e-8)
+        assert pt.n_unstable == (2 if pt.p[0] > 1e-9 else 0) or abs(pt.p[0]) < 1e-9
+    assert not lc.special("PD")
+
+
+def test_a_neutral_saddle_cycle_is_not_neimark_sacker():
+    lc = _from_circle("saddle")
+    assert lc.termination.value == "parameter_bound"
+    assert not lc.special("NS") and not lc.special("PD")
+    assert set(lc.n_unstable.tolist()) == {1}          # exp(2 pi (mu + 1)) > 1 throughout
+
+
+def test_orbit_samples_as_a_start_and_their_validation():
+    pb = ContinuationProblem(_twisted("NS"), [1.0, 0.0, 0.0], [-0.5], ["mu"], free="mu")
+    samples = _circle(np.linspace(0, 1, 50))
+    lc = continue_limit_cycles_from_orbit(pb, samples, 2 * np.pi, [-0.5], settings=ContinuationSettings(
+        max_points=5, backward=True))
+    assert np.all(np.diff(lc.param("mu")) < 0)                       # backward: decreasing mu
+    with pytest.raises(ProblemDefinitionError, match="shape"):
+        continue_limit_cycles_from_orbit(pb, samples[:, :2], 2 * np.pi, [-0.5])
+    with pytest.raises(ProblemDefinitionError, match="period"):
+        continue_limit_cycles_from_orbit(pb, samples, -1.0, [-0.5])
