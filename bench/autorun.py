@@ -94,6 +94,18 @@ class RunResult:
         return [r for r in self.rows if r.label > 0 and r.ty in types]
 
 
+def _column_names(tokens: list[str]) -> list[str]:
+    """fort.7 header tokens to column names: periodic runs head their columns ``MAX x`` / ``MIN x``
+    (``MAX U(1)`` without unames), two tokens for one column."""
+    cols: list[str] = []
+    for tok in tokens:
+        if cols and cols[-1] in ("MAX", "MIN"):
+            cols[-1] += " " + tok
+        else:
+            cols.append(tok)
+    return cols
+
+
 def parse_fort7(path: pathlib.Path) -> tuple[list[str], list[Row]]:
     """Rows of a fort.7 (b.*) file; column names from its last header line."""
     cols: list[str] = []
@@ -104,7 +116,7 @@ def parse_fort7(path: pathlib.Path) -> tuple[list[str], list[Row]]:
             continue
         if parts[0] == "0":
             if len(parts) > 4 and parts[1:4] == ["PT", "TY", "LAB"]:
-                cols = parts[4:]
+                cols = _column_names(parts[4:])
             continue
         br, pt, itp, lab = (int(v) for v in parts[:4])
         vals = [float(v) for v in parts[4:]]

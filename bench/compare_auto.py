@@ -4,7 +4,8 @@
     bash bench/setup_auto.sh                 # once: gfortran + bifpy (compiles AUTO-07p)
     .venv/bin/python bench/compare_auto.py   # prints one table, writes bench/results/auto_reference.json
 
-Models: Brusselator (Hopf), Lorenz (BP, Hopf), CDPR closed loop PID (Hopf; Hopf curve in (x_r, y_r))
+Models: Brusselator (Hopf; its periodic orbits: the period at b = 2.5 and 3, against a simulation
+too), Lorenz (BP, Hopf), CDPR closed loop PID (Hopf; Hopf curve in (x_r, y_r))
 and PD (fold; fold curve in (x_r, y_r)). AUTO runs the equation/constants files in bench/auto/ in
 temporary directories; "ours" goes through the adapters in bench/ours.py. See bench/README.md.
 """
@@ -48,11 +49,33 @@ class Case:
 
 
 # ============================================================================ AUTO side
+def simulated_period(b: float, a: float = 1.0) -> float:
+    """Period of the Brusselator's attracting cycle at ``b`` by a long solve_ivp run (DOP853, rtol 1e-13):
+    the mean spacing of the last upward crossings of x = a (an independent reference for the cycles)."""
+    from scipy.integrate import solve_ivp
+
+    def rhs(t, u):
+        x, y = u
+        return [a - (b + 1.0) * x + x * x * y, b * x - x * x * y]
+
+    def crossing(t, u):
+        return u[0] - a
+    crossing.direction = 1
+    sol = solve_ivp(rhs, (0.0, 600.0), [a, 2.0], rtol=1e-13, atol=1e-13, events=crossing, method="DOP853")
+    return float(np.mean(np.diff(sol.t_events[0][-20:])))
+
+
 def auto_brusselator(tmp):
     am = autorun.AutoModel("bru", tmp)
     r = am.run("bru")
     hb = r.special("HB")[0]
-    return am, [Case("brusselator", "EQ", "HB b", hb.values["b"], r, exact=2.0)]
+    r2 = am.run("bru.2", restart_from="bru")          # periodic orbits from the HB (IPS = 2)
+    cases = [Case("brusselator", "EQ", "HB b", hb.values["b"], r, exact=2.0)]
+    for row in r2.special("UZ"):
+        b = round(row.values["b"], 6)
+        cases.append(Case("brusselator", "LC", f"T at b={b:g}", row.values["T"], r2, info={"b": b},
+                          exact=simulated_period(b)))
+    return am, cases
 
 
 def auto_lorenz(tmp):
@@ -307,7 +330,11 @@ def main(argv=None) -> int:
         print(f"ours vs AUTO: {n_ok}/{n_cmp} quantities within {TOL:g}")
     for c in cases:
         if c.exact is not None:
-            print(f"AUTO vs exact: {c.model} {c.qid}: {c.auto:.10f} vs {c.exact:.10f} (|diff| {abs(c.auto - c.exact):.1e})")
+            mine = ours_vals.get(c.model, {}).get(c.qid)
+            also = f"; ours {mine[0]:.10f} (|diff| {abs(mine[0] - c.exact):.1e})" if mine else ""
+            what = "simulation" if c.kind == "LC" else "exact"
+            print(f"AUTO vs {what}: {c.model} {c.qid}: {c.auto:.10f} vs {c.exact:.10f} "
+                  f"(|diff| {abs(c.auto - c.exact):.1e}){also}")
     for n in notes:
         print(n)
     print("AUTO ms = wall time of the AUTO executable(s) for the run that gave the value (process start included;"

@@ -101,7 +101,21 @@ def _ray_radius(branch, theta_deg: float, ix: int, iy: int) -> float | None:
 def ours_brusselator(ids):
     m = models.brusselator()
     br, t = _eq(m, "b", (0.0, 3.0), max_step=0.05, init_step=0.01)
-    return {"HB b": (float(_first(br, "H").p[0]), t, len(br))}
+    hb = _first(br, "H")
+    out = {"HB b": (float(hb.p[0]), t, len(br))}
+    # periodic orbits from the Hopf point (c.bru.2: NTST = 40, NCOL = 4), UZ points at the tabled b
+    targets = {q: ids[q]["b"] for q in ids if q.startswith("T at b=")}
+    if targets:
+        cont = _engine()
+        st = cont.ContinuationSettings(max_points=300, max_step=0.3, init_step=0.01, fun_tol=1e-10, var_tol=1e-10,
+                                       bounds={"b": (0.0, 3.05)},
+                                       user_functions={q: (lambda x, p, b=b: p[0] - b) for q, b in targets.items()})
+        t0 = time.perf_counter()
+        lc = cont.continue_limit_cycles(_problem(cont, m, "b"), hb, free="b", settings=st, ntst=40, ncol=4)
+        tl = time.perf_counter() - t0
+        for sp in lc.special("UZ"):
+            out[sp.data["function"]] = (float(lc.points[sp.index].data["period"]), tl, len(lc))
+    return out
 
 
 def ours_lorenz(ids):

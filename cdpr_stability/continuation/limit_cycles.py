@@ -66,6 +66,8 @@ class LimitCycleSystem(CurveSystem):
 
     kind = "LC"
     test_kinds = ("LPC", "PD", "NS")
+    predictor_order = 4             # extrapolation predictor and posterior convergence (engine): about
+    posterior_convergence = True    # half the corrector iterations of the tangent predictor here
 
     def __init__(self, problem: ContinuationProblem, free_index: int, p: np.ndarray, ntst: int, ncol: int,
                  u_old: np.ndarray) -> None:
