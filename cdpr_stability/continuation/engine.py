@@ -92,6 +92,7 @@ class CurveSystem(ABC):
     predictor_order: int = 1        # > 1: polynomial extrapolation predictor of this degree (see module doc)
     chord_start: bool = False       # first corrector iteration with the last point's Jacobian (module doc)
     posterior_convergence: bool = False   # corrector converged on the correction at the iterate (module doc)
+    remaps: bool = False            # the system may change its discretisation between steps (:meth:`remap`)
 
     @abstractmethod
     def residual(self, z: np.ndarray) -> np.ndarray: ...
@@ -147,6 +148,13 @@ class CurveSystem(ABC):
                 ) -> tuple[bool, dict, np.ndarray | None]:
         """Is the located zero of ``psi_kind`` a genuine special point?  Returns ``(ok, data, z_refined)``."""
         return True, {}, None
+
+    def remap(self, z: np.ndarray) -> Callable[[np.ndarray], np.ndarray] | None:
+        """Called after :meth:`accept` when ``remaps`` is set: ``None``, or the linear map onto a new
+        discretisation of the curve (the system has switched to it; e.g. an adapted collocation mesh),
+        which the driver applies to the accepted point, the start point, its extrapolation history
+        and the tangent."""
+        return None
 
 
 class CurveTracer:
@@ -334,6 +342,7 @@ class CurveTracer:
         allow_chord = bool(sys.chord_start)
         chord_start = allow_chord   # off for the retry of a step whose chord-started correction failed
         posterior = bool(sys.posterior_convergence)
+        remaps = bool(sys.remaps)
         user_names = list(st.user_functions)
         user_vals = [self._user_value(nm, z) for nm in user_names]
         try:
@@ -499,6 +508,20 @@ class CurveTracer:
                     user_vals = user_valsB
                 sys.accept(zE, JB, tn, anB)
                 z, t, J, an = zB, tn, JB, anB
+                if remaps:
+                    mapping = sys.remap(z)
+                    if mapping is not None:
+                        # a new discretisation of the same curve (e.g. an adapted collocation mesh): the
+                        # point, the start point, the extrapolation history and the tangent follow it
+                        z = mapping(z)
+                        z_start, t_start = mapping(z_start), mapping(t_start)
+                        t_start /= norm(t_start)
+                        if history is not None:
+                            history.transform(mapping)
+                        _, J = resjac(z)
+                        t = tangent(J, mapping(t))
+                        an = sys.analyse(z, J, t)
+                        d_lb = 0.0
                 if L > max_chord:
                     max_chord = L
                 if not left_start:

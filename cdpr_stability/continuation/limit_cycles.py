@@ -12,6 +12,11 @@ equal intervals, ``ncol + 1`` equidistant nodes each, the ends shared; ``N = n M
 * integral phase condition ``int_0^1 <u(tau), u_old'(tau)> dtau = 0`` (Gauss quadrature), ``u_old``
   the last accepted cycle (MatCont's choice: the new cycle is the phase shift nearest to it).
 
+**Mesh adaptation** (MatCont's Adapt, AUTO's IAD): every ``adapt`` points the interval boundaries are
+moved to equidistribute ``|u^(ncol)|^(1/ncol)`` and the cycle is interpolated onto them; the driver
+carries its state over (:meth:`~.engine.CurveSystem.remap`). Each point's data hold its ``mesh`` (the
+node times) with its ``profile``.
+
 Per point: the **Floquet multipliers**, eigenvalues of the monodromy matrix ``Y(1)``, ``Y' = T f_x(u) Y``,
 ``Y(0) = I``, solved by the same collocation interval by interval (``Y_{j+1} = G_j Y_j``, ``G_j`` from
 the interval's Jacobian block); the trivial multiplier (closest to 1) is left out of the stability count
@@ -68,9 +73,10 @@ class LimitCycleSystem(CurveSystem):
     test_kinds = ("LPC", "PD", "NS")
     predictor_order = 4             # extrapolation predictor and posterior convergence (engine): about
     posterior_convergence = True    # half the corrector iterations of the tangent predictor here
+    remaps = True                   # the mesh is adapted every `adapt` points (remap)
 
     def __init__(self, problem: ContinuationProblem, free_index: int, p: np.ndarray, ntst: int, ncol: int,
-                 u_old: np.ndarray) -> None:
+                 u_old: np.ndarray, adapt: int = 3) -> None:
         if ntst < 2 or ncol < 1:
             raise ProblemDefinitionError(f"ntst >= 2 and ncol >= 1 needed, got ntst={ntst}, ncol={ncol}")
         self.problem = problem
@@ -82,8 +88,10 @@ class LimitCycleSystem(CurveSystem):
         self.N = n * self.M + 2
         self.free = (problem.param_names[self.i],)
         self.param_names = problem.param_names
-        self.h = 1.0 / ntst
         self.L, self.D, self.w = collocation_matrices(ncol)
+        self.set_mesh(np.linspace(0.0, 1.0, ntst + 1))
+        self.adapt = int(adapt)
+        self._since_adapt = 0
         # node indices of each interval, (ntst, ncol + 1)
         self.nodes = np.arange(ntst)[:, None] * ncol + np.arange(ncol + 1)[None, :]
         self.set_reference(u_old)
@@ -106,12 +114,67 @@ class LimitCycleSystem(CurveSystem):
         """``u(c_ji)`` and ``u'(c_ji)`` (per unit tau), shape (ntst, ncol, n)."""
         blocks = U[self.nodes]                                  # (ntst, ncol + 1, n)
         return (np.einsum("ik,jkn->jin", self.L, blocks),
-                np.einsum("ik,jkn->jin", self.D, blocks) / self.h)
+                np.einsum("ik,jkn->jin", self.D, blocks) / self.h[:, None, None])
 
     def set_reference(self, U_old: np.ndarray) -> None:
         """The phase condition's reference cycle (its derivative at the collocation points, weighted)."""
         _, dU = self._at_collocation(np.asarray(U_old, dtype=float).reshape(self.M, self.n))
-        self._phase = (self.w[None, :, None] * self.h) * dU     # (ntst, ncol, n)
+        self._phase = (self.w[None, :, None] * self.h[:, None, None]) * dU     # (ntst, ncol, n)
+
+    def set_mesh(self, boundaries: np.ndarray) -> None:
+        """Interval boundaries ``0 = tau_0 < ... < tau_ntst = 1``; ``h_j`` their widths, ``node_times``
+        the ``M`` node positions (``ncol + 1`` equidistant per interval, ends shared)."""
+        b = np.asarray(boundaries, dtype=float)
+        self.boundaries = b
+        self.h = np.diff(b)
+        frac = np.arange(self.ncol) / self.ncol
+        self.node_times = np.append((b[:-1, None] + self.h[:, None] * frac[None, :]).reshape(-1), 1.0)
+        # 8 samples per interval (the nodes among them): the amplitude is a maximum over the polynomial
+        fine = np.arange(8) / 8.0
+        self._samples = piecewise_interpolation(b, self.ncol, (b[:-1, None] + self.h[:, None] * fine[None, :]).reshape(-1))
+
+    def adapted_mesh(self, U: np.ndarray) -> np.ndarray:
+        """Boundaries that equidistribute ``|u^(ncol)|^(1/ncol)`` (MatCont's newmeshcycle): on interval
+        ``j`` the ``ncol``-th derivative of the local polynomial is the constant ``ncol! Delta^ncol U_j / h_j^ncol``
+        (``Delta`` the forward difference over the interval's nodes); a floor of 1e-3 of its mean keeps
+        flat stretches from emptying."""
+        n, ncol = self.n, self.ncol
+        blocks = U[self.nodes]                                   # (ntst, ncol + 1, n)
+        diff = np.diff(blocks, n=ncol, axis=1)[:, 0, :]          # Delta^ncol, (ntst, n)
+        d = np.linalg.norm(diff, axis=1) * math.factorial(ncol) / (self.h / ncol) ** ncol
+        rho = d ** (1.0 / ncol)
+        rho = np.maximum(rho, 1e-3 * max(float(np.mean(rho)), 1e-300))
+        # the density is piecewise constant: its integral is piecewise linear, inverted exactly
+        cum = np.concatenate([[0.0], np.cumsum(rho * self.h)])
+        targets = np.linspace(0.0, cum[-1], self.ntst + 1)
+        new = np.interp(targets, cum, self.boundaries)
+        new[0], new[-1] = 0.0, 1.0
+        return new
+
+    def interpolation(self, times: np.ndarray) -> np.ndarray:
+        """Matrix ``P`` with ``u(times) = P U`` on the current mesh (:func:`piecewise_interpolation`)."""
+        return piecewise_interpolation(self.boundaries, self.ncol, times)
+
+    def remesh(self, z: np.ndarray):
+        """Adapt the mesh to the cycle of ``z`` (:meth:`adapted_mesh`) and return the linear map of curve
+        points / tangents onto the new mesh (``U -> P U``, period and parameter unchanged)."""
+        U = self.unpack(z)[0]
+        new = self.adapted_mesh(U)
+        frac = np.arange(self.ncol) / self.ncol
+        h_new = np.diff(new)
+        times = np.append((new[:-1, None] + h_new[:, None] * frac[None, :]).reshape(-1), 1.0)
+        P = self.interpolation(times)
+        n = self.n
+
+        def mapping(v: np.ndarray) -> np.ndarray:
+            out = np.empty_like(v)
+            out[:-2] = (P @ v[:-2].reshape(self.M, n)).reshape(-1)
+            out[-2:] = v[-2:]
+            return out
+
+        self.set_mesh(new)
+        self.set_reference((P @ U))
+        return mapping
 
     # ---------------------------------------------------------- residual
     def _evaluate(self, z: np.ndarray, jac: bool):
@@ -166,7 +229,7 @@ class LimitCycleSystem(CurveSystem):
         ``B_j[(i, a), (k, b)] = D[i, k]/h delta_ab - T L[i, k] f_x(u(c_ji))[a, b]``."""
         n, ncol = self.n, self.ncol
         eye = np.eye(n)
-        B = (self.D / self.h)[None, :, None, :, None] * eye[None, None, :, None, :] \
+        B = (self.D[None, :, :] / self.h[:, None, None])[:, :, None, :, None] * eye[None, None, :, None, :] \
             - T * np.einsum("ik,jiab->jiakb", self.L, A)
         return B.reshape(self.ntst, ncol * n, (ncol + 1) * n)
 
@@ -190,12 +253,12 @@ class LimitCycleSystem(CurveSystem):
         trivial = int(np.argmin(np.abs(mult - 1.0)))
         others = np.delete(mult, trivial)
         n_un = int(np.count_nonzero(np.abs(others) > 1.0 + 1e-9))
-        wq = np.kron(np.ones(self.ntst), self.w) * self.h       # quadrature weights per collocation point
+        wq = (self.h[:, None] * self.w[None, :]).reshape(-1)    # quadrature weights per collocation point
         Uc, _ = self._at_collocation(U)
         mean = np.einsum("q,qn->n", wq, Uc.reshape(-1, self.n))
-        amp = float(np.max(np.linalg.norm(U - mean, axis=1)))
+        amp = float(np.max(np.linalg.norm(self._samples @ U - mean, axis=1)))
         data = {"period": T, "amplitude": amp, "trivial_multiplier_error": float(abs(mult[trivial] - 1.0)),
-                "profile": U.copy()}
+                "profile": U.copy(), "mesh": self.node_times.copy(), "ncol": self.ncol}
         return Analysis(mult, n_un, {"LPC": float(t[-1]), **cycle_tests(others)}, data)
 
     def confirm(self, kind, z, J, t, an):
@@ -213,6 +276,33 @@ class LimitCycleSystem(CurveSystem):
 
     def accept(self, z, J, t, an):
         self.set_reference(self.unpack(z)[0])
+        self._since_adapt += 1
+
+    def remap(self, z):
+        """Every ``adapt`` accepted points (0: never) the mesh follows the cycle (:meth:`remesh`)."""
+        if self.adapt <= 0 or self._since_adapt < self.adapt:
+            return None
+        self._since_adapt = 0
+        return self.remesh(z)
+
+
+def piecewise_interpolation(boundaries: np.ndarray, ncol: int, times: np.ndarray) -> np.ndarray:
+    """Matrix ``P`` (``len(times) x M``) with ``u(times) = P U`` for the piecewise polynomial of degree
+    ``ncol`` through the node values ``U`` (mesh intervals ``boundaries``, ``ncol + 1`` equidistant
+    nodes each, ends shared; ``times`` in [0, 1])."""
+    boundaries = np.asarray(boundaries, dtype=float)
+    times = np.asarray(times, dtype=float)
+    ntst = boundaries.size - 1
+    h = np.diff(boundaries)
+    s_nodes = np.linspace(0.0, 1.0, ncol + 1)
+    j = np.clip(np.searchsorted(boundaries, times, side="right") - 1, 0, ntst - 1)
+    s = (times - boundaries[j]) / h[j]
+    P = np.zeros((times.size, ntst * ncol + 1))
+    for k in range(ncol + 1):
+        others = np.delete(s_nodes, k)
+        lk = np.prod((s[:, None] - others[None, :]) / (s_nodes[k] - others[None, :]), axis=1)
+        P[np.arange(times.size), j * ncol + k] = lk
+    return P
 
 
 def cycle_tests(mult: np.ndarray) -> dict[str, float]:
@@ -245,23 +335,23 @@ def hopf_cycle_guess(problem: ContinuationProblem, x0: np.ndarray, p0: np.ndarra
 
 def continue_limit_cycles(problem: ContinuationProblem, hopf_point, free: str | None = None,
                           settings: ContinuationSettings | None = None, *, ntst: int = 20, ncol: int = 4,
-                          amplitude: float = 1e-2) -> Branch:
+                          amplitude: float = 1e-2, adapt: int = 3) -> Branch:
     """Limit cycles born at the Hopf point ``hopf_point`` (a :class:`~.results.SpecialPoint` of kind H,
     with ``data['omega']``), continued in ``free`` (default: the problem's free parameter); the first
-    cycle has amplitude ~``amplitude`` (module docstring). Raises :class:`NoConvergenceError` if no
-    cycle is found near the guess."""
+    cycle has amplitude ~``amplitude`` (module docstring); the mesh is adapted every ``adapt`` points
+    (0: uniform throughout). Raises :class:`NoConvergenceError` if no cycle is found near the guess."""
     omega = float(hopf_point.data.get("omega", math.nan))
     if not (math.isfinite(omega) and omega > 0):
         raise ProblemDefinitionError("a limit-cycle start needs a Hopf point with a positive data['omega']")
     x0, p0 = np.asarray(hopf_point.x, dtype=float), np.asarray(hopf_point.p, dtype=float)
     U, V = hopf_cycle_guess(problem, x0, p0, omega, amplitude, ntst * ncol + 1)
     return _trace(problem, free, p0, U, 2.0 * math.pi / omega, np.concatenate([V.reshape(-1), [0.0, 0.0]]),
-                  settings, ntst, ncol, f"no cycle of amplitude ~{amplitude:g} near the Hopf point")
+                  settings, ntst, ncol, adapt, f"no cycle of amplitude ~{amplitude:g} near the Hopf point")
 
 
 def continue_limit_cycles_from_orbit(problem: ContinuationProblem, orbit, period: float, p0,
                                      free: str | None = None, settings: ContinuationSettings | None = None, *,
-                                     ntst: int = 20, ncol: int = 4) -> Branch:
+                                     ntst: int = 20, ncol: int = 4, adapt: int = 3) -> Branch:
     """Limit cycles from a known (approximate) periodic orbit at parameters ``p0`` (MatCont's
     init_LC_LC / init_orb_LC): ``orbit`` is a callable ``u(tau)`` (``tau`` in [0, 1], one period,
     array in, ``(len(tau), n)`` out) or samples ``(K, n)`` at ``tau = k/(K - 1)`` (first = last),
@@ -282,15 +372,15 @@ def continue_limit_cycles_from_orbit(problem: ContinuationProblem, orbit, period
     p0 = np.asarray(p0, dtype=float)
     direction = np.zeros(U.size + 2)
     direction[-1] = -1.0 if st.backward else 1.0
-    return _trace(problem, free, p0, U, float(period), direction, st, ntst, ncol, "no cycle near the given orbit")
+    return _trace(problem, free, p0, U, float(period), direction, st, ntst, ncol, adapt, "no cycle near the given orbit")
 
 
-def _trace(problem, free, p0, U, T, direction, settings, ntst, ncol, failure: str) -> Branch:
+def _trace(problem, free, p0, U, T, direction, settings, ntst, ncol, adapt, failure: str) -> Branch:
     """Correct the guess ``(U, T, p0[free])`` onto the cycle branch (minimum-norm Newton) and follow it,
     starting along ``direction``."""
     st = settings or ContinuationSettings()
     i = problem.free_indices(free, 1)[0]
-    sys = LimitCycleSystem(problem, i, p0, ntst, ncol, U)
+    sys = LimitCycleSystem(problem, i, p0, ntst, ncol, U, adapt)
     z_guess = np.concatenate([U.reshape(-1), [T, p0[i]]])
     corr = gauss_newton(sys.residual_jacobian, z_guess, min(st.fun_tol, 1e-9), st.max_start_iters)
     if not corr.ok:
@@ -304,9 +394,23 @@ def _trace(problem, free, p0, U, T, direction, settings, ntst, ncol, failure: st
 
 
 def cycle_profile(point) -> np.ndarray:
-    """The ``M x n`` node values of a limit-cycle branch point (``tau = m/(M-1)``)."""
+    """The ``M x n`` node values of a limit-cycle branch point (at the node times :func:`cycle_mesh`)."""
     return np.asarray(point.data["profile"], dtype=float)
 
 
+def cycle_mesh(point) -> np.ndarray:
+    """The ``M`` node times (``tau`` in [0, 1]) of a limit-cycle branch point's profile."""
+    return np.asarray(point.data["mesh"], dtype=float)
+
+
+def cycle_values(point, times) -> np.ndarray:
+    """The cycle of a limit-cycle branch point at ``times`` (``tau`` in [0, 1], one period), shape
+    ``(len(times), n)``: its collocation polynomial, not an interpolation of the nodes."""
+    ncol = int(point.data["ncol"])
+    boundaries = cycle_mesh(point)[::ncol]
+    return piecewise_interpolation(boundaries, ncol, np.asarray(times, dtype=float)) @ cycle_profile(point)
+
+
 __all__: Sequence[str] = ("LimitCycleSystem", "continue_limit_cycles", "continue_limit_cycles_from_orbit",
-                          "collocation_matrices", "cycle_tests", "hopf_cycle_guess", "cycle_profile")
+                          "collocation_matrices", "cycle_tests", "hopf_cycle_guess", "cycle_profile", "cycle_mesh",
+                          "cycle_values", "piecewise_interpolation")

@@ -108,6 +108,15 @@ class Extrapolator:
             del self._pending[0]
         self.count += 1
 
+    def transform(self, fn) -> None:
+        """Apply ``fn`` to every stored point (a change of the curve's discretisation, see
+        :meth:`~.engine.CurveSystem.remap`); the arclengths stay."""
+        pending_rows = {r for r, _, _ in self._pending}
+        self._pending = [(r, fn(z), s) for r, z, s in self._pending]
+        for r in range(min(self.count, self.k)):
+            if r not in pending_rows:       # (a pending row's old content is overwritten on sync)
+                self.Z[r] = fn(self.Z[r])
+
     @property
     def ready(self) -> bool:
         """Whether ``order + 1`` points are known."""

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..continuation import Branch, ContinuationSettings, continue_limit_cycles
+from ..continuation.limit_cycles import cycle_values
 from ..model import ClosedLoop
 from .rays import continue_ray, ray_problem
 
@@ -72,10 +73,11 @@ def ray_cycles(cl: ClosedLoop, phi: float, *, max_points: int = 40, r_max: float
     st = ContinuationSettings(max_points=max_points, init_step=0.005, max_step=max_step, bounds={"r": (0.0, r_max)})
     lc = continue_limit_cycles(ray_problem(cl, phi), hopf, free="r", settings=st, amplitude=amplitude)
     cycles = []
+    tau = np.arange(400) / 400.0                        # one period, uniform in time
     for pt in lc.points:
-        U = np.asarray(pt.data["profile"])[:-1]          # the last node repeats the first
-        q = U[:, 0:2]
+        u = cycle_values(pt, tau)
+        q = u[:, 0:2]
         cycles.append(RayCycle(float(pt.p[0]), float(pt.data["period"]),
                                float(np.max(np.linalg.norm(q - q.mean(axis=0), axis=1))), pt.n_unstable == 0,
-                               U[0].copy()))
+                               u[0].copy()))
     return RayCycles(float(phi), float(hopf.p[0]), float(hopf.data["omega"]), float(hopf.data["l1"]), cycles, lc)

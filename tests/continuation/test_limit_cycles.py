@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 from cdpr_stability.continuation import (Branch, ContinuationProblem, ContinuationSettings, ProblemDefinitionError,
                                          continue_equilibrium, continue_limit_cycles,
                                          continue_limit_cycles_from_orbit)
-from cdpr_stability.continuation.limit_cycles import collocation_matrices, cycle_profile
+from cdpr_stability.continuation.limit_cycles import collocation_matrices, cycle_mesh, cycle_profile, cycle_values
 
 from models import brusselator, hopf_nf
 
@@ -43,7 +43,7 @@ def test_hopf_normal_form_cycles(s, omega):
     assert np.all(mu * s < 0) and abs(mu[-1]) > 0.05                      # away from the Hopf point, on its side
     amp = np.array([pt.data["amplitude"] for pt in lc])
     period = np.array([pt.data["period"] for pt in lc])
-    assert amp == pytest.approx(np.sqrt(-mu / s), abs=1e-9)
+    assert amp == pytest.approx(np.sqrt(-mu / s), abs=1e-8)          # max over the collocation polynomial
     assert period == pytest.approx(2 * math.pi / omega, abs=1e-9)
     for pt in lc.points[1:]:
         nontrivial = max(pt.eigenvalues, key=lambda m: abs(abs(m) - 1.0))
@@ -73,7 +73,7 @@ def test_fold_of_cycles_is_located_where_the_cycle_changes_stability():
     assert lpc.data["amplitude"] == pytest.approx(math.sqrt(0.5), abs=1e-6)
     assert lpc.data["period"] == pytest.approx(2 * math.pi, abs=1e-9)
     amp = np.array([pt.data["amplitude"] for pt in lc])
-    assert lc.param("mu") == pytest.approx(amp ** 4 - amp ** 2, abs=1e-8)
+    assert lc.param("mu") == pytest.approx(amp ** 4 - amp ** 2, abs=1e-7)
     small, large = amp < math.sqrt(0.5) - 0.01, amp > math.sqrt(0.5) + 0.01
     assert small.any() and large.any()
     assert set(lc.n_unstable[small].tolist()) == {1} and set(lc.n_unstable[large].tolist()) == {0}
@@ -200,3 +200,32 @@ def test_orbit_samples_as_a_start_and_their_validation():
         continue_limit_cycles_from_orbit(pb, samples[:, :2], 2 * np.pi, [-0.5])
     with pytest.raises(ProblemDefinitionError, match="period"):
         continue_limit_cycles_from_orbit(pb, samples, -1.0, [-0.5])
+
+
+def _simulated_period(b):
+    f = lambda t, u: brusselator(u, [1.0, b])
+    crossing = lambda t, u: u[0] - 1.0
+    crossing.direction = 1
+    sol = solve_ivp(f, (0.0, 600.0), [1.0, 2.0], rtol=1e-13, atol=1e-13, events=crossing, method="DOP853")
+    return float(np.mean(np.diff(sol.t_events[0][-20:])))
+
+
+def test_mesh_adaptation_follows_the_cycle_and_gains_two_digits():
+    """Brusselator (a = 1) at b = 3, a relaxation-like cycle: with ntst = 20 the uniform mesh's period
+    is ~4e-6 off a long simulation's, the adapted one (every 3 points) < 1e-7 off; its intervals
+    differ in width by more than 2x, and the stored profile is the collocation polynomial's nodes."""
+    pb = ContinuationProblem(lambda u, p: brusselator(u, [p[1], p[0]]), [1.0, 1.5], [1.5, 1.0], ["b", "a"], free="b")
+    h = _hopf(pb, 0.5, 3.0)
+    truth = _simulated_period(3.0)
+    err = {}
+    for adapt in (0, 3):
+        st = ContinuationSettings(max_points=300, max_step=0.3, fun_tol=1e-10, var_tol=1e-10, bounds={"b": (1.5, 3.05)},
+                                  user_functions={"b3": lambda x, p: p[0] - 3.0})
+        lc = continue_limit_cycles(pb, h, settings=st, ntst=20, adapt=adapt)
+        pt = lc.points[lc.special("UZ")[0].index]
+        err[adapt] = abs(pt.data["period"] - truth)
+        mesh = cycle_mesh(pt)
+        widths = np.diff(mesh[::4])
+        assert (widths.max() / widths.min() > 2.0) == (adapt > 0)
+        assert cycle_values(pt, mesh) == pytest.approx(cycle_profile(pt), abs=1e-12)
+    assert err[0] > 1e-6 and err[3] < 1e-7
