@@ -2,11 +2,11 @@ r"""Limit cycles ``u' = f(u, alpha)`` in one free parameter, by orthogonal collo
 
 The cycle is rescaled to unit period, ``u(tau) = x(T tau)``, ``tau in [0, 1]``; unknowns
 ``z = (U, T, alpha)``, ``U`` the values of ``u`` at the ``M = ntst ncol + 1`` mesh nodes (``ntst``
-equal intervals, ``ncol + 1`` equidistant nodes each, the ends shared; ``N = n M + 2``). Equations
+intervals, ``ncol + 1`` equidistant nodes each, the ends shared; ``N = n M + 2``). Equations
 (``N - 1``):
 
-* collocation at the ``ncol`` Gauss-Legendre points ``c_i`` of every interval ``j`` (width ``h``):
-  ``(1/h) sum_k L'_k(c_i) U_{j,k} - T f(sum_k L_k(c_i) U_{j,k}, alpha) = 0`` (``L_k`` the Lagrange
+* collocation at the ``ncol`` Gauss-Legendre points ``c_i`` of every interval ``j`` (width ``h_j``):
+  ``(1/h_j) sum_k L'_k(c_i) U_{j,k} - T f(sum_k L_k(c_i) U_{j,k}, alpha) = 0`` (``L_k`` the Lagrange
   polynomials of the interval's nodes);
 * periodicity ``U_0 - U_{M-1} = 0``;
 * integral phase condition ``int_0^1 <u(tau), u_old'(tau)> dtau = 0`` (Gauss quadrature), ``u_old``
@@ -127,11 +127,9 @@ class LimitCycleSystem(CurveSystem):
         b = np.asarray(boundaries, dtype=float)
         self.boundaries = b
         self.h = np.diff(b)
-        frac = np.arange(self.ncol) / self.ncol
-        self.node_times = np.append((b[:-1, None] + self.h[:, None] * frac[None, :]).reshape(-1), 1.0)
+        self.node_times = np.append(interval_points(b, self.ncol), 1.0)
         # 8 samples per interval (the nodes among them): the amplitude is a maximum over the polynomial
-        fine = np.arange(8) / 8.0
-        self._samples = piecewise_interpolation(b, self.ncol, (b[:-1, None] + self.h[:, None] * fine[None, :]).reshape(-1))
+        self._samples = piecewise_interpolation(b, self.ncol, interval_points(b, 8))
 
     def adapted_mesh(self, U: np.ndarray) -> np.ndarray:
         """Boundaries that equidistribute ``|u^(ncol)|^(1/ncol)`` (MatCont's newmeshcycle): on interval
@@ -160,10 +158,7 @@ class LimitCycleSystem(CurveSystem):
         points / tangents onto the new mesh (``U -> P U``, period and parameter unchanged)."""
         U = self.unpack(z)[0]
         new = self.adapted_mesh(U)
-        frac = np.arange(self.ncol) / self.ncol
-        h_new = np.diff(new)
-        times = np.append((new[:-1, None] + h_new[:, None] * frac[None, :]).reshape(-1), 1.0)
-        P = self.interpolation(times)
+        P = self.interpolation(np.append(interval_points(new, self.ncol), 1.0))
         n = self.n
 
         def mapping(v: np.ndarray) -> np.ndarray:
@@ -284,6 +279,14 @@ class LimitCycleSystem(CurveSystem):
             return None
         self._since_adapt = 0
         return self.remesh(z)
+
+
+def interval_points(boundaries: np.ndarray, per_interval: int) -> np.ndarray:
+    """``tau_j + h_j k/per_interval``, ``k = 0 .. per_interval - 1``, for every interval (the nodes of
+    a mesh for ``per_interval = ncol``, without the final ``tau = 1``)."""
+    b = np.asarray(boundaries, dtype=float)
+    frac = np.arange(per_interval) / per_interval
+    return (b[:-1, None] + np.diff(b)[:, None] * frac[None, :]).reshape(-1)
 
 
 def piecewise_interpolation(boundaries: np.ndarray, ncol: int, times: np.ndarray) -> np.ndarray:
