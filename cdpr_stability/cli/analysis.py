@@ -80,6 +80,11 @@ def _epilog(keys: str) -> str:
     return f"JSON keys (--json): {COMMON_JSON_KEYS}; {keys}"
 
 
+def _angle_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--angle", type=_finite, action="append", metavar="DEG",
+                        help="direction φ in degrees (repeatable; default 0 and 90)")
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     common = _common()
     fmt = argparse.RawDescriptionHelpFormatter
@@ -93,8 +98,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog=_epilog("rays: [{angle_deg, first_instability: {kind (fold|hopf|branch_point|none), r, q_ref, "
                        "position, omega, l1}, oracle: {kind, r}, special_points: [{kind, r, q_ref, position, "
                        "n_unstable_after, omega, l1, a}], termination, r_end}]"))
-    ray.add_argument("--angle", type=_finite, action="append", metavar="DEG",
-                     help="direction φ in degrees (repeatable; default 0 and 90)")
+    _angle_option(ray)
     ray.add_argument("--rmax", type=_positive, default=0.6, help="largest r to continue to (default 0.6)")
     ray.set_defaults(handler=_guard(run_ray))
 
@@ -126,8 +130,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "the (x, y) plane and their position amplitude against r − r_H.",
         epilog=_epilog("rays: [{angle_deg, r_hopf, omega, period_at_onset, l1, criticality, cycles: [{r, period, "
                        "position_amplitude, stable, state0}]}]"))
-    cyc.add_argument("--angle", type=_finite, action="append", metavar="DEG",
-                     help="direction φ in degrees (repeatable; default 0 and 90)")
+    _angle_option(cyc)
     cyc.add_argument("--points", type=_levels, default=40, help="cycles per ray (default 40)")
     cyc.set_defaults(handler=_guard(run_cycles))
 
