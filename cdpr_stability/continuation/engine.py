@@ -33,6 +33,9 @@ normal-form computation of located special points.  The driver does
   :class:`~.errors.StepSizeTooSmallError` is raised (no usable branch); later, the branch ends with
   ``TerminationReason.STEP_TOO_SMALL`` and the error text (where and why) in ``Branch.message`` and
   on the last point (label EP) -- unless ``settings.raise_on_failure`` asks for the exception;
+* **re-discretisation**: a system with ``remaps = True`` may switch to a new discretisation of the
+  curve after a point is accepted (:meth:`CurveSystem.remap`, e.g. an adapted collocation mesh); the
+  driver maps the point, the start point, the extrapolation history and the tangent onto it;
 * **user functions** (``settings.user_functions``, MatCont's Userfunctions / AUTO's UZR): every
   ``g(x, p)`` is evaluated at each accepted point; a sign change is located like a test function's
   and reported as a ``UZ`` point with ``data['function']`` (``'UZ'`` in ``stop_at`` ends the run there);
