@@ -16,7 +16,8 @@ Rows:
       tolerances 1e-10: at the same step limit (max_step = DSMAX = 0.005, compare_auto's setting),
       and each at its fastest step limit (ours: the default max_step 0.1; AUTO: the fastest of
       DSMAX 0.005 / 0.02 / 0.05 / 0.1), plus ours at the MatCont default tolerances (1e-6);
-  (c) cost growth: closed-curve time vs number of points (max_step varied).
+  (c) cost growth: closed-curve time vs number of points (max_step varied);
+  (d) limit cycles: the Brusselator's periodic orbits from its Hopf point to b = 3.05 (c.bru.2).
 Columns: time (best of --repeat), points, ms/point, and the ratio ours/AUTO of the whole run and
 per point, AUTO timed in the same run (executable wall time, process start included; the one-off
 gfortran compile is not). AUTO's constants are those of bench/auto/ with NMX / STOP / RL changed
@@ -101,6 +102,8 @@ def _bifpy_runs(repeat: int) -> dict:
 
     out = {"bru300": fastest(bifpy_api.brusselator_300), "bru2": fastest(lambda: bifpy_api.brusselator_300(nmx=2)),
            "pid300": fastest(bifpy_api.cdpr_ray_300), "pid2": fastest(lambda: bifpy_api.cdpr_ray_300(nmx=2))}
+    hb = bifpy_api.brusselator_hopf()
+    out["brulc"] = fastest(lambda: bifpy_api.brusselator_cycles(hb))
     for kind in ("pid", "pd"):
         m, start = bifpy_api.cdpr_start(kind)
         runs = {ds: fastest(lambda ds=ds: bifpy_api.cdpr_closed_curve(m, start, ds)) for ds in AUTO_DSMAX}
@@ -160,6 +163,9 @@ def main(argv=None) -> int:
             auto["pid2"] = min((auto_run_text(cd, f"pid2_{i}", _auto_text("cdpr_pid", NMX=2, STOP=None, DSMAX=0.002,
                                                                           RL1=1e9))
                                 for i in range(args.repeat)), key=lambda r: r.wall_s)
+            bru.run("bru")      # the HB the cycles restart from
+            auto["brulc"] = min((auto_run_text(bru, f"brulc_{i}", _auto_text("bru.2"), restart_from="bru")
+                                 for i in range(args.repeat)), key=lambda r: r.wall_s)
             for kind in ("pid", "pd"):
                 name = f"cdpr_{kind}"
                 cd.run(name)
@@ -235,6 +241,15 @@ def main(argv=None) -> int:
             c, t = best(lambda: curve(kind, max_step=ms), args.repeat)
             rows.append(("(c) growth", f"{labels[kind]}, max_step {ms:g}{'' if c.closed else ' (open!)'}", t, len(c),
                          None))
+
+    # (d) limit cycles: the Brusselator's from its Hopf point (c.bru.2: NTST 40, NCOL 4, to b = 3.05, UZ at 2.5, 3)
+    hb = ours._first(cont.continue_equilibrium(pb, free="b", settings=cont.ContinuationSettings(
+        max_points=300, max_step=0.05, init_step=0.01, fun_tol=1e-10, var_tol=1e-10, bounds={"b": (0.0, 3.0)})), "H")
+    st_lc = cont.ContinuationSettings(max_points=300, max_step=0.3, init_step=0.01, fun_tol=1e-10, var_tol=1e-10,
+                                      bounds={"b": (0.0, 3.05)},
+                                      user_functions={"b2.5": lambda x, p: p[0] - 2.5, "b3": lambda x, p: p[0] - 3.0})
+    lc, t = best(lambda: cont.continue_limit_cycles(pb, hb, free="b", settings=st_lc, ntst=40, ncol=4), args.repeat)
+    rows.append(("(d) limit cycles", "Brusselator cycles from H to b = 3.05, NTST 40", t, len(lc), "brulc"))
 
     native = {}     # AUTO-07p's own executable, Fortran model: key -> (wall s, points, note)
     for key, r in auto.items():

@@ -47,14 +47,24 @@ def callbacks(m: models.Model, icu: list[int]):
     def func(u, par):
         return m.f(u, par[:npar])
 
+    model_cols = [c for c in cols if c < npar]      # PAR(11) (a period) is not the model's: zero column
+    slots = [k for k, c in enumerate(cols) if c < npar]
+
+    def widen(fp):
+        if len(model_cols) == len(cols):
+            return fp
+        out = np.zeros((fp.shape[0], len(cols)))
+        out[:, slots] = fp
+        return out
+
     if cdpr:        # the CDPR model computes only the parameter columns asked for (as our engine asks)
         def jac(u, par):
-            _, fx, fp = m.fjac(u, par[:npar], free=cols)
-            return fx, fp
+            _, fx, fp = m.fjac(u, par[:npar], free=model_cols)
+            return fx, widen(fp)
     else:
         def jac(u, par):
             _, fx, fp = m.fjac(u, par[:npar])
-            return fx, fp[:, cols]
+            return fx, widen(fp[:, model_cols])
 
     def stpnt(u, par, t):
         u[:] = m.x0
@@ -145,3 +155,21 @@ def end_point(results) -> np.ndarray:
     """(x_r, y_r) of the last point of each half (they meet on the -x axis)."""
     return np.array([[r.branches[-1].points[-1].parameters[0], r.branches[-1].points[-1].parameters[1]]
                      for r in results])
+
+
+def brusselator_hopf():
+    """Run 1 of bench/auto/c.bru up to its HB (the restart point of the cycles)."""
+    _, _, res = equilibrium_run(models.brusselator(), settings(2, 300, 0.01, 0.05, 0.0, 3.0), stop=["HB1"])
+    return first_special(res, "HB")
+
+
+def brusselator_cycles(hb, ntst: int = 40):
+    """bench/auto/c.bru.2 through bifpy: periodic orbits from ``hb`` (IPS = 2, ICP = b, PAR(11)), UZR at
+    b = 2.5, 3, to b = 3.05."""
+    auto = _auto()
+    m = models.brusselator()
+    func, jac, _ = callbacks(m, [1, 11])
+    s = settings(2, 300, 0.01, 0.1, 0.0, 3.05, ips=auto.IPS_PERIODIC_ORBIT, ntst=ntst, isp=2, npar=11)
+    t0 = time.perf_counter()
+    res = auto.restart(func, s, hb, icu=[1, 11], isw=1, jac=jac, uzr={1: [2.5, 3.0]}, source_ips=auto.IPS_EQUILIBRIUM)
+    return time.perf_counter() - t0, _points(res), res
