@@ -91,6 +91,33 @@ def test_extrapolator_reproduces_polynomials_of_its_degree(order):
         assert np.allclose(ex(s_new), np.polynomial.polynomial.polyval(s_new, coef), rtol=1e-8, atol=1e-8)
 
 
+@pytest.mark.parametrize("pushed", [2, 4, 9])
+def test_extrapolator_transform_maps_every_stored_point(pushed):
+    """A linear change of discretisation (CurveSystem.remap) applied to the history: the extrapolation
+    afterwards is the map of the one before, whether the history is filling (pending points only),
+    just full or has wrapped around -- and later pushes extrapolate in the new coordinates."""
+    rng = np.random.default_rng(pushed)
+    order, N = 3, 4
+    coef = rng.standard_normal((order + 1, N))
+    Mmap = rng.standard_normal((N, N))
+    ex = Extrapolator(order, N)
+    s_nodes = np.cumsum(rng.uniform(0.05, 0.2, pushed))
+    for s in s_nodes:
+        ex.push(np.polynomial.polynomial.polyval(s, coef), s)
+    s_new = s_nodes[-1] + 0.1
+    before = ex(s_new) if ex.ready else None
+    ex.transform(lambda v: Mmap @ v)
+    mapped = lambda s: Mmap @ np.polynomial.polynomial.polyval(s, coef)
+    if before is not None:
+        assert np.allclose(ex(s_new), Mmap @ before, rtol=1e-10, atol=1e-10)
+    s_last = s_nodes[-1]
+    for _ in range(max(order + 1 - pushed, 1)):     # the history then mixes mapped old and new points
+        s_last += 0.1
+        ex.push(mapped(s_last), s_last)
+    assert ex.ready
+    assert np.allclose(ex(s_last + 0.1), mapped(s_last + 0.1), rtol=1e-8, atol=1e-8)
+
+
 def _pair_sum_reference(eig):
     return np.prod([(a + b) / (1 + abs(a) + abs(b)) for a, b in itertools.combinations(eig, 2)]).real
 
