@@ -128,6 +128,7 @@ class LimitCycleSystem(CurveSystem):
         self.boundaries = b
         self.h = np.diff(b)
         self.node_times = np.append(interval_points(b, self.ncol), 1.0)
+        self._quad = (self.h[:, None] * self.w[None, :]).reshape(-1)    # Gauss weights per collocation point
         # 8 samples per interval (the nodes among them): the amplitude is a maximum over the polynomial
         self._samples = piecewise_interpolation(b, self.ncol, interval_points(b, 8))
 
@@ -203,12 +204,9 @@ class LimitCycleSystem(CurveSystem):
         F, U, T, Fc, A, P = self._evaluate(z, True)
         n, ncol, ntst, M = self.n, self.ncol, self.ntst, self.M
         J = np.zeros((self.N - 1, self.N))
-        blocks = self.interval_blocks(A, T)                     # (ntst, ncol n, (ncol + 1) n)
-        rows_per = ncol * n
-        for j in range(ntst):
-            r0, c0 = j * rows_per, j * ncol * n
-            J[r0: r0 + rows_per, c0: c0 + (ncol + 1) * n] = blocks[j]
-        m = ntst * rows_per
+        for j, block in enumerate(self.interval_blocks(A, T)):
+            J[self._block(j)] = block
+        m = ntst * ncol * n
         J[:m, -2] = -Fc.reshape(-1)
         J[:m, -1] = -T * P.reshape(-1)
         J[m: m + n, :n] = np.eye(n)
@@ -218,6 +216,12 @@ class LimitCycleSystem(CurveSystem):
         np.add.at(row, self.nodes, np.einsum("ik,jin->jkn", self.L, self._phase))
         J[-1, : M * n] = row.reshape(-1)
         return F, J
+
+    def _block(self, j: int) -> tuple[slice, slice]:
+        """Where interval ``j``'s collocation block sits in the Jacobian: its ``ncol n`` equations and
+        the ``(ncol + 1) n`` values of its nodes."""
+        w = self.ncol * self.n
+        return slice(j * w, (j + 1) * w), slice(j * w, (j + 1) * w + self.n)
 
     def interval_blocks(self, A: np.ndarray, T: float) -> np.ndarray:
         """Jacobian of the collocation equations of each interval with respect to its node values:
@@ -232,12 +236,10 @@ class LimitCycleSystem(CurveSystem):
     def monodromy(self, J: np.ndarray) -> np.ndarray:
         """``Y(1)`` of ``Y' = T f_x(u) Y``, ``Y(0) = I``, by the collocation blocks of ``J``: per interval
         ``B_j [Y_{j,0}; Y_{j,1..ncol}] = 0``, so ``Y_{j+1} = -(B_j^{(1..)})^{-1} B_j^{(0)} Y_j`` (last node)."""
-        n, ncol = self.n, self.ncol
-        rows_per = ncol * n
+        n = self.n
         Y = np.eye(n)
         for j in range(self.ntst):
-            r0, c0 = j * rows_per, j * ncol * n
-            Bj = J[r0: r0 + rows_per, c0: c0 + (ncol + 1) * n]
+            Bj = J[self._block(j)]
             sol = np.linalg.solve(Bj[:, n:], -Bj[:, :n] @ Y)
             Y = sol[-n:]
         return Y
@@ -245,12 +247,10 @@ class LimitCycleSystem(CurveSystem):
     def analyse(self, z, J, t):
         U, T, _ = self.unpack(z)
         mult = eigvals(self.monodromy(J))
-        trivial = int(np.argmin(np.abs(mult - 1.0)))
-        others = np.delete(mult, trivial)
+        trivial, others = split_trivial(mult)
         n_un = int(np.count_nonzero(np.abs(others) > 1.0 + 1e-9))
-        wq = (self.h[:, None] * self.w[None, :]).reshape(-1)    # quadrature weights per collocation point
         Uc, _ = self._at_collocation(U)
-        mean = np.einsum("q,qn->n", wq, Uc.reshape(-1, self.n))
+        mean = np.einsum("q,qn->n", self._quad, Uc.reshape(-1, self.n))
         amp = float(np.max(np.linalg.norm(self._samples @ U - mean, axis=1)))
         data = {"period": T, "amplitude": amp, "trivial_multiplier_error": float(abs(mult[trivial] - 1.0)),
                 "profile": U.copy(), "mesh": self.node_times.copy(), "ncol": self.ncol}
@@ -258,7 +258,7 @@ class LimitCycleSystem(CurveSystem):
 
     def confirm(self, kind, z, J, t, an):
         data = {"period": an.data["period"], "amplitude": an.data["amplitude"]}
-        others = np.delete(an.eigenvalues, int(np.argmin(np.abs(an.eigenvalues - 1.0))))
+        others = split_trivial(an.eigenvalues)[1]
         if kind == "PD":
             mu = others[int(np.argmin(np.abs(others + 1.0)))]
             return abs(mu + 1.0) < 1e-4, dict(data, multiplier=float(mu.real)), None
@@ -306,6 +306,13 @@ def piecewise_interpolation(boundaries: np.ndarray, ncol: int, times: np.ndarray
         lk = np.prod((s[:, None] - others[None, :]) / (s_nodes[k] - others[None, :]), axis=1)
         P[np.arange(times.size), j * ncol + k] = lk
     return P
+
+
+def split_trivial(mult: np.ndarray) -> tuple[int, np.ndarray]:
+    """``(index of the trivial multiplier, the others)``: the trivial one (eigenvalue 1 of the monodromy,
+    the phase direction) is the multiplier closest to 1."""
+    trivial = int(np.argmin(np.abs(mult - 1.0)))
+    return trivial, np.delete(mult, trivial)
 
 
 def cycle_tests(mult: np.ndarray) -> dict[str, float]:

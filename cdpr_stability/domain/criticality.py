@@ -23,6 +23,13 @@ from ..model import ClosedLoop
 from .rays import continue_ray
 
 
+def criticality_of(l1: float) -> str:
+    """``'supercritical'`` (l1 < 0), ``'subcritical'`` (l1 > 0), ``'undetermined'`` (l1 not a number)."""
+    if not math.isfinite(l1):
+        return "undetermined"
+    return "subcritical" if l1 > 0 else "supercritical"
+
+
 @dataclass(frozen=True)
 class HopfArc:
     """Angles (rad, ``phi_from < phi_to``, ``phi_to - phi_from <= 2π``) of an arc of the Hopf boundary
@@ -37,9 +44,7 @@ class HopfArc:
     @property
     def criticality(self) -> str:
         """``'supercritical'`` (l1 < 0), ``'subcritical'`` (l1 > 0) or ``'undetermined'`` (no H on the middle ray)."""
-        if not math.isfinite(self.l1):
-            return "undetermined"
-        return "subcritical" if self.l1 > 0 else "supercritical"
+        return criticality_of(self.l1)
 
     def to_dict(self) -> dict:
         return {"from_deg": math.degrees(self.phi_from), "to_deg": math.degrees(self.phi_to),

@@ -21,6 +21,7 @@ import numpy as np
 from ..continuation import Branch, ContinuationSettings, continue_limit_cycles
 from ..continuation.limit_cycles import cycle_values
 from ..model import ClosedLoop
+from .criticality import criticality_of
 from .rays import continue_ray, ray_problem
 
 
@@ -57,7 +58,7 @@ class RayCycles:
 
     @property
     def criticality(self) -> str:
-        return "subcritical" if self.l1 > 0 else "supercritical"
+        return criticality_of(self.l1)
 
 
 def ray_cycles(cl: ClosedLoop, phi: float, *, max_points: int = 40, r_max: float = 0.6,
