@@ -1,9 +1,13 @@
 """Decide whether a requested reference q_r may be forwarded to the plant.
 
-A request is accepted iff it is finite, in the workspace frame, fresh, a domain matching the
-plant is ready, and its signed margin to the usable-domain boundary is at least the safety
-margin:  margin(q_r) >= safety_margin.  Otherwise it is rejected with the first failing reason
-and the reference in force is unchanged (or, in clamp mode, moved to the nearest safe point).
+A request is accepted iff it is finite, in the workspace frame, fresh, the monitor has no integrity
+fault, a domain matching the plant is ready, and its signed margin to the usable-domain boundary is
+at least the safety margin:  margin(q_r) >= safety_margin.  Otherwise it is rejected with the first
+failing reason and the reference in force is unchanged (or, in clamp mode, moved to the nearest safe
+point).
+
+When the domain or the policy changes, :meth:`ReferenceGate.recheck` judges the reference in force
+again; one that is no longer safe is replaced by the fallback (:data:`FALLBACKS`).
 """
 
 from __future__ import annotations
@@ -28,7 +32,15 @@ class Reason(enum.IntEnum):
     STALE_STAMP = 6
     DOMAIN_NOT_READY = 7
     BELOW_SAFETY_MARGIN = 8
+    DOMAIN_CHANGED = 9
+    INTEGRITY_FAULT = 10
 
+
+#: What replaces a reference in force that a new domain (or safety margin) no longer admits:
+#: ``nearest_safe``: the point nearest to it on the segment from it to the centre with
+#: margin >= safety margin (bisection; the centre itself if even that is not safe);
+#: ``centre``: the centre, the design point of the controller.
+FALLBACKS = ("nearest_safe", "centre")
 
 # BoundaryKind codes (cdpr_stability.domain / BoundaryKind.msg).
 _KIND_NAMES = {0: "none", 1: "fold", 2: "Hopf", 3: "branch point", 4: "tension", 5: "workspace"}
@@ -55,8 +67,11 @@ class GatePolicy:
     frame_id: str = "cdpr_base"
     max_age_s: float = 0.0  # s: older stamps are stale; 0 disables the check
     clamp: bool = False  # move a refused finite request to the nearest safe point instead
+    fallback: str = "nearest_safe"  # one of FALLBACKS
 
     def __post_init__(self) -> None:
+        if self.fallback not in FALLBACKS:
+            raise ValueError(f"fallback must be one of {', '.join(FALLBACKS)}, got {self.fallback!r}")
         if not (math.isfinite(self.safety_margin) and self.safety_margin >= 0.0):
             raise ValueError(f"safety_margin must be finite and >= 0, got {self.safety_margin!r}")
         if not (math.isfinite(self.max_age_s) and self.max_age_s >= 0.0):
@@ -83,6 +98,9 @@ class ReferenceGate:
         self.policy = policy
         self.reference_in_force = (float(initial_reference[0]), float(initial_reference[1]))
         self.domain = None
+        #: Non-empty while the monitor cannot trust its inputs (rogue publisher, second monitor,
+        #: contradicting configuration): every request is then refused with INTEGRITY_FAULT.
+        self.fault = ""
 
     @property
     def domain(self) -> DomainView | None:
@@ -113,6 +131,8 @@ class ReferenceGate:
         if self.policy.max_age_s > 0.0 and not (-self.policy.max_age_s <= age_s <= self.policy.max_age_s):
             return self._refuse(Reason.STALE_STAMP,
                                 f"stamp is {age_s:.3f} s old (allowed {self.policy.max_age_s} s)", domain_id)
+        if self.fault:
+            return self._refuse(Reason.INTEGRITY_FAULT, f"fail-safe: {self.fault}", domain_id)
         if self.domain is None:
             return self._refuse(Reason.DOMAIN_NOT_READY, "no stability domain for the plant's configuration yet",
                                 domain_id)
@@ -135,6 +155,40 @@ class ReferenceGate:
                 return Decision(False, reason, text + "; clamped to the nearest safe point", margin, kind, nearest,
                                 safe, clamped=True, domain_id=domain_id)
         return Decision(False, reason, text, margin, kind, nearest, self.reference_in_force, domain_id=domain_id)
+
+    def recheck(self) -> Decision | None:
+        """Judge the reference in force against the current domain and policy.
+
+        None if it is still safe (margin >= safety margin) or no domain is ready (nothing to judge
+        against: it stays).  Otherwise the fallback becomes the reference in force and the returned
+        decision (reason DOMAIN_CHANGED, ``clamped``) says what replaced what and why."""
+        if self.domain is None:
+            return None
+        old = self.reference_in_force
+        margin, kind, nearest = self._margin(*old)
+        if margin >= self.policy.safety_margin:
+            return None
+        new = self._fallback_point(np.array(old))
+        self.reference_in_force = new
+        text = (f"domain changed: the reference in force ({old[0]:.4f}, {old[1]:.4f}) has margin {margin:.4f} m "
+                f"(< safety margin {self.policy.safety_margin} m); fallback {self.policy.fallback}: "
+                f"({new[0]:.4f}, {new[1]:.4f})")
+        return Decision(False, Reason.DOMAIN_CHANGED, text, margin, kind, nearest, new, clamped=True,
+                        domain_id=self.domain.domain_id)
+
+    def _fallback_point(self, unsafe: np.ndarray) -> tuple[float, float]:
+        """The policy's fallback for the unsafe point ``unsafe`` (see :data:`FALLBACKS`)."""
+        centre = np.zeros(2)
+        if self.policy.fallback == "centre" or self._margin(0.0, 0.0)[0] < self.policy.safety_margin:
+            return (0.0, 0.0)
+        lo, hi = unsafe, centre   # margin(hi) >= safety margin, margin(lo) < safety margin
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            if self._margin(*mid)[0] >= self.policy.safety_margin:
+                hi = mid
+            else:
+                lo = mid
+        return (float(hi[0]), float(hi[1]))
 
     def _margin(self, x: float, y: float) -> tuple[float, int, tuple[float, float]]:
         """(signed margin, boundary kind, nearest boundary point) of the request (x, y)."""

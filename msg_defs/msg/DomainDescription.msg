@@ -11,3 +11,4 @@ bool interior_certified           # an interior scan found no unstable pocket
 float64 interior_min_decay_rate   # 1/s, min over the scan of -max Re(eigenvalue) (> 0: stable)
 uint32 interior_samples           # number of references the interior scan checked
 string code_version               # cdpr_stability version that computed it
+string config_hash                # PlantConfiguration.config_hash of the plant configuration it is for

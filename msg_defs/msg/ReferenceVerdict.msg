@@ -8,6 +8,10 @@ uint8 REASON_WRONG_FRAME=5             # header.frame_id is not the workspace fr
 uint8 REASON_STALE_STAMP=6             # header.stamp older than the allowed age (or in the future)
 uint8 REASON_DOMAIN_NOT_READY=7        # no domain matching the plant configuration yet (fail-safe)
 uint8 REASON_BELOW_SAFETY_MARGIN=8     # inside, but closer to the boundary than the safety margin
+uint8 REASON_DOMAIN_CHANGED=9          # not a request: the domain changed and the reference in force was no
+                                       # longer safe; the fallback (reference_in_force) replaced it
+uint8 REASON_INTEGRITY_FAULT=10        # fail-safe: a second monitor, another publisher on reference /
+                                       # configuration, or a configuration the plant's state contradicts
 
 std_msgs/Header header
 geometry_msgs/PointStamped request     # the request as received

@@ -118,3 +118,70 @@ def test_clamp_never_applies_a_non_finite_request():
 def test_bad_policy_is_refused(field, value):
     with pytest.raises(ValueError, match=field):
         GatePolicy(**{field: value})
+
+
+class ShrunkDisc(DiscDomain):
+    """The disc domain after a change: radius 0.05 m (fold), the tension cut moved to x <= 0.03."""
+
+    domain_id = "shrunk"
+
+    def margin(self, q_refs):
+        q = np.atleast_2d(q_refs)
+        r = np.hypot(q[:, 0], q[:, 1])
+        to_circle = 0.05 - r
+        to_line = 0.03 - q[:, 0]
+        circle_point = q / np.where(r > 0, r, 1.0)[:, None] * 0.05
+        line_point = np.column_stack([np.full(len(q), 0.03), q[:, 1]])
+        use_line = to_line < to_circle
+        return (np.where(use_line, to_line, to_circle), np.where(use_line, TENSION, FOLD),
+                np.where(use_line[:, None], line_point, circle_point))
+
+
+def test_recheck_keeps_a_reference_that_is_still_safe():
+    g = gate(safety_margin=0.01)
+    assert g.submit(0.01, 0.0, "cdpr_base", 0.0).accepted
+    g.set_domain(ShrunkDisc())
+    assert g.recheck() is None
+    assert g.reference_in_force == (0.01, 0.0)
+
+
+@pytest.mark.parametrize("fallback", ["nearest_safe", "centre"])
+def test_recheck_replaces_a_reference_the_new_domain_no_longer_admits(fallback):
+    g = gate(safety_margin=0.01, fallback=fallback)
+    assert g.submit(0.06, 0.0, "cdpr_base", 0.0).accepted
+    g.set_domain(ShrunkDisc())
+    decision = g.recheck()
+    assert decision is not None and decision.reason is Reason.DOMAIN_CHANGED and decision.clamped
+    assert decision.margin == pytest.approx(0.03 - 0.06)
+    assert g.reference_in_force == decision.reference_in_force
+    x, y = g.reference_in_force
+    if fallback == "centre":
+        assert (x, y) == (0.0, 0.0)
+    else:
+        # the safe point nearest to (0.06, 0) toward the centre: margin exactly the safety margin (x = 0.02)
+        assert y == 0.0 and x == pytest.approx(0.02, abs=1e-9)
+    margin = ShrunkDisc().margin(np.array([[x, y]]))[0][0]
+    assert margin >= 0.01
+
+
+def test_recheck_without_a_domain_keeps_the_reference():
+    g = gate(safety_margin=0.01)
+    assert g.submit(0.06, 0.0, "cdpr_base", 0.0).accepted
+    g.set_domain(None)
+    assert g.recheck() is None and g.reference_in_force == (0.06, 0.0)
+
+
+def test_unknown_fallback_is_refused():
+    with pytest.raises(ValueError, match="fallback"):
+        GatePolicy(fallback="stay")
+
+
+def test_an_integrity_fault_refuses_every_request_and_keeps_the_reference():
+    g = gate(safety_margin=0.01)
+    assert g.submit(0.02, 0.0, "cdpr_base", 0.0).accepted
+    g.fault = "2 publishers on configuration"
+    decision = g.submit(0.03, 0.0, "cdpr_base", 0.0)
+    assert not decision.accepted and decision.reason is Reason.INTEGRITY_FAULT
+    assert "2 publishers" in decision.text and g.reference_in_force == (0.02, 0.0)
+    g.fault = ""
+    assert g.submit(0.03, 0.0, "cdpr_base", 0.0).accepted
