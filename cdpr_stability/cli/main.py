@@ -8,12 +8,17 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
 from cdpr_stability import __version__
 
 COMMAND_MODULES = ("cdpr_stability.cli.suite", "cdpr_stability.cli.analysis")
+EXIT_BAD_INPUT = 2
+# stdout closed by the reader (``cdpr-stability domain --json | head -c 10``): the shell's status of a
+# process killed by SIGPIPE (128 + 13), without the BrokenPipeError traceback
+EXIT_BROKEN_PIPE = 141
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,8 +34,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command. Bad input (including an unusable exported ROS_DOMAIN_ID) exits 2 with one
+    line on stderr; a reader that closes stdout early ends the command quietly with 141."""
+    from cdpr_stability.rosenv import RosEnvironmentError
+
     args = build_parser().parse_args(argv)
-    return int(args.handler(args) or 0)
+    try:
+        return int(args.handler(args) or 0)
+    except RosEnvironmentError as error:
+        print(f"{args.command}: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush does not fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import random
 import shutil
 import sys
 from pathlib import Path
@@ -25,10 +24,12 @@ def _positive_float(text: str) -> float:
 
 
 def _domain_id(text: str) -> int:
-    value = int(text)
-    if not 0 <= value <= 101:
-        raise argparse.ArgumentTypeError(f"must be in [0, 101], got {text!r}")
-    return value
+    from cdpr_stability.rosenv import RosEnvironmentError, check_domain_id
+
+    try:
+        return check_domain_id(text, "--domain-id")
+    except RosEnvironmentError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -58,7 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     demo.add_argument("--out", type=Path, default=Path("bags"), help="output folder (default bags/)")
     demo.add_argument("--scenario", type=Path, help="scenario YAML (default: the shipped demo_scenario.yaml)")
     demo.add_argument("--time-scale", type=_positive_float, default=5.0, help="simulated s per wall s (default 5)")
-    demo.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: a random one per run)")
+    demo.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random one per run)")
     demo.add_argument("--params", type=Path, help="ROS params YAML (default: the shipped config/params.yaml)")
     demo.add_argument("-v", "--verbose", action="store_true", help="also print every node's output")
     demo.set_defaults(handler=run_demo)
@@ -108,9 +109,10 @@ def run_demo(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from cdpr_stability.suite.launcher import UpOptions, find_config, run_up
+    from cdpr_stability.suite.launcher import UpOptions, default_domain_id, find_config, run_up
     from cdpr_stability.suite.plot import format_table, plot_run
 
+    chosen_domain = args.domain_id if args.domain_id is not None else default_domain_id()  # $ROS_DOMAIN_ID
     scenario = args.scenario or find_config("demo_scenario.yaml")
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -120,7 +122,7 @@ def run_demo(args: argparse.Namespace) -> int:
         bag_dir, png = out / name, out / f"{name}.png"
         _remove_bag(bag_dir)
         log_dir = Path(tempfile.mkdtemp(prefix=f"cdpr_{name}_"))
-        domain_id = args.domain_id if args.domain_id is not None else random.randint(1, 100)
+        domain_id = chosen_domain
         print(f"\n=== {controller.upper()} ω0={omega0}: scenario {scenario}, x{args.time_scale}, "
               f"domain {domain_id}, bag {bag_dir} ===", flush=True)
         result = run_up(UpOptions(
@@ -258,10 +260,10 @@ def run_replay(args: argparse.Namespace) -> int:
 
     from cdpr_stability.suite.launcher import Supervisor, default_domain_id, node_command
 
+    domain_id = default_domain_id() if args.domain_id is None else args.domain_id
     if not args.bag.exists():
         print(f"replay: no bag at {args.bag}", file=sys.stderr)
         return 2
-    domain_id = default_domain_id() if args.domain_id is None else args.domain_id
     parameters = {"bag": str(args.bag.resolve()), "rate": float(args.rate)}
     if args.topics:
         parameters["topics"] = list(args.topics)

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from cdpr_stability.rosenv import child_environment
+from cdpr_stability.rosenv import child_environment, environment_domain_id
 
 NAMESPACE = "/cdpr"
 PACKAGE = "cdpr_stability"
@@ -44,9 +44,10 @@ def find_config(name: str) -> Path:
 
 def default_domain_id() -> int:
     """$ROS_DOMAIN_ID when the user set one (to reach the suite with their own tools), else a fresh
-    random one per run, so that two runs on one machine never see each other."""
-    value = os.environ.get("ROS_DOMAIN_ID", "")
-    return int(value) if value.strip().isdigit() else random.randint(1, 100)
+    random one per run, so that two runs on one machine never see each other. A value out of range
+    or not a number raises :class:`cdpr_stability.rosenv.RosEnvironmentError` (one line)."""
+    domain_id = environment_domain_id()
+    return random.randint(1, 100) if domain_id is None else domain_id
 
 
 def ros_value(value) -> str:
