@@ -1,30 +1,40 @@
 """``plant`` node: the CDPR with its PD/PID controller, integrated in real time.
 
 Subscribes ``reference`` (geometry_msgs/PointStamped, the reference in force, latched by the
-monitor); publishes ``state`` (PlantState) and ``pose`` (PoseStamped) at ``rate_hz``, and
-``configuration`` (PlantConfiguration, transient local). Service ``reset`` (std_srvs/Trigger)
-puts the platform back at the centre at rest. Model parameters can be changed at run time;
-invalid values are refused with the model's reason and the running model is kept.
+monitor) and ``domain`` (DomainDescription, latched by the monitor); publishes ``state`` (PlantState)
+and ``pose`` (PoseStamped) at ``rate_hz``, and ``configuration`` (PlantConfiguration, transient
+local). Service ``reset`` (std_srvs/Trigger) puts the platform back at the centre at rest. Model
+parameters can be changed at run time; invalid values are refused with the model's reason and the
+running model is kept.
+
+Defence in depth (:mod:`cdpr_stability.gate.plant_guard`): a reference is followed only if the
+``monitor_node`` of the plant's namespace is the only publisher of ``reference`` and the reference
+lies inside the latest domain that monitor published for the configuration the plant runs now.
+Otherwise the last good reference stays in force, ``state.reference_status`` says why and a
+rate-limited log line names the offending publisher.
 """
 
 from __future__ import annotations
 
-import math
 import sys
+import threading
 
 import numpy as np
-from cdpr_stability_msgs.msg import PlantConfiguration, PlantState
+from cdpr_stability_msgs.msg import DomainDescription, PlantConfiguration, PlantState
 from geometry_msgs.msg import PointStamped, PoseStamped
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
+from cdpr_stability.gate.integrity import PublisherRule, qualified_name
+from cdpr_stability.gate.plant_guard import GuardDomain, Judgement, PlantReferenceGuard, ReferenceStatus
 from cdpr_stability.model import ClosedLoop, ControllerKind, FixedStepIntegrator, IntegratorStatus, ModelError
 from cdpr_stability.model.parameters import CDPRParams
 from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
 from cdpr_stability.nodes.conversions import configuration_message
 from cdpr_stability.nodes.descriptors import declare_float, declare_value
+from cdpr_stability.nodes.throttle import ThrottledLog
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -50,10 +60,11 @@ USAGE = """plant: simulates the 3-cable CDPR with its PD or PID controller in re
 
   ros2 run cdpr_stability plant --ros-args -r __ns:=/cdpr -p controller:=pid -p omega0:=0.5
 
-Topics: sub reference (PointStamped); pub state (PlantState), pose (PoseStamped),
-configuration (PlantConfiguration, transient local). Service: reset (std_srvs/Trigger).
+Topics: sub reference (PointStamped), domain (DomainDescription); pub state (PlantState),
+pose (PoseStamped), configuration (PlantConfiguration, transient local). Service: reset (std_srvs/Trigger).
 Parameters: controller, omega0, mass, inertia, radius, friction, damping_ratio, mean_torque,
-unilateral_cables, rate_hz, step_s, time_scale, winders (read-only), frame_id (read-only)."""
+unilateral_cables, rate_hz, step_s, time_scale, winders (read-only), frame_id (read-only),
+monitor_node (read-only: the only node whose references are followed)."""
 
 
 class PlantNode(Node):
@@ -84,13 +95,27 @@ class PlantNode(Node):
         self.step_s = declare_float(self, "step_s", 1e-3, 1e-5, 1e-2, "RK4 integration step [s].", read_only=True)
         self.time_scale = declare_float(self, "time_scale", 1.0, 0.1, 100.0,
                                         "Simulated seconds per wall-clock second.", read_only=True)
+        monitor = declare_value(self, "monitor_node", "monitor", ParameterType.PARAMETER_STRING,
+                                "The node of this namespace whose references and domain are trusted.", read_only=True)
         self.frame_id = self.get_parameter("frame_id").value
+        self.guard = PlantReferenceGuard(qualified_name(self.get_namespace(), monitor))
+        self._domain_rule = PublisherRule("domain", self.guard.rule.owner)
+        self._pending: PointStamped | None = None
+        self._judgement = Judgement(ReferenceStatus.FOLLOWED, "holding the start reference (no reference received)")
+        self._ignored_log = ThrottledLog(self.get_logger().warn, 1.0)
+        self._domain_lock = threading.Lock()
+        self._domain_build: tuple[str, str] | None = None   # (config hash, domain id) being indexed
 
         self.state_pub = self.create_publisher(PlantState, "state", 10)
         self.pose_pub = self.create_publisher(PoseStamped, "pose", 10)
         self.config_pub = self.create_publisher(PlantConfiguration, "configuration", LATCHED)
         self.create_subscription(PointStamped, "reference", self._on_reference, LATCHED)
+        self.create_subscription(DomainDescription, "domain", self._on_domain, LATCHED)
         self.create_service(Trigger, "reset", self._on_reset)
+        # A domain index is built in a thread; its completion wakes the executor to judge a pending reference.
+        self._domain_indexed = self.create_guard_condition(self._judge_pending)
+        # A reference whose publisher is not identified yet is judged again at this rate.
+        self.create_timer(0.1, self._judge_pending)
 
         self.integrator = self._build_integrator(self._current_values(), state=None)
         self._reported_status = IntegratorStatus.OK
@@ -142,17 +167,72 @@ class PlantNode(Node):
         self.get_logger().info(f"reconfigured: {self.controller.value.upper()} ω0={self.omega0}")
 
     def _publish_configuration(self) -> None:
-        self.config_pub.publish(configuration_message(
+        msg = configuration_message(
             self.params, self.controller, self.omega0, unilateral=self.integrator.unilateral_cables,
-            rate_hz=self.rate_hz, step_s=self.step_s, stamp=self.get_clock().now().to_msg(), frame_id=self.frame_id))
+            rate_hz=self.rate_hz, step_s=self.step_s, stamp=self.get_clock().now().to_msg(), frame_id=self.frame_id)
+        self.config_hash = msg.config_hash
+        self.config_pub.publish(msg)
 
-    # -- I/O -----------------------------------------------------------------------------
+    # -- the reference: followed only from the monitor, inside its domain ------------------------
+    def _publishers_of(self, topic: str) -> list[str]:
+        return [qualified_name(e.node_namespace, e.node_name)
+                for e in self.get_publishers_info_by_topic(self.resolve_topic_name(topic))]
+
     def _on_reference(self, msg: PointStamped) -> None:
-        # The monitor only forwards gated references; a non-finite one is still refused here.
-        if not (math.isfinite(msg.point.x) and math.isfinite(msg.point.y)):
-            self.get_logger().error("ignored a non-finite reference")
+        self._pending = msg
+        self._judge_pending()
+
+    def _judge_pending(self) -> None:
+        """Judge the latest unjudged reference; follow it, drop it, or keep it pending (see plant_guard)."""
+        msg = self._pending
+        if msg is None:
             return
-        self.integrator.set_reference((msg.point.x, msg.point.y))
+        x, y = msg.point.x, msg.point.y
+        judgement = self.guard.judge(x, y, self._publishers_of("reference"), self.config_hash)
+        if judgement.follow:
+            self.integrator.set_reference((x, y))
+        elif not judgement.pending:
+            self._ignored_log(judgement.text)
+        if not judgement.pending:
+            self._pending = None
+        self._judgement = judgement
+
+    def _on_domain(self, msg: DomainDescription) -> None:
+        """Index the monitor's domain for this configuration (in a thread: the build takes ~0.2 s)."""
+        violation = self._domain_rule.violation(self._publishers_of("domain"))
+        if violation:
+            self._ignored_log(f"ignored a domain message: {violation}")
+            return
+        if not msg.boundaries:
+            self._ignored_log(f"ignored domain {msg.domain_id[:12]}: it has no boundary")
+            return
+        key = (msg.config_hash, msg.domain_id)
+        with self._domain_lock:
+            current = self.guard.domain
+            if key == self._domain_build or (current is not None and key == (current.config_hash, current.domain_id)):
+                return
+            self._domain_build = key
+        outer = msg.boundaries[0]
+        vertices = [(p.x, p.y) for p in outer.vertices]
+        kinds = list(outer.kinds)
+        threading.Thread(target=self._index_domain, args=(key, vertices, kinds), daemon=True,
+                         name="domain-index").start()
+
+    def _index_domain(self, key: tuple[str, str], vertices, kinds) -> None:
+        try:
+            domain = GuardDomain.build(key[0], key[1], np.array(vertices, dtype=float), kinds)
+        except (ValueError, ArithmeticError) as error:
+            self._ignored_log(f"ignored domain {key[1][:12]}: {error}")
+            return
+        with self._domain_lock:
+            if self._domain_build != key:
+                return   # a newer domain arrived meanwhile
+            self.guard.domain = domain
+            self._domain_build = None
+        try:
+            self._domain_indexed.trigger()
+        except Exception:  # noqa: BLE001 - the node is being destroyed: nothing left to judge
+            pass
 
     def _on_reset(self, _request, response: Trigger.Response) -> Trigger.Response:
         self.integrator.reset(None)
@@ -188,6 +268,9 @@ class PlantNode(Node):
         msg.sim_time = float(self.integrator.time)
         msg.status = STATUS_CODES[status]
         msg.status_text = status.value
+        msg.config_hash = self.config_hash
+        msg.reference_status = int(self._judgement.status)
+        msg.reference_status_text = self._judgement.text
         self.state_pub.publish(msg)
         pose = PoseStamped()
         pose.header = msg.header

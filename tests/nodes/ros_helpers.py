@@ -41,3 +41,37 @@ def set_parameter(test_node, node_name: str, name: str, value, timeout: float = 
                               timeout)
     test_node.node.destroy_client(client)
     return response.results[0]
+
+
+class StandInMonitor:
+    """A node named ``monitor`` in the plant's namespace (the only publisher a plant follows): it publishes a
+    square domain of half-side ``half`` [m] for the plant's configuration and references, as the monitor
+    would.  For plant tests that drive the plant without the real gate in front of it."""
+
+    def __init__(self, test_node, config_hash: str, half: float = 0.45, namespace: str = "/cdpr") -> None:
+        import rclpy
+        from cdpr_stability_msgs.msg import BoundaryKind, BoundaryPolyline, DomainDescription
+        from geometry_msgs.msg import Point, PointStamped
+
+        self.test_node = test_node
+        self.node = rclpy.create_node("monitor", namespace=namespace, context=test_node.context)
+        test_node.executor.add_node(self.node)
+        self.reference_pub = self.node.create_publisher(PointStamped, "reference", LATCHED)
+        self.domain_pub = self.node.create_publisher(DomainDescription, "domain", LATCHED)
+        domain = DomainDescription(domain_id=f"square-{half}", config_hash=config_hash, controller="pid")
+        corners = [(half, -half), (half, half), (-half, half), (-half, -half)]
+        domain.boundaries = [BoundaryPolyline(vertices=[Point(x=x, y=y) for x, y in corners],
+                                              kinds=[BoundaryKind.FOLD] * 4, closed=True)]
+        self.domain_pub.publish(domain)
+
+    def send(self, x: float, y: float):
+        from geometry_msgs.msg import PointStamped
+
+        msg = PointStamped()
+        msg.header.frame_id = "cdpr_base"
+        msg.point.x, msg.point.y = x, y
+        self.reference_pub.publish(msg)
+
+    def close(self) -> None:
+        self.test_node.executor.remove_node(self.node)
+        self.node.destroy_node()

@@ -12,7 +12,7 @@ from geometry_msgs.msg import PointStamped, PoseStamped
 from std_srvs.srv import Trigger
 
 sys.path.insert(0, str(Path(__file__).parent))
-from ros_helpers import LATCHED, ROOT, node_command, set_parameter  # noqa: E402
+from ros_helpers import LATCHED, ROOT, StandInMonitor, node_command, set_parameter  # noqa: E402
 
 
 @pytest.fixture
@@ -27,12 +27,12 @@ def collect(test_node, msg_type, topic, qos=10):
 
 
 def send_reference(test_node, x, y):
-    publisher = test_node.node.create_publisher(PointStamped, "/cdpr/reference", LATCHED)
-    msg = PointStamped()
-    msg.header.frame_id = "cdpr_base"
-    msg.point.x, msg.point.y = x, y
-    publisher.publish(msg)
-    return publisher
+    """Drive the plant as its monitor would (a stand-in node named monitor, a generous square domain)."""
+    configurations = collect(test_node, PlantConfiguration, "/cdpr/configuration", LATCHED)
+    assert test_node.spin_until(lambda: configurations, 30.0)
+    monitor = StandInMonitor(test_node, configurations[-1].config_hash)
+    monitor.send(x, y)
+    return monitor
 
 
 def test_publishes_state_pose_and_latched_configuration(plant, test_node):
@@ -103,3 +103,40 @@ def test_valid_reconfiguration_is_applied_and_republished(plant, test_node):
     assert result.successful, result.reason
     assert test_node.spin_until(lambda: configurations[-1].controller == "pd", 10.0)
     assert configurations[-1].config_hash != configurations[0].config_hash
+
+
+def test_a_reference_from_another_node_or_outside_the_domain_is_not_followed(plant, test_node):
+    """Defence in depth: only the namespace's monitor is followed, and only inside its latest domain."""
+    states = collect(test_node, PlantState, "/cdpr/state")
+    monitor = send_reference(test_node, 0.04, 0.0)
+    assert test_node.spin_until(lambda: states and states[-1].reference.x == 0.04, 20.0)
+    assert states[-1].reference_status == PlantState.REFERENCE_FOLLOWED
+    monitor.send(0.46, 0.0)             # outside the stand-in's square (half-side 0.45)
+    assert test_node.spin_until(lambda: states[-1].reference_status == PlantState.REFERENCE_IGNORED_OUTSIDE, 10.0)
+    assert states[-1].reference.x == 0.04 and "outside domain" in states[-1].reference_status_text
+    monitor.send(float("nan"), 0.0)
+    assert test_node.spin_until(lambda: states[-1].reference_status == PlantState.REFERENCE_IGNORED_NOT_FINITE, 10.0)
+    rogue = test_node.node.create_publisher(PointStamped, "/cdpr/reference", LATCHED)
+    msg = PointStamped()
+    msg.point.x = 0.3
+    rogue.publish(msg)
+    assert test_node.spin_until(lambda: states[-1].reference_status == PlantState.REFERENCE_IGNORED_PUBLISHER, 10.0)
+    assert "/test_" in states[-1].reference_status_text
+    test_node.spin_until(lambda: False, 1.0)
+    assert all(s.reference.x == 0.04 for s in states[-20:])
+    # the rogue gone, the monitor is followed again
+    test_node.node.destroy_publisher(rogue)
+    test_node.spin_until(lambda: False, 0.5)
+    monitor.send(0.05, 0.0)
+    assert test_node.spin_until(lambda: states[-1].reference.x == 0.05, 10.0)
+    monitor.close()
+
+
+def test_the_state_carries_the_configuration_hash(plant, test_node):
+    states = collect(test_node, PlantState, "/cdpr/state")
+    configurations = collect(test_node, PlantConfiguration, "/cdpr/configuration", LATCHED)
+    assert test_node.spin_until(lambda: states and configurations, 30.0)
+    assert states[-1].config_hash == configurations[-1].config_hash
+    assert set_parameter(test_node, "/cdpr/plant", "omega0", 0.6).successful
+    assert test_node.spin_until(lambda: states[-1].config_hash != configurations[0].config_hash, 10.0)
+    assert test_node.spin_until(lambda: configurations[-1].config_hash == states[-1].config_hash, 10.0)
