@@ -48,6 +48,11 @@ _KIND_NAMES = {0: "none", 1: "fold", 2: "Hopf", 3: "branch point", 4: "tension",
 _REASON_OF_CLASS = {"tension_infeasible": Reason.TENSION_INFEASIBLE, "outside_workspace": Reason.OUTSIDE_WORKSPACE}
 
 
+def _metres(value: float) -> str:
+    """A distance for a reason text: 0.0731, or 1.41e+308 / inf far away (never a 309-digit number)."""
+    return f"{value:.4f}" if abs(value) < 1e4 else f"{value:.3g}"
+
+
 class DomainView(Protocol):
     """What the gate needs of a StabilityDomain.
 
@@ -147,7 +152,7 @@ class ReferenceGate:
         else:
             _, violated = self.domain.classify(np.array([x, y]))
             reason = _REASON_OF_CLASS.get(violated, Reason.OUTSIDE_STABLE_DOMAIN)
-            text = (f"{violated.replace('_', ' ').replace(':', ': ')}; {-margin:.4f} m outside the usable domain, "
+            text = (f"{violated.replace('_', ' ').replace(':', ': ')}; {_metres(-margin)} m outside the usable domain, "
                     f"nearest boundary: {_KIND_NAMES[kind]}")
         if self.policy.clamp:
             safe = self._nearest_safe_point(np.array([x, y]), np.array(nearest))
