@@ -17,6 +17,7 @@
     rate_hz: 100.0           # state publication rate
     step_s: 0.001            # RK4 step (s)
     time_scale: 1.0          # simulated seconds per wall-clock second
+    monitor_node: monitor    # the only node (in this namespace) whose references and domain are followed
 
 /cdpr/monitor:
   ros__parameters:
@@ -27,7 +28,11 @@
     warn_margin: 0.02        # m
     stale_timeout_s: 1.0     # s
     margin_rate_hz: 10.0
+    fallback: nearest_safe   # nearest_safe | centre: replaces a reference in force a new domain no longer admits
     cache_dir: ""            # "" = ~/.cache/cdpr_stability
+    cache_max_entries: 64    # domains kept in the cache (least recently used evicted)
+    request_queue_depth: 1000  # requests buffered while the monitor is busy (a loss is counted: 'unserved')
+    plant_node: plant        # the node (in this namespace) whose configuration is gated against
 
 /cdpr/recorder:
   ros__parameters:
