@@ -7,9 +7,10 @@ Run::
 
     python -m cdpr_stability.nodes.recorder --ros-args -r __ns:=/cdpr -p output_dir:=bags/
 
-SIGINT / SIGTERM finalise the bag (summary, footer, ``metadata.yaml``) and exit 0. An
-unwritable output directory or a write error (disk full) logs the reason and exits 1,
-leaving the bag as of its last flush (readable). Invalid parameters exit 2.
+SIGINT / SIGTERM finalise the bag (summary, footer, ``metadata.yaml``) and exit 0; a second SIGINT
+during that is ignored. An unwritable output directory or a write error (disk full) logs the
+reason and exits 1, leaving the bag as of its last flush (readable). Invalid parameters exit 2
+(:func:`cdpr_stability.nodes.common.run_node`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ from __future__ import annotations
 import importlib
 import sys
 import time
-import traceback
 from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
@@ -25,7 +25,7 @@ from typing import Any
 
 from cdpr_stability.bag.qos import qos_profile
 from cdpr_stability.bag.writer import COMPRESSIONS, BagWriteError, BagWriter
-from cdpr_stability.rosenv import ensure_localhost
+from cdpr_stability.nodes.common import checking_parameters, run_node
 
 USAGE = """usage: python -m cdpr_stability.nodes.recorder [--ros-args -r __ns:=/cdpr -p NAME:=VALUE ...]
 
@@ -181,6 +181,8 @@ def _make_node_class():  # rclpy is imported only once ensure_localhost() ran
             output_dir = Path(self.get_parameter("output_dir").value)
             bag_name = self.get_parameter("bag_name").value or default_bag_name()
             self.bag_path = output_dir / bag_name
+            if checking_parameters():
+                return  # only the parameters are checked: no bag
 
             self.writer = BagWriter(
                 self.bag_path,
@@ -278,69 +280,48 @@ def _make_node_class():  # rclpy is imported only once ensure_localhost() ran
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point (``ros2 run cdpr_stability recorder`` / ``python -m ...``)."""
-    argv = list(sys.argv if argv is None else argv)
-    user_args = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
-    if "-h" in user_args or "--help" in user_args:
-        print(USAGE)
-        return EXIT_OK
-    ensure_localhost()
+    """Entry point (``ros2 run cdpr_stability recorder`` / ``python -m ...``): :func:`run_node` with the
+    recorder's loop (until a write error) and its clean-up (close the bag, report, exit 0 or 1)."""
+    return run_node(lambda: _make_node_class()(), USAGE, argv, name="recorder", spin=_spin_until_failed,
+                    finish=_close_and_report, failures=(BagWriteError,))
+
+
+def _spin_until_failed(node) -> None:
     import rclpy
-    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
 
-    rclpy.init(args=argv)
-    node = None
-    code = EXIT_OK
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    while rclpy.ok() and node.failed is None:
+        executor.spin_once(timeout_sec=0.1)
 
-    def say(message: str, fatal: bool = True) -> None:
+
+def _close_and_report(node, code: int) -> int:
+    """Finalise the bag (SIGINT is ignored meanwhile); the exit code: 1 after a write error."""
+    import rclpy
+
+    def report(message: str, fatal: bool = True) -> None:
         # after SIGINT/SIGTERM the context is gone and logging to /rosout would fail
-        if node is not None and rclpy.ok():
+        if rclpy.ok():
             (node.get_logger().fatal if fatal else node.get_logger().info)(message)
         else:
-            print(f"[{'FATAL' if fatal else 'INFO'}] [recorder]: {message}", file=sys.stderr)
+            print(f"[{'FATAL' if fatal else 'INFO'}] [recorder]: {message}", file=sys.stderr, flush=True)
 
-
-    try:
-        node = _make_node_class()()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and node.failed is None:
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except BagWriteError:
-        code = EXIT_WRITE_ERROR  # reported below (node.failed) or right here
-        if node is None:
-            say(str(sys.exc_info()[1]))
-    except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
-        say(f"invalid parameter: {exc}")
-        code = EXIT_BAD_PARAMETER
-    except Exception:  # a bug: still finalise the bag below, and fail loudly
-        traceback.print_exc()
+    if node.failed is not None:
+        report(f"{node.failed}; the bag keeps what was flushed before the error")
         code = EXIT_WRITE_ERROR
-    finally:
-        if node is not None:
-            if node.failed is not None:
-                say(f"{node.failed}; the bag keeps what was flushed before the error")
-                code = EXIT_WRITE_ERROR
-            else:
-                try:
-                    node.close_bag()
-                    say(
-                        f"wrote {node.writer.message_count} messages on {len(node.writer.topics)} topics "
-                        f"to {node.bag_path}",
-                        fatal=False,
-                    )
-                except BagWriteError as exc:
-                    say(str(exc))
-                    code = EXIT_WRITE_ERROR
-            try:
-                node.close_bag()
-            except BagWriteError:
-                pass  # already reported
-            node.destroy_node()
-        rclpy.try_shutdown()
+    else:
+        try:
+            node.close_bag()
+            report(f"wrote {node.writer.message_count} messages on {len(node.writer.topics)} topics "
+                   f"to {node.bag_path}", fatal=False)
+        except BagWriteError as exc:
+            report(str(exc))
+            code = EXIT_WRITE_ERROR
+    try:
+        node.close_bag()
+    except BagWriteError:
+        pass  # already reported
     return code
 
 

@@ -219,16 +219,8 @@ class ScenarioPlayer(Node):
         print(f"[scenario] {text}", flush=True)
 
 
-def _make_player() -> ScenarioPlayer:
-    try:
-        return ScenarioPlayer()
-    except ScenarioError as error:
-        print(f"scenario_player: {error}", file=sys.stderr, flush=True)
-        raise SystemExit(EXIT_BAD_SCENARIO) from None
-
-
 def main() -> int:
-    return run_node(_make_player, USAGE)
+    return run_node(ScenarioPlayer, USAGE)  # a bad scenario or parameter: one line, exit 2
 
 
 if __name__ == "__main__":

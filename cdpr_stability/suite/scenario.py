@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
+from cdpr_stability.rosenv import load_yaml_text, read_text_file
 
 DEFAULT_FRAME = "cdpr_base"
 DEFAULT_RATE_HZ = 5.0
@@ -280,40 +280,6 @@ def parse_scenario(data: Any, *, source: str = "scenario") -> Scenario:
 
     name = data.get("name", Path(source).stem if source != "scenario" else "scenario")
     return Scenario(name=str(name), rate_hz=rate_hz, frame=frame, segments=tuple(segments), samples=tuple(samples))
-
-
-def read_text_file(path: str | Path, what: str, max_bytes: int, error: type[Exception]) -> str:
-    """A small UTF-8 text file from outside: at most ``max_bytes`` read, no NUL byte; else ``error``
-    with a one-line message (also for I/O errors)."""
-    path = Path(path)
-    try:
-        with path.open("rb") as stream:
-            data = stream.read(max_bytes + 1)
-    except OSError as exc:
-        raise error(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from None
-    if len(data) > max_bytes:
-        raise error(f"{path}: {what} larger than {max_bytes // 1024} KiB")
-    if b"\0" in data:
-        raise error(f"{path}: not a text file ({what} expected, found a NUL byte at offset {data.index(0)})")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise error(f"{path}: not UTF-8 text ({what} expected, bad byte at offset {exc.start})") from None
-
-
-def load_yaml_text(text: str, source: str, error: type[Exception]) -> Any:
-    """``yaml.safe_load`` with a one-line ``error`` naming ``source:line:column``."""
-    try:
-        return yaml.safe_load(text)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark is not None else source
-        problem = " ".join(str(part) for part in (exc.context, exc.problem) if part)
-        raise error(f"{where}: invalid YAML: {problem}") from None
-    except yaml.YAMLError as exc:
-        raise error(f"{source}: invalid YAML: {' '.join(str(exc).split())[:200]}") from None
-    except RecursionError:
-        raise error(f"{source}: invalid YAML: nested too deeply") from None
 
 
 def load_scenario(path: str | Path) -> Scenario:
