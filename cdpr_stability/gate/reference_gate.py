@@ -120,22 +120,40 @@ class ReferenceGate:
         """None while no domain matching the plant is ready: every request is then refused."""
         self.domain = domain
 
-    def submit(self, x: float, y: float, frame_id: str, age_s: float) -> Decision:
+    def submit(self, x: float, y: float, frame_id: str, age_s: float | None) -> Decision:
         decision = self.evaluate(x, y, frame_id, age_s)
         if decision.accepted or decision.clamped:
             self.reference_in_force = decision.reference_in_force
         return decision
 
-    def evaluate(self, x: float, y: float, frame_id: str, age_s: float) -> Decision:
-        """The decision on a request, without changing the reference in force."""
+    def stamp_problem(self, age_s: float | None) -> str:
+        """'' if a request of this age [s] is fresh (or the check is disabled), else why not; None: zero stamp."""
+        if self.policy.max_age_s <= 0.0:
+            return ""
+        if age_s is None:
+            return "zero stamp (the request carries no time)"
+        if not -self.policy.max_age_s <= age_s <= self.policy.max_age_s:
+            when = f"{age_s:.3f} s old" if age_s >= 0 else f"{-age_s:.3f} s in the future"
+            return f"stamp is {when} (allowed {self.policy.max_age_s} s)"
+        return ""
+
+    def evaluate(self, x: float, y: float, frame_id: str, age_s: float | None, *, check_stamp: bool = True
+                 ) -> Decision:
+        """The decision on a request, without changing the reference in force; ``age_s`` None is a zero
+        stamp.  ``check_stamp`` False judges the point regardless of its stamp (a dry run's question)."""
         domain_id = self.domain.domain_id if self.domain is not None else ""
         if not (math.isfinite(x) and math.isfinite(y)):
             return self._refuse(Reason.NOT_FINITE, f"non-finite reference ({x}, {y})", domain_id)
         if frame_id != self.policy.frame_id:
             return self._refuse(Reason.WRONG_FRAME, f"frame '{frame_id}' is not '{self.policy.frame_id}'", domain_id)
-        if self.policy.max_age_s > 0.0 and not (-self.policy.max_age_s <= age_s <= self.policy.max_age_s):
-            return self._refuse(Reason.STALE_STAMP,
-                                f"stamp is {age_s:.3f} s old (allowed {self.policy.max_age_s} s)", domain_id)
+        stale = self.stamp_problem(age_s) if check_stamp else ""
+        if stale:
+            # still measured: the requester learns where the point stands, only its stamp is refused
+            if self.domain is not None and not self.fault:
+                margin, kind, nearest = self._margin(x, y)
+                return Decision(False, Reason.STALE_STAMP, stale, margin, kind, nearest, self.reference_in_force,
+                                domain_id=domain_id)
+            return self._refuse(Reason.STALE_STAMP, stale, domain_id)
         if self.fault:
             return self._refuse(Reason.INTEGRITY_FAULT, f"fail-safe: {self.fault}", domain_id)
         if self.domain is None:

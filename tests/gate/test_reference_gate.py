@@ -185,3 +185,21 @@ def test_an_integrity_fault_refuses_every_request_and_keeps_the_reference():
     assert "2 publishers" in decision.text and g.reference_in_force == (0.02, 0.0)
     g.fault = ""
     assert g.submit(0.03, 0.0, "cdpr_base", 0.0).accepted
+
+
+def test_a_stale_request_is_refused_but_measured():
+    g = gate(safety_margin=0.01, max_age_s=1.0)
+    decision = g.evaluate(0.03, 0.0, "cdpr_base", 5.0)
+    assert decision.reason is Reason.STALE_STAMP and "5.000 s old" in decision.text
+    assert decision.margin == pytest.approx(0.05) and decision.boundary_kind == TENSION
+    assert "in the future" in g.evaluate(0.03, 0.0, "cdpr_base", -5.0).text
+
+
+def test_a_zero_stamp_is_named_and_a_dry_run_ignores_the_stamp():
+    g = gate(safety_margin=0.01, max_age_s=1.0)
+    zero = g.evaluate(0.03, 0.0, "cdpr_base", None)
+    assert zero.reason is Reason.STALE_STAMP and zero.text.startswith("zero stamp")
+    assert g.stamp_problem(None).startswith("zero stamp") and g.stamp_problem(0.5) == ""
+    dry = g.evaluate(0.03, 0.0, "cdpr_base", None, check_stamp=False)
+    assert dry.accepted and g.reference_in_force == (0.0, 0.0)
+    assert gate(max_age_s=0.0).stamp_problem(None) == ""     # the check disabled
