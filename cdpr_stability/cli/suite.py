@@ -81,18 +81,9 @@ def run_up_command(args: argparse.Namespace) -> int:
         bag_dir=args.bag_dir, domain_id=default_domain_id() if args.domain_id is None else args.domain_id,
         duration_s=args.duration, time_scale=args.time_scale, summary_file=args.summary, log_dir=args.log_dir,
         monitor=not args.no_monitor, recorder=not args.no_record, verbose=args.verbose)
-    for path in (options.params_file, options.scenario):
-        if path is not None and not path.is_file():
-            print(f"up: no such file: {path}", file=sys.stderr)
-            return 2
-    if options.scenario is not None:
-        from cdpr_stability.suite.scenario import ScenarioError, load_scenario
-
-        try:
-            load_scenario(options.scenario)
-        except ScenarioError as error:
-            print(f"up: {error}", file=sys.stderr)
-            return 2
+    code = check_up_inputs(options)
+    if code:
+        return code
     print(f"up: domain {options.domain_id}, namespace /cdpr" + ("" if options.scenario is None else
                                                                  f", scenario {options.scenario}"), flush=True)
     result = run_up(options)
@@ -101,6 +92,31 @@ def run_up_command(args: argparse.Namespace) -> int:
     if result.summary_file is not None and result.summary_file.is_file():
         print(f"up: summary {result.summary_file}", flush=True)
     return result.returncode
+
+
+def check_up_inputs(options) -> int:
+    """The scenario and the params file checked before any process starts: 0, or 2 after one line.
+
+    The params file is checked by every node it is for (each built once with ``--check-parameters``):
+    the same declarations, types and ranges as when it runs, about 2 s for the suite."""
+    import tempfile
+
+    from cdpr_stability.rosenv import InputError, load_params_file
+    from cdpr_stability.suite.launcher import check_commands, find_config, up_commands
+    from cdpr_stability.suite.scenario import ScenarioError, load_scenario
+
+    try:
+        if options.scenario is not None:
+            load_scenario(options.scenario)
+        load_params_file(options.params_file or find_config("params.yaml"))
+    except (ScenarioError, InputError) as error:
+        print(f"up: {error}", file=sys.stderr)
+        return 2
+    errors = check_commands(up_commands(options, Path(tempfile.mkdtemp(prefix="cdpr_check_"))), options.domain_id)
+    if errors:
+        print(f"up: {errors[0]}" + (f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""), file=sys.stderr)
+        return 2
+    return 0
 
 
 # --------------------------------------------------------------------------------- demo
@@ -261,8 +277,16 @@ def run_replay(args: argparse.Namespace) -> int:
     from cdpr_stability.suite.launcher import Supervisor, default_domain_id, node_command
 
     domain_id = default_domain_id() if args.domain_id is None else args.domain_id
-    if not args.bag.exists():
-        print(f"replay: no bag at {args.bag}", file=sys.stderr)
+    from cdpr_stability.bag.reader import BagReader, BagReadError
+
+    try:  # the bag is checked here first: one line and exit 2 before any process starts
+        with BagReader(args.bag) as bag:
+            types = {info.type for name, info in bag.topics.items() if not args.topics or name in args.topics}
+        if types and not any(_importable(t) for t in types):
+            raise BagReadError(f"{args.bag}: nothing to replay: no message type of the bag is known here "
+                               f"({', '.join(sorted(types))[:200]})")
+    except BagReadError as error:
+        print(f"replay: {error}", file=sys.stderr)
         return 2
     parameters = {"bag": str(args.bag.resolve()), "rate": float(args.rate)}
     if args.topics:
@@ -278,3 +302,13 @@ def run_replay(args: argparse.Namespace) -> int:
     finally:
         code = supervisor.stop(managed)
     return 0 if code in (0, -2) else code
+
+
+def _importable(type_name: str) -> bool:
+    from cdpr_stability.nodes.recorder import import_message_class
+
+    try:
+        import_message_class(type_name)
+    except (ImportError, AttributeError):
+        return False
+    return True

@@ -31,6 +31,14 @@ EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
 CHECK_OPTION = "--check-parameters"
 
 _checking = False
+_inputs: dict[str, Any] = {}  # what run_node read: argv, params files, node name
+
+
+def refuse_unknown_parameters(node) -> None:
+    """Raise :class:`InputError` now if a parameter given for ``node`` is not declared by it; for a node
+    whose constructor goes on to create files (run_node checks again, after the constructor)."""
+    if _inputs:
+        _check_overrides(node, _inputs["name"], _inputs["argv"], _inputs["files"], quiet=True)
 
 
 def checking_parameters() -> bool:
@@ -79,6 +87,7 @@ def run_node(make_node: Callable[[], Any], usage: str, argv: Sequence[str] | Non
     try:
         environment_domain_id()
         files = {path: load_params_file(path) for path in params_files(argv)}
+        _inputs.update(argv=argv, files=files, name=name)
     except InputError as error:
         say(name, error)
         return EXIT_BAD_INPUT
@@ -183,7 +192,8 @@ def _parameter_message(error: BaseException, argv: Sequence[str]) -> str:
 _IMPLICIT = {"use_sim_time", "start_type_description_service"}  # every rclpy node has them
 
 
-def _check_overrides(node, name: str, argv: Sequence[str], files: dict[str, dict[str, dict[str, Any]]]) -> None:
+def _check_overrides(node, name: str, argv: Sequence[str], files: dict[str, dict[str, dict[str, Any]]], *,
+                     quiet: bool = False) -> None:
     """Refuse a parameter given for this node that it does not declare (rclpy ignores it silently).
 
     A parameter of a wildcard section (``/**``) may be meant for another node: reported, not refused.
@@ -203,7 +213,7 @@ def _check_overrides(node, name: str, argv: Sequence[str], files: dict[str, dict
         raise InputError(f"unknown parameter{'s' if len(refused) > 1 else ''} {', '.join(map(repr, refused))} "
                          f"(from {', '.join(files) or 'the command line'}); this node has: "
                          f"{', '.join(sorted(declared - _IMPLICIT))}")
-    for parameter in unknown:
+    for parameter in [] if quiet else unknown:
         say(name, f"ignoring parameter {parameter!r} of a wildcard section: not a parameter of {fqn}")
 
 
@@ -217,4 +227,4 @@ def _command_line_parameters(argv: Sequence[str]) -> set[str]:
 
 
 __all__ = ["CHECK_OPTION", "EXIT_BAD_INPUT", "EXIT_FAILURE", "EXIT_OK", "PARAMETERS_KEY", "WORKSPACE_FRAME",
-           "checking_parameters", "run_node", "say", "user_arguments", "wants_help"]
+           "checking_parameters", "refuse_unknown_parameters", "run_node", "say", "user_arguments", "wants_help"]

@@ -25,7 +25,7 @@ from typing import Any
 
 from cdpr_stability.bag.qos import qos_profile
 from cdpr_stability.bag.writer import COMPRESSIONS, BagWriteError, BagWriter
-from cdpr_stability.nodes.common import checking_parameters, run_node
+from cdpr_stability.nodes.common import checking_parameters, refuse_unknown_parameters, run_node
 
 USAGE = """usage: python -m cdpr_stability.nodes.recorder [--ros-args -r __ns:=/cdpr -p NAME:=VALUE ...]
 
@@ -181,6 +181,7 @@ def _make_node_class():  # rclpy is imported only once ensure_localhost() ran
             output_dir = Path(self.get_parameter("output_dir").value)
             bag_name = self.get_parameter("bag_name").value or default_bag_name()
             self.bag_path = output_dir / bag_name
+            refuse_unknown_parameters(self)  # before the bag directory is created
             if checking_parameters():
                 return  # only the parameters are checked: no bag
 

@@ -22,6 +22,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 from cdpr_stability.bag import BagReader, replay
+from cdpr_stability.bag.reader import BagReadError
 from cdpr_stability.nodes.common import run_node
 from cdpr_stability.nodes.descriptors import declare_float, declare_value
 from cdpr_stability.nodes.recorder import import_message_class
@@ -102,6 +103,10 @@ class ReplayNode(Node):
                 continue
             self.publishers_by_topic[name] = self.create_publisher(msg_class, name, qos_from_dict(
                 info.offered_qos_profiles))
+        if not self.publishers_by_topic:
+            self.bag.close()
+            raise BagReadError(f"{bag_path}: nothing to replay: no message type of the bag is known here "
+                               f"({', '.join(sorted({self.bag.topics[t].type or '?' for t in self.topics}))[:200]})")
         self.stop = threading.Event()
         self.published = 0
         self.get_logger().info(f"replaying {len(self.publishers_by_topic)} topics of {bag_path} at x{self.rate}")
@@ -124,7 +129,8 @@ class ReplayNode(Node):
         except Exception as error:  # noqa: BLE001 - report and stop the node
             if not self.stop.is_set():
                 _FAILED.append(error)
-                print(f"replay: {type(error).__name__}: {error}", file=sys.stderr, flush=True)
+                print(f"replay: {error}" if isinstance(error, BagReadError) else
+                      f"replay: {type(error).__name__}: {error}", file=sys.stderr, flush=True)
             self.context.try_shutdown()
             return
         if self.stop.is_set():
@@ -145,17 +151,11 @@ class ReplayNode(Node):
 _FAILED: list[BaseException] = []
 
 
-def _make_node() -> ReplayNode:
-    try:
-        return ReplayNode()
-    except (ValueError, FileNotFoundError) as error:
-        print(f"replay: {error}", file=sys.stderr, flush=True)
-        raise SystemExit(2) from None
-
-
 def main() -> int:
-    code = run_node(_make_node, USAGE)
-    return 1 if _FAILED else code
+    code = run_node(ReplayNode, USAGE)  # a bad bag or parameter: one line, exit 2
+    if _FAILED:  # found while playing: a defect of the bag is bad input, anything else a failure
+        return 2 if isinstance(_FAILED[0], BagReadError) else 1
+    return code
 
 
 if __name__ == "__main__":

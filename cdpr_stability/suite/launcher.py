@@ -240,6 +240,36 @@ def up_commands(options: UpOptions, log_dir: Path) -> list[tuple[str, list[str],
     return commands
 
 
+CHECK_OPTION = "--check-parameters"  # cdpr_stability.nodes.common.CHECK_OPTION (the launcher imports no node)
+
+
+def check_commands(commands: Sequence[tuple[str, list[str], bool]], domain_id: int,
+                   timeout_s: float = 120.0) -> list[str]:
+    """Run every node command once with ``--check-parameters`` (in parallel: each builds its node with
+    the same params file and overrides, reports in one line and exits, talking to nobody); returns
+    the error lines of the nodes that refused their parameters (exit 2)."""
+    env = child_environment(domain_id, tempfile.mkdtemp(prefix="cdpr_check_"))
+    checks = []
+    for name, argv, _ in commands:
+        checked = argv[:3] + [CHECK_OPTION] + argv[3:]  # python -m module --check-parameters --ros-args ...
+        checks.append((name, subprocess.Popen(checked, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                              text=True, start_new_session=True)))
+    errors = []
+    deadline = time.monotonic() + timeout_s
+    for name, proc in checks:
+        try:
+            _, stderr = proc.communicate(timeout=max(1.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            errors.append(f"{name}: the parameter check did not finish in {timeout_s:g} s")
+            continue
+        if proc.returncode != 0:
+            lines = [line for line in stderr.splitlines() if line.strip() and not line.startswith("[")]
+            errors.append(lines[-1] if lines else f"{name}: the parameter check exited with {proc.returncode}")
+    return errors
+
+
 def run_up(options: UpOptions, *, echo: Callable[[str], None] | None = None) -> UpResult:
     """Start the suite, wait for the player / duration / Ctrl-C, stop everything; see the module doc."""
     echo = echo or (lambda line: print(line, flush=True))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import resource
+import signal
 import subprocess
 import sys
 import threading
@@ -54,9 +55,10 @@ def run_measured(argv, env, *, timeout=60.0, address_space: int | None = None):
             outputs.get("err", b"").decode(errors="replace"), usage.ru_maxrss, time.monotonic() - started)
 
 
-def one_line(stderr: str) -> str:
+def one_line(stderr: str, *, logs: bool = False) -> str:
+    """The one error line of ``stderr`` (``logs``: rclpy's ``[INFO]`` / ``[WARN]`` lines may come before)."""
     assert "Traceback" not in stderr, stderr
-    lines = [line for line in stderr.splitlines() if line.strip()]
+    lines = [line for line in stderr.splitlines() if line.strip() and not (logs and line.startswith("["))]
     assert len(lines) == 1, stderr
     return lines[0]
 
@@ -122,3 +124,182 @@ def test_scenario_player_refuses_a_bad_scenario_file_in_one_line_bounded(ros_env
     assert code == 2 and line.startswith("scenario_player: ") and SCENARIOS[case][1] in line, stderr
     assert rss_kib < 400 * 1024, rss_kib  # an rclpy process is ~150 MB; 1e9 Hz x 1e308 s once reached 15 GB
     assert wall < 30
+
+
+# ------------------------------------------------------------------------------ 2. params files
+NODES = ("plant", "monitor", "recorder", "scenario_player", "replay")
+PARAMS_CASES = {
+    # case: (text or None, what the one line says)
+    "string_for_float": ("{node}:\n  ros__parameters:\n    {float_param}: fast\n", "expected a double, got string"),
+    "unknown": ("{node}:\n  ros__parameters:\n    no_such_parameter: 3\n", "unknown parameter 'no_such_parameter'"),
+    "out_of_range": ("{node}:\n  ros__parameters:\n    {float_param}: -1.0e9\n", "out of range"),
+    "not_a_params_file": ("- 1\n- 2\n", "not a ROS params file"),
+    "malformed": ("{node}:\n  ros__parameters: {{a: 1\n", "invalid YAML"),
+    "missing": (None, "No such file or directory"),
+    "binary": (None, "not a text file"),
+}
+FLOAT_PARAM = {"plant": "omega0", "monitor": "safety_margin", "recorder": "flush_period_s",
+               "scenario_player": "time_scale", "replay": "rate"}
+NODE_ARGS = {"scenario_player": ("-p", "scenario_file:=" + str(ROOT / "config" / "demo_scenario.yaml")),
+             "replay": ("-p", "bag:=" + str(ROOT / "bags" / "samples" / "pid_demo"))}
+
+
+def _params_file(tmp_path: Path, case: str, node: str) -> Path:
+    path = tmp_path / f"{node}_{case}.yaml"
+    text, _ = PARAMS_CASES[case]
+    if case == "binary":
+        path.write_bytes(b"\x00\xff" * 500)
+    elif text is not None:
+        path.write_text(text.format(node=f"/cdpr/{node}", float_param=FLOAT_PARAM[node]))
+    return path
+
+
+@pytest.mark.parametrize("case", sorted(PARAMS_CASES))
+@pytest.mark.parametrize("node", NODES)
+def test_a_bad_params_file_is_one_line_naming_node_and_parameter_exit_2(ros_env, tmp_path, node, case):
+    path = _params_file(tmp_path, case, node)
+    argv = node_argv(node, *NODE_ARGS.get(node, ()), "--params-file", str(path),
+                     "-p", f"output_dir:={tmp_path / 'bags'}") if node == "recorder" else \
+        node_argv(node, *NODE_ARGS.get(node, ()), "--params-file", str(path))
+    code, _, stderr, _, _ = run_measured(argv, ros_env, timeout=60)
+    line = one_line(stderr, logs=True)
+    assert code == 2, stderr
+    assert line.startswith(f"{node}: ") and PARAMS_CASES[case][1] in line, line
+    if case in ("string_for_float", "out_of_range"):
+        assert repr(FLOAT_PARAM[node]) in line and str(path) in line, line
+    assert not (tmp_path / "bags").exists()
+
+
+@pytest.mark.parametrize("case", sorted(PARAMS_CASES))
+def test_up_checks_the_params_file_before_starting_anything(ros_env, tmp_path, case):
+    path = _params_file(tmp_path, case, "plant")
+    code, stdout, stderr, _, wall = run_measured(
+        CLI + ["up", "--params", str(path), "--log-dir", str(tmp_path / "logs"), "--no-record", "--duration", "20"],
+        ros_env, timeout=60)
+    line = one_line(stderr)
+    assert code == 2 and PARAMS_CASES[case][1] in line and line.startswith("up: "), stderr
+    assert "plant" in line or case in ("not_a_params_file", "malformed", "missing", "binary"), line
+    assert not (tmp_path / "logs" / "plant.log").exists()  # no node was started
+    assert wall < 20
+
+
+# ------------------------------------------------------------------------------------- 3. replay
+def _bag_case(tmp_path: Path, case: str) -> Path:
+    sample = ROOT / "bags" / "samples" / "pid_demo"
+    mcap = sorted(sample.glob("*.mcap"))[0]
+    path = tmp_path / case
+    if case == "truncated":
+        data = mcap.read_bytes()
+        path = tmp_path / "truncated.mcap"
+        path.write_bytes(data[: len(data) // 2])
+    elif case == "garbage":
+        path = tmp_path / "garbage.mcap"
+        path.write_bytes(bytes(range(256)) * 40)
+    elif case == "empty_file":
+        path = tmp_path / "empty.mcap"
+        path.write_bytes(b"")
+    elif case == "empty_dir":
+        path.mkdir()
+    elif case == "broken_metadata":
+        path.mkdir()
+        (path / mcap.name).write_bytes(mcap.read_bytes())
+        (path / "metadata.yaml").write_text("rosbag2_bagfile_information: [1, 2\n")
+    elif case == "metadata_not_rosbag2":
+        path.mkdir()
+        (path / mcap.name).write_bytes(mcap.read_bytes())
+        (path / "metadata.yaml").write_text("- just a list\n")
+    elif case == "huge_chunk_length":
+        import struct
+
+        path = tmp_path / "forged.mcap"
+        header = struct.pack("<BQ", 0x01, 8) + struct.pack("<I", 4) + b"ros2" + struct.pack("<I", 0)
+        path.write_bytes(b"\x89MCAP0\r\n" + header + struct.pack("<BQ", 0x06, 2**40) + b"\0" * 64)
+    elif case == "unknown_types":
+        from cdpr_stability.bag import BagWriter
+
+        writer = BagWriter(path, compression="none")
+        writer.add_topic("/cdpr/mystery", "no_such_pkg/msg/Mystery", [], allow_missing_schema=True)
+        writer.write("/cdpr/mystery", b"\x00\x01\x00\x00abcd", 1, 1)
+        writer.close()
+    elif case == "nonexistent":
+        pass
+    return path
+
+
+BAG_CASES = {"truncated": "not a readable MCAP file", "garbage": "not a readable MCAP file",
+             "empty_file": "empty file", "empty_dir": "has no .mcap file", "broken_metadata": "invalid YAML",
+             "metadata_not_rosbag2": "not rosbag2 metadata", "huge_chunk_length": "not a readable MCAP file",
+             "unknown_types": "no message type of the bag is known", "nonexistent": "no bag at"}
+
+
+@pytest.mark.parametrize("case", sorted(BAG_CASES))
+@pytest.mark.parametrize("entry", ["cli", "node"])
+def test_replay_of_a_bad_bag_is_one_line_exit_2_bounded(ros_env, tmp_path, case, entry):
+    path = _bag_case(tmp_path, case)
+    argv = CLI + ["replay", str(path), "--domain-id", ros_env["ROS_DOMAIN_ID"]] if entry == "cli" else \
+        node_argv("replay", "-p", f"bag:={path}")
+    code, _, stderr, rss_kib, wall = run_measured(argv, ros_env, timeout=60)
+    line = one_line(stderr, logs=entry == "node")
+    assert code == 2 and line.startswith("replay: ") and BAG_CASES[case] in line, stderr
+    assert rss_kib < 400 * 1024 and wall < 30
+
+
+# ---------------------------------------------------------------------------- 4. ROS_DOMAIN_ID
+@pytest.mark.parametrize("value", ["300", "-1", "abc"])
+@pytest.mark.parametrize("node", NODES)
+def test_every_node_refuses_an_exported_domain_id_out_of_range(ros_env, node, value):
+    code, _, stderr, _, _ = run_measured(node_argv(node, *NODE_ARGS.get(node, ())),
+                                         dict(ros_env, ROS_DOMAIN_ID=value), timeout=60)
+    line = one_line(stderr)
+    assert code == 2 and line == f"{node}: ROS_DOMAIN_ID={value!r}: must be an integer in [0, 101] " \
+                                  "(LOCALHOST discovery)", stderr
+
+
+# ------------------------------------------------------------------ 6. a second SIGINT at shutdown
+def _start(argv, env, log: Path):
+    return subprocess.Popen(argv, env=env, cwd=ROOT, stdout=log.open("w"), stderr=subprocess.STDOUT)
+
+
+def _wait_for(log: Path, text: str, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while text not in log.read_text() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert text in log.read_text(), log.read_text()
+
+
+def test_a_second_sigint_during_destroy_node_is_ignored(ros_env, tmp_path):
+    log = tmp_path / "slow.log"
+    proc = _start([sys.executable, str(ROOT / "tests" / "faults" / "slow_shutdown_node.py"), "1.0"], ros_env, log)
+    _wait_for(log, "ready", 30)
+    proc.send_signal(signal.SIGINT)
+    _wait_for(log, "destroying", 10)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=20) == 0, log.read_text()
+    assert "Traceback" not in log.read_text() and "destroyed" in log.read_text(), log.read_text()
+
+
+READY = {"plant": "plant running", "monitor": "monitor", "recorder": "recording"}
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 0.01, 0.05])
+@pytest.mark.parametrize("node", ["plant", "monitor", "recorder"])
+def test_two_sigints_in_quick_succession_stop_a_node_cleanly(ros_env, tmp_path, node, delay_s):
+    log = tmp_path / f"{node}.log"
+    extra = ("-p", f"output_dir:={tmp_path}", "-p", "bag_name:=bag", "-p", "flush_period_s:=0.05") \
+        if node == "recorder" else ()
+    proc = _start(node_argv(node, *extra), ros_env, log)
+    _wait_for(log, READY[node], 60)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=30) == 0, log.read_text()
+    assert "Traceback" not in log.read_text(), log.read_text()
+    if node == "recorder":
+        import yaml
+        from rosbags.highlevel import AnyReader
+
+        metadata = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        assert metadata["relative_file_paths"] and "topics_with_message_count" in metadata
+        with AnyReader([tmp_path / "bag"]) as reader:  # rosbags reads it: a complete, closed bag
+            assert sum(1 for _ in reader.messages()) == sum(c.msgcount for c in reader.connections)

@@ -98,12 +98,21 @@ def test_up_without_scenario_stops_after_duration(ros_env, tmp_path):
 
 
 def test_up_reports_a_crashed_node_with_exit_1(ros_env, tmp_path):
+    blocker = tmp_path / "not_a_dir"
+    blocker.write_text("occupied")  # the recorder cannot create its bag there: it exits 1 at start
+    out = up(ros_env, tmp_path, "--bag-dir", str(blocker / "bag"), "--no-monitor", "--duration", "30")
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert "FAILED: recorder exited with code 1" in out.stdout
+    assert out.wall_s < 25  # noticed at once, not after the duration
+
+
+def test_up_refuses_a_parameter_out_of_range_before_starting_any_node(ros_env, tmp_path):
     params = tmp_path / "bad.yaml"
     params.write_text("/cdpr/plant:\n  ros__parameters:\n    omega0: -3.0\n")  # outside the declared range
     out = up(ros_env, tmp_path, "--params", str(params), "--no-monitor", "--no-record", "--duration", "30")
-    assert out.returncode == 1, out.stdout + out.stderr
-    assert "FAILED: plant exited with code" in out.stdout
-    assert out.wall_s < 25  # noticed at once, not after the duration
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert out.stderr.startswith("up: plant: invalid parameter 'omega0': -3.0 refused") and "Traceback" not in out.stderr
+    assert not (tmp_path / "logs").exists()
 
 
 def test_up_refuses_a_malformed_scenario(ros_env, tmp_path):
