@@ -7,6 +7,18 @@ and on every change), ``domain`` (DomainDescription, latched) and ``/diagnostics
 ``check_reference`` (CheckReference) evaluates a reference without applying it.
 Until a domain matching the plant's configuration is ready, every request is refused.
 
+Trust (DDS security is not available, see :mod:`cdpr_stability.gate.integrity`): the configuration
+gated against is the one of the ``plant_node`` of the monitor's namespace, and only if its content
+hashes to its ``config_hash`` and the plant's own state reports that hash; any other publisher on
+``configuration``, ``state``, ``reference``, ``verdict``, ``domain`` or ``margin``, or a second node
+with the monitor's name, is an integrity fault: ERROR diagnostics and every request refused until it
+is gone.  A (re)starting monitor commands no motion: it adopts the reference the plant follows if the
+domain admits it (otherwise the fallback).  A new domain or safety margin re-checks the reference in
+force; one no longer safe is replaced by the ``fallback`` with a REASON_DOMAIN_CHANGED verdict.
+Domain computations coalesce (a superseded one is abandoned) and the cache holds at most
+``cache_max_entries`` domains.  Requests lost before they were read (a flood overflowing the
+``request_queue_depth`` history) are counted from DDS sequence numbers and reported.
+
 Request path (one executor wake-up per request, budget p99 <= 5 ms request -> verdict over loopback DDS):
 decide (scalar margin query) -> publish the verdict -> the reference in force -> its margin -> a
 rate-limited log line.  Everything that does not depend on the request is done once: message objects
@@ -43,17 +55,25 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from cdpr_stability import __version__
+from cdpr_stability.domain import BoundaryKind as Kind
 from cdpr_stability.domain import load_or_compute
-from cdpr_stability.gate import Decision, GatePolicy, Reason, ReferenceGate
+from cdpr_stability.domain.artifact import DomainComputationCancelled
+from cdpr_stability.gate import FALLBACKS, Decision, GatePolicy, Reason, ReferenceGate
+from cdpr_stability.gate.integrity import (PublisherRule, SequenceGapCounter, duplicate_nodes, qualified_name)
 from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
-from cdpr_stability.nodes.conversions import params_from_configuration
-from cdpr_stability.nodes.descriptors import declare_float, declare_value
+from cdpr_stability.nodes.conversions import configuration_hash, params_from_configuration
+from cdpr_stability.nodes.descriptors import declare_float, declare_int, declare_value
+from cdpr_stability.nodes.throttle import ThrottledLog
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-GATE_PARAMETERS = {"safety_margin", "clamp", "max_reference_age_s"}
+GATE_PARAMETERS = {"safety_margin", "clamp", "max_reference_age_s", "fallback"}
 #: At most one rejection is logged per this interval [s], with the count of those not logged since: a
 #: log call costs ~0.5 ms in rclpy (it inspects the caller's source), a flood of bad requests must not.
 REJECTION_LOG_INTERVAL_S = 1.0
+#: The ROS graph is checked at this rate [Hz] (each check ~0.3 ms: a few graph queries).
+INTEGRITY_RATE_HZ = 4.0
+#: A publisher whose node discovery has not identified yet is tolerated this long [s] before it is a fault.
+UNIDENTIFIED_GRACE_S = 2.0
 # No QoS-event handlers on the hot-path topics: each is a waitable the executor handles on every
 # wake-up (18 of them doubled the cost of a wake-up, 120 -> 60 µs).  A peer with incompatible QoS still
 # warns on its side; the latched configuration subscription keeps them (a mismatch there would leave
@@ -67,8 +87,9 @@ USAGE = """monitor: stability domain of the plant's configuration, reference gat
 
 Topics: sub configuration, state, reference_request (PointStamped); pub reference (latched),
 verdict, margin, domain (latched), /diagnostics. Service: check_reference (CheckReference).
-Parameters: safety_margin, clamp, max_reference_age_s, min_tension, warn_margin, stale_timeout_s,
-margin_rate_hz (read-only), frame_id (read-only), cache_dir (read-only)."""
+Parameters: safety_margin, clamp, fallback, max_reference_age_s, min_tension, warn_margin,
+stale_timeout_s, margin_rate_hz, frame_id, cache_dir, cache_max_entries, request_queue_depth,
+plant_node (the last seven read-only)."""
 
 
 class MonitorNode(Node):
@@ -92,6 +113,22 @@ class MonitorNode(Node):
         cache_dir = declare_value(self, "cache_dir", "", ParameterType.PARAMETER_STRING,
                                   "Domain cache folder ('' = ~/.cache/cdpr_stability).", read_only=True)
         self.cache_dir = cache_dir or None
+        declare_value(self, "fallback", "nearest_safe", ParameterType.PARAMETER_STRING,
+                      "What replaces a reference in force a new domain no longer admits: the safe point "
+                      "nearest to it toward the centre, or the centre.", constraints="one of: " + ", ".join(FALLBACKS))
+        self._cache_max_entries = declare_int(
+            self, "cache_max_entries", 64, 1, 100_000,
+            "At most this many domains are kept in the cache (least recently used evicted).", read_only=True)
+        queue_depth = declare_int(self, "request_queue_depth", 1000, 1, 100_000,
+                                  "History depth of reference_request (requests buffered while busy).", read_only=True)
+        plant_node = declare_value(self, "plant_node", "plant", ParameterType.PARAMETER_STRING,
+                                   "The node of this namespace whose configuration the monitor gates against.",
+                                   read_only=True)
+        self._me = qualified_name(self.get_namespace(), self.get_name())
+        self._plant = qualified_name(self.get_namespace(), plant_node)
+        self._rules = tuple(PublisherRule(topic, self._plant) for topic in ("configuration", "state")) + tuple(
+            PublisherRule(topic, self._me) for topic in ("reference", "verdict", "domain", "margin"))
+        self._resolved = {rule.topic: self.resolve_topic_name(rule.topic) for rule in self._rules}
 
         self._clock = self.get_clock()
         self._stale_timeout_s = float(self.get_parameter("stale_timeout_s").value)
@@ -103,50 +140,139 @@ class MonitorNode(Node):
         self._margin_msg = StabilityMargin()
         for msg in (self._verdict_msg, self._reference_msg, self._margin_msg):
             msg.header.frame_id = self.frame_id
-        self._rejections_unlogged = 0
-        self._next_rejection_log = 0.0
+        self._rejection_log = ThrottledLog(self.get_logger().warn, REJECTION_LOG_INTERVAL_S)
+        self._integrity_log = ThrottledLog(self.get_logger().error, REJECTION_LOG_INTERVAL_S)
+        self._unserved = SequenceGapCounter()
+        self._unserved_log = ThrottledLog(self.get_logger().warn, REJECTION_LOG_INTERVAL_S)
         self.reference_pub = self.create_publisher(PointStamped, "reference", LATCHED, event_callbacks=_QUIET_PUB)
-        self.verdict_pub = self.create_publisher(ReferenceVerdict, "verdict", 10, event_callbacks=_QUIET_PUB)
+        # one verdict per request: the writer keeps as many as the request queue, so that a burst reaches a
+        # slower requester instead of being overwritten in the writer's history
+        self.verdict_pub = self.create_publisher(ReferenceVerdict, "verdict", queue_depth, event_callbacks=_QUIET_PUB)
         self.margin_pub = self.create_publisher(StabilityMargin, "margin", 10, event_callbacks=_QUIET_PUB)
         self.domain_pub = self.create_publisher(DomainDescription, "domain", LATCHED, event_callbacks=_QUIET_PUB)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=_QUIET_PUB)
         self.create_subscription(PlantConfiguration, "configuration", self._on_configuration, LATCHED)
         # The plant state (100 Hz) only feeds the diagnostics (10 Hz): taken serialised, decoded when read.
         self.create_subscription(PlantState, "state", self._on_state, 10, event_callbacks=_QUIET_SUB, raw=True)
-        self.create_subscription(PointStamped, "reference_request", self._on_request, 10,
+        self.create_subscription(PointStamped, "reference_request", self._on_request, queue_depth,
                                  event_callbacks=_QUIET_SUB)
         self.create_service(CheckReference, "check_reference", self._on_check)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
         self._executor = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="domain")
-        self._pending: tuple[tuple, concurrent.futures.Future, float] | None = None
+        self._running: tuple[tuple, concurrent.futures.Future, float] | None = None
         self._wanted_key: tuple | None = None
-        self._configuration: PlantConfiguration | None = None
+        self._configuration: PlantConfiguration | None = None   # trusted: the plant's, confirmed by its state
+        self._candidate: PlantConfiguration | None = None       # received, not yet confirmed by the state
+        self._domain = None            # the domain of (configuration, min_tension), once computed
+        self._domain_key: tuple | None = None
+        self._served_domain_id = ""    # the domain the reference in force was last judged on
+        self._adopted = False          # the reference the plant follows has been taken over
+        self._fault = ""
+        self._unidentified_since: float | None = None
+        self._mismatch_since: float | None = None
         self._domain_error = ""
         self._last_state_raw: bytes | None = None
+        self._last_state: PlantState | None = None
         self._last_state_time: float | None = None
         self.counts = {"accepted": 0, "rejected": 0}
-        self._publish_reference()
         self.create_timer(1.0 / margin_rate, self._on_timer)
+        self.create_timer(1.0 / INTEGRITY_RATE_HZ, self._check_integrity)
         # The domain is computed in a worker thread; its completion wakes the executor through a guard
         # condition, so the node needs no polling timer competing with the requests.
         self._domain_ready = self.create_guard_condition(self._collect_domain)
 
-    # -- domain lifecycle ------------------------------------------------------------------
-    def _on_configuration(self, msg: PlantConfiguration) -> None:
-        self._configuration = msg
-        self._request_domain()
+    # -- trust: whose configuration, which publishers ---------------------------------------------
+    def _publishers_of(self, topic: str) -> list[str]:
+        return [qualified_name(e.node_namespace, e.node_name) for e in self.get_publishers_info_by_topic(topic)]
 
+    def _on_configuration(self, msg: PlantConfiguration) -> None:
+        """A configuration is a candidate only if its content hashes to its config_hash; it is gated
+        against once the plant's state reports that hash (:meth:`_consider_candidate`)."""
+        try:
+            params, controller, omega0 = params_from_configuration(msg)
+            consistent = configuration_hash(params, controller.value, omega0) == msg.config_hash
+        except ValueError as error:
+            self._integrity_log(f"ignored an invalid plant configuration: {error}")
+            return
+        if not consistent:
+            self._integrity_log(f"ignored a configuration whose config_hash {msg.config_hash!r} is not the hash "
+                                "of its content")
+            return
+        self._candidate = msg
+        self._consider_candidate()
+
+    def _consider_candidate(self) -> None:
+        candidate, state = self._candidate, self._last_state
+        if candidate is None or state is None or candidate.config_hash != state.config_hash or self._fault:
+            return
+        self._candidate = None
+        if self._configuration is None or candidate.config_hash != self._configuration.config_hash:
+            self._configuration = candidate
+            self._request_domain()
+
+    def _check_integrity(self) -> None:
+        """The ROS graph and the plant's state against the trust rules (module docstring)."""
+        fault = self._graph_fault()
+        now = time.monotonic()
+        state = self._last_state
+        if self._configuration is not None and state is not None \
+                and state.config_hash != self._configuration.config_hash:
+            self._mismatch_since = self._mismatch_since or now
+            if not fault and now - self._mismatch_since > self._stale_timeout_s:
+                fault = (f"the plant's state reports configuration {state.config_hash} ({state.controller} "
+                         f"ω0={state.omega0:g}), the monitor gates against {self._configuration.config_hash}")
+        else:
+            self._mismatch_since = None
+        if fault != self._fault:
+            if fault:
+                self.get_logger().error(f"integrity fault, refusing every request: {fault}")
+            else:
+                self.get_logger().info(f"integrity restored (was: {self._fault})")
+            self._fault = fault
+            self._update_serving()
+        self._consider_candidate()
+
+    def _graph_fault(self) -> str:
+        """The first publisher rule violated, or a second node with this monitor's name; '' if none.  A
+        publisher whose node is not identified yet is a fault only after UNIDENTIFIED_GRACE_S."""
+        unidentified = ""
+        for rule in self._rules:
+            publishers = self._publishers_of(self._resolved[rule.topic])
+            violation = rule.violation(publishers)
+            if violation and rule.only_unidentified(publishers):
+                unidentified = unidentified or violation
+            elif violation:
+                return violation
+        nodes = (qualified_name(ns, name) for name, ns in self.get_node_names_and_namespaces())
+        duplicate = duplicate_nodes(self._me, nodes)
+        if duplicate:
+            return duplicate
+        now = time.monotonic()
+        if not unidentified:
+            self._unidentified_since = None
+            return ""
+        self._unidentified_since = self._unidentified_since or now
+        return unidentified if now - self._unidentified_since > UNIDENTIFIED_GRACE_S else ""
+
+    # -- domain lifecycle ------------------------------------------------------------------
     def _request_domain(self) -> None:
+        """Compute (or load) the domain of the trusted configuration; coalesced: while one computation runs,
+        only the latest wanted key waits, and the running one is abandoned at its next stage."""
         if self._configuration is None:
             return
         key = (self._configuration.config_hash, float(self.get_parameter("min_tension").value))
-        current = self.gate.domain
-        if key == self._wanted_key and (current is not None or self._pending is not None):
+        if key == self._domain_key and self._domain is not None:
             return
         self._wanted_key = key
-        self.gate.set_domain(None)  # fail-safe: nothing is accepted until the matching domain is ready
+        if self._domain is not None:
+            self._domain = None   # fail-safe: nothing is accepted until the matching domain is ready
+            self._update_serving()
+        if self._running is None:
+            self._start_domain(key)
+
+    def _start_domain(self, key: tuple) -> None:
         try:
             params, controller, omega0 = params_from_configuration(self._configuration)
         except ValueError as error:
@@ -154,9 +280,10 @@ class MonitorNode(Node):
             self.get_logger().error(self._domain_error)
             return
         self.get_logger().info(f"loading or computing the domain for {controller.value.upper()} ω0={omega0}")
-        future = self._executor.submit(load_or_compute, params, controller, omega0,
-                                       min_tension=key[1], cache_dir=self.cache_dir)
-        self._pending = (key, future, time.monotonic())
+        future = self._executor.submit(load_or_compute, params, controller, omega0, min_tension=key[1],
+                                       cache_dir=self.cache_dir, max_entries=self._cache_max_entries,
+                                       cancelled=lambda: self._wanted_key != key)
+        self._running = (key, future, time.monotonic())
         future.add_done_callback(self._on_domain_computed)
 
     def _on_domain_computed(self, _future) -> None:
@@ -167,32 +294,71 @@ class MonitorNode(Node):
             pass
 
     def _collect_domain(self) -> None:
-        if self._pending is None or not self._pending[1].done():
+        if self._running is None or not self._running[1].done():
             return
-        key, future, started = self._pending
-        self._pending = None
+        key, future, started = self._running
+        self._running = None
         if key != self._wanted_key:
-            self._request_domain()  # the configuration changed while computing
+            self._start_domain(self._wanted_key)  # superseded while computing: the latest one now
             return
         try:
             domain = future.result()
+        except DomainComputationCancelled:
+            return
         except Exception as error:  # a failed continuation is reported, the node stays up and refuses
             self._domain_error = f"domain computation failed: {type(error).__name__}: {error}"
             self.get_logger().error(self._domain_error)
             return
         self._domain_error = ""
-        self.gate.set_domain(domain)
-        origin = {"built": "computed", "loaded": "loaded from the cache"}.get(domain.index_origin,
-                                                                               f"cached, index {domain.index_origin}")
+        self._domain, self._domain_key = domain, key
+        origin = getattr(domain, "origin", domain.index_origin)
         self.get_logger().info(f"domain {domain.domain_id} ready in {time.monotonic() - started:.2f} s "
                                f"(area {domain.area:.4f} m^2, {origin})")
         self._publish_domain(domain)
-        self._publish_margin()
+        self._update_serving()
         # The long-lived heap (modules, messages, the domain and its index) is final now: a full collection
         # here, then freezing it out of the cyclic GC, keeps later collections small and the tail of the
         # request latency free of multi-millisecond generation-2 pauses.
         gc.collect()
         gc.freeze()
+
+    def _update_serving(self) -> None:
+        """Serve the domain only while it is for the configuration the plant reports and nothing is faulty;
+        on the first serving adopt the plant's reference, on a new domain re-check the reference in force."""
+        self.gate.fault = self._fault
+        state = self._last_state
+        serving = (self._domain is not None and not self._fault and state is not None
+                   and state.config_hash == self._configuration.config_hash)
+        self.gate.set_domain(self._domain if serving else None)
+        if not serving:
+            return
+        if not self._adopted:
+            self._adopted = True
+            self.gate.reference_in_force = (float(state.reference.x), float(state.reference.y))
+            self.get_logger().info(f"adopted the reference the plant follows: ({state.reference.x:.4f}, "
+                                   f"{state.reference.y:.4f})")
+            self._recheck_reference_in_force()
+            self._publish_reference()
+        elif self._domain.domain_id != self._served_domain_id:
+            self._recheck_reference_in_force()
+        self._served_domain_id = self._domain.domain_id
+        self._publish_margin()
+
+    def _recheck_reference_in_force(self) -> Decision | None:
+        """A reference in force the domain (or the policy) no longer admits is replaced by the fallback:
+        verdict (REASON_DOMAIN_CHANGED), reference in force and a log line; the decision, or None if kept."""
+        old = self.gate.reference_in_force
+        decision = self.gate.recheck()
+        if decision is None:
+            return None
+        stamp = self._clock.now().to_msg()
+        request = PointStamped()
+        request.header.stamp, request.header.frame_id = stamp, self.frame_id
+        request.point.x, request.point.y = old
+        self.verdict_pub.publish(self._fill_verdict(ReferenceVerdict(), request, decision, stamp))
+        self._publish_reference(stamp)
+        self.get_logger().warn(decision.text)
+        return decision
 
     def _publish_domain(self, domain) -> None:
         msg = DomainDescription()
@@ -214,6 +380,7 @@ class MonitorNode(Node):
         msg.interior_min_decay_rate = float(certification.min_decay_rate)
         msg.interior_samples = int(certification.samples)
         msg.code_version = __version__
+        msg.config_hash = self._configuration.config_hash
         self.domain_pub.publish(msg)
 
     # -- reference gate ----------------------------------------------------------------------
@@ -223,9 +390,10 @@ class MonitorNode(Node):
             frame_id=self.frame_id,
             max_age_s=float(self.get_parameter("max_reference_age_s").value),
             clamp=bool(self.get_parameter("clamp").value),
+            fallback=str(self.get_parameter("fallback").value),
         )
 
-    def _on_request(self, request: PointStamped) -> None:
+    def _on_request(self, request: PointStamped, info) -> None:
         """Verdict first (what the requester waits for), then the reference in force and its margin, then the log."""
         now = self._clock.now()
         stamp = now.to_msg()
@@ -240,33 +408,29 @@ class MonitorNode(Node):
             self._publish_reference(stamp)
             self._publish_margin(decision if decision.accepted else None, stamp)
         if not decision.accepted:
-            self._log_rejection(request, decision)
-
-    def _log_rejection(self, request: PointStamped, decision: Decision) -> None:
-        """Log the first rejection of each REJECTION_LOG_INTERVAL_S, with how many were not logged before it."""
-        now = time.monotonic()
-        if now < self._next_rejection_log:
-            self._rejections_unlogged += 1
-            return
-        more = f" ({self._rejections_unlogged} more rejections not logged)" if self._rejections_unlogged else ""
-        self._rejections_unlogged = 0
-        self._next_rejection_log = now + REJECTION_LOG_INTERVAL_S
-        self.get_logger().warn(f"rejected ({request.point.x:.4f}, {request.point.y:.4f}): {decision.text}{more}")
+            self._rejection_log(f"rejected ({_coordinate(request.point.x)}, {_coordinate(request.point.y)}): "
+                                f"{decision.text}")
+        if self._unserved.observe(info["publication_sequence_number"]):
+            self._unserved_log(f"{self._unserved.lost} requests lost unanswered so far (the request queue of "
+                               f"depth {self.get_parameter('request_queue_depth').value} overflowed)")
 
     def _on_check(self, request: CheckReference.Request, response: CheckReference.Response):
         now = self._clock.now()
         stamp = now.to_msg()
-        decision = self._decide(self.gate.evaluate, request.reference, now.nanoseconds)
+        decision = self._decide(self.gate.evaluate, request.reference, now.nanoseconds, check_stamp=False)
         self._fill_verdict(response.verdict, request.reference, decision, stamp)
+        stale = self.gate.stamp_problem(_age_s(request.reference.header.stamp, now.nanoseconds))
+        response.stamp_fresh = not stale
+        response.stamp_text = stale or "fresh"
         response.verdict.reference_in_force = _point(self.gate.reference_in_force)
         response.margin = self._margin_message((request.reference.point.x, request.reference.point.y), stamp)
         return response
 
-    def _decide(self, gate_call, request: PointStamped, now_ns: int) -> Decision:
+    def _decide(self, gate_call, request: PointStamped, now_ns: int, **options) -> Decision:
         """The gate's decision; a request the gate cannot evaluate is refused, the node stays up (fail-safe)."""
         x, y = request.point.x, request.point.y
         try:
-            return gate_call(x, y, request.header.frame_id, _age_s(request.header.stamp, now_ns))
+            return gate_call(x, y, request.header.frame_id, _age_s(request.header.stamp, now_ns), **options)
         except Exception as error:  # noqa: BLE001 - e.g. a margin query overflowing on |q| ~ 1e308
             self.get_logger().error(f"cannot evaluate request ({x!r}, {y!r}): {type(error).__name__}: {error}")
             winders = [] if self._configuration is None else self._configuration.winders
@@ -340,14 +504,19 @@ class MonitorNode(Node):
         return msg
 
     def _on_state(self, raw: bytes) -> None:
-        """Serialised PlantState: its arrival time is what staleness needs; the content is decoded on demand."""
+        """The plant state: its arrival time (staleness) and the configuration it reports (~20 µs to decode)."""
         self._last_state_raw = raw
         self._last_state_time = time.monotonic()
+        previous = self._last_state
+        self._last_state = state = deserialize_message(raw, PlantState)
+        if previous is None or previous.config_hash != state.config_hash:
+            self._consider_candidate()
+            self._update_serving()
 
     @property
     def last_state(self) -> PlantState | None:
-        """The latest plant state received (decoded from its serialised form)."""
-        return None if self._last_state_raw is None else deserialize_message(self._last_state_raw, PlantState)
+        """The latest plant state received."""
+        return self._last_state
 
     def _on_timer(self) -> None:
         margin = self._publish_margin()
@@ -358,6 +527,8 @@ class MonitorNode(Node):
         stale_after = self._stale_timeout_s
         if self._last_state_time is None or time.monotonic() - self._last_state_time > stale_after:
             status.level, status.message = DiagnosticStatus.STALE, f"no plant state for more than {stale_after} s"
+        elif self._fault:
+            status.level, status.message = DiagnosticStatus.ERROR, f"integrity fault, refusing requests: {self._fault}"
         elif self._domain_error:
             status.level, status.message = DiagnosticStatus.ERROR, self._domain_error
         elif (state := self.last_state).status != PlantState.STATUS_OK:
@@ -372,10 +543,12 @@ class MonitorNode(Node):
             status.level, status.message = DiagnosticStatus.OK, f"margin {margin.margin:.4f} m"
         status.values = [
             KeyValue(key="margin_m", value=f"{margin.margin:.6f}"),
-            KeyValue(key="nearest_kind", value=str(margin.nearest_kind.value)),
+            KeyValue(key="nearest_kind", value=Kind(margin.nearest_kind.value).name.lower()),
             KeyValue(key="domain_id", value=margin.domain_id),
             KeyValue(key="accepted", value=str(self.counts["accepted"])),
             KeyValue(key="rejected", value=str(self.counts["rejected"])),
+            KeyValue(key="unserved", value=str(self._unserved.lost)),
+            KeyValue(key="integrity", value=self._fault or "ok"),
         ]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self._clock.now().to_msg()
@@ -394,6 +567,9 @@ class MonitorNode(Node):
         names = {p.name for p in parameters}
         if names & GATE_PARAMETERS:
             self.gate.policy = self._policy()
+            if self.gate.domain is not None:
+                self._recheck_reference_in_force()
+                self._publish_margin()
         self._stale_timeout_s = float(self.get_parameter("stale_timeout_s").value)
         self._warn_margin = float(self.get_parameter("warn_margin").value)
         if "min_tension" in names:
@@ -404,17 +580,25 @@ class MonitorNode(Node):
         super().destroy_node()
 
 
-_POLICY_FIELDS = {"safety_margin": "safety_margin", "clamp": "clamp", "max_reference_age_s": "max_age_s"}
+_POLICY_FIELDS = {"safety_margin": "safety_margin", "clamp": "clamp", "max_reference_age_s": "max_age_s",
+                  "fallback": "fallback"}
 
 
 def _point(xy: tuple[float, float]) -> Point:
     return Point(x=float(xy[0]), y=float(xy[1]))
 
 
-def _age_s(stamp, now_ns: int) -> float:
-    """Age of a header stamp at now [s]: (now − (sec·10⁹ + nanosec))·10⁻⁹; a stamp before the epoch is not a
-    valid time (rclpy's Time refuses it), hence infinitely stale."""
+def _coordinate(value: float) -> str:
+    """A request coordinate for a log line: fixed point in the workspace's range, else 4 significant digits."""
+    return f"{value:.4f}" if abs(value) < 1e4 else f"{value:.4g}"
+
+
+def _age_s(stamp, now_ns: int) -> float | None:
+    """Age of a header stamp at now [s]: (now − (sec·10⁹ + nanosec))·10⁻⁹; None for a zero stamp (no time
+    given); a stamp before the epoch is not a valid time (rclpy's Time refuses it), hence infinitely stale."""
     stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+    if stamp_ns == 0:
+        return None
     if stamp_ns < 0:
         return float("inf")
     return (now_ns - stamp_ns) * 1e-9

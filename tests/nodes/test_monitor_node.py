@@ -179,6 +179,32 @@ def test_check_service_does_not_apply(suite):
     assert suite.states[-1].reference.x == 0.0
 
 
+def test_check_service_is_a_dry_run_whatever_the_stamp(suite):
+    """As from `ros2 service call`: a zero stamp, or one made in a shell seconds before, still gets the verdict
+    of the point; the reply says separately that a request with that stamp would be stale."""
+    client = suite.node.node.create_client(CheckReference, "/cdpr/check_reference")
+    for stamp, text in ((Time(), "zero stamp"), (suite.stamp(age_s=5.0), "s old")):
+        request = CheckReference.Request()
+        request.reference.header.frame_id = "cdpr_base"
+        request.reference.header.stamp = stamp
+        request.reference.point.x = 0.05
+        response = suite.node.call(client, request)
+        assert response.verdict.accepted, response.verdict.reason_text
+        assert not response.stamp_fresh and text in response.stamp_text
+    verdict = suite.request(0.05, 0.0, age_s=30.0)          # the same stamp on the request topic: stale
+    assert verdict.reason == ReferenceVerdict.REASON_STALE_STAMP and verdict.margin > 0.0
+    assert verdict.boundary_kind.value == BoundaryKind.HOPF
+
+
+def test_diagnostics_name_the_nearest_kind_and_count_requests(suite):
+    suite.request(0.3, 0.0)
+    assert suite.node.spin_until(lambda: suite.diagnostics and any(
+        v.key == "rejected" and v.value != "0" for v in suite.diagnostics[-1].status[0].values), 10.0)
+    values = {v.key: v.value for v in suite.diagnostics[-1].status[0].values}
+    assert values["nearest_kind"] == "hopf" and values["integrity"] == "ok" and values["unserved"] == "0"
+    assert {"margin_m", "domain_id", "accepted", "rejected"} <= values.keys()
+
+
 def test_clamp_mode_moves_to_the_nearest_safe_point(ros_processes, test_node, cache_dir):
     s = Suite(ros_processes, test_node, cache_dir, "clamp:=true")
     s.wait_ready()
