@@ -1,19 +1,26 @@
-"""StabilityDomain artefact: parameters, content hash, polylines + kinds, special points, certification;
-save/load (npz arrays + embedded JSON + the margin index's cell arrays) and a hash-keyed cache
-(:func:`load_or_compute`).
+"""StabilityDomain artefact: parameters, content hash, polylines + kinds, special points, certification,
+the radial data of the rejection reasons; save/load (npz arrays + embedded JSON + the margin index's cell
+arrays) and a hash-keyed, verified, size-bounded cache (:func:`load_or_compute`).
 
-A cache hit is a file read: the margin index is restored from its stored arrays (sealed by the polyline's
-fingerprint and the arrays' digest, see :meth:`.margin.MarginIndex.from_state`) instead of being rebuilt.
-An entry without a usable index (older format, tampered arrays) keeps its domain, rebuilds the index and
-is rewritten; an unreadable entry is recomputed.  Both are logged (logger ``cdpr_stability.domain``)."""
+A cache entry is trusted only after :mod:`.verify` has checked it against the model of the REQUESTED
+configuration (bounded read, identity, structure, a physical spot check of the boundary: ~20 ms); only then
+is the margin index restored from its stored arrays (sealed by the polyline's fingerprint and the arrays'
+digest, see :meth:`.margin.MarginIndex.from_state`) or, if those are unusable, rebuilt and the entry
+rewritten.  An entry that fails verification is recomputed and overwritten.  Both are logged (logger
+``cdpr_stability.domain``); ``StabilityDomain.origin`` says which happened.  The cache keeps at most
+``max_entries`` entries (least recently used evicted), and a computation can be abandoned between its
+stages (``cancelled`` → :class:`DomainComputationCancelled`)."""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import logging
+import math
 import os
+import re
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,8 +33,9 @@ from ..model import CDPRParams, ClosedLoop, ControllerKind
 from .boundary import compute_stability_boundary
 from .certify import Certification, certify_interior
 from .kinds import ray_direction
-from .margin import IndexStateError, MarginIndex, classify_outside
+from .margin import INSIDE, OUTSIDE_WORKSPACE, IndexStateError, MarginIndex, RejectionReasons, scan_rejection_radii
 from .usable import compute_usable, polygon_area
+from .verify import CacheVerificationError, check_identity, check_structure, read_npz_bounded, spot_check
 
 DEFAULT_SETTINGS: dict[str, Any] = {"n_theta": 720, "boundary_step": None, "dr": 0.01, "certify_rays": 180,
                                     "certify_radial": 30, "certify_grid": 0.01, "detect_gh": True}
@@ -36,7 +44,19 @@ DEFAULT_SETTINGS: dict[str, Any] = {"n_theta": 720, "boundary_step": None, "dr":
 COMPUTE_CALLS = {"n": 0}
 #: npz key prefix of the margin index's state arrays.
 _INDEX_KEY = "margin_index_"
+#: a cache entry's file name: <sha256 domain_id>.npz (nothing else in the folder is ever deleted)
+_ENTRY_NAME = re.compile(r"[0-9a-f]{64}\.npz")
 _LOG = logging.getLogger(__name__)
+
+
+class DomainComputationCancelled(Exception):
+    """``cancelled()`` returned True between two stages of a domain computation: it was abandoned
+    (nothing is stored)."""
+
+
+def _check_cancelled(cancelled: Callable[[], bool] | None, stage: str) -> None:
+    if cancelled is not None and cancelled():
+        raise DomainComputationCancelled(f"domain computation cancelled before {stage}")
 
 
 def canonical_inputs(params: CDPRParams, kind, omega0: float, min_tension: float, settings: dict) -> dict:
@@ -52,7 +72,12 @@ def domain_hash(inputs: dict) -> str:
 
 @dataclass
 class StabilityDomain:
-    """The usable domain of one (params, controller, ω0, Γ_min, settings)."""
+    """The usable domain of one (params, controller, ω0, Γ_min, settings).
+
+    After construction: ``origin`` (how the domain came to be: "computed", "loaded from the cache, verified
+    (...)", "recomputed: cache entry <path> failed verification: <why>"), ``verification`` (the outcome of
+    :mod:`.verify` for a loaded entry, else "not verified (computed from the model)") and ``index_origin``
+    ("built", "loaded", "rebuilt: <why>")."""
 
     inputs: dict
     domain_id: str
@@ -66,6 +91,10 @@ class StabilityDomain:
     stable_q_ref: np.ndarray        # stability-boundary polyline (continuation vertices)
     stable_q_eq: np.ndarray         # its image in the (x, y) plane of equilibrium positions
     stable_vertex_kinds: np.ndarray
+    #: first violation of the tension / workspace along each ray past the stability boundary (inf: none),
+    #: see :func:`.margin.scan_rejection_radii` — what :meth:`classify` compares |q| with
+    r_tension_ray: np.ndarray
+    r_workspace_ray: np.ndarray
     special_points: list[dict]
     certification: Certification
     info: dict = field(default_factory=dict)
@@ -77,6 +106,10 @@ class StabilityDomain:
         self.index_origin = "built" if self.index is None else "loaded"
         if self.index is None:
             self.index = MarginIndex(self.vertices, self.kinds)
+        self.origin = "computed"
+        self.verification = "not verified (computed from the model)"
+        self.reasons = RejectionReasons(self.theta, self.r_tension_ray, self.r_workspace_ray, self.stable_kinds,
+                                        CDPRParams.from_dict(self.inputs["params"]).winders_array)
 
     # ---------------------------------------------------------------- geometry
     @property
@@ -98,7 +131,9 @@ class StabilityDomain:
 
     # ------------------------------------------------------------------ queries
     def margin(self, q_refs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(signed distance [m], BoundaryKind codes, nearest boundary points) for references (M, 2)."""
+        """(signed distance [m], BoundaryKind codes, nearest boundary points) for references (M, 2).
+        Never raises or warns for float input: NaN for a non-finite reference, a large negative distance
+        (−inf only past the float range) for a huge one, see :meth:`.margin.MarginIndex.query`."""
         return self.index.query(q_refs)
 
     def margin_at(self, x: float, y: float) -> tuple[float, int, tuple[float, float]]:
@@ -107,19 +142,20 @@ class StabilityDomain:
         return d, kind, (nx, ny)
 
     def classify(self, q_ref) -> tuple[bool, str]:
-        """(inside usable?, reason).  Outside U the reason has the precedence
-        ``outside_workspace`` (the equilibrium position is outside the winder triangle) >
-        ``tension_infeasible`` > ``outside_stable:<kind>``, decided along the ray of q_ref by following the
-        equilibrium connected to the centre (see :func:`.margin.classify_outside`)."""
-        q = np.asarray(q_ref, dtype=float).reshape(2)
-        if not np.all(np.isfinite(q)):
-            return False, "outside_workspace"
-        if bool(self.index.inside(q[None])[0]):
-            return True, "inside"
-        th = float(np.arctan2(q[1], q[0]))
-        i = int(np.argmin(np.abs((self.theta - th + np.pi) % (2 * np.pi) - np.pi)))
-        dr = min(0.004, 0.02 * float(np.max(self.r)))
-        return False, classify_outside(self.closed_loop(), q, self.gamma_min, int(self.stable_kinds[i]), dr=dr)
+        """(inside usable?, reason) from precomputed data in O(log N), a few µs, for any float input
+        (no exception, no numpy warning; a non-finite reference is ``outside_workspace``).
+
+        Outside U the reason has the precedence ``outside_workspace`` (q outside the winder triangle, or the
+        equilibrium connected to the centre leaves it before |q|) > ``tension_infeasible`` (some Γ_k < Γ_min
+        before |q|) > ``outside_stable:<kind>``, read off the radial functions r_W^ray, r_T^ray at the angle
+        of q (:class:`.margin.RejectionReasons`; the continuation it replaces is
+        :func:`.margin.classify_outside`, now the tests' slow reference)."""
+        x, y = np.asarray(q_ref, dtype=float).reshape(2).tolist()
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return False, OUTSIDE_WORKSPACE
+        if self.index.inside_point(x, y):
+            return True, INSIDE
+        return False, self.reasons.reason(x, y)
 
     @property
     def gamma_min(self) -> float:
@@ -147,8 +183,11 @@ class StabilityDomain:
         return names, vals
 
     # ----------------------------------------------------------------- storage
-    _ARRAYS = ("theta", "r", "kinds", "r_stable", "r_tension", "r_workspace", "stable_kinds", "stable_q_ref",
-               "stable_q_eq", "stable_vertex_kinds")
+    #: the arrays on the θ grid (one value per boundary vertex) and those of the stability polyline
+    _RADIAL = ("theta", "r", "kinds", "r_stable", "r_tension", "r_workspace", "stable_kinds", "r_tension_ray",
+               "r_workspace_ray")
+    _POLYLINE = ("stable_q_ref", "stable_q_eq", "stable_vertex_kinds")
+    _ARRAYS = _RADIAL + _POLYLINE
 
     def save(self, path) -> Path:
         """Write ``path`` atomically: the domain's arrays, its metadata (JSON) and the margin index's state."""
@@ -162,54 +201,86 @@ class StabilityDomain:
         return path
 
     @classmethod
-    def load(cls, path) -> "StabilityDomain":
-        """Read a :meth:`save` file.  The stored margin index is used if it checks out (same polyline, intact,
-        consistent); otherwise it is rebuilt, ``index_origin`` says why and a warning is logged.  Raises if the
-        domain itself cannot be read."""
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            arrays = {k: z[k] for k in cls._ARRAYS}
-            state = {k[len(_INDEX_KEY):]: z[k] for k in z.files if k.startswith(_INDEX_KEY)}
-        fields_ = dict(inputs=meta["inputs"], domain_id=meta["domain_id"], special_points=meta["special_points"],
-                       certification=Certification.from_dict(meta["certification"]), info=meta.get("info", {}),
-                       **arrays)
+    def load(cls, path, *, expected_inputs: dict | None = None, expected_id: str | None = None,
+             verify: bool = True, rng: np.random.Generator | None = None) -> "StabilityDomain":
+        """Read and verify a :meth:`save` file (:mod:`.verify`), then restore its margin index.
+
+        Order: bounded read (sizes, dtypes, shapes before any array is read) → identity (stored inputs ==
+        ``expected_inputs`` if given, hash(stored inputs) == stored domain_id == ``expected_id`` if given) →
+        structure → physical spot check with the model of the (expected) inputs (``verify``) → only then the
+        margin index: the stored one if it checks out (same polyline, intact, consistent), otherwise rebuilt
+        (``index_origin`` says why, a warning is logged).  Raises :class:`.verify.CacheVerificationError`
+        naming what failed; ``verification`` holds the outcome."""
+        arrays = read_npz_bounded(path)
+        try:
+            meta = json.loads(str(arrays.pop("meta")))
+            certification = Certification.from_dict(meta["certification"])
+            special_points, info = list(meta["special_points"]), dict(meta.get("info", {}))
+        except (KeyError, TypeError, ValueError, AttributeError) as error:
+            raise CacheVerificationError(f"unreadable metadata ({type(error).__name__}: {error})") from error
+        check_identity(meta, expected_inputs, expected_id, domain_hash)
+        check_structure(arrays, cls._RADIAL, cls._POLYLINE)
+        inputs = expected_inputs if expected_inputs is not None else meta["inputs"]
+        verification = "not verified (verify=False)"
+        if verify:
+            cl = ClosedLoop(CDPRParams.from_dict(inputs["params"]), inputs["controller"], inputs["omega0"])
+            gamma_min = float(inputs["min_tension"]) * float(inputs["params"]["radius"])
+            verification = str(spot_check(cl, gamma_min, arrays["theta"], arrays["r"], arrays["kinds"],
+                                          arrays["r_stable"], rng=rng))
+        fields_ = dict(inputs=meta["inputs"], domain_id=meta["domain_id"], special_points=special_points,
+                       certification=certification, info=info, **{k: arrays[k] for k in cls._ARRAYS})
+        state = {k[len(_INDEX_KEY):]: v for k, v in arrays.items() if k.startswith(_INDEX_KEY)}
         why = "the file has no margin index (older cache format)"
+        dom = None
         if state:
             vertices = arrays["r"][:, None] * ray_direction(arrays["theta"])
             try:
-                return cls(**fields_, index=MarginIndex.from_state(vertices, arrays["kinds"], state))
+                dom = cls(**fields_, index=MarginIndex.from_state(vertices, arrays["kinds"], state))
             except (IndexStateError, ValueError, TypeError, KeyError) as error:
                 why = f"its margin index is unusable: {error}"
-        t0 = time.perf_counter()
-        dom = cls(**fields_)
-        dom.index_origin = f"rebuilt: {why}"
-        _LOG.warning("cached domain %s: %s; rebuilt the margin index in %.2f s", path, why, time.perf_counter() - t0)
+        if dom is None:
+            t0 = time.perf_counter()
+            dom = cls(**fields_)
+            dom.index_origin = f"rebuilt: {why}"
+            _LOG.warning("cached domain %s: %s; rebuilt the margin index in %.2f s", path, why,
+                         time.perf_counter() - t0)
+        dom.verification = verification
+        dom.origin = f"loaded from the cache, {verification}"
         return dom
 
 
 def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: float = 0.0,
-                   settings: dict | None = None) -> StabilityDomain:
-    """Boundary (continuation) → usable radial function → certification → artefact."""
+                   settings: dict | None = None, cancelled: Callable[[], bool] | None = None) -> StabilityDomain:
+    """Boundary (continuation) → usable radial function → rejection radii → certification → artefact.
+    ``cancelled()`` is asked before each stage; True raises :class:`DomainComputationCancelled`."""
+    _check_cancelled(cancelled, "the stability boundary")
     COMPUTE_CALLS["n"] += 1
     st = dict(DEFAULT_SETTINGS, **(settings or {}))
     inputs = canonical_inputs(params, kind, omega0, min_tension, st)
+    gamma_min = min_tension * params.radius     # N -> N m
     t0 = time.perf_counter()
     cl = ClosedLoop(params, kind, omega0)
     b = compute_stability_boundary(cl, step=st["boundary_step"], detect_gh=st["detect_gh"])
     t1 = time.perf_counter()
-    u, _scan = compute_usable(cl, b, n_theta=st["n_theta"], gamma_min=min_tension * params.radius,  # N -> N m
-                              dr=st["dr"])
+    _check_cancelled(cancelled, "the usable domain")
+    u, _scan = compute_usable(cl, b, n_theta=st["n_theta"], gamma_min=gamma_min, dr=st["dr"])
     t2 = time.perf_counter()
+    _check_cancelled(cancelled, "the rejection radii")
+    r_tension_ray, r_workspace_ray = scan_rejection_radii(cl, u.theta, gamma_min, dr=st["dr"], symmetry=b.symmetry)
+    t3 = time.perf_counter()
+    _check_cancelled(cancelled, "the certification")
     cert = certify_interior(cl, u.vertices, n_rays=st["certify_rays"], n_radial=st["certify_radial"],
                             grid_step=st["certify_grid"])
-    t3 = time.perf_counter()
+    t4 = time.perf_counter()
     sps = [c.to_dict() for c in b.codim2]
     info = {"boundary_curve": b.curve_kind, "boundary_closed": b.closed, "star_shaped": b.star_shaped,
             "n_boundary_vertices": len(b.z), "time_boundary_s": t1 - t0, "time_usable_s": t2 - t1,
-            "time_certify_s": t3 - t2, "time_total_s": t3 - t0, "boundary_traced": b.info.get("traced"),
-            "engine_points": b.info.get("engine_points"), "n_corners": int(len(u.corners))}
+            "time_reasons_s": t3 - t2, "time_certify_s": t4 - t3, "time_total_s": t4 - t0,
+            "boundary_traced": b.info.get("traced"), "engine_points": b.info.get("engine_points"),
+            "n_corners": int(len(u.corners))}
     return StabilityDomain(inputs, domain_hash(inputs), u.theta, u.r, u.kinds, u.r_stable, u.r_tension,
-                           u.r_workspace, u.stable_kinds, b.q_ref, b.q_eq, b.kinds, sps, cert, info)
+                           u.r_workspace, u.stable_kinds, b.q_ref, b.q_eq, b.kinds, r_tension_ray, r_workspace_ray,
+                           sps, cert, info)
 
 
 def default_cache_dir() -> Path:
@@ -218,31 +289,77 @@ def default_cache_dir() -> Path:
 
 
 def load_or_compute(params: CDPRParams, kind, omega0: float, *, min_tension: float = 0.0,
-                    settings: dict | None = None, cache_dir=None) -> StabilityDomain:
-    """Load ``<cache_dir>/<domain_id>.npz`` if present, else compute and store it.
+                    settings: dict | None = None, cache_dir=None, max_entries: int | None = 64,
+                    cancelled: Callable[[], bool] | None = None) -> StabilityDomain:
+    """Load ``<cache_dir>/<domain_id>.npz`` if present and verified against the request, else compute and store it.
 
-    An entry whose margin index had to be rebuilt is rewritten (the next load is a plain read again); an
-    unreadable entry or one holding another domain is recomputed and overwritten, with a warning."""
+    An entry is used only if :meth:`StabilityDomain.load` verifies it against the canonical inputs of THIS
+    request (identity, structure, physical spot check); otherwise a WARNING names what failed and the domain
+    is recomputed and the entry overwritten.  An entry whose margin index had to be rebuilt is rewritten.
+    A hit refreshes the entry's mtime; after a store at most ``max_entries`` entries (``<sha256>.npz``
+    files; None: no bound) are kept, the least recently used deleted.  ``cancelled()`` is asked between
+    the stages (and before the store): True raises :class:`DomainComputationCancelled`, nothing is stored.
+    ``origin`` / ``verification`` of the result say what happened."""
     st = dict(DEFAULT_SETTINGS, **(settings or {}))
-    did = domain_hash(canonical_inputs(params, kind, omega0, min_tension, st))
+    inputs = canonical_inputs(params, kind, omega0, min_tension, st)
+    did = domain_hash(inputs)
     cdir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     path = cdir / f"{did}.npz"
+    origin = "computed (no cache entry)"
     if path.exists():
         try:
-            dom = StabilityDomain.load(path)
-        except Exception as error:   # corrupt or truncated entry: recompute (it is only a cache)
-            _LOG.warning("cached domain %s is unreadable (%s: %s); recomputing the domain",
+            dom = StabilityDomain.load(path, expected_inputs=inputs, expected_id=did)
+        except CacheVerificationError as error:
+            _LOG.warning("cached domain %s failed verification: %s; recomputing the domain", path, error)
+            origin = f"recomputed: cache entry {path} failed verification: {error}"
+        except Exception as error:   # anything else a hostile file may provoke: recompute (it is only a cache)
+            _LOG.warning("cached domain %s failed verification: unexpected %s: %s; recomputing the domain",
                          path, type(error).__name__, error)
+            origin = f"recomputed: cache entry {path} failed verification: {type(error).__name__}: {error}"
         else:
-            if dom.domain_id == did:
-                if dom.index_origin != "loaded":
-                    _save_quietly(dom, path)
-                return dom
-            _LOG.warning("cached domain %s holds domain %s; recomputing the domain", path, dom.domain_id)
-    dom = compute_domain(params, kind, omega0, min_tension=min_tension, settings=st)
+            _touch(path)
+            if dom.index_origin != "loaded":
+                _save_quietly(dom, path)
+            return dom
+    dom = compute_domain(params, kind, omega0, min_tension=min_tension, settings=st, cancelled=cancelled)
+    dom.origin = origin
+    _check_cancelled(cancelled, "storing the domain")
     cdir.mkdir(parents=True, exist_ok=True)
     dom.save(path)
+    if max_entries is not None:
+        evict_least_recently_used(cdir, max_entries, keep=path)
     return dom
+
+
+def evict_least_recently_used(cache_dir, max_entries: int, *, keep: Path | None = None) -> list[Path]:
+    """Delete the least recently used cache entries (``<sha256>.npz``, oldest mtime first) until at most
+    ``max_entries`` remain; ``keep`` (the entry just stored) and files that are not entries are never
+    deleted, an entry deleted concurrently is skipped.  Returns the deleted paths."""
+    entries = []
+    for p in Path(cache_dir).iterdir():
+        if _ENTRY_NAME.fullmatch(p.name) and (keep is None or p.name != Path(keep).name):
+            try:
+                entries.append((p.stat().st_mtime_ns, p.name, p))
+            except FileNotFoundError:
+                continue
+    entries.sort()
+    deleted = []
+    room = max(int(max_entries), 0) - (keep is not None)
+    for _, _, p in entries[:max(len(entries) - room, 0)]:
+        try:
+            p.unlink()
+            deleted.append(p)
+        except FileNotFoundError:
+            continue
+    return deleted
+
+
+def _touch(path: Path) -> None:
+    """Mark a cache entry as just used (its mtime is the LRU key); a read-only cache is left alone."""
+    try:
+        os.utime(path)
+    except OSError:
+        pass
 
 
 def _save_quietly(dom: StabilityDomain, path: Path) -> None:

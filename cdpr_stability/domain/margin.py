@@ -94,6 +94,8 @@ class MarginIndex:
         self._P = np.vstack([V[order], V[order][:1]])
         self.rmax = float(np.max(np.hypot(V[:, 0], V[:, 1])))
         self.R = radius_factor * self.rmax
+        #: beyond this radius a query is answered on the point scaled back to it (see :meth:`query`)
+        self._r_huge = 1e6 * self.R
         self.K = int(leaf_size) if leaf_size else max(10, int(math.ceil(10 * math.sqrt(N / 1000.0))))
         self.radius_factor = float(radius_factor)
         self._cols = np.ascontiguousarray(np.stack([V[:, 0], V[:, 1], self.E[:, 0], self.E[:, 1], self.ie2]))
@@ -327,6 +329,13 @@ class MarginIndex:
         return self._inside_bins(Q[:, 0], Q[:, 1])[0]
 
     def _inside_bins(self, x, y):
+        """(inside mask, vertex bin): the side of the bin's segment; False beyond ``rmax`` (where the cross
+        products of a huge point could overflow) and for non-finite points."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            inside, k = self._inside_bins_raw(x, y)
+            return inside & (np.hypot(x, y) < self.rmax), k
+
+    def _inside_bins_raw(self, x, y):
         t = np.arctan2(y, x)
         t = np.where(t < self._a[0], t + 2 * np.pi, t)
         k = np.clip(np.searchsorted(self._a, t, side="right") - 1, 0, self.N - 1)
@@ -339,7 +348,12 @@ class MarginIndex:
 
     # ------------------------------------------------------------------------------------------ query
     def query(self, Q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(signed distance (M,), kind codes (M,), nearest boundary points (M, 2)) for references Q (M, 2)."""
+        """(signed distance (M,), kind codes (M,), nearest boundary points (M, 2)) for references Q (M, 2).
+
+        Any float input is answered without an exception or a numpy warning: a non-finite coordinate gives
+        (nan, NONE, (nan, nan)); a point beyond 10⁶ R (R = 4 max|v|, e.g. 1e308) takes the nearest boundary
+        point of its direction at 10⁶ R (the support point to ~1e-6 max|v|) and the distance −|q − p|, a large
+        negative margin (relative error ~1e-12), −inf only if |q − p| exceeds the float range."""
         Q = np.asarray(Q, dtype=float)
         if Q.size == 2:
             x, y = Q.reshape(2).tolist()
@@ -358,14 +372,15 @@ class MarginIndex:
         :meth:`query` of a single point without its array wrapping (the monitor's per-request call)."""
         return self._query1(float(x), float(y))
 
-    def _query1(self, x: float, y: float):
-        """Scalar path in Python floats (same formulas as the vectorised path, bit-identical results)."""
-        r = math.hypot(x, y)
-        if not r < self.R:                       # far, or not finite
-            if not math.isfinite(r):
-                return math.nan, int(BoundaryKind.NONE), math.nan, math.nan
-            d, kind, near = self._query_many(np.array([[x, y]]))
-            return float(d[0]), int(kind[0]), float(near[0, 0]), float(near[0, 1])
+    def inside_point(self, x: float, y: float) -> bool:
+        """:meth:`inside` of one finite point, in Python floats (no array, no numpy warning for any
+        magnitude: beyond ``rmax`` a point is outside without a test)."""
+        if not math.hypot(x, y) < self.rmax:
+            return False
+        return self._bin_inside1(x, y)[1]
+
+    def _bin_inside1(self, x: float, y: float) -> tuple[int, bool]:
+        """(vertex bin k of the ray through (x, y), q on the origin's side of the bin's segment)."""
         a = self._a_l
         t = math.atan2(y, x)
         if t < a[0]:
@@ -378,7 +393,17 @@ class MarginIndex:
         Ax, Ay = self._P_l[k]
         Bx, By = self._P_l[k + 1]
         ex, ey = Bx - Ax, By - Ay
-        inside = (ex * (y - Ay) - ey * (x - Ax)) * (ex * (-Ay) - ey * (-Ax)) > 0
+        return k, (ex * (y - Ay) - ey * (x - Ax)) * (ex * (-Ay) - ey * (-Ax)) > 0
+
+    def _query1(self, x: float, y: float):
+        """Scalar path in Python floats (same formulas as the vectorised path, bit-identical results)."""
+        r = math.hypot(x, y)
+        if not r < self.R:                       # far, or not finite
+            if not math.isfinite(x) or not math.isfinite(y):
+                return math.nan, int(BoundaryKind.NONE), math.nan, math.nan
+            d, kind, near = self._query_many(np.array([[x, y]]))
+            return float(d[0]), int(kind[0]), float(near[0, 0]), float(near[0, 1])
+        k, inside = self._bin_inside1(x, y)
         j = bisect_right(self._bp_l, r, self._binoff_l[k], self._binoff_l[k + 1]) - 1
         leaf = self._bpleaf_l[j]
         seg = self._seg_l
@@ -406,7 +431,8 @@ class MarginIndex:
         M = len(Q)
         x, y = np.ascontiguousarray(Q[:, 0]), np.ascontiguousarray(Q[:, 1])
         inside, k = self._inside_bins(x, y)
-        r = np.hypot(x, y)
+        with np.errstate(over="ignore"):
+            r = np.hypot(x, y)
         best = np.full(M, np.nan)
         bseg = np.zeros(M, np.int64)
         bt = np.zeros(M)
@@ -422,13 +448,21 @@ class MarginIndex:
                 if len(rows):
                     best[rows], bseg[rows], bt[rows] = self._min_over(x[rows], y[rows],
                                                                       tab[self._tier_row[leaf[sel]]])
-        fi = np.flatnonzero(~near & np.isfinite(r))
+        finite = np.isfinite(x) & np.isfinite(y)
+        fi = np.flatnonzero(~near & finite & (r <= self._r_huge))
         if len(fi):
             best[fi], bseg[fi], bt[fi] = self._far(x[fi], y[fi])
+        hi = np.flatnonzero(finite & ~(r <= self._r_huge))
+        if len(hi):      # beyond 1e6 R: the nearest point of the same direction at 1e6 R (no overflow)
+            s = self._r_huge / r[hi]
+            _, bseg[hi], bt[hi] = self._far(x[hi] * s, y[hi] * s)
         kind = np.where(bt < 0.5, self.kinds[bseg], self.kinds[(bseg + 1) % self.N])
         nearp = self.V[bseg] + bt[:, None] * self.E[bseg]
         d = np.sqrt(best)
-        bad = ~np.isfinite(r)
+        if len(hi):
+            with np.errstate(over="ignore"):     # |q − p| beyond the float range: −inf, documented
+                d[hi] = np.hypot(x[hi] - nearp[hi, 0], y[hi] - nearp[hi, 1])
+        bad = ~finite
         if bad.any():
             kind[bad] = int(BoundaryKind.NONE)
             nearp[bad] = np.nan
@@ -536,36 +570,182 @@ def _checked_cells(arrays: dict[str, np.ndarray], N: int) -> tuple[np.ndarray, .
     return lcnt, cand, bp_r, bp_leaf, bin_off
 
 
-def classify_outside(cl, q: np.ndarray, gamma_min: float, stable_kind: int, *, dr: float = 0.004) -> str:
-    """Reason a reference q outside the usable domain is refused, with the precedence
-    outside_workspace > tension_infeasible > outside_stable:<kind>.
+# ------------------------------------------------------------------------------- rejection reasons
+#: the reason strings of :meth:`RejectionReasons.reason` (and :meth:`.artifact.StabilityDomain.classify`)
+OUTSIDE_WORKSPACE = "outside_workspace"
+TENSION_INFEASIBLE = "tension_infeasible"
+INSIDE = "inside"
 
-    The equilibrium connected to the centre is followed along the ray of q up to |q| (batched Newton on
-    one row, clipped steps).  outside_workspace: its position leaves the winder triangle on the way (or
-    the branch ends before |q| and q itself is outside the triangle); tension_infeasible: some
-    Γ_k < Γ_min on the way; otherwise outside_stable:<kind of the stability boundary on that ray>.
-    """
+
+def outside_stable(kind: int) -> str:
+    """``outside_stable:<fold|hopf|branch_point>`` for a stability-boundary kind code."""
+    return f"outside_stable:{BoundaryKind(int(kind)).name.lower()}"
+
+
+def edge_coefficients(winders: np.ndarray) -> np.ndarray:
+    """(3, 3) rows (c_k, g_kx, g_ky) with edge_k(q) = c_k + g_k·q, the affine signed distances of
+    :func:`~cdpr_stability.model.geometry.edge_distances` (evaluated once at 0, e_x, e_y)."""
+    from ..model.geometry import edge_distances
+
+    d = edge_distances(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), winders)   # (3 points, 3 edges)
+    return np.stack([d[0], d[1] - d[0], d[2] - d[0]], axis=1)
+
+
+def triangle_exit_radius(winders: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """r at which the ray r e(θ) from the centre leaves the winder triangle:
+    min over the edges with g_k·e < 0 of c_k / (−g_k·e)  (edge_k(r e) = c_k + r g_k·e, c_k > 0 at the centre)."""
+    c = edge_coefficients(winders)
+    ge = np.cos(theta)[:, None] * c[None, :, 1] + np.sin(theta)[:, None] * c[None, :, 2]
+    with np.errstate(divide="ignore"):
+        r = np.where(ge < 0.0, c[None, :, 0] / np.where(ge < 0.0, -ge, 1.0), np.inf)
+    return np.min(r, axis=1)
+
+
+def scan_rejection_radii(cl, theta: np.ndarray, gamma_min: float, *, dr: float = 0.004, symmetry=None
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """(r_T^ray(θ), r_W^ray(θ)): the first radius along each ray where the equilibrium connected to the
+    centre violates the tension (min_k Γ_k < Γ_min) or the workspace (its position leaves the triangle),
+    inf if it does not before the branch ends or the ray leaves the triangle (r_cap = 1.001 × exit radius).
+
+    Unlike the usable domain's r_T, r_W (capped at r_S, where only the first violation matters) these
+    follow the branch past the stability boundary: they are what :class:`RejectionReasons` compares |q|
+    with.  One :func:`.feasibility.scan_feasibility` (march + bisection, all rays batched); with the D3
+    ``symmetry`` (:class:`.symmetry.Symmetry`, T and W are invariant) only the distinct images
+    φ = (θ − α) mod 2π/3 folded onto [0, π/3] of the grid angles are scanned (~1/6 of them)."""
+    from .feasibility import scan_feasibility
+
+    theta = np.asarray(theta, dtype=float)
+    if symmetry is not None:
+        lo = symmetry.sector[0]
+        phi = (theta - lo) % (2 * np.pi / 3)
+        phi = np.where(phi > np.pi / 3, 2 * np.pi / 3 - phi, phi)
+        reps, inverse = np.unique(np.round(phi, 12), return_inverse=True)
+        r_t, r_w = scan_rejection_radii(cl, lo + reps, gamma_min, dr=dr)
+        return r_t[inverse], r_w[inverse]
+    scan = scan_feasibility(cl, theta, r_cap=1.001 * triangle_exit_radius(cl.winders, theta), dr=dr,
+                            gamma_min=gamma_min)
+    return scan.r_tension, scan.r_workspace
+
+
+class RejectionReasons:
+    """The reason a reference q outside the usable domain is refused, from precomputed radial data in
+    O(log N) (one bisection in θ, a few float operations; no continuation, no ODE, no array):
+
+        outside_workspace   if q is outside the winder triangle (exact: min_k edge_k(q) ≤ 0)
+                            or |q| ≥ r_W^ray(θ_q)   (the equilibrium leaves the triangle before |q|);
+        tension_infeasible  else if |q| > r_T^ray(θ_q)  (some Γ_k < Γ_min before |q|);
+        outside_stable:<k>  otherwise, k the stability-boundary kind of the θ grid vertex nearest θ_q.
+
+    r^ray(θ_q) between the grid vertices θ_i ≤ θ_q < θ_{i+1} is the chord of the polyline
+    (θ_i, r_i) – (θ_{i+1}, r_{i+1}) (tested as for the usable boundary, by the side of the chord: no
+    division); where only one of r_i, r_{i+1} is finite (the constraint starts being violated along the
+    ray between them) the nearer vertex decides.  Corners of the usable domain are grid vertices, so a
+    switch of the binding constraint is never interpolated across.
+
+    Same precedence as the continuation reference :func:`classify_outside`; they can differ only in the
+    angular cell of a switch of a radial function, or where a violation is shorter than the reference's
+    step (see tests/domain/test_classify_precomputed.py)."""
+
+    def __init__(self, theta: np.ndarray, r_tension_ray: np.ndarray, r_workspace_ray: np.ndarray,
+                 stable_kinds: np.ndarray, winders: np.ndarray) -> None:
+        theta = np.asarray(theta, dtype=float)
+        self.N = len(theta)
+        self._theta = theta.tolist()
+        self._t0 = float(theta[0])
+        e = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+        self._chords = [self._chord_points(np.asarray(r, dtype=float), e)
+                        for r in (r_workspace_ray, r_tension_ray)]
+        self._kind_names = [outside_stable(k) for k in np.asarray(stable_kinds).tolist()]
+        self._edges = [tuple(row) for row in edge_coefficients(winders).tolist()]
+        self._r_triangle = float(np.max(np.hypot(*np.asarray(winders, dtype=float).T)))
+
+    @staticmethod
+    def _chord_points(r: np.ndarray, e: np.ndarray) -> list[tuple[float, float] | None]:
+        """Vertex points r_i e(θ_i) as Python floats, None where r_i is not finite (never violated)."""
+        finite = np.isfinite(r)
+        P = np.where(finite[:, None], np.where(finite, r, 0.0)[:, None] * e, 0.0).tolist()
+        return [tuple(p) if f else None for p, f in zip(P, finite.tolist())]
+
+    def reason(self, x: float, y: float) -> str:
+        """Reason for the finite reference (x, y), assumed outside the usable domain (see the class)."""
+        if not math.hypot(x, y) <= self._r_triangle:       # beyond every winder: outside the triangle
+            return OUTSIDE_WORKSPACE
+        for c, gx, gy in self._edges:
+            if c + gx * x + gy * y <= 0.0:
+                return OUTSIDE_WORKSPACE
+        t = math.atan2(y, x)
+        if t < self._t0:
+            t += _TWO_PI
+        i = bisect_right(self._theta, t) - 1
+        if i < 0:
+            i = self.N - 1
+        j = i + 1 if i + 1 < self.N else 0
+        ti, tj = self._theta[i], self._theta[j]
+        di = (t - ti) % _TWO_PI
+        nearer_i = di <= (tj - t) % _TWO_PI
+        W, T = self._chords
+        if self._beyond(W[i], W[j], nearer_i, x, y, True):
+            return OUTSIDE_WORKSPACE
+        if self._beyond(T[i], T[j], nearer_i, x, y, False):
+            return TENSION_INFEASIBLE
+        return self._kind_names[i if nearer_i else j]
+
+    @staticmethod
+    def _beyond(A, B, nearer_a: bool, x: float, y: float, on_counts: bool) -> bool:
+        """q at or beyond the chord A–B seen from the centre (``on_counts``: on the chord counts too)."""
+        if A is None or B is None:
+            A = A if nearer_a else B
+            if A is None:
+                return False
+            # one finite vertex: the ray's violation radius is taken as that vertex's (|q| vs |A|)
+            over = x * x + y * y - (A[0] * A[0] + A[1] * A[1])
+            return over >= 0.0 if on_counts else over > 0.0
+        ex, ey = B[0] - A[0], B[1] - A[1]
+        side = (ex * (y - A[1]) - ey * (x - A[0])) * (ex * (-A[1]) - ey * (-A[0]))
+        return side <= 0.0 if on_counts else side < 0.0
+
+
+def classify_outside_batch(cl, Q: np.ndarray, gamma_min: float, stable_kinds, *, dr: float = 0.004) -> list[str]:
+    """The slow continuation reference of :class:`RejectionReasons` (what ``classify`` did per request until
+    the reasons were precomputed; the tests compare the two), batched over the references Q (M, 2).
+
+    For each q the equilibrium connected to the centre is followed along the ray of q up to |q| (batched
+    Newton, steps dr, clipped Newton steps 5 dr; a step that fails or jumps by more than 20 dr loses the
+    branch).  outside_workspace: its position leaves the winder triangle on the way (or the branch is lost
+    before |q| and q itself is outside the triangle); tension_infeasible: some Γ_k < Γ_min on the way;
+    otherwise outside_stable:<stable_kinds[m]>.  Every row is independent (row m gives exactly what a
+    one-row call gives)."""
     from ..model.geometry import edge_distances
     from ._batch import batch_newton
 
-    q = np.asarray(q, dtype=float).reshape(2)
-    r_q = float(np.hypot(*q))
-    e = q / r_q if r_q > 0 else np.array([1.0, 0.0])
-    x = np.zeros((1, cl.n_states))
-    r, tension_bad, lost = 0.0, False, False
-    while r < r_q:
-        r_new = min(r + dr, r_q)
-        xn, ok = batch_newton(cl, x, (r_new * e)[None], max_step=5 * dr)
-        if not ok[0] or np.hypot(*(xn[0, :2] - x[0, :2])) > 20 * dr:
-            lost = True
-            break
-        x, r = xn, r_new
-        if float(np.min(edge_distances(x[0, :2], cl.winders))) <= 0.0:
-            return "outside_workspace"
-        if float(np.min(cl.winding_torques(x[0], r * e))) < gamma_min:
-            tension_bad = True
-    if lost and float(np.min(edge_distances(q, cl.winders))) <= 0.0:
-        return "outside_workspace"
-    if tension_bad:
-        return "tension_infeasible"
-    return f"outside_stable:{BoundaryKind(stable_kind).name.lower()}"
+    Q = np.asarray(Q, dtype=float).reshape(-1, 2)
+    M = len(Q)
+    r_q = np.hypot(Q[:, 0], Q[:, 1])
+    E = np.where(r_q[:, None] > 0, Q / np.where(r_q > 0, r_q, 1.0)[:, None], np.array([1.0, 0.0]))
+    X, r = np.zeros((M, cl.n_states)), np.zeros(M)
+    tension_bad, lost, workspace = (np.zeros(M, dtype=bool) for _ in range(3))
+    active = r < r_q
+    while active.any():
+        i = np.flatnonzero(active)
+        r_new = np.minimum(r[i] + dr, r_q[i])
+        Xn, ok = batch_newton(cl, X[i], r_new[:, None] * E[i], max_step=5 * dr)
+        ok &= ~(np.hypot(Xn[:, 0] - X[i, 0], Xn[:, 1] - X[i, 1]) > 20 * dr)
+        lost[i[~ok]] = True
+        active[i[~ok]] = False
+        i, Xn, r_new = i[ok], Xn[ok], r_new[ok]
+        X[i], r[i] = Xn, r_new
+        out = np.min(edge_distances(Xn[:, :2], cl.winders), axis=1) <= 0.0
+        workspace[i[out]] = True
+        active[i[out]] = False
+        i, Xn, r_new = i[~out], Xn[~out], r_new[~out]
+        tension_bad[i[np.min(cl.winding_torques(Xn, r_new[:, None] * E[i]), axis=1) < gamma_min]] = True
+        active[i[r_new >= r_q[i]]] = False
+    workspace |= lost & (np.min(edge_distances(Q, cl.winders), axis=1) <= 0.0)
+    kinds = np.broadcast_to(np.asarray(stable_kinds), (M,)).tolist()
+    return [OUTSIDE_WORKSPACE if w else TENSION_INFEASIBLE if t else outside_stable(k)
+            for w, t, k in zip(workspace.tolist(), tension_bad.tolist(), kinds)]
+
+
+def classify_outside(cl, q: np.ndarray, gamma_min: float, stable_kind: int, *, dr: float = 0.004) -> str:
+    """:func:`classify_outside_batch` of one reference (the slow reference, 60-500 ms: tests only)."""
+    return classify_outside_batch(cl, np.asarray(q, dtype=float).reshape(1, 2), gamma_min, [stable_kind], dr=dr)[0]

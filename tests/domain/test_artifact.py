@@ -160,7 +160,8 @@ def test_unreadable_entry_is_recomputed_with_a_clear_message(params, domains, tm
         dom = load_or_compute(params, "pid", 0.5, cache_dir=tmp_path)
     assert COMPUTE_CALLS["n"] == n0 + 1 and dom.domain_id == domains["pid"].domain_id
     (record,) = caplog.records
-    expected = "holds domain" if damage == "other domain" else "is unreadable"
-    assert expected in record.getMessage() and "recomputing the domain" in record.getMessage()
+    expected = "holds domain" if damage == "other domain" else "unreadable"
+    assert "failed verification" in record.getMessage() and expected in record.getMessage()
+    assert "recomputing the domain" in record.getMessage() and dom.origin.startswith("recomputed: cache entry")
     again = StabilityDomain.load(path)
     assert again.domain_id == dom.domain_id and again.index_origin == "loaded"
