@@ -2,13 +2,16 @@
 feasibility, usable domain, interior certification, margin, cached artefact (layer above ``model`` and
 ``continuation``; no ROS here).
 
-Monitor API: ``load_or_compute(params, kind, omega0, *, min_tension=0.0, settings=None, cache_dir=None)``
-→ :class:`StabilityDomain` with ``domain_id``, ``margin(q_refs)``, ``classify(q_ref)``, ``polylines``,
-``area``, ``certification``, ``parameters_flat()``.
+Monitor API: ``load_or_compute(params, kind, omega0, *, min_tension=0.0, settings=None, cache_dir=None,
+max_entries=64, cancelled=None)`` → :class:`StabilityDomain` with ``domain_id``, ``margin(q_refs)``,
+``margin_at(x, y)``, ``classify(q_ref)`` (O(log N), precomputed), ``polylines``, ``area``, ``certification``,
+``parameters_flat()``, ``origin`` / ``verification`` / ``index_origin`` (how it was obtained, for the log);
+raises :class:`DomainComputationCancelled` when ``cancelled()`` turns True between stages.  A cache entry
+is verified against the request before use (:mod:`.verify`, :class:`CacheVerificationError`).
 """
 
-from .artifact import (COMPUTE_CALLS, DEFAULT_SETTINGS, StabilityDomain, canonical_inputs, compute_domain,
-                       default_cache_dir, domain_hash, load_or_compute)
+from .artifact import (COMPUTE_CALLS, DEFAULT_SETTINGS, DomainComputationCancelled, StabilityDomain, canonical_inputs,
+                       compute_domain, default_cache_dir, domain_hash, evict_least_recently_used, load_or_compute)
 from .boundary import (BoundaryError, Codim2Point, StabilityBoundary, compute_stability_boundary, polyline_radial,
                        ray_crossings)
 from .certify import Certification, certify_interior, certify_pointwise, connected_equilibria
@@ -16,13 +19,16 @@ from .criticality import HopfArc, hopf_arcs
 from .cycles import NoHopfOnRayError, RayCycle, RayCycles, ray_cycles
 from .feasibility import RadialScan, scan_feasibility
 from .kinds import BoundaryKind
-from .margin import MarginIndex
+from .margin import MarginIndex, RejectionReasons, classify_outside, classify_outside_batch, scan_rejection_radii
 from .rays import RayBranch, RayCrossing, continue_ray, ray_oracle, ray_problem
 from .usable import NonStarShapedDomainError, UsableDomain, compute_usable, polygon_area, solve_corner
+from .verify import CacheVerificationError, SpotCheck, spot_check
 
 __all__ = [
     "BoundaryKind", "StabilityDomain", "load_or_compute", "compute_domain", "domain_hash", "canonical_inputs",
-    "default_cache_dir", "DEFAULT_SETTINGS", "COMPUTE_CALLS",
+    "default_cache_dir", "DEFAULT_SETTINGS", "COMPUTE_CALLS", "DomainComputationCancelled", "evict_least_recently_used",
+    "CacheVerificationError", "SpotCheck", "spot_check",
+    "RejectionReasons", "classify_outside", "classify_outside_batch", "scan_rejection_radii",
     "StabilityBoundary", "Codim2Point", "compute_stability_boundary", "polyline_radial", "ray_crossings",
     "Certification", "certify_interior", "certify_pointwise", "connected_equilibria", "RadialScan", "scan_feasibility",
     "MarginIndex", "RayBranch", "RayCrossing", "continue_ray", "ray_oracle", "ray_problem",

@@ -454,8 +454,9 @@ class MarginIndex:
             best[fi], bseg[fi], bt[fi] = self._far(x[fi], y[fi])
         hi = np.flatnonzero(finite & ~(r <= self._r_huge))
         if len(hi):      # beyond 1e6 R: the nearest point of the same direction at 1e6 R (no overflow)
-            s = self._r_huge / r[hi]
-            _, bseg[hi], bt[hi] = self._far(x[hi] * s, y[hi] * s)
+            with np.errstate(under="ignore"):    # a subnormal coordinate of a huge point scales to 0
+                s = self._r_huge / r[hi]
+                _, bseg[hi], bt[hi] = self._far(x[hi] * s, y[hi] * s)
         kind = np.where(bt < 0.5, self.kinds[bseg], self.kinds[(bseg + 1) % self.N])
         nearp = self.V[bseg] + bt[:, None] * self.E[bseg]
         d = np.sqrt(best)
