@@ -656,7 +656,8 @@ class RejectionReasons:
         e = np.stack([np.cos(theta), np.sin(theta)], axis=1)
         self._chords = [self._chord_points(np.asarray(r, dtype=float), e)
                         for r in (r_workspace_ray, r_tension_ray)]
-        self._kind_names = [outside_stable(k) for k in np.asarray(stable_kinds).tolist()]
+        names = {int(k): outside_stable(k) for k in np.unique(stable_kinds)}
+        self._kind_names = [names[k] for k in np.asarray(stable_kinds).tolist()]
         self._edges = [tuple(row) for row in edge_coefficients(winders).tolist()]
         self._r_triangle = float(np.max(np.hypot(*np.asarray(winders, dtype=float).T)))
 

@@ -5,8 +5,9 @@ checked against the model of the REQUESTED configuration, not against what the f
    (dtype, shape) are checked before any array is read, so a huge or hostile file costs no memory.
 2. Identity (:func:`check_identity`): the stored inputs equal the canonical inputs of the request, and
    sha256(stored inputs) equals the stored domain_id and the file name.
-3. Structure (:func:`check_structure`): one θ grid (strictly increasing in [−π, π)), finite positive radii
-   r = min(r_S, r_T, r_W), valid kind codes, consistent shapes.
+3. Structure (:func:`check_structure`): one θ grid (strictly increasing in [−π, π)), finite radii ≥ 0,
+   r = min(r_S, r_T, r_W) (to 1e-5 relative: at a corner r is the solved corner, r_S the polyline's chord
+   there), valid kind codes, consistent shapes.
 4. Physics (:func:`spot_check`, ~10-20 ms): at a random sample of boundary vertices (``n_vertices``, one per
    angular sector, every kind present) the equilibrium connected to the centre is computed (homotopy from the
    centre, batched Newton: :func:`.certify.connected_equilibria`) just inside, at r(1 − ε), and just outside,
@@ -154,8 +155,8 @@ def check_structure(arrays: dict[str, np.ndarray], radial: tuple[str, ...], poly
         if bad:
             raise CacheVerificationError(f"inconsistent: {text}")
     with np.errstate(invalid="ignore"):
-        if not np.array_equal(r, np.min(np.stack([arrays["r_stable"], arrays["r_tension"], arrays["r_workspace"]]),
-                                        axis=0)):
+        r_min = np.min(np.stack([arrays["r_stable"], arrays["r_tension"], arrays["r_workspace"]]), axis=0)
+        if not np.all(np.abs(r - r_min) <= 1e-5 * r):     # at a corner r is the solved corner, r_S the chord's
             raise CacheVerificationError("inconsistent: r is not min(r_stable, r_tension, r_workspace)")
     q_ref, q_eq, vk = (arrays[k] for k in polyline)
     if q_ref.ndim != 2 or q_ref.shape[1:] != (2,) or q_eq.shape != q_ref.shape or vk.shape != q_ref.shape[:1]:
