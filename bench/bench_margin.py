@@ -4,7 +4,10 @@ the brute force (all segments + matplotlib point-in-polygon) and the previous cK
 vertices + their 12 segments, not exact in general).  Exactness is checked against the brute force.
 
 Targets: scalar ≤ 20 µs, vectorised ≥ 1e6/s, sub-linear in the number of vertices, max error ≤ 1e-9.
-Also shown: the index build and its restore from the stored state (what a cached domain load pays).
+Also shown: the index build and its restore from the stored state (what a cached domain load pays), and
+the rejection reason of an outside request: ``classify`` per call (precomputed radial data) for points just
+outside the boundary (near), far outside it inside the triangle or beyond it (far) and absurd ones (1e308,
+inf, nan, subnormal), each against ``margin_at`` measured in the same run (ratio = classify / margin_at).
 
     PYTHONPATH=. .venv/bin/python bench/bench_margin.py
 """
@@ -80,10 +83,29 @@ def per_query(fn, n, reps=3):
     return best / n
 
 
+def classify_rows(d, rng) -> None:
+    """classify per call [µs] for near / far / absurd outside points, against margin_at in the same run."""
+    V = d.vertices
+    sets = {"near": V[rng.integers(0, len(V), 2000)] * rng.uniform(1.001, 1.05, (2000, 1)),
+            "far": rng.uniform(-1.5, 1.5, (20000, 2)),
+            "absurd": np.array([(x, y) for x in (1e308, -1e308, np.inf, -np.inf, np.nan, 5e-324, 1e200)
+                                for y in (1e308, -1e308, np.inf, np.nan, 5e-324, 0.0, -3.0)])}
+    print(f"{'classify (outside)':>20}{'points':>8}{'classify':>10}{'margin_at':>10}{'ratio':>8}")
+    for name, Q in sets.items():
+        Q = Q[~d.index.inside(Q)]
+        pts = [tuple(q) for q in Q.tolist()]
+        arrs = [np.array(q) for q in pts]
+        tc = per_query(lambda: [d.classify(q) for q in arrs], len(arrs), reps=5)
+        tm = per_query(lambda: [d.margin_at(x, y) for x, y in pts], len(pts), reps=5)
+        print(f"{name:>20}{len(pts):>8}{tc * 1e6:>8.2f}µs{tm * 1e6:>8.2f}µs{tc / tm:>7.2f}x")
+
+
 def main() -> None:
     rng = np.random.default_rng(0)
     for kind, w in (("pid", 0.5), ("pd", 0.8)):
         d = load_or_compute(CDPRParams(), kind, w)
+        print(f"\n== {kind} ω0={w}: domain {d.origin}")
+        classify_rows(d, rng)
         V0, K0 = d.vertices, d.kinds
         span = float(np.max(np.abs(V0)))
         print(f"\n== {kind} ω0={w}: {len(V0)} vertices; queries uniform in ±{1.5 * span:.3f} m, "
