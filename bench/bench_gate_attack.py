@@ -68,7 +68,8 @@ class MixedProbe(Probe):
         self._i = 0
 
     def publish(self, node, x: float) -> None:
-        kind = list(MIX)[self._i % len(MIX)] if self._i % 2 else "inside"
+        outside = list(MIX)[1:]
+        kind = outside[(self._i // 2) % len(outside)] if self._i % 2 else "inside"
         self._i += 1
         offset = x - 0.02
         value = MIX[kind] * (1 + offset) if kind == "absurd" else MIX[kind] + offset
@@ -119,7 +120,7 @@ class Diagnostics:
         return next(v.value for v in self.last.values if v.key == key)
 
     def ok(self) -> bool:
-        return self.last is not None and self.last.level == 0
+        return self.last is not None and self.last.level == b"\x00"   # DiagnosticStatus.OK
 
 
 def main() -> None:
@@ -158,7 +159,7 @@ def main() -> None:
         node.create_subscription(PlantConfiguration, "/cdpr/configuration", configurations.append, latched)
         diagnostics = Diagnostics(node)
         if not spin_until(node, lambda: ready and configurations and diagnostics.ok(), 120):
-            raise SystemExit("the monitor did not serve a domain in 120 s")
+            raise SystemExit(f"the monitor did not serve a domain in 120 s: {diagnostics.last}")
 
         # -- 1. 50 % outside -----------------------------------------------------------------------
         echo = Probe(node, "/cdpr/echo_in", {"echo": (PointStamped, "/cdpr/echo_out", lambda m: m.point.x)})

@@ -70,6 +70,9 @@ GATE_PARAMETERS = {"safety_margin", "clamp", "max_reference_age_s", "fallback"}
 #: At most one rejection is logged per this interval [s], with the count of those not logged since: a
 #: log call costs ~0.5 ms in rclpy (it inspects the caller's source), a flood of bad requests must not.
 REJECTION_LOG_INTERVAL_S = 1.0
+#: Requests served per executor wake-up beyond the one that woke it (bounded: timers and the domain's
+#: hand-over still get their turn under a flood).
+DRAIN_BATCH = 64
 #: The ROS graph is checked at this rate [Hz] (each check ~0.3 ms: a few graph queries).
 INTEGRITY_RATE_HZ = 4.0
 #: A publisher whose node discovery has not identified yet is tolerated this long [s] before it is a fault.
@@ -140,10 +143,10 @@ class MonitorNode(Node):
         self._margin_msg = StabilityMargin()
         for msg in (self._verdict_msg, self._reference_msg, self._margin_msg):
             msg.header.frame_id = self.frame_id
-        self._rejection_log = ThrottledLog(self.get_logger().warn, REJECTION_LOG_INTERVAL_S)
-        self._integrity_log = ThrottledLog(self.get_logger().error, REJECTION_LOG_INTERVAL_S)
+        self._rejection_log = ThrottledLog(self.get_logger(), "warn", REJECTION_LOG_INTERVAL_S)
+        self._integrity_log = ThrottledLog(self.get_logger(), "error", REJECTION_LOG_INTERVAL_S)
         self._unserved = SequenceGapCounter()
-        self._unserved_log = ThrottledLog(self.get_logger().warn, REJECTION_LOG_INTERVAL_S)
+        self._unserved_log = ThrottledLog(self.get_logger(), "warn", REJECTION_LOG_INTERVAL_S)
         self.reference_pub = self.create_publisher(PointStamped, "reference", LATCHED, event_callbacks=_QUIET_PUB)
         # one verdict per request: the writer keeps as many as the request queue, so that a burst reaches a
         # slower requester instead of being overwritten in the writer's history
@@ -154,7 +157,7 @@ class MonitorNode(Node):
         self.create_subscription(PlantConfiguration, "configuration", self._on_configuration, LATCHED)
         # The plant state (100 Hz) only feeds the diagnostics (10 Hz): taken serialised, decoded when read.
         self.create_subscription(PlantState, "state", self._on_state, 10, event_callbacks=_QUIET_SUB, raw=True)
-        self.create_subscription(PointStamped, "reference_request", self._on_request, queue_depth,
+        self._request_sub = self.create_subscription(PointStamped, "reference_request", self._on_request, queue_depth,
                                  event_callbacks=_QUIET_SUB)
         self.create_service(CheckReference, "check_reference", self._on_check)
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -394,6 +397,21 @@ class MonitorNode(Node):
         )
 
     def _on_request(self, request: PointStamped, info) -> None:
+        """Serve this request, then up to DRAIN_BATCH more already waiting, in one executor wake-up.
+
+        A wake-up of the rclpy executor (wait set rebuilt, every waitable scanned) costs more than a
+        decision; under a flood, taking the waiting requests directly keeps the cost per request at the
+        decision and its verdict, so the queue stays short and a valid request is not stuck behind it."""
+        self._serve(request, info)
+        sub = self._request_sub
+        for _ in range(DRAIN_BATCH):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            self._serve(*taken)
+
+    def _serve(self, request: PointStamped, info) -> None:
         """Verdict first (what the requester waits for), then the reference in force and its margin, then the log."""
         now = self._clock.now()
         stamp = now.to_msg()

@@ -102,7 +102,7 @@ class PlantNode(Node):
         self._domain_rule = PublisherRule("domain", self.guard.rule.owner)
         self._pending: PointStamped | None = None
         self._judgement = Judgement(ReferenceStatus.FOLLOWED, "holding the start reference (no reference received)")
-        self._ignored_log = ThrottledLog(self.get_logger().warn, 1.0)
+        self._ignored_log = ThrottledLog(self.get_logger(), "warn", 1.0)
         self._domain_lock = threading.Lock()
         self._domain_build: tuple[str, str] | None = None   # (config hash, domain id) being indexed
 

@@ -4,14 +4,17 @@ the lines not written is carried by the next one (nothing is dropped silently)."
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 
 
 class ThrottledLog:
-    """``log(text)`` writes at most one line per ``interval_s``, with "(N more not logged)" appended."""
+    """``log(text)`` writes at most one line per ``interval_s`` at ``severity`` ('info', 'warn' or 'error')
+    on an rclpy logger, with "(N more not logged)" appended."""
 
-    def __init__(self, write: Callable[[str], object], interval_s: float) -> None:
-        self._write = write
+    def __init__(self, logger, severity: str, interval_s: float) -> None:
+        if severity not in ("info", "warn", "error"):
+            raise ValueError(f"severity must be info, warn or error, got {severity!r}")
+        self._logger = logger
+        self.severity = severity
         self.interval_s = interval_s
         self._next = 0.0
         self.suppressed = 0
@@ -25,5 +28,11 @@ class ThrottledLog:
         more = f" ({self.suppressed} more not logged)" if self.suppressed else ""
         self.suppressed = 0
         self._next = now + self.interval_s
-        self._write(text + more)
+        # one call site per severity: rclpy pins the severity of each call site and raises on a change
+        if self.severity == "error":
+            self._logger.error(text + more)
+        elif self.severity == "warn":
+            self._logger.warning(text + more)
+        else:
+            self._logger.info(text + more)
         return True

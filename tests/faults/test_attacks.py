@@ -243,7 +243,10 @@ def test_a_shrinking_domain_replaces_the_reference_in_force(suite):
 
 def test_a_request_flood_is_answered_or_counted_and_accepts_nothing_unsafe(suite):
     """2,000 requests/s for 3 s from another process, half of them bad (far, absurd, NaN, just outside), and
-    a valid request every 50 ms from the test: every request gets a verdict or is counted as unserved."""
+    a valid request every 50 ms from the test: every request gets a verdict or is counted as unserved (the
+    monitor's own counters: the test's reader may itself fall behind a burst of verdicts)."""
+    counters = ("accepted", "rejected", "unserved")
+    before = {key: int(suite.value(key)) for key in counters}
     flood = suite.processes.start([sys.executable, str(Path(__file__).parent / "flood_script.py"), "2000", "3"],
                                   "flooder", cwd=ROOT)
     valid_sent = 0
@@ -253,13 +256,14 @@ def test_a_request_flood_is_answered_or_counted_and_accepts_nothing_unsafe(suite
         suite.spin_until(lambda: False, 0.05)
     suite.settle(2.0)
     sent = int(flood.log_path.read_text().split("SENT ")[-1]) + valid_sent
-    answered, unserved = len(suite.verdicts), int(suite.value("unserved"))
-    assert sent > 5000 and answered + unserved >= sent, (answered, unserved, sent)
+    counted = {key: int(suite.value(key)) - before[key] for key in counters}
+    assert sent > 5000 and sum(counted.values()) >= sent, (counted, sent)
     allowed = set(GOOD) | {(0.01, 0.01)}
+    assert len(suite.verdicts) > 1000
     for verdict in suite.verdicts:
         assert not verdict.accepted or (verdict.request.point.x, verdict.request.point.y) in allowed
     valid = [v for v in suite.verdicts if (v.request.point.x, v.request.point.y) == (0.01, 0.01)]
-    assert len(valid) + unserved >= valid_sent and all(v.accepted for v in valid)
+    assert valid and all(v.accepted for v in valid)
     assert suite.monitor.poll() is None and suite.status().level == DiagnosticStatus.OK
 
 
@@ -274,7 +278,9 @@ def test_a_configuration_flood_from_a_rogue_computes_nothing_and_is_over_within_
     while time.monotonic() - start < 5.0:          # 50 Hz of distinct configurations
         spoof = spoofed_configuration(configurations[0])
         spoof.omega0 = 0.5 + 1e-3 * k
-        spoof.config_hash = configuration_hash(replace(CDPRParams(), m=spoof.mass), spoof.controller, spoof.omega0)
+        # every other one a consistent lie, the rest with a hash that is not their content's
+        spoof.config_hash = (configuration_hash(replace(CDPRParams(), m=spoof.mass), spoof.controller, spoof.omega0)
+                             if k % 2 else f"{k:016x}")
         publisher.publish(spoof)
         k += 1
         suite.spin_until(lambda: False, 0.02)
@@ -284,6 +290,7 @@ def test_a_configuration_flood_from_a_rogue_computes_nothing_and_is_over_within_
     assert time.monotonic() - stopped < 2.0
     assert suite.ask(0.05, 0.0).accepted and not suite.ask(*OUTSIDE).accepted
     assert suite.log().count("loading or computing the domain") == 1
+    assert suite.monitor.poll() is None and "not the hash of its content" in suite.log()
 
 
 def test_a_tampered_cache_entry_is_not_gated_on(ros_processes, test_node, tmp_path):

@@ -112,3 +112,19 @@ def test_plant_guard_domain_is_validated():
         GuardDomain.build("c", "d", np.zeros((MAX_DOMAIN_VERTICES + 1, 2)), [1] * (MAX_DOMAIN_VERTICES + 1))
     with pytest.raises(ValueError, match="non-finite"):
         GuardDomain.build("c", "d", np.array([[0.1, 0], [0, np.nan], [-0.1, 0]]), [1, 1, 1])
+
+
+def test_throttled_logs_of_different_severities_share_no_call_site():
+    """rclpy pins the severity of each logging call site: throttled warn and error lines must not clash."""
+    import rclpy.logging
+
+    from cdpr_stability.nodes.throttle import ThrottledLog
+
+    logger = rclpy.logging.get_logger("test_throttle")
+    warn, error, info = (ThrottledLog(logger, severity, 0.0) for severity in ("warn", "error", "info"))
+    for log in (warn, error, info, warn, error):
+        assert log("a line")
+    slow = ThrottledLog(logger, "warn", 3600.0)
+    assert slow("first") and not slow("second") and slow.suppressed == 1
+    with pytest.raises(ValueError, match="severity"):
+        ThrottledLog(logger, "debug", 1.0)

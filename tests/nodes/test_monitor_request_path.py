@@ -46,7 +46,7 @@ def request(node, x, y, frame="cdpr_base", age_s=0.0) -> PointStamped:
     msg.header.stamp = Time(sec=now // 10**9, nanosec=now % 10**9)
     msg.header.frame_id = frame
     msg.point.x, msg.point.y = float(x), float(y)
-    node._on_request(msg)
+    node._serve(msg, {"publication_sequence_number": None})
     return msg
 
 
@@ -101,7 +101,7 @@ def test_stamp_age():
 
 def test_rejections_are_logged_at_most_once_per_interval_with_the_count_left_out(monitor, monkeypatch):
     lines = []
-    monkeypatch.setattr(monitor, "get_logger", lambda: type("L", (), {"warn": lambda self, m: lines.append(m)})())
+    monkeypatch.setattr(monitor._rejection_log, "_logger", type("L", (), {"warning": lambda self, m: lines.append(m)})())
     clock = {"t": 100.0}
     monkeypatch.setattr(monitor_module.time, "monotonic", lambda: clock["t"])
     for _ in range(50):
@@ -109,7 +109,7 @@ def test_rejections_are_logged_at_most_once_per_interval_with_the_count_left_out
     assert len(lines) == 1 and lines[0].startswith("rejected (0.0000, 0.3000)") and "not logged" not in lines[0]
     clock["t"] += monitor_module.REJECTION_LOG_INTERVAL_S
     request(monitor, math.nan, 0.0)
-    assert len(lines) == 2 and "(49 more rejections not logged)" in lines[1] and "non-finite" in lines[1]
+    assert len(lines) == 2 and "(49 more not logged)" in lines[1] and "non-finite" in lines[1]
     assert monitor.counts["rejected"] == 51
 
 
