@@ -49,8 +49,6 @@ def _scaled(path, factor: float) -> None:
 
 def _relabelled(path, other: StabilityDomain) -> None:
     """Another configuration's domain with this entry's inputs and id: identity checks pass, physics not."""
-    a = _arrays(path.with_name("other.npz")) if path.with_name("other.npz").exists() else None
-    assert a is None
     other_path = other.save(path.with_name("other.npz"))
     a = _arrays(other_path)
     other_path.unlink()
