@@ -401,8 +401,7 @@ class MarginIndex:
         if not r < self.R:                       # far, or not finite
             if not math.isfinite(x) or not math.isfinite(y):
                 return math.nan, int(BoundaryKind.NONE), math.nan, math.nan
-            d, kind, near = self._query_many(np.array([[x, y]]))
-            return float(d[0]), int(kind[0]), float(near[0, 0]), float(near[0, 1])
+            return self._far1(x, y, r)
         k, inside = self._bin_inside1(x, y)
         j = bisect_right(self._bp_l, r, self._binoff_l[k], self._binoff_l[k + 1]) - 1
         leaf = self._bpleaf_l[j]
@@ -426,6 +425,29 @@ class MarginIndex:
         kind = self._kinds_l[bs] if bt < 0.5 else self._kinds_l[(bs + 1) % self.N]
         d = math.sqrt(best)
         return (d if inside else -d), kind, ax + bt * ex, ay + bt * ey
+
+    def _far1(self, x: float, y: float, r: float):
+        """One point outside the cell disc (it is outside the domain): the exact nearest segment by one
+        vectorised pass over all of them, min_k dist(q, s_k) with ties to the lowest k (as :meth:`_far`),
+        ~10x cheaper for a single point than the chunked path; beyond 1e6 R the nearest point of the same
+        direction at 1e6 R, and −|q − p| (−inf past the float range)."""
+        px, py = x, y
+        if not r <= self._r_huge:
+            scale = self._r_huge / r
+            px, py = x * scale, y * scale
+        c = self._cols
+        d2, t = _seg_d2(px, py, c[0], c[1], c[2], c[3], c[4])
+        s = int(np.argmin(d2))
+        ts = float(t[s])
+        ax, ay, ex, ey, _ = self._seg_l[s]
+        nx, ny = ax + ts * ex, ay + ts * ey
+        kind = self._kinds_l[s] if ts < 0.5 else self._kinds_l[(s + 1) % self.N]
+        if r <= self._r_huge:
+            return -math.sqrt(float(d2[s])), kind, nx, ny
+        try:
+            return -math.hypot(x - nx, y - ny), kind, nx, ny
+        except OverflowError:
+            return -math.inf, kind, nx, ny
 
     def _query_many(self, Q: np.ndarray):
         M = len(Q)
