@@ -56,8 +56,7 @@ from rclpy.serialization import deserialize_message
 
 from cdpr_stability import __version__
 from cdpr_stability.domain import BoundaryKind as Kind
-from cdpr_stability.domain import load_or_compute
-from cdpr_stability.domain.artifact import DomainComputationCancelled
+from cdpr_stability.domain import DomainComputationCancelled, load_or_compute
 from cdpr_stability.gate import FALLBACKS, Decision, GatePolicy, Reason, ReferenceGate
 from cdpr_stability.gate.integrity import (PublisherRule, SequenceGapCounter, duplicate_nodes, qualified_name)
 from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
@@ -314,9 +313,8 @@ class MonitorNode(Node):
             return
         self._domain_error = ""
         self._domain, self._domain_key = domain, key
-        origin = getattr(domain, "origin", domain.index_origin)
         self.get_logger().info(f"domain {domain.domain_id} ready in {time.monotonic() - started:.2f} s "
-                               f"(area {domain.area:.4f} m^2, {origin})")
+                               f"(area {domain.area:.4f} m^2, {domain.origin})")
         self._publish_domain(domain)
         self._update_serving()
         # The long-lived heap (modules, messages, the domain and its index) is final now: a full collection
