@@ -102,10 +102,11 @@ def run_node(make_node: Callable[[], Any], usage: str, argv: Sequence[str] | Non
     except RCLError as error:
         say(name, _rcl_message(error))
         return EXIT_BAD_INPUT
-    node, code = None, EXIT_OK
+    node, code, building = None, EXIT_OK, True
     try:
         node = make_node()
         _check_overrides(node, name, argv, files)
+        building = False
         if not _checking:
             (spin or rclpy.spin)(node)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -115,7 +116,8 @@ def run_node(make_node: Callable[[], Any], usage: str, argv: Sequence[str] | Non
     except (ParameterException, ValueError) as error:
         if not _stopped(rclpy, interrupts):
             say(name, error if isinstance(error, InputError) else _parameter_message(error, argv))
-            code = EXIT_BAD_INPUT
+            # while building the node it is its input; once running, a failure of the node itself
+            code = EXIT_BAD_INPUT if building else EXIT_FAILURE
     except failures as error:
         code = EXIT_FAILURE
         if node is None or finish is None:
