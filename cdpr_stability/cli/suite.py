@@ -130,6 +130,10 @@ def run_demo(args: argparse.Namespace) -> int:
 
     chosen_domain = args.domain_id if args.domain_id is not None else default_domain_id()  # $ROS_DOMAIN_ID
     scenario = args.scenario or find_config("demo_scenario.yaml")
+    code = check_up_inputs(UpOptions(params_file=args.params, scenario=scenario, bag_dir=args.out / "check",
+                                     domain_id=chosen_domain, time_scale=args.time_scale))
+    if code:
+        return code
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     rows, status = [], 0

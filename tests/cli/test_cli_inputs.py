@@ -84,3 +84,13 @@ def test_a_closed_stdout_ends_the_command_quietly(ros_env, pipeline, statuses):
     assert "Traceback" not in out.stderr and "BrokenPipeError" not in out.stderr, out.stderr
     assert out.stderr.strip() == "", out.stderr
     assert out.stdout.strip() in {f"status={s}" for s in statuses}, out.stdout
+
+
+def test_demo_checks_its_params_file_before_starting_anything(ros_env, tmp_path):
+    params = tmp_path / "params.yaml"
+    params.write_text("/cdpr/plant:\n  ros__parameters:\n    omega0: fast\n")
+    out = subprocess.run(CLI + ["demo", "--params", str(params), "--out", str(tmp_path / "out")], env=ros_env,
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    line = _one_line_error(out)
+    assert "plant" in line and "'omega0'" in line and "expected a double" in line
+    assert not (tmp_path / "out").exists()
