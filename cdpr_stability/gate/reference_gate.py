@@ -204,8 +204,14 @@ class ReferenceGate:
         centre = np.zeros(2)
         if self.policy.fallback == "centre" or self._margin(0.0, 0.0)[0] < self.policy.safety_margin:
             return (0.0, 0.0)
-        lo, hi = unsafe, centre   # margin(hi) >= safety margin, margin(lo) < safety margin
-        for _ in range(50):
+        return self._safe_end(unsafe, centre, 50)
+
+    def _safe_end(self, unsafe: np.ndarray, safe: np.ndarray, steps: int) -> tuple[float, float]:
+        """Bisection on the segment [unsafe, safe] (margin(safe) >= safety margin > margin(unsafe)): the safe
+        end of the last bracket, i.e. a point with margin >= safety margin within |safe − unsafe|/2^steps of
+        the crossing nearest to ``unsafe``'s side."""
+        lo, hi = unsafe, safe
+        for _ in range(steps):
             mid = 0.5 * (lo + hi)
             if self._margin(*mid)[0] >= self.policy.safety_margin:
                 hi = mid
@@ -236,16 +242,9 @@ class ReferenceGate:
         safe = np.array(self.reference_in_force)
         if self._margin(*candidate)[0] >= self.policy.safety_margin:
             return (float(candidate[0]), float(candidate[1]))
-        lo, hi = candidate, safe  # margin(hi) >= safety margin by construction
-        if self._margin(*hi)[0] < self.policy.safety_margin:
+        if self._margin(*safe)[0] < self.policy.safety_margin:
             return None
-        for _ in range(40):
-            mid = 0.5 * (lo + hi)
-            if self._margin(*mid)[0] >= self.policy.safety_margin:
-                hi = mid
-            else:
-                lo = mid
-        return (float(hi[0]), float(hi[1]))
+        return self._safe_end(candidate, safe, 40)
 
     def _refuse(self, reason: Reason, text: str, domain_id: str) -> Decision:
         return Decision(False, reason, text, float("nan"), 0, (float("nan"), float("nan")), self.reference_in_force,
