@@ -15,7 +15,6 @@
 from __future__ import annotations
 
 import os
-import random
 import subprocess
 import sys
 import tempfile
@@ -25,9 +24,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_gate_latency import ECHO, Probe, cpu_seconds, percentiles, stop  # noqa: E402
+from bench_gate_latency import ECHO, Probe, bench_environment, cpu_seconds, percentiles, stop  # noqa: E402
 
-from cdpr_stability.rosenv import child_environment, ensure_localhost  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 RATE_HZ = 200.0
@@ -124,11 +122,7 @@ class Diagnostics:
 
 
 def main() -> None:
-    ensure_localhost()
-    domain_id = random.randint(1, 100)
-    log_dir = tempfile.mkdtemp(prefix="cdpr_bench_log_")
-    env = child_environment(domain_id, log_dir)
-    os.environ.update(ROS_DOMAIN_ID=str(domain_id), ROS_LOG_DIR=log_dir)
+    env, log_dir = bench_environment()
     import rclpy
     from cdpr_stability_msgs.msg import DomainDescription, PlantConfiguration, ReferenceVerdict
     from geometry_msgs.msg import PointStamped

@@ -122,12 +122,17 @@ def stop(procs: list[subprocess.Popen]) -> None:
             proc.wait(timeout=10)
 
 
-def main() -> None:
+def bench_environment() -> tuple[dict[str, str], str]:
+    """A random domain id and a temporary log dir for this process and its children (loopback DDS)."""
     ensure_localhost()
     domain_id = random.randint(1, 100)
     log_dir = tempfile.mkdtemp(prefix="cdpr_bench_log_")
-    env = child_environment(domain_id, log_dir)
     os.environ.update(ROS_DOMAIN_ID=str(domain_id), ROS_LOG_DIR=log_dir)
+    return child_environment(domain_id, log_dir), log_dir
+
+
+def main() -> None:
+    env, log_dir = bench_environment()
     import rclpy
     from cdpr_stability_msgs.msg import DomainDescription, ReferenceVerdict, StabilityMargin
     from geometry_msgs.msg import PointStamped
