@@ -26,6 +26,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_gate_latency import ECHO, Probe, bench_environment, cpu_seconds, percentiles, stop  # noqa: E402
 
+from cdpr_stability.rosenv import ensure_localhost  # noqa: E402
+
 
 ROOT = Path(__file__).resolve().parents[1]
 RATE_HZ = 200.0
@@ -122,6 +124,7 @@ class Diagnostics:
 
 
 def main() -> None:
+    ensure_localhost()
     env, log_dir = bench_environment()
     import rclpy
     from cdpr_stability_msgs.msg import DomainDescription, PlantConfiguration, ReferenceVerdict
@@ -133,11 +136,11 @@ def main() -> None:
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
     cache = tempfile.mkdtemp(prefix="cdpr_bench_cache_")
     args = ["--ros-args", "-r", "__ns:=/cdpr"]
-    quiet = dict(env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    quiet = dict(cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     monitor_log = open(Path(log_dir) / "monitor.out", "w")
     procs = [
-        subprocess.Popen([sys.executable, "-c", ECHO], **quiet),
-        subprocess.Popen([sys.executable, "-m", "cdpr_stability.nodes.plant", *args], **quiet),
+        subprocess.Popen([sys.executable, "-c", ECHO], env=env, **quiet),
+        subprocess.Popen([sys.executable, "-m", "cdpr_stability.nodes.plant", *args], env=env, **quiet),
         subprocess.Popen([sys.executable, "-m", "cdpr_stability.nodes.monitor", *args, "-p", f"cache_dir:={cache}",
                           "-p", "max_reference_age_s:=5.0"], env=env, cwd=ROOT, stdout=monitor_log,
                          stderr=subprocess.STDOUT),

@@ -124,7 +124,6 @@ def stop(procs: list[subprocess.Popen]) -> None:
 
 def bench_environment() -> tuple[dict[str, str], str]:
     """A random domain id and a temporary log dir for this process and its children (loopback DDS)."""
-    ensure_localhost()
     domain_id = random.randint(1, 100)
     log_dir = tempfile.mkdtemp(prefix="cdpr_bench_log_")
     os.environ.update(ROS_DOMAIN_ID=str(domain_id), ROS_LOG_DIR=log_dir)
@@ -132,6 +131,7 @@ def bench_environment() -> tuple[dict[str, str], str]:
 
 
 def main() -> None:
+    ensure_localhost()
     env, log_dir = bench_environment()
     import rclpy
     from cdpr_stability_msgs.msg import DomainDescription, ReferenceVerdict, StabilityMargin

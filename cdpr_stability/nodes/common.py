@@ -107,7 +107,7 @@ def run_node(make_node: Callable[[], Any], usage: str, argv: Sequence[str] | Non
         node = make_node()
         _check_overrides(node, name, argv, files)
         building = False
-        if not _checking:
+        if not _checking and not interrupts:   # a Ctrl-C before rclpy's handler took over: already stopped
             (spin or rclpy.spin)(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

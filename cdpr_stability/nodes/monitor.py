@@ -184,6 +184,8 @@ class MonitorNode(Node):
         # The domain is computed in a worker thread; its completion wakes the executor through a guard
         # condition, so the node needs no polling timer competing with the requests.
         self._domain_ready = self.create_guard_condition(self._collect_domain)
+        self.get_logger().info(f"waiting for the configuration of {self._plant} (refusing requests until its "
+                               "domain is ready)")
 
     # -- trust: whose configuration, which publishers ---------------------------------------------
     def _publishers_of(self, topic: str) -> list[str]:

@@ -278,7 +278,7 @@ def test_a_second_sigint_during_destroy_node_is_ignored(ros_env, tmp_path):
     assert "Traceback" not in log.read_text() and "destroyed" in log.read_text(), log.read_text()
 
 
-READY = {"plant": "plant running", "monitor": "monitor", "recorder": "recording"}
+READY = {"plant": "plant running", "monitor": "waiting for the configuration of", "recorder": "recording"}
 
 
 @pytest.mark.parametrize("delay_s", [0.0, 0.01, 0.05])
@@ -288,12 +288,17 @@ def test_two_sigints_in_quick_succession_stop_a_node_cleanly(ros_env, tmp_path, 
     extra = ("-p", f"output_dir:={tmp_path}", "-p", "bag_name:=bag", "-p", "flush_period_s:=0.05") \
         if node == "recorder" else ()
     proc = _start(node_argv(node, *extra), ros_env, log)
-    _wait_for(log, READY[node], 60)
-    time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
-    time.sleep(delay_s)
-    proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=30) == 0, log.read_text()
+    try:
+        _wait_for(log, READY[node], 60)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        time.sleep(delay_s)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0, log.read_text()
+    finally:   # never leave a node behind on the session's domain (a stray monitor faults every later test)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
     assert "Traceback" not in log.read_text(), log.read_text()
     if node == "recorder":
         import yaml

@@ -25,8 +25,9 @@ def test_sigint_during_start_up_exits_0_without_a_traceback(node, delay_s, ros_e
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
 
 
-def test_the_quiet_start_handler_is_only_for_node_programs():
+def test_the_quiet_start_handler_is_only_for_node_programs(ros_env):
     """Importing the nodes package elsewhere (tests, the CLI) leaves Python's Ctrl-C handling alone."""
     code = "import signal, cdpr_stability.nodes; print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)"
-    result = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    result = subprocess.run([sys.executable, "-c", code], env=ros_env, cwd=ROOT, capture_output=True, text=True,
+                            timeout=60)
     assert result.stdout.strip() == "True", result.stderr

@@ -15,8 +15,8 @@ ALLOWED = {
     "model": {"model"},
     "continuation": {"continuation"},
     "domain": {"domain", "model", "continuation"},
-    "gate": {"gate"},
-    "bag": {"bag"},
+    "gate": {"gate", "domain"},   # the plant's guard uses the domain's margin code
+    "bag": {"bag", "rosenv"},     # bounded file and YAML reads (rosenv imports nothing of ROS)
     "suite": {"suite", "rosenv", "gate"},  # the launcher sits above the nodes; it only must not need rclpy
 }
 
