@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import os
+import struct
 import subprocess
 import sys
 import tempfile
@@ -33,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RATE_HZ = 200.0
 COUNT = 1000            # requests per path in table 1
 BLOCK = 100
+WARM_UP = 50            # requests per path before the measured ones
 FLOOD_HZ, FLOOD_S = 2000, 5.0
 CONFIG_FLOOD_HZ, CONFIG_FLOOD_S = 50.0, 20.0
 # request kinds of table 1: x of each (a unique offset is added: the verdict is matched by its x)
@@ -93,7 +95,16 @@ def alternate(node, paths: list[Probe]) -> None:
     import rclpy
 
     spin_until(node, lambda: all(p.pub.get_subscription_count() for p in paths), 30)
-    time.sleep(0.5)
+    for path in paths:             # warm-up, not measured: every reply path matched and exercised once
+        for j in range(WARM_UP):
+            path.publish(node, 0.019 - 1e-6 * j)
+            spin_for(node, 1.0 / RATE_HZ)
+    spin_for(node, 0.5)
+    for path in paths:
+        for samples in (*path.latencies.values(), *getattr(path, "by_kind", {}).values()):
+            samples.clear()
+        for sent in path.sent.values():
+            sent.clear()
     period, next_time = 1.0 / RATE_HZ, time.perf_counter()
     for i in range(COUNT * len(paths)):
         block, j = divmod(i, BLOCK)
@@ -121,6 +132,23 @@ class Diagnostics:
 
     def ok(self) -> bool:
         return self.last is not None and self.last.level == b"\x00"   # DiagnosticStatus.OK
+
+
+def verdict_offsets() -> dict[str, int]:
+    """Byte offsets, in a serialised ReferenceVerdict whose frame ids are 'cdpr_base', of its stamp, its
+    request's stamp and its request's x (found on a sample, so a change of the layout fails here)."""
+    from cdpr_stability_msgs.msg import ReferenceVerdict
+    from rclpy.serialization import serialize_message
+
+    sample = ReferenceVerdict()
+    sample.header.frame_id = sample.request.header.frame_id = "cdpr_base"
+    sample.header.stamp.sec, sample.header.stamp.nanosec = 123456789, 987654321
+    sample.request.header.stamp.sec, sample.request.header.stamp.nanosec = 223456789, 887654321
+    sample.request.point.x = 0.0113579
+    raw = serialize_message(sample)
+    return {"stamp": raw.find(struct.pack("<iI", 123456789, 987654321)),
+            "request_stamp": raw.find(struct.pack("<iI", 223456789, 887654321)),
+            "x": raw.find(struct.pack("<d", 0.0113579))}
 
 
 def main() -> None:
@@ -179,13 +207,43 @@ def main() -> None:
         before = {k: int(diagnostics.value(k)) for k in ("accepted", "rejected", "unserved")}
         flood = subprocess.Popen([sys.executable, str(ROOT / "tests/faults/flood_script.py"), str(FLOOD_HZ),
                                   str(FLOOD_S)], env=env, cwd=ROOT, stdout=subprocess.PIPE, text=True)
-        valid = Probe(node, "/cdpr/reference_request",
-                      {"verdict": (ReferenceVerdict, "/cdpr/verdict", lambda m: m.request.point.x)})
+        # The valid verdicts are picked out of the flood's raw (CDR) verdicts without decoding the rest: this
+        # reader must not fall behind 2,000 verdicts/s and load the 2 cores it shares with the monitor.
+        offsets = verdict_offsets()
+        sent_at: dict[float, float] = {}
+        decided: list[float] = []     # request stamp -> verdict stamp [s], both from this machine's clock
+        round_trip: list[float] = []  # publish -> verdict received here [s]
+
+        def account(raw: bytes) -> None:
+            x = struct.unpack_from("<d", raw, offsets["x"])[0]
+            if 0.011 <= x < 0.012:
+                sec, nsec = struct.unpack_from("<iI", raw, offsets["stamp"])
+                rsec, rnsec = struct.unpack_from("<iI", raw, offsets["request_stamp"])
+                decided.append((sec - rsec) + 1e-9 * (nsec - rnsec))
+                t = sent_at.pop(x, None)
+                if t is not None:
+                    round_trip.append(time.perf_counter() - t)
+
+        def on_raw_verdict(raw: bytes) -> None:
+            account(raw)
+            for _ in range(256):          # the waiting ones too, in this wake-up (as the monitor does)
+                with verdicts.handle:
+                    taken = verdicts.handle.take_message(verdicts.msg_type, verdicts.raw)
+                if taken is None:
+                    return
+                account(taken[0])
+        verdicts = node.create_subscription(ReferenceVerdict, "/cdpr/verdict", on_raw_verdict, 1000, raw=True)
+        valid_pub = node.create_publisher(PointStamped, "/cdpr/reference_request", 100)
         spin_for(node, 1.0)       # the flood starts (it waits for the subscription, then 0.5 s)
         i, valid_sent = 0, 0
         cpu0, wall0 = cpu_seconds(monitor_pid), time.monotonic()
         while flood.poll() is None:
-            valid.publish(node, 0.011 + 1e-6 * i)
+            msg = PointStamped()
+            msg.header.frame_id = "cdpr_base"
+            msg.header.stamp = node.get_clock().now().to_msg()
+            msg.point.x = 0.011 + 1e-7 * i
+            sent_at[msg.point.x] = time.perf_counter()
+            valid_pub.publish(msg)
             i += 1
             valid_sent += 1
             spin_for(node, 1.0 / 50)
@@ -195,12 +253,15 @@ def main() -> None:
         after = {k: int(diagnostics.value(k)) for k in ("accepted", "rejected", "unserved")}
         counted = {k: after[k] - before[k] for k in after}
         total = flood_sent + valid_sent
-        p50, p99 = percentiles(valid.latencies["verdict"])
+        p50, p99 = percentiles(round_trip)
         rows.append("")
         rows.append(f"2. flood {FLOOD_HZ} req/s x {FLOOD_S:g} s (half bad) + valid requests at 50 Hz"
                     "   target valid p99 <= 20 ms, every request answered or counted")
-        rows.append(f"   valid requests: {len(valid.latencies['verdict'])}/{valid_sent} answered, p50 {p50:.3f} ms, "
-                    f"p99 {p99:.3f} ms (echo p99 {base99:.3f} ms)")
+        d50, d99 = percentiles(decided)
+        rows.append(f"   valid requests, request stamp -> verdict stamp (queueing + decision in the monitor): "
+                    f"n {len(decided)}, p50 {d50:.3f} ms, p99 {d99:.3f} ms")
+        rows.append(f"   valid requests, round trip to this bench's reader ({len(round_trip)}/{valid_sent} received): "
+                    f"p50 {p50:.3f} ms, p99 {p99:.3f} ms")
         rows.append(f"   sent {total}: answered {counted['accepted'] + counted['rejected']} "
                     f"(accepted {counted['accepted']}, rejected {counted['rejected']}), counted unserved "
                     f"{counted['unserved']}, unaccounted {max(0, total - sum(counted.values()))}; "

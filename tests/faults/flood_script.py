@@ -4,7 +4,7 @@ usage: flood_script.py RATE_HZ DURATION_S [--namespace /cdpr] [--name flooder]
 
 Waits for the monitor's subscription, then publishes RATE_HZ requests per second for DURATION_S
 seconds, in bursts of 1 ms: half of them bad (far outside, absurd, NaN, just outside, on a winder's
-edge, outside the triangle), half inside the domain; prints "SENT <n>" on stdout when done.
+edge, outside the triangle), half inside the domain, alternating; prints "SENT <n>" on stdout when done.
 """
 
 import sys
@@ -32,18 +32,32 @@ def main() -> int:
     while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
         time.sleep(0.05)
     time.sleep(0.5)
-    msg = PointStamped()
-    msg.header.frame_id = "cdpr_base"
+    from rclpy.serialization import serialize_message
+
+    points = [p for pair in zip(GOOD * 3, BAD * 2) for p in pair]    # good, bad, good, bad, ...
+
+    def serialised(now_ns: int) -> list[bytes]:
+        """Every request of the cycle, stamped now and serialised once: the flooder's cost per request
+        is one raw publish, so that it leaves the CPU to the monitor (an attacker would)."""
+        out = []
+        for x, y in points:
+            msg = PointStamped()
+            msg.header.frame_id = "cdpr_base"
+            msg.header.stamp = Time(sec=now_ns // 10**9, nanosec=now_ns % 10**9)
+            msg.point.x, msg.point.y = x, y
+            out.append(serialize_message(msg))
+        return out
+
     sent = 0
     start = time.monotonic()
+    batch, batch_time = serialised(node.get_clock().now().nanoseconds), start
     while time.monotonic() - start < duration:
-        due = int((time.monotonic() - start) * rate) + 1
+        now = time.monotonic()
+        if now - batch_time > 0.1:       # fresh stamps ten times a second
+            batch, batch_time = serialised(node.get_clock().now().nanoseconds), now
+        due = int((now - start) * rate) + 1
         while sent < due:
-            x, y = BAD[sent % len(BAD)] if sent % 2 else GOOD[sent % len(GOOD)]
-            now = node.get_clock().now().nanoseconds
-            msg.header.stamp = Time(sec=now // 10**9, nanosec=now % 10**9)
-            msg.point.x, msg.point.y = x, y
-            publisher.publish(msg)
+            publisher.publish(batch[sent % len(batch)])
             sent += 1
         time.sleep(0.001)
     time.sleep(1.0)      # let the reliable writer deliver what is in flight
