@@ -19,6 +19,7 @@ EXECUTABLES = {
     "recorder": "cdpr_stability.nodes.recorder",
     "scenario_player": "cdpr_stability.nodes.scenario_player",
     "replay": "cdpr_stability.nodes.replay",
+    "visualizer": "cdpr_stability.nodes.visualizer",
 }
 
 here = Path(__file__).parent

@@ -49,3 +49,10 @@
     wait_timeout_s: 10.0
     linger_s: 2.0
     stale_age_s: 10.0
+
+/cdpr/visualizer:
+  ros__parameters:
+    frame_id: cdpr_base      # frame of every marker: RViz's fixed frame
+    rate_hz: 10.0            # markers/live publication rate
+    line_width: 0.003        # m, boundary / triangle / cable lines
+    text_height: 0.015       # m, labels
