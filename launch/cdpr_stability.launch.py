@@ -31,6 +31,8 @@ def generate_launch_description():
     params = LaunchConfiguration("params_file")
     scenario = LaunchConfiguration("scenario")
     time_scale = LaunchConfiguration("time_scale")
+    record = LaunchConfiguration("record")
+    recording = ["'", record, "'.lower() in ('true', '1')"]
     common = {"namespace": LaunchConfiguration("namespace"), "output": "screen", "emulate_tty": True}
     return LaunchDescription([
         DeclareLaunchArgument("params_file", default_value=default_params, description="ROS params YAML"),
@@ -51,7 +53,7 @@ def generate_launch_description():
                                os.environ.get("RCUTILS_COLORIZED_OUTPUT", "1" if sys.stdout.isatty() else "0")),
         Node(package="cdpr_stability", executable="recorder", name="recorder",
              parameters=[params, {"output_dir": LaunchConfiguration("bag_dir")}],
-             condition=IfCondition(LaunchConfiguration("record")), **common),
+             condition=IfCondition(record), **common),
         Node(package="cdpr_stability", executable="plant", name="plant",
              parameters=[params, {"controller": LaunchConfiguration("controller"),
                                   "omega0": LaunchConfiguration("omega0"),
@@ -60,6 +62,8 @@ def generate_launch_description():
         Node(package="cdpr_stability", executable="visualizer", name="visualizer", parameters=[params], **common),
         Node(package="cdpr_stability", executable="scenario_player", name="scenario_player",
              parameters=[params, {"scenario_file": scenario, "time_scale": time_scale,
-                                  "wait_for_subscribers": 2, "wait_for_state_subscribers": 3}],
+                                  # the monitor (+ the recorder); the plant's state: + this player
+                                  "wait_for_subscribers": PythonExpression(["2 if ", *recording, " else 1"]),
+                                  "wait_for_state_subscribers": PythonExpression(["3 if ", *recording, " else 2"])}],
              condition=IfCondition(PythonExpression(["'", scenario, "' != ''"])), **common),
     ])
