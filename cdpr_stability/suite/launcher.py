@@ -1,7 +1,7 @@
 """Starts the node suite as separate processes and supervises them (no rclpy).
 
-``cdpr-stability up`` = :func:`run_up`: recorder, plant, monitor (and optionally the scenario
-player) are started as ``python -m cdpr_stability.nodes.X --ros-args -r __ns:=/cdpr
+``cdpr-stability up`` = :func:`run_up`: recorder, plant, monitor (and optionally the visualizer and
+the scenario player) are started as ``python -m cdpr_stability.nodes.X --ros-args -r __ns:=/cdpr
 --params-file FILE -p ...``, each in its own session (a terminal Ctrl-C reaches only the
 launcher, which then stops the nodes once, in order) and with the loopback environment of
 :func:`cdpr_stability.rosenv.child_environment`. Stopping is SIGINT, then SIGTERM, then SIGKILL
@@ -181,6 +181,7 @@ class UpOptions:
     log_dir: Path | None = None
     monitor: bool = True
     recorder: bool = True
+    visualizer: bool = False  # markers/domain and markers/live for RViz / Foxglove
     verbose: bool = False
     wait_for_domain_s: float = 300.0
     stop_timeout_s: float = 10.0
@@ -221,6 +222,9 @@ def up_commands(options: UpOptions, log_dir: Path) -> list[tuple[str, list[str],
                                            parameters=plant), False))
     if options.monitor:
         commands.append(("monitor", node_command("cdpr_stability.nodes.monitor", params_file=params_file), False))
+    if options.visualizer:
+        commands.append(("visualizer", node_command("cdpr_stability.nodes.visualizer", params_file=params_file),
+                         False))
     if options.scenario is not None:
         player = {
             "scenario_file": str(Path(options.scenario).resolve()),

@@ -257,3 +257,27 @@ def test_live_markers_follow_the_plant_and_show_the_reference_and_the_last_rejec
     assert (point.id, point.type, xy(point.pose.position)) == (0, Marker.SPHERE, (0.3, 0.0))
     assert text.id == 1 and text.text.startswith("OUTSIDE_STABLE_DOMAIN: ")
     assert xy(of(array, "reference")[0].pose.position) == (0.04, 0.0)  # the rejection kept the reference
+
+
+# ------------------------------------------------------------------ parameters, `cdpr-stability up`
+def test_the_shipped_params_file_suits_the_visualizer_and_a_bad_rate_is_refused(ros_env):
+    import subprocess
+
+    from cdpr_stability.suite.launcher import find_config
+
+    base = [sys.executable, "-m", "cdpr_stability.nodes.visualizer", "--check-parameters", "--ros-args",
+            "-r", "__ns:=/cdpr", "--params-file", str(find_config("params.yaml"))]
+    ok = subprocess.run(base, env=ros_env, capture_output=True, text=True, timeout=60)
+    assert ok.returncode == 0, ok.stderr
+    bad = subprocess.run(base + ["-p", "rate_hz:=0.0"], env=ros_env, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "rate_hz" in bad.stderr
+
+
+def test_up_starts_the_visualizer_only_when_asked(tmp_path):
+    from cdpr_stability.suite.launcher import UpOptions, up_commands
+
+    assert "visualizer" not in [name for name, _, _ in up_commands(UpOptions(), tmp_path)]
+    commands = {name: argv for name, argv, _ in up_commands(UpOptions(visualizer=True), tmp_path)}
+    assert list(commands) == ["recorder", "plant", "monitor", "visualizer"]
+    assert commands["visualizer"][1:3] == ["-m", "cdpr_stability.nodes.visualizer"]
+    assert "--params-file" in commands["visualizer"]
