@@ -134,32 +134,43 @@ class Network:
         self.created.clear()
 
     # -- processes -------------------------------------------------------------------------------
-    def environment(self) -> dict[str, str]:
-        """Inside a namespace: SUBNET discovery (the namespace holds only lo and its veth), the run's domain,
-        a temp log dir; UDPv4 only, as between two machines (no shared-memory shortcut between "hosts")."""
+    def environment(self, discovery: str = "SUBNET", peers: tuple[str, ...] = ()) -> dict[str, str]:
+        """Inside a namespace: SUBNET discovery (the namespace holds only lo and its veth) or another range
+        with static peers (addresses of the other hosts, in 10.77.0.0/24), the run's domain, a temp log dir;
+        UDPv4 only, as between two machines (no shared-memory shortcut between "hosts")."""
         env = child_environment(self.domain_id, str(self.log_dir / "ros_log"))
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
-        env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
+        env.pop("ROS_STATIC_PEERS", None)
+        if peers:
+            assert all(ipaddress.ip_address(peer) in SUBNET for peer in peers), peers
+            env["ROS_STATIC_PEERS"] = ";".join(peers)
+        transports = os.environ.get("CDPR_MULTIHOST_TRANSPORTS", "UDPv4")
+        if transports != "DEFAULT":  # DEFAULT: Fast DDS's own choice (SHM + UDPv4)
+            env["FASTDDS_BUILTIN_TRANSPORTS"] = transports
+        else:
+            env.pop("FASTDDS_BUILTIN_TRANSPORTS", None)
         return env
 
-    def start(self, host: str, argv: list[str], name: str, **kwargs) -> subprocess.Popen:
+    def start(self, host: str, argv: list[str], name: str, discovery: str = "SUBNET", peers: tuple[str, ...] = (),
+              **kwargs) -> subprocess.Popen:
         self.check()  # the rule is asserted again right before a ROS process starts in a namespace
         out = open(self.log_dir / f"{name}.log", "w")
-        proc = subprocess.Popen(["ip", "netns", "exec", self.ns[host], *argv], env=self.environment(),
+        proc = subprocess.Popen(["ip", "netns", "exec", self.ns[host], *argv], env=self.environment(discovery, peers),
                                 stdout=out, stderr=subprocess.STDOUT, cwd=ROOT, **kwargs)
         proc.log_path = self.log_dir / f"{name}.log"
         self.processes.append(proc)
         return proc
 
-    def node(self, host: str, node: str, *parameters: str, name: str | None = None) -> subprocess.Popen:
-        return self.start(host, node_argv(node, *parameters), name or node)
+    def node(self, host: str, node: str, *parameters: str, name: str | None = None, **kwargs) -> subprocess.Popen:
+        return self.start(host, node_argv(node, *parameters), name or node, **kwargs)
 
-    def probe(self, host: str, name: str, *flags: str) -> "Probe":
+    def probe(self, host: str, name: str, *flags: str, discovery: str = "SUBNET",
+              peers: tuple[str, ...] = ()) -> "Probe":
         self.check()
         log = open(self.log_dir / f"{name}.stderr.log", "w")
         proc = subprocess.Popen(["ip", "netns", "exec", self.ns[host], sys.executable, str(PROBE), "--name", name,
-                                 *flags], env=self.environment(), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                stderr=log, text=True, cwd=ROOT)
+                                 *flags], env=self.environment(discovery, peers), stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, stderr=log, text=True, cwd=ROOT)
         self.processes.append(proc)
         return Probe(proc, name)
 

@@ -36,8 +36,37 @@ def system(network, tmp_path_factory):
     monitor = network.node("B", "monitor", f"cache_dir:={cache}")
     probe_a = network.probe("A", "mh_probe_a", "--state")
     probe_b = network.probe("B", "mh_probe_b", "--diagnostics")
-    yield {"work": work, "cache": cache, "recorder": recorder, "plant": plant, "monitor": monitor,
-           "A": probe_a, "B": probe_b, "C": probe_c, "network": network}
+    running = {"work": work, "cache": cache, "recorder": recorder, "plant": plant, "monitor": monitor,
+               "A": probe_a, "B": probe_b, "C": probe_c, "network": network}
+    _wait_until_serving(running)
+    yield running
+
+
+WANTED_NODES = {"/cdpr/plant", "/cdpr/monitor", "/cdpr/recorder"}
+
+
+def _wait_until_serving(system) -> None:
+    """Every host sees the three nodes, the monitor's diagnostics are OK (on B and across the bridge on C), the
+    plant follows its monitor's reference, and the recorder has subscribed to the verdicts (before any request:
+    the bag test relies on it)."""
+    for host in "ABC":
+        deadline = time.monotonic() + 60.0
+        while not WANTED_NODES <= set(names := system[host].ask({"cmd": "nodes"}, "nodes")["names"]):
+            _alive(system)
+            assert time.monotonic() < deadline, f"host {host} sees only {names}"
+            time.sleep(0.2)
+    for host in "BC":
+        ok = system[host].wait_for(lambda e: e["event"] == "diag" and e["level"] == OK, DOMAIN_TIMEOUT_S)
+        _alive(system)
+        assert ok is not None, (host, system[host].snapshot("diag")[-3:])
+    state = system["A"].wait_for(lambda e: e["event"] == "state" and e["reference_status"] == 0, 30.0)
+    assert state is not None, system["A"].snapshot("state")[-3:]
+    deadline = time.monotonic() + 30.0
+    while "recorder" not in system["C"].ask({"cmd": "subscribers", "topic": "/cdpr/verdict"}, "subscribers")["names"]:
+        assert time.monotonic() < deadline, "the recorder never subscribed to /cdpr/verdict"
+        time.sleep(0.2)
+    assert system["C"].ask({"cmd": "wait_matched", "timeout": 30.0}, "matched")["ok"]
+    time.sleep(1.0)  # matching completes after the graph shows the subscription
 
 
 def _alive(system) -> None:
@@ -47,27 +76,16 @@ def _alive(system) -> None:
 
 
 def test_nodes_discover_each_other_across_hosts_and_the_monitor_serves(system):
-    wanted = {"/cdpr/plant", "/cdpr/monitor", "/cdpr/recorder"}
+    """(The system fixture waited for all of it; checked here once more, explicitly.)"""
     for host in "ABC":
-        deadline = time.monotonic() + 60.0
-        while not wanted <= set(names := system[host].ask({"cmd": "nodes"}, "nodes")["names"]):
-            _alive(system)
-            assert time.monotonic() < deadline, f"host {host} sees only {names}"
-            time.sleep(0.2)
-    for host in "BC":  # diagnostics OK on the monitor's host and across the bridge
-        ok = system[host].wait_for(lambda e: e["event"] == "diag" and e["level"] == OK, DOMAIN_TIMEOUT_S)
-        _alive(system)
-        assert ok is not None, (host, system[host].snapshot("diag")[-3:])
-    # the plant (A) sees its monitor's reference with the matching domain: it follows it
-    state = system["A"].wait_for(lambda e: e["event"] == "state" and e["reference_status"] == 0, 30.0)
-    assert state is not None, system["A"].snapshot("state")[-3:]
-    # the recorder subscribed to the verdicts before any request (test_bag_holds_every_verdict relies on it)
-    deadline = time.monotonic() + 30.0
-    while "recorder" not in system["C"].ask({"cmd": "subscribers", "topic": "/cdpr/verdict"}, "subscribers")["names"]:
-        assert time.monotonic() < deadline, "the recorder never subscribed to /cdpr/verdict"
-        time.sleep(0.2)
-    assert system["C"].ask({"cmd": "wait_matched", "timeout": 30.0}, "matched")["ok"]
-    time.sleep(1.0)  # matching completes after the graph shows the subscription
+        names = set(system[host].ask({"cmd": "nodes"}, "nodes")["names"])
+        assert WANTED_NODES <= names, (host, names)
+    for host in "BC":
+        mark = len(system[host].snapshot())
+        latest = system[host].wait_for(lambda e: e["event"] == "diag", 5.0, since=mark)
+        assert latest is not None and latest["level"] == OK, (host, latest)
+    latest = system["A"].wait_for(lambda e: e["event"] == "state", 5.0, since=len(system["A"].snapshot()))
+    assert latest is not None and latest["reference_status"] == 0 and latest["status"] == 0, latest
     system["network"].check()
 
 
@@ -139,10 +157,9 @@ def test_request_to_verdict_latency_across_hosts(system):
 
 def test_partition_of_the_plant_goes_stale_and_recovers_without_restarts(system):
     network, probe_a, probe_b = system["network"], system["A"], system["B"]
-    reference = [0.05, 0.0]  # the last accepted request (latency test)
-    held = probe_a.wait_for(lambda e: e["event"] == "state" and e["ref"] == reference, 10.0,
-                            since=len(probe_a.snapshot()) - 1 if probe_a.snapshot() else 0)
-    assert held is not None, probe_a.snapshot("state")[-3:]
+    held = probe_a.wait_for(lambda e: e["event"] == "state", 10.0, since=len(probe_a.snapshot()))
+    assert held is not None and held["reference_status"] == 0, held
+    reference = held["ref"]  # the last accepted reference, followed by the plant
     assert probe_b.wait_for(lambda e: e["event"] == "diag" and e["level"] == OK, 10.0,
                             since=len(probe_b.snapshot())) is not None
     pids = {name: system[name].pid for name in ("plant", "monitor", "recorder")}
@@ -176,6 +193,8 @@ def test_partition_of_the_plant_goes_stale_and_recovers_without_restarts(system)
 
 def test_bag_holds_every_verdict_published_while_the_recorder_was_connected(system):
     probe_c, recorder = system["C"], system["recorder"]
+    samples = probe_c.ask({"cmd": "latency", "n": 20, "x": 0.04, "y": -0.01, "gap": 0.01}, "latency")["samples"]
+    assert None not in samples
     time.sleep(0.5)
     recorder.send_signal(signal.SIGINT)
     assert recorder.wait(timeout=30) == 0, Path(recorder.log_path).read_text()[-2000:]
@@ -187,5 +206,5 @@ def test_bag_holds_every_verdict_published_while_the_recorder_was_connected(syst
         for connection, _timestamp, _raw in reader.messages():
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
     print(f"\nbag (recorder in C): {dict(sorted(counts.items()))}; probe in C saw {seen['verdicts']} verdicts")
-    assert seen["verdicts"] >= 400 + 7  # latency (2 x 200) + the scenario's 7 requests
+    assert seen["verdicts"] >= 20  # 427 after the whole module: scenario 7, latency 2 x 200, these 20
     assert counts.get("/cdpr/verdict", 0) == seen["verdicts"]
