@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, node_argv  # noqa: E402  (tests/multihost/conftest.py)
+from netns_helpers import ROOT, node_argv
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 SCENARIO = ROOT / "bags" / "samples" / "scenario.yaml"
@@ -98,7 +98,7 @@ def _play(start, summary: Path, timeout: float = 90.0) -> dict:
     return json.loads(summary.read_text())
 
 
-def test_scenario_gives_the_same_verdict_reasons_as_on_one_host(system, ros_env, tmp_path):
+def test_scenario_gives_the_same_verdict_reasons_as_on_one_host(system, ros_env, tmp_path, report):
     network = system["network"]
     across = _play(lambda argv: network.start("C", argv, "player_multihost"), tmp_path / "multihost.json")
     _alive(system)
@@ -126,7 +126,7 @@ def test_scenario_gives_the_same_verdict_reasons_as_on_one_host(system, ros_env,
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
-    print(f"\nscenario across hosts: {across['by_reason']}\nscenario on one host:  {one_host['by_reason']}")
+    report(f"scenario across hosts: {across['by_reason']}\nscenario on one host:  {one_host['by_reason']}")
     # what the scenario file implies: inside, near the boundary and the centre accepted; one of each refusal
     implied = {"ACCEPTED": 3, "OUTSIDE_STABLE_DOMAIN": 1, "NOT_FINITE": 1, "WRONG_FRAME": 1, "STALE_STAMP": 1}
     assert one_host["by_reason"] == implied, one_host
@@ -140,7 +140,7 @@ def _percentiles(samples: list[float]) -> tuple[float, float]:
     return statistics.median(ordered), p99
 
 
-def test_request_to_verdict_latency_across_hosts(system):
+def test_request_to_verdict_latency_across_hosts(system, report):
     results = {}
     for host, label in (("C", "across hosts (C -> monitor in B -> C)"), ("B", "same host as the monitor (B)")):
         samples = system[host].ask({"cmd": "latency", "n": 200, "x": 0.05, "y": 0.0, "gap": 0.005}, "latency",
@@ -150,12 +150,12 @@ def test_request_to_verdict_latency_across_hosts(system):
         p50, p99 = _percentiles(samples)
         results[label] = (p50, p99, max(samples))
     for label, (p50, p99, worst) in results.items():
-        print(f"\nrequest -> verdict latency, {label}: p50 {p50 * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms, "
+        report(f"request -> verdict latency, {label}: p50 {p50 * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms, "
               f"max {worst * 1e3:.2f} ms (200 requests)")
     _alive(system)
 
 
-def test_partition_of_the_plant_goes_stale_and_recovers_without_restarts(system):
+def test_partition_of_the_plant_goes_stale_and_recovers_without_restarts(system, report):
     network, probe_a, probe_b = system["network"], system["A"], system["B"]
     held = probe_a.wait_for(lambda e: e["event"] == "state", 10.0, since=len(probe_a.snapshot()))
     assert held is not None and held["reference_status"] == 0, held
@@ -181,7 +181,7 @@ def test_partition_of_the_plant_goes_stale_and_recovers_without_restarts(system)
     ok = probe_b.wait_for(lambda e: e["event"] == "diag" and e["level"] == OK and e["t"] > t_up, 30.0, since=up_mark)
     assert ok is not None, probe_b.snapshot("diag", since=up_mark)[-3:]
     recovered_after = ok["t"] - t_up
-    print(f"\npartition of A: monitor diagnostics STALE {stale_after:.2f} s after link down "
+    report(f"partition of A: monitor diagnostics STALE {stale_after:.2f} s after link down "
           f"(stale_timeout_s 1.0); OK again {recovered_after:.2f} s after link up")
     assert stale_after < 2.0
     _alive(system)
@@ -191,7 +191,7 @@ def test_partition_of_the_plant_goes_stale_and_recovers_without_restarts(system)
     network.check()
 
 
-def test_bag_holds_every_verdict_published_while_the_recorder_was_connected(system):
+def test_bag_holds_every_verdict_published_while_the_recorder_was_connected(system, report):
     probe_c, recorder = system["C"], system["recorder"]
     samples = probe_c.ask({"cmd": "latency", "n": 20, "x": 0.04, "y": -0.01, "gap": 0.01}, "latency")["samples"]
     assert None not in samples
@@ -205,6 +205,6 @@ def test_bag_holds_every_verdict_published_while_the_recorder_was_connected(syst
     with Reader(system["work"] / "multihost") as reader:
         for connection, _timestamp, _raw in reader.messages():
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
-    print(f"\nbag (recorder in C): {dict(sorted(counts.items()))}; probe in C saw {seen['verdicts']} verdicts")
+    report(f"bag (recorder in C): {dict(sorted(counts.items()))}; probe in C saw {seen['verdicts']} verdicts")
     assert seen["verdicts"] >= 20  # 427 after the whole module: scenario 7, latency 2 x 200, these 20
     assert counts.get("/cdpr/verdict", 0) == seen["verdicts"]

@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import time
 
-from conftest import HOSTS
+from netns_helpers import HOSTS
 
 OK = 0
 
 
-def test_localhost_with_static_peers_connects_plant_and_monitor_and_nobody_else(network, tmp_path):
+def test_localhost_with_static_peers_connects_plant_and_monitor_and_nobody_else(network, tmp_path, report):
     plant = network.node("A", "plant", "time_scale:=10.0", "rate_hz:=50.0",
                          discovery="LOCALHOST", peers=(HOSTS["B"],))
     monitor = network.node("B", "monitor", f"cache_dir:={tmp_path / 'cache'}",
@@ -26,7 +26,7 @@ def test_localhost_with_static_peers_connects_plant_and_monitor_and_nobody_else(
                           timeout=60.0)["samples"]
     assert None not in samples
     ordered = sorted(samples)
-    print(f"\nstatic peers (LOCALHOST + ROS_STATIC_PEERS): request (B) -> verdict latency p50 "
+    report(f"static peers (LOCALHOST + ROS_STATIC_PEERS): request (B) -> verdict latency p50 "
           f"{ordered[len(ordered) // 2] * 1e3:.2f} ms, max {ordered[-1] * 1e3:.2f} ms (50 requests)")
     # the accepted reference crossed to the plant's host and is followed there
     followed = probe_a.wait_for(lambda e: e["event"] == "state" and e["ref"] == [0.03, 0.01]
