@@ -44,6 +44,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     up.add_argument("--bag-dir", type=Path, help="bag directory to record (default bags/<timestamp>)")
     up.add_argument("--no-record", action="store_true", help="do not start the recorder")
     up.add_argument("--no-monitor", action="store_true", help="do not start the monitor")
+    up.add_argument("--viz", action="store_true", help="also start the visualizer (RViz / Foxglove markers)")
     up.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random one per run)")
     up.add_argument("--duration", type=float, default=0.0, help="stop after S wall seconds (0: no limit)")
     up.add_argument("--time-scale", type=_positive_float, help="simulated seconds per wall-clock second")
@@ -80,7 +81,7 @@ def run_up_command(args: argparse.Namespace) -> int:
         params_file=args.params, scenario=args.scenario, controller=args.controller, omega0=args.omega0,
         bag_dir=args.bag_dir, domain_id=default_domain_id() if args.domain_id is None else args.domain_id,
         duration_s=args.duration, time_scale=args.time_scale, summary_file=args.summary, log_dir=args.log_dir,
-        monitor=not args.no_monitor, recorder=not args.no_record, verbose=args.verbose)
+        monitor=not args.no_monitor, recorder=not args.no_record, visualizer=args.viz, verbose=args.verbose)
     code = check_up_inputs(options)
     if code:
         return code

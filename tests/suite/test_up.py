@@ -97,6 +97,13 @@ def test_up_without_scenario_stops_after_duration(ros_env, tmp_path):
     assert (tmp_path / "logs" / "plant.log").is_file()
 
 
+def test_up_viz_starts_the_visualizer_too(ros_env, tmp_path):
+    out = up(ros_env, tmp_path, "--viz", "--no-record", "--duration", "6")
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "visualizer 0" in out.stdout and "monitor 0" in out.stdout
+    assert "[cdpr.visualizer]" in (tmp_path / "logs" / "visualizer.log").read_text()
+
+
 def test_up_reports_a_crashed_node_with_exit_1(ros_env, tmp_path):
     blocker = tmp_path / "not_a_dir"
     blocker.write_text("occupied")  # the recorder cannot create its bag there: it exits 1 at start
