@@ -242,8 +242,14 @@ def _jsonable(v):
     return v
 
 
+def _fmt_m(value: float, sign: str = "") -> str:
+    """A length [m] for a line of text: 6 decimals in the workspace's range, else 4 significant digits
+    (1e308 as 1e+308, not as a 309-digit number)."""
+    return f"{value:{sign}.6f}" if abs(value) < 1e4 else f"{value:{sign}.4g}"
+
+
 def _fmt_xy(v) -> str:
-    return f"({v[0]:.6f}, {v[1]:.6f})"
+    return f"({_fmt_m(v[0])}, {_fmt_m(v[1])})"
 
 
 # ----------------------------------------------------------------------------------- ray
@@ -475,7 +481,7 @@ def run_margin(args) -> int:
     out = dict(_header(args, params, omega0), q_ref=q.tolist(), margin=float(d[0]), inside=bool(inside),
                reason=reason, nearest_kind=BoundaryKind(int(kinds[0])).name.lower(), nearest_point=near[0].tolist(),
                domain_id=dom.domain_id)
-    lines = [f"margin: q_r={_fmt_xy(q)} {args.controller.upper()} ω0={omega0:g}: margin {d[0]:+.6f} m, "
+    lines = [f"margin: q_r={_fmt_xy(q)} {args.controller.upper()} ω0={omega0:g}: margin {_fmt_m(d[0], '+')} m, "
              f"{'inside' if inside else 'outside'} ({reason}); nearest boundary {out['nearest_kind']} at "
              f"{_fmt_xy(near[0])}"]
     if args.plot:

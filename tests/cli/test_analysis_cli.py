@@ -116,6 +116,16 @@ def test_cycles_json_and_plot(tmp_path):
     assert proc.returncode == 1 and "not a Hopf point" in proc.stderr
 
 
+def test_margin_of_an_absurd_reference_is_one_clean_line(cache_dir):
+    proc = subprocess.run([sys.executable, "-W", "error::RuntimeWarning", "-m", "cdpr_stability.cli.main", "margin",
+                           "1e308", "0", "--cache-dir", str(cache_dir)], cwd=REPO, env=child_environment(0),
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "Warning" not in proc.stderr, proc.stderr
+    line = proc.stdout.strip()
+    assert "q_r=(1e+308, 0.000000)" in line and "margin -1e+308 m, outside (outside_workspace)" in line
+    assert len(line) < 200
+
+
 def test_margin_json_matches_library(cache_dir):
     from cdpr_stability.domain import load_or_compute
     from cdpr_stability.model import CDPRParams
