@@ -13,17 +13,18 @@ FOLD, TENSION = 1, 4
 
 
 class DiscDomain:
-    """Usable set {|q| <= 0.1} ∩ {x <= 0.08}; exact signed distance to its boundary."""
+    """Usable set {|q| <= radius} ∩ {x <= cut} (0.1 m, 0.08 m); exact signed distance to its boundary."""
 
     domain_id = "disc"
+    radius, cut = 0.1, 0.08
 
     def margin(self, q_refs):
         q = np.atleast_2d(q_refs)
         r = np.hypot(q[:, 0], q[:, 1])
-        to_circle = 0.1 - r
-        to_line = 0.08 - q[:, 0]
-        circle_point = q / np.where(r > 0, r, 1.0)[:, None] * 0.1
-        line_point = np.column_stack([np.full(len(q), 0.08), q[:, 1]])
+        to_circle = self.radius - r
+        to_line = self.cut - q[:, 0]
+        circle_point = q / np.where(r > 0, r, 1.0)[:, None] * self.radius
+        line_point = np.column_stack([np.full(len(q), self.cut), q[:, 1]])
         use_line = to_line < to_circle
         distance = np.where(use_line, to_line, to_circle)
         kinds = np.where(use_line, TENSION, FOLD)
@@ -124,17 +125,7 @@ class ShrunkDisc(DiscDomain):
     """The disc domain after a change: radius 0.05 m (fold), the tension cut moved to x <= 0.03."""
 
     domain_id = "shrunk"
-
-    def margin(self, q_refs):
-        q = np.atleast_2d(q_refs)
-        r = np.hypot(q[:, 0], q[:, 1])
-        to_circle = 0.05 - r
-        to_line = 0.03 - q[:, 0]
-        circle_point = q / np.where(r > 0, r, 1.0)[:, None] * 0.05
-        line_point = np.column_stack([np.full(len(q), 0.03), q[:, 1]])
-        use_line = to_line < to_circle
-        return (np.where(use_line, to_line, to_circle), np.where(use_line, TENSION, FOLD),
-                np.where(use_line[:, None], line_point, circle_point))
+    radius, cut = 0.05, 0.03
 
 
 def test_recheck_keeps_a_reference_that_is_still_safe():
