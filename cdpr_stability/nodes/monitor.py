@@ -172,6 +172,7 @@ class MonitorNode(Node):
         self._served_domain_id = ""    # the domain the reference in force was last judged on
         self._adopted = False          # the reference the plant follows has been taken over
         self._fault = ""
+        self._graph_checked = False    # nothing is served before the first look at the ROS graph
         self._unidentified_since: float | None = None
         self._mismatch_since: float | None = None
         self._domain_error = ""
@@ -229,12 +230,12 @@ class MonitorNode(Node):
                          f"ω0={state.omega0:g}), the monitor gates against {self._configuration.config_hash}")
         else:
             self._mismatch_since = None
-        if fault != self._fault:
+        if fault != self._fault or not self._graph_checked:
             if fault:
                 self.get_logger().error(f"integrity fault, refusing every request: {fault}")
-            else:
+            elif self._fault:
                 self.get_logger().info(f"integrity restored (was: {self._fault})")
-            self._fault = fault
+            self._fault, self._graph_checked = fault, True
             self._update_serving()
         self._consider_candidate()
 
@@ -328,9 +329,12 @@ class MonitorNode(Node):
     def _update_serving(self) -> None:
         """Serve the domain only while it is for the configuration the plant reports and nothing is faulty;
         on the first serving adopt the plant's reference, on a new domain re-check the reference in force."""
+        if not self._graph_checked:
+            self._check_integrity()   # a first look at the graph now (it comes back here), not at the next tick
+            return
         self.gate.fault = self._fault
         state = self._last_state
-        serving = (self._domain is not None and not self._fault and state is not None
+        serving = (self._domain is not None and self._graph_checked and not self._fault and state is not None
                    and state.config_hash == self._configuration.config_hash)
         self.gate.set_domain(self._domain if serving else None)
         if not serving:

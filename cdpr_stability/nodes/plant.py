@@ -101,6 +101,7 @@ class PlantNode(Node):
         self.guard = PlantReferenceGuard(qualified_name(self.get_namespace(), monitor))
         self._domain_rule = PublisherRule("domain", self.guard.rule.owner)
         self._pending: PointStamped | None = None
+        self._pending_domain: DomainDescription | None = None
         self._judgement = Judgement(ReferenceStatus.FOLLOWED, "holding the start reference (no reference received)")
         self._ignored_log = ThrottledLog(self.get_logger(), "warn", 1.0)
         self._domain_lock = threading.Lock()
@@ -114,8 +115,8 @@ class PlantNode(Node):
         self.create_service(Trigger, "reset", self._on_reset)
         # A domain index is built in a thread; its completion wakes the executor to judge a pending reference.
         self._domain_indexed = self.create_guard_condition(self._judge_pending)
-        # A reference whose publisher is not identified yet is judged again at this rate.
-        self.create_timer(0.1, self._judge_pending)
+        # A reference or a domain whose publisher is not identified yet is judged again at this rate.
+        self.create_timer(0.1, self._judge_pending_messages)
 
         self.integrator = self._build_integrator(self._current_values(), state=None)
         self._reported_status = IntegratorStatus.OK
@@ -178,6 +179,10 @@ class PlantNode(Node):
         return [qualified_name(e.node_namespace, e.node_name)
                 for e in self.get_publishers_info_by_topic(self.resolve_topic_name(topic))]
 
+    def _judge_pending_messages(self) -> None:
+        self._judge_pending_domain()
+        self._judge_pending()
+
     def _on_reference(self, msg: PointStamped) -> None:
         self._pending = msg
         self._judge_pending()
@@ -198,8 +203,20 @@ class PlantNode(Node):
         self._judgement = judgement
 
     def _on_domain(self, msg: DomainDescription) -> None:
-        """Index the monitor's domain for this configuration (in a thread: the build takes ~0.2 s)."""
-        violation = self._domain_rule.violation(self._publishers_of("domain"))
+        self._pending_domain = msg
+        self._judge_pending_domain()
+
+    def _judge_pending_domain(self) -> None:
+        """Index the monitor's domain for this configuration (in a thread: the build takes ~0.2 s); one whose
+        publisher is not identified yet waits (judged again with the pending reference), another is ignored."""
+        msg = self._pending_domain
+        if msg is None:
+            return
+        publishers = self._publishers_of("domain")
+        violation = self._domain_rule.violation(publishers)
+        if violation and self._domain_rule.only_unidentified(publishers):
+            return
+        self._pending_domain = None
         if violation:
             self._ignored_log(f"ignored a domain message: {violation}")
             return
