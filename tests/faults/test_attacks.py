@@ -185,8 +185,13 @@ def test_a_second_monitor_faults_both_and_the_plant_holds_its_reference(suite):
     second = suite.start_monitor("monitor_2")
     assert suite.spin_until(lambda: suite.status().level == DiagnosticStatus.ERROR, 20.0), suite.log()
     assert "second monitor" in suite.status().message
-    verdict = suite.ask(0.02, 0.0)
-    assert verdict.reason == INTEGRITY and not verdict.accepted
+    # Each monitor faults at its first graph check after discovering the other (the newcomer may have
+    # served for that one check period: the plant, which sees two publishers, followed neither).
+    assert suite.spin_until(lambda: "integrity fault" in suite.log(second), 10.0), suite.log(second)
+    count = len(suite.verdicts)
+    suite.requests.publish(suite.message(0.02, 0.0))
+    assert suite.spin_until(lambda: len(suite.verdicts) >= count + 2, 10.0)     # one verdict from each
+    assert all(v.reason == INTEGRITY and not v.accepted for v in suite.verdicts[count:])
     suite.settle(2.0)
     assert suite.plant_references(first) == {(0.1, 0.0)}   # the second monitor commanded no motion
     second.send_signal(signal.SIGINT)
