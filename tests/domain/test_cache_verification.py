@@ -73,8 +73,9 @@ def _huge_member(path) -> None:
             zf.writestr(name, data)
 
 
-def _tamper(case: str, path, domains) -> str:
-    """Damage the entry at ``path`` (PID unless the case says PD); returns what the warning must name."""
+def _tamper(case: str, path, domains) -> str | tuple[str, ...]:
+    """Damage the entry at ``path`` (PID unless the case says PD); returns what the warning must name (or the
+    texts one of which it must name)."""
     if case == "scaled x1.5":
         _scaled(path, 1.5)
         return "just inside it is not stable and feasible"
@@ -85,7 +86,9 @@ def _tamper(case: str, path, domains) -> str:
         a = _arrays(path)
         new = BoundaryKind.FOLD if case.endswith("pid") else BoundaryKind.HOPF
         _rewrite(path, kinds=np.full_like(a["kinds"], int(new)), stable_kinds=np.full_like(a["kinds"], int(new)))
-        return "just outside it its constraint is not violated"
+        # usually a vertex whose constraint is not the one broken just outside; with no kind switch left to
+        # avoid, the random sample may also take a vertex next to the PD's cusp, where just inside fails first
+        return ("just outside it its constraint is not violated", "just inside it is not stable and feasible")
     if case == "inputs swapped":          # the PD's file renamed to the PID's entry
         domains["pd"].save(path)
         return "holds domain"
@@ -133,9 +136,11 @@ def test_damaged_entry_is_refused_logged_recomputed_and_overwritten(params, doma
         dom = load_or_compute(params, kind, CASES[kind], cache_dir=tmp_path)
     (record,) = [r for r in caplog.records if r.levelno >= logging.WARNING]
     message = record.getMessage()
-    assert "failed verification" in message and expected in message and str(path) in message, message
+    expected = (expected,) if isinstance(expected, str) else expected
+    assert "failed verification" in message and any(e in message for e in expected) and str(path) in message, message
     assert "recomputing the domain" in message
-    assert COMPUTE_CALLS["n"] == n0 + 1 and dom.origin.startswith("recomputed: cache entry") and expected in dom.origin
+    assert COMPUTE_CALLS["n"] == n0 + 1 and dom.origin.startswith("recomputed: cache entry")
+    assert any(e in dom.origin for e in expected)
     for name in ("theta", "r", "kinds", "stable_kinds", "r_tension_ray", "r_workspace_ray"):
         assert np.array_equal(getattr(dom, name), getattr(fresh, name)), name
     assert dom.domain_id == fresh.domain_id
