@@ -19,7 +19,7 @@ from .criticality import HopfArc, hopf_arcs
 from .cycles import NoHopfOnRayError, RayCycle, RayCycles, ray_cycles
 from .feasibility import RadialScan, scan_feasibility
 from .kinds import BoundaryKind
-from .margin import MarginIndex, RejectionReasons, classify_outside, classify_outside_batch, scan_rejection_radii
+from .margin import MarginIndex, RejectionReasons, scan_rejection_radii
 from .rays import RayBranch, RayCrossing, continue_ray, ray_oracle, ray_problem
 from .usable import NonStarShapedDomainError, UsableDomain, compute_usable, polygon_area, solve_corner
 from .verify import CacheVerificationError, SpotCheck, spot_check
@@ -28,7 +28,7 @@ __all__ = [
     "BoundaryKind", "StabilityDomain", "load_or_compute", "compute_domain", "domain_hash", "canonical_inputs",
     "default_cache_dir", "DEFAULT_SETTINGS", "COMPUTE_CALLS", "DomainComputationCancelled", "evict_least_recently_used",
     "CacheVerificationError", "SpotCheck", "spot_check",
-    "RejectionReasons", "classify_outside", "classify_outside_batch", "scan_rejection_radii",
+    "RejectionReasons", "scan_rejection_radii",
     "StabilityBoundary", "Codim2Point", "compute_stability_boundary", "polyline_radial", "ray_crossings",
     "Certification", "certify_interior", "certify_pointwise", "connected_equilibria", "RadialScan", "scan_feasibility",
     "MarginIndex", "RayBranch", "RayCrossing", "continue_ray", "ray_oracle", "ray_problem",

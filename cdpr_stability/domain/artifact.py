@@ -149,7 +149,7 @@ class StabilityDomain:
         equilibrium connected to the centre leaves it before |q|) > ``tension_infeasible`` (some Γ_k < Γ_min
         before |q|) > ``outside_stable:<kind>``, read off the radial functions r_W^ray, r_T^ray at the angle
         of q (:class:`.margin.RejectionReasons`; the continuation it replaces is
-        :func:`.margin.classify_outside`, now the tests' slow reference)."""
+        ``classify_outside``, now the tests' slow reference in tests/domain/outside_reference.py)."""
         x, y = np.asarray(q_ref, dtype=float).reshape(2).tolist()
         if not (math.isfinite(x) and math.isfinite(y)):
             return False, OUTSIDE_WORKSPACE

@@ -51,13 +51,19 @@ class PublisherRule:
             len(publishers) - len(foreign) <= 1
 
 
-def first_violation(rules: Iterable[PublisherRule], publishers_of) -> str:
-    """The first rule violated, given ``publishers_of(topic) -> [qualified node names]``; '' if none."""
+def first_violation(rules: Iterable[PublisherRule], publishers_of) -> tuple[str, str]:
+    """(the first rule violated, the first one violated only by publishers not identified yet), given
+    ``publishers_of(topic) -> [qualified node names]``; '' where there is none.  The second is discovery
+    lag until proven otherwise: the caller decides how long to tolerate it."""
+    unidentified = ""
     for rule in rules:
-        text = rule.violation(publishers_of(rule.topic))
-        if text:
-            return text
-    return ""
+        publishers = publishers_of(rule.topic)
+        text = rule.violation(publishers)
+        if text and rule.only_unidentified(publishers):
+            unidentified = unidentified or text
+        elif text:
+            return text, unidentified
+    return "", unidentified
 
 
 def duplicate_nodes(name: str, nodes: Iterable[str]) -> str:

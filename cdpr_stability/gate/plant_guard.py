@@ -75,7 +75,16 @@ class PlantReferenceGuard:
 
     def __init__(self, monitor: str) -> None:
         self.rule = PublisherRule("reference", monitor)
+        self.domain_rule = PublisherRule("domain", monitor)
         self.domain: GuardDomain | None = None
+
+    def domain_source(self, publishers: Sequence[str]) -> str | None:
+        """Whether a domain message may be indexed, given the publishers of ``domain``: '' yes, None not yet
+        (its publisher is not identified yet: judge it again), else why it is ignored."""
+        violation = self.domain_rule.violation(publishers)
+        if violation and self.domain_rule.only_unidentified(publishers):
+            return None
+        return violation
 
     def judge(self, x: float, y: float, publishers: Sequence[str], config_hash: str) -> Judgement:
         """The fate of the reference (x, y) given the publishers of ``reference`` (fully qualified node

@@ -58,7 +58,8 @@ from cdpr_stability import __version__
 from cdpr_stability.domain import BoundaryKind as Kind
 from cdpr_stability.domain import DomainComputationCancelled, load_or_compute
 from cdpr_stability.gate import FALLBACKS, Decision, GatePolicy, Reason, ReferenceGate
-from cdpr_stability.gate.integrity import (PublisherRule, SequenceGapCounter, duplicate_nodes, qualified_name)
+from cdpr_stability.gate.integrity import (PublisherRule, SequenceGapCounter, duplicate_nodes, first_violation,
+                                           qualified_name)
 from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
 from cdpr_stability.nodes.conversions import configuration_hash, params_from_configuration
 from cdpr_stability.nodes.descriptors import declare_float, declare_int, declare_value
@@ -242,14 +243,10 @@ class MonitorNode(Node):
     def _graph_fault(self) -> str:
         """The first publisher rule violated, or a second node with this monitor's name; '' if none.  A
         publisher whose node is not identified yet is a fault only after UNIDENTIFIED_GRACE_S."""
-        unidentified = ""
-        for rule in self._rules:
-            publishers = self._publishers_of(self._resolved[rule.topic])
-            violation = rule.violation(publishers)
-            if violation and rule.only_unidentified(publishers):
-                unidentified = unidentified or violation
-            elif violation:
-                return violation
+        violation, unidentified = first_violation(self._rules,
+                                                  lambda topic: self._publishers_of(self._resolved[topic]))
+        if violation:
+            return violation
         nodes = (qualified_name(ns, name) for name, ns in self.get_node_names_and_namespaces())
         duplicate = duplicate_nodes(self._me, nodes)
         if duplicate:
@@ -334,7 +331,7 @@ class MonitorNode(Node):
             return
         self.gate.fault = self._fault
         state = self._last_state
-        serving = (self._domain is not None and self._graph_checked and not self._fault and state is not None
+        serving = (self._domain is not None and not self._fault and state is not None
                    and state.config_hash == self._configuration.config_hash)
         self.gate.set_domain(self._domain if serving else None)
         if not serving:

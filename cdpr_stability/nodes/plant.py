@@ -27,7 +27,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from cdpr_stability.gate.integrity import PublisherRule, qualified_name
+from cdpr_stability.gate.integrity import qualified_name
 from cdpr_stability.gate.plant_guard import GuardDomain, Judgement, PlantReferenceGuard, ReferenceStatus
 from cdpr_stability.model import ClosedLoop, ControllerKind, FixedStepIntegrator, IntegratorStatus, ModelError
 from cdpr_stability.model.parameters import CDPRParams
@@ -99,8 +99,7 @@ class PlantNode(Node):
                                 "The node of this namespace whose references and domain are trusted.", read_only=True)
         self.frame_id = self.get_parameter("frame_id").value
         self.guard = PlantReferenceGuard(qualified_name(self.get_namespace(), monitor))
-        self._domain_rule = PublisherRule("domain", self.guard.rule.owner)
-        self._pending: PointStamped | None = None
+        self._pending_reference: PointStamped | None = None
         self._pending_domain: DomainDescription | None = None
         self._judgement = Judgement(ReferenceStatus.FOLLOWED, "holding the start reference (no reference received)")
         self._ignored_log = ThrottledLog(self.get_logger(), "warn", 1.0)
@@ -114,7 +113,7 @@ class PlantNode(Node):
         self.create_subscription(DomainDescription, "domain", self._on_domain, LATCHED)
         self.create_service(Trigger, "reset", self._on_reset)
         # A domain index is built in a thread; its completion wakes the executor to judge a pending reference.
-        self._domain_indexed = self.create_guard_condition(self._judge_pending)
+        self._domain_indexed = self.create_guard_condition(self._judge_pending_reference)
         # A reference or a domain whose publisher is not identified yet is judged again at this rate.
         self.create_timer(0.1, self._judge_pending_messages)
 
@@ -181,15 +180,15 @@ class PlantNode(Node):
 
     def _judge_pending_messages(self) -> None:
         self._judge_pending_domain()
-        self._judge_pending()
+        self._judge_pending_reference()
 
     def _on_reference(self, msg: PointStamped) -> None:
-        self._pending = msg
-        self._judge_pending()
+        self._pending_reference = msg
+        self._judge_pending_reference()
 
-    def _judge_pending(self) -> None:
+    def _judge_pending_reference(self) -> None:
         """Judge the latest unjudged reference; follow it, drop it, or keep it pending (see plant_guard)."""
-        msg = self._pending
+        msg = self._pending_reference
         if msg is None:
             return
         x, y = msg.point.x, msg.point.y
@@ -199,7 +198,7 @@ class PlantNode(Node):
         elif not judgement.pending:
             self._ignored_log(judgement.text)
         if not judgement.pending:
-            self._pending = None
+            self._pending_reference = None
         self._judgement = judgement
 
     def _on_domain(self, msg: DomainDescription) -> None:
@@ -212,9 +211,8 @@ class PlantNode(Node):
         msg = self._pending_domain
         if msg is None:
             return
-        publishers = self._publishers_of("domain")
-        violation = self._domain_rule.violation(publishers)
-        if violation and self._domain_rule.only_unidentified(publishers):
+        violation = self.guard.domain_source(self._publishers_of("domain"))
+        if violation is None:
             return
         self._pending_domain = None
         if violation:

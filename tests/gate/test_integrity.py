@@ -46,8 +46,10 @@ def test_only_unidentified_tolerates_discovery_lag_not_a_second_source():
 def test_first_violation_and_duplicates():
     rules = [PublisherRule("configuration", "/cdpr/plant"), PublisherRule("reference", MONITOR)]
     graph = {"configuration": ["/cdpr/plant"], "reference": [MONITOR, "/x/y"]}
-    assert "/x/y" in first_violation(rules, graph.get)
-    assert first_violation(rules, {"configuration": [], "reference": []}.get) == ""
+    assert "/x/y" in first_violation(rules, graph.get)[0]
+    assert first_violation(rules, {"configuration": [], "reference": []}.get) == ("", "")
+    violation, unidentified = first_violation(rules, {"configuration": [UNKNOWN], "reference": [MONITOR]}.get)
+    assert violation == "" and "an unidentified node" in unidentified
     assert duplicate_nodes(MONITOR, [MONITOR, "/cdpr/plant"]) == ""
     assert "2 nodes named /cdpr/monitor" in duplicate_nodes(MONITOR, [MONITOR, "/cdpr/plant", MONITOR])
 
@@ -128,3 +130,11 @@ def test_throttled_logs_of_different_severities_share_no_call_site():
     assert slow("first") and not slow("second") and slow.suppressed == 1
     with pytest.raises(ValueError, match="severity"):
         ThrottledLog(logger, "debug", 1.0)
+
+
+def test_plant_guard_domain_source():
+    guard = PlantReferenceGuard(MONITOR)
+    assert guard.domain_source([MONITOR]) == ""
+    assert guard.domain_source([UNKNOWN]) is None                   # not identified yet: judge it again
+    assert "/cdpr/rogue" in guard.domain_source([MONITOR, "/cdpr/rogue"])
+    assert "2 publishers" in guard.domain_source([MONITOR, MONITOR])
