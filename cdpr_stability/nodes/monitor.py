@@ -76,7 +76,11 @@ DRAIN_BATCH = 64
 #: The ROS graph is checked at this rate [Hz] (each check ~0.3 ms: a few graph queries).
 INTEGRITY_RATE_HZ = 4.0
 #: A publisher whose node discovery has not identified yet is tolerated this long [s] before it is a fault.
-UNIDENTIFIED_GRACE_S = 2.0
+#: Node names come from each participant's latched ``ros_discovery_info``; when its first delivery to a
+#: newcomer misses (the reader not matched yet), Fast DDS repairs it at the next writer heartbeat, every
+#: 3 s by default: two heartbeat periods and slack, so that a loaded machine's lag is not a fault (a
+#: 2 s grace faulted a restarted monitor on a loaded 2-core CI machine).
+UNIDENTIFIED_GRACE_S = 7.0
 # No QoS-event handlers on the hot-path topics: each is a waitable the executor handles on every
 # wake-up (18 of them doubled the cost of a wake-up, 120 -> 60 µs).  A peer with incompatible QoS still
 # warns on its side; the latched configuration subscription keeps them (a mismatch there would leave

@@ -234,11 +234,16 @@ def test_requests_are_refused_until_a_domain_is_ready(ros_processes, test_node, 
     test_node.node.create_subscription(ReferenceVerdict, "/cdpr/verdict", verdicts.append, 10)
     publisher = test_node.node.create_publisher(PointStamped, "/cdpr/reference_request", 10)
     assert test_node.spin_until(lambda: publisher.get_subscription_count() > 0, 30.0)
-    msg = PointStamped()
-    msg.header.frame_id = "cdpr_base"
-    msg.header.stamp = test_node.node.get_clock().now().to_msg()
-    publisher.publish(msg)
-    assert test_node.spin_until(lambda: verdicts, 10.0)
+    # The request writer matching the monitor's reader says nothing of the monitor's verdict writer matching
+    # ours (discovery runs each way on its own): a verdict published before that is lost, hence resend.
+    deadline = time.monotonic() + 20.0
+    while not verdicts and time.monotonic() < deadline:
+        msg = PointStamped()
+        msg.header.frame_id = "cdpr_base"
+        msg.header.stamp = test_node.node.get_clock().now().to_msg()
+        publisher.publish(msg)
+        test_node.spin_until(lambda: verdicts, 0.5)
+    assert verdicts, "no verdict in 20 s"
     assert verdicts[0].reason == ReferenceVerdict.REASON_DOMAIN_NOT_READY
     assert monitor.poll() is None
 
