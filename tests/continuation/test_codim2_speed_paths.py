@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from cdpr_stability.continuation import ContinuationProblem, ContinuationSettings, continue_hopf_curve
-from cdpr_stability.continuation.codim2 import HopfCurveSystem, _hopf_transforms, _spectrum_tests
+from cdpr_stability.continuation.codim2 import HopfCurveSystem
+from cdpr_stability.continuation.codim2.hopf_vectors import hopf_transforms
+from cdpr_stability.continuation.codim2.spectrum import spectrum_tests
 from cdpr_stability.continuation.events import n_unstable, pair_sum_test, remove_nearest
 from cdpr_stability.continuation.normal_forms import lyapunov_products, lyapunov_real
 from cdpr_stability.continuation.predictor import tangent
@@ -21,7 +23,7 @@ def test_spectrum_tests_match_the_array_forms(seed, targets):
     rng = np.random.default_rng(seed)
     A = rng.normal(size=(6, 6))
     eig = np.linalg.eigvals(A)
-    n_un, zh, hh = _spectrum_tests(eig, targets)
+    n_un, zh, hh = spectrum_tests(eig, targets)
     rest = remove_nearest(eig, targets)
     assert n_un == n_unstable(eig)
     assert zh == pytest.approx(float(np.prod(rest / (1.0 + np.abs(rest))).real), rel=1e-13, abs=1e-300)
@@ -59,7 +61,7 @@ def test_hopf_transforms_give_the_normalised_eigenvectors():
     V = Q[:, :2] @ np.array([[1.1, 0.2], [-0.1, 0.9]])        # a non-orthonormal basis of the pair's space
     W = Q[:, :2] @ np.array([[0.8, 0.1], [0.3, 1.2]])
     C, B = V @ np.linalg.inv(V.T @ V), W @ np.linalg.inv(W.T @ W)   # C^T V = B^T W = I
-    T = _hopf_transforms((C.T @ A @ V).tolist(), (W.T @ A @ B).tolist(), (V.T @ V).tolist(), (W.T @ V).tolist())
+    T = hopf_transforms((C.T @ A @ V).tolist(), (W.T @ A @ B).tolist(), (V.T @ V).tolist(), (W.T @ V).tolist())
     Tq, Tp = np.array(T[0]), np.array(T[1])
     q = V @ (Tq[:, 0] + 1j * Tq[:, 1])
     p = W @ (Tp[:, 0] + 1j * Tp[:, 1])

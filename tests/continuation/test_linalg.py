@@ -87,13 +87,13 @@ def test_svdvals_matches_numpy(shape):
 
 
 def test_retangent_returns_the_bordered_determinant():
-    from cdpr_stability.continuation.codim2 import _retangent
+    from cdpr_stability.continuation.codim2.base import retangent
 
     rng = np.random.default_rng(11)
     J = rng.standard_normal((5, 6))
     t = rng.standard_normal(6)
     t0 = t.copy()
-    d = _retangent(J, t)
+    d = retangent(J, t)
     _, _, Vt = np.linalg.svd(J)
     ref = Vt[-1] * np.sign(Vt[-1] @ t0)
     np.testing.assert_allclose(t, ref, atol=1e-12)
