@@ -13,17 +13,25 @@ The sign of ``a`` depends on the orientation of ``q`` (``q -> -q`` flips it); we
 that its largest-magnitude entry is positive.  For ``x' = mu - x^2``: ``q = p = 1``, ``a = -1``.
 
 **Hopf (H).**  ``A q = i w q``, ``A^T p = -i w p``, ``<q, q> = 1``, ``<p, q> = 1`` with
-``<u, v> = conj(u)^T v``.  The first Lyapunov coefficient is (Kuznetsov eq. (3.20)/(5.62))
+``<u, v> = conj(u)^T v``.  The first Lyapunov coefficient is reported **on MatCont's scale**
+(``nf_H``: no division by ``omega``):
 
-.. math::  l_1 = \frac{1}{2\omega}\,\mathrm{Re}\Big(\langle p, C(q,q,\bar q)\rangle
+.. math::  l_1 = \tfrac12\,\mathrm{Re}\Big(\langle p, C(q,q,\bar q)\rangle
            - 2\langle p, B(q, A^{-1}B(q,\bar q))\rangle
-           + \langle p, B(\bar q, (2i\omega I - A)^{-1}B(q,q))\rangle\Big).
+           + \langle p, B(\bar q, (2i\omega I - A)^{-1}B(q,q))\rangle\Big) = \mathrm{Re}\, c_1,
+
+the real part of the coefficient ``c_1`` of the Poincare normal form
+``w' = i omega w + c_1 w |w|^2 + ...`` in the coordinate ``w = <p, x>``.  Kuznetsov's textbook
+value (*Elements*, eq. (3.20)/(5.62)) is ``l1 / omega``; :func:`first_lyapunov` returns it as
+``l1_textbook``.  Only the sign is used for decisions (GH test function, criticality), and both
+scales have the same sign.
 
 ``l1 < 0``: supercritical (stable cycles), ``l1 > 0``: subcritical.  **Normalisation**: ``l1`` scales
 with ``|q|^2``; with ``<q,q> = 1`` the Cartesian form of ``r' = mu r + s r^3, theta' = omega``
-(i.e. ``x' = mu x - omega y + s x (x^2+y^2)``, ...) gives ``l1 = 2 s / omega`` (the complex
-coordinate is ``z = <p, x>`` with ``|x|^2 = 2 |z|^2``).  Multiply by ``1/2`` to get the coefficient
-``s/omega`` of the normal form written in the coordinate ``z = x + i y``.
+(i.e. ``x' = mu x - omega y + s x (x^2+y^2)``, ...) gives ``l1 = 2 s`` (textbook ``2 s / omega``; the
+complex coordinate is ``w = <p, x>`` with ``|x|^2 = 2 |w|^2``, so ``z = x + i y = sqrt2 w`` and
+``c_1 = 2 s``).  Multiply by ``1/2`` to get the coefficient ``s`` of the normal form written in
+``z = x + i y``.  The phase of ``q`` (``q -> e^{i phi} q``, ``p`` following) does not change ``l1``.
 """
 
 from __future__ import annotations
@@ -88,7 +96,8 @@ def first_lyapunov(problem: ContinuationProblem, x: np.ndarray, p: np.ndarray, o
     derivatives (4 Jacobian evaluations, relative error ~1e-8 instead of ~1e-11): the cheap test
     function of GH points along Hopf curves, whose zeros are then located with ``accurate=True``.
 
-    Returns ``{'l1', 'omega', 'q', 'p'}``.
+    Returns ``{'l1', 'l1_textbook', 'omega', 'q', 'p'}``: ``l1`` on MatCont's scale (``Re c1``),
+    ``l1_textbook = l1 / omega`` (Kuznetsov's ``Re c1 / omega``).
     """
     if A is None:
         A = problem.jac_x(x, p)
@@ -104,14 +113,15 @@ def first_lyapunov(problem: ContinuationProblem, x: np.ndarray, p: np.ndarray, o
         else:
             Dr, Di, D2 = problem.dA_fast(x, p, q.real, q.imag, A0=A)
         l1 = lyapunov_from_derivatives(A, omega, q, pv, Dr, Di, D2)
-        return {"l1": l1, "omega": omega, "q": q, "p": pv}
+        return {"l1": l1, "l1_textbook": l1 / omega, "omega": omega, "q": q, "p": pv}
     Bqqb = problem.B(x, p, q, qb).real          # B(q, qbar) is real
     h11 = -la.solve(A, Bqqb)
     Bqq = problem.B(x, p, q, q)
     h20 = la.solve(2j * omega * np.eye(n) - A, Bqq)
     c = (np.vdot(pv, problem.C(x, p, q, q, qb)) + 2 * np.vdot(pv, problem.B(x, p, q, h11))
          + np.vdot(pv, problem.B(x, p, qb, h20)))
-    return {"l1": float(c.real / (2 * omega)), "omega": omega, "q": q, "p": pv}
+    l1 = float(c.real / 2)
+    return {"l1": l1, "l1_textbook": l1 / omega, "omega": omega, "q": q, "p": pv}
 
 
 def lyapunov_from_derivatives(A: np.ndarray, omega: float, q: np.ndarray, pv: np.ndarray, Dr: np.ndarray,
@@ -124,7 +134,7 @@ def lyapunov_from_derivatives(A: np.ndarray, omega: float, q: np.ndarray, pv: np
     ``C(r + is, r + is, r - is)`` the mixed terms ``D_rs`` cancel), so
 
     .. math::  h_{11} = -A^{-1} \mathrm{Re}(D_{\bar q} q), \quad h_{20} = (2i\omega I - A)^{-1} D_q q, \quad
-               l_1 = \frac{1}{2\omega}\mathrm{Re}\big(\langle p, D_2 q\rangle + 2\langle p, D_q h_{11}\rangle
+               l_1 = \tfrac12\mathrm{Re}\big(\langle p, D_2 q\rangle + 2\langle p, D_q h_{11}\rangle
                + \langle p, D_{\bar q} h_{20}\rangle\big)
 
     (``B(q, qbar)`` is real; ``<q,q> = 1``, ``<p,q> = 1`` as in :func:`hopf_vectors`)."""
@@ -164,7 +174,9 @@ def lyapunov_products(A: np.ndarray, omega: float, DU: np.ndarray, PD: np.ndarra
 
     .. math::  \mathrm{Re}\, v = D_2 r + 2 D_r h_{11} + D_r h_r + D_s h_i, \quad
                \mathrm{Im}\, v = D_2 s + 2 D_s h_{11} + D_r h_i - D_s h_r, \quad
-               l_1 = \frac{p_r \cdot \mathrm{Re}\, v + p_i \cdot \mathrm{Im}\, v}{2\omega},
+               l_1 = \tfrac12 (p_r \cdot \mathrm{Re}\, v + p_i \cdot \mathrm{Im}\, v)
+
+    (MatCont's scale, module docstring; ``omega`` enters only through ``h_{20}``),
 
     where ``p_r . (D_r h) = (D_r^T p_r) . h`` etc. come from the rows of ``PD``."""
     n = A.shape[0]
@@ -184,4 +196,4 @@ def lyapunov_products(A: np.ndarray, omega: float, DU: np.ndarray, PD: np.ndarra
     (rr11, ir11), (rs11, is11) = PD.dot(h11).tolist()   # p_r.(D_r h11), p_i.(D_r h11), p_r.(D_s h11), ...
     (rr20, ir20), (rs20, is20) = PD.dot(h20).tolist()   # the same with h20 = h_r + i h_i (complex)
     num = s2 - 2.0 * (rr11 + is11) + (rr20.real - is20.real) + (rs20.imag + ir20.imag)
-    return num / (2.0 * omega)
+    return 0.5 * num

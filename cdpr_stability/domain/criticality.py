@@ -1,6 +1,7 @@
 """Criticality of a Hopf stability boundary: which arcs are supercritical, which subcritical.
 
-On a Hopf curve the first Lyapunov coefficient l1 (Kuznetsov/MatCont normalisation) changes sign
+On a Hopf curve the first Lyapunov coefficient l1 (MatCont's scale, ``Re c1`` with ``<q,q> = 1``:
+:mod:`cdpr_stability.continuation.normal_forms`; only its sign is used here) changes sign
 only at generalised-Hopf points (GH, l1 = 0).  Between two consecutive GH points (by polar angle of
 q_r) its sign is therefore constant, and one evaluation per arc classifies it:
 

@@ -86,8 +86,8 @@ def test_hopf_vectors_from_the_bordered_solutions():
 
 @pytest.mark.parametrize("s, omega", [(-1.0, 1.0), (0.5, 2.0)])
 def test_lyapunov_from_derivatives_on_the_hopf_normal_form(s, omega):
-    # x' = mu x - omega y + s x r^2, y' = omega x + mu y + s y r^2 at mu = 0: l1 = 2 s / omega
-    # (<q, q> = 1, module docstring of normal_forms).  Exact derivatives of the Jacobian at x = 0:
+    # x' = mu x - omega y + s x r^2, y' = omega x + mu y + s y r^2 at mu = 0: l1 = 2 s on MatCont's
+    # scale (<q, q> = 1, no division by omega: module docstring of normal_forms).  Exact derivatives of the Jacobian at x = 0:
     # f_x(u) = [[s (3x^2 + y^2), -omega + 2 s x y], [omega + 2 s x y, s (x^2 + 3 y^2)]] is quadratic,
     # so D_u f_x = 0 at 0 and D_uu f_x = 2 s [[3 u1^2 + u2^2, 2 u1 u2], [2 u1 u2, u1^2 + 3 u2^2]].
     A = np.array([[0.0, -omega], [omega, 0.0]])
@@ -98,7 +98,7 @@ def test_lyapunov_from_derivatives_on_the_hopf_normal_form(s, omega):
         return 2 * s * np.array([[3 * u[0] ** 2 + u[1] ** 2, 2 * u[0] * u[1]], [2 * u[0] * u[1], u[0] ** 2 + 3 * u[1] ** 2]])
     Z = np.zeros((2, 2))
     l1 = lyapunov_from_derivatives(A, omega, q, pv, Z, Z, d2(r) + d2(i))
-    assert l1 == pytest.approx(2 * s / omega, rel=1e-12)
+    assert l1 == pytest.approx(2 * s, rel=1e-12)
 
 
 def test_chord_and_exact_rows_trace_the_same_hopf_curve():

@@ -42,7 +42,7 @@ def test_lyapunov_products_equal_the_matrix_form():
     Dq, Dqb = Dr + 1j * Di, Dr - 1j * Di
     h11 = -np.linalg.solve(A, (Dqb @ q).real)
     h20 = np.linalg.solve(2j * omega * np.eye(n) - A, Dq @ q)
-    ref = (np.vdot(p, D2 @ q) + 2 * np.vdot(p, Dq @ h11) + np.vdot(p, Dqb @ h20)).real / (2 * omega)
+    ref = (np.vdot(p, D2 @ q) + 2 * np.vdot(p, Dq @ h11) + np.vdot(p, Dqb @ h20)).real / 2   # MatCont's scale
     assert lyapunov_real(A, omega, U, Pm, Dr, Di, D2) == pytest.approx(ref, rel=1e-12)
     DU = np.stack([Dr @ U, Di @ U])
     PD = np.stack([Pm.T @ Dr, Pm.T @ Di])

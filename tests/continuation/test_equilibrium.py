@@ -29,7 +29,7 @@ def test_fold_normal_form():
 
 
 @pytest.mark.parametrize("s", [-1.0, 1.0])
-@pytest.mark.parametrize("omega", [1.0, 2.0])
+@pytest.mark.parametrize("omega", [1.0, 2.0, 3.0])
 def test_hopf_normal_form(s, omega):
     pb = ContinuationProblem(hopf_nf(s, omega), [0.0, 0.0], [-0.5], ["mu"], free="mu")
     br = continue_equilibrium(pb, settings=ContinuationSettings(bounds={"mu": (-1, 1)}))
@@ -39,8 +39,12 @@ def test_hopf_normal_form(s, omega):
     assert abs(h.p[0]) < 1e-10
     assert h.data["omega"] == pytest.approx(omega, rel=1e-10)
     assert np.sign(h.data["l1"]) == np.sign(s)
-    # Kuznetsov normalisation <q,q> = 1: l1 = 2 s / omega for this Cartesian form (see normal_forms)
-    assert h.data["l1"] == pytest.approx(2 * s / omega, rel=1e-5)
+    # MatCont's scale (nf_H: Re c1, no division by omega) with <q,q> = 1: l1 = 2 s for this Cartesian
+    # form whatever omega (see normal_forms); Kuznetsov's textbook value is 2 s / omega
+    assert h.data["l1"] == pytest.approx(2 * s, rel=1e-5)
+    res = first_lyapunov(pb, h.x, h.p)
+    assert res["l1"] == pytest.approx(2 * s, rel=1e-5)
+    assert res["l1_textbook"] == pytest.approx(2 * s / omega, rel=1e-5)
     # stability changes from 0 to 2 unstable eigenvalues
     assert br.points[0].n_unstable == 0 and br.points[-1].n_unstable == 2
 
