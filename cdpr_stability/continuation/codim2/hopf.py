@@ -389,7 +389,13 @@ class HopfCurveSystem(MinimallyAugmentedSystem):
             w2 = imaginary_pair(rest, self.settings.test_tol)
             return (w2 is not None), {"omega1": omega, "omega2": w2}, None
         if kind == "GH":
-            return True, {"omega": omega, "l1": an.data.get("l1")}, None
+            from ..normal_forms_gh import second_lyapunov   # MatCont's nf_GH: l2 at every GH point
+            x, p = self.split(z)
+            try:
+                l2 = second_lyapunov(self.problem, x, p, omega)["l2"]
+            except (np.linalg.LinAlgError, ValueError):
+                l2 = float("nan")
+            return True, {"omega": omega, "l1": an.data.get("l1"), "l2": l2}, None
         return True, {}, None
 
 
