@@ -9,8 +9,11 @@ manifold is ``eta' = b (alpha - alpha_0) + a eta^2 + ...`` with
 
 .. math::  a = \tfrac12 \langle p, B(q, q)\rangle, \qquad b = \langle p, f_\alpha \rangle .
 
-The sign of ``a`` depends on the orientation of ``q`` (``q -> -q`` flips it); we orient ``q`` so
-that its largest-magnitude entry is positive.  For ``x' = mu - x^2``: ``q = p = 1``, ``a = -1``.
+MatCont's ``nf_LP`` has the same normalisation.  The signs of ``a`` and ``b`` depend on the
+orientation of ``q`` (``q -> -q`` with ``p -> -p`` flips both; ``a b`` and ``a / b`` do not change); we
+orient ``q`` so that its largest-magnitude entry is positive.  In coordinates ``x = S xi`` the
+coefficients scale as ``a = a_xi / |S q_xi|``, ``b = b_xi |S q_xi|`` (``|q| = 1`` is not invariant;
+orthogonal ``S`` keeps the values).  For ``x' = mu - x^2``: ``q = p = 1``, ``a = -1``.
 
 **Hopf (H).**  ``A q = i w q``, ``A^T p = -i w p``, ``<q, q> = 1``, ``<p, q> = 1`` with
 ``<u, v> = conj(u)^T v``.  The first Lyapunov coefficient is reported **on MatCont's scale**
@@ -31,7 +34,9 @@ with ``|q|^2``; with ``<q,q> = 1`` the Cartesian form of ``r' = mu r + s r^3, th
 (i.e. ``x' = mu x - omega y + s x (x^2+y^2)``, ...) gives ``l1 = 2 s`` (textbook ``2 s / omega``; the
 complex coordinate is ``w = <p, x>`` with ``|x|^2 = 2 |w|^2``, so ``z = x + i y = sqrt2 w`` and
 ``c_1 = 2 s``).  Multiply by ``1/2`` to get the coefficient ``s`` of the normal form written in
-``z = x + i y``.  The phase of ``q`` (``q -> e^{i phi} q``, ``p`` following) does not change ``l1``.
+``z = x + i y``.  The phase of ``q`` (``q -> e^{i phi} q``, ``p`` following) does not change ``l1``;
+in coordinates ``x = S xi``, ``l1 = l1_xi / |S q_xi|^2`` (same sign: the criticality is a property
+of the system, the value one of the coordinates).  ``l2`` at GH points: :mod:`.normal_forms_gh`.
 """
 
 from __future__ import annotations

@@ -11,8 +11,10 @@ manifold ``x = w q + conj(w q) + sum h_jk w^j conj(w)^k / (j! k!)`` the Poincare
 
 i.e. ``l1 = Re c1`` and ``l2 = Re c2`` of ``w' = i w w + c1 w|w|^2 + c2 w|w|^4``: the radial
 equation ``r' = r (beta + l1 r^2 + l2 r^4)`` in ``r = |w|``.  MatCont divides by neither ``omega``
-(Kuznetsov's textbook values are ``l1 / omega``, ``l2 / omega``); ``l2`` scales with ``|q|^4``,
-does not depend on the phase of ``q``, and ``l2 < 0`` means the cycle born on the subcritical side
+(Kuznetsov's textbook values are ``l1 / omega``, ``l2 / omega``); ``l2`` scales with ``|q|^4``
+(in coordinates ``x = S xi``: ``l2 = l2_xi / |S q_xi|^4``, same sign), does not depend on the phase
+of ``q`` (``q -> e^{i phi} q``, ``p`` following: ``w -> e^{-i phi} w`` leaves ``G21``, ``G32``
+unchanged), and ``l2 < 0`` means the cycle born on the subcritical side
 (``l1 > 0``) folds back: a fold of cycles (LPC) curve starts at the GH point.  For the Cartesian
 Bautin form in ``z = x + i y`` with ``z' = (beta + i w) z + c1 z|z|^2 + c2 z|z|^4``: ``z = sqrt2 w``,
 so ``l1 = 2 Re c1`` and ``l2 = 4 Re c2``.
