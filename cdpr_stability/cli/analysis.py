@@ -1,9 +1,10 @@
-"""Analysis commands: ``ray``, ``domain``, ``surface``, ``margin``, ``simulate``.
+"""Analysis commands: ``ray``, ``domain``, ``cycles``, ``surface``, ``margin``, ``simulate``.
 
 Common options: ``--controller {pd,pid}``, ``--omega0`` (default: the paper's, PID 0.5, PD 0.8), physical
 parameter overrides, ``--min-tension``, ``--json`` (machine-readable result on stdout), ``--plot FILE``
-(.png or .svg).  Exit status: 0 ok, 2 bad command line (argparse), 1 model / continuation error (its
-message on stderr).  Heavy imports happen inside the handlers (``--help`` stays fast).
+(.png or .svg), ``--dpi``.  Exit status: 0 ok, 2 bad input (one line: an argument, a parameter the model
+refuses, a plot file whose folder does not exist), 1 model / continuation error (its message on stderr).
+Heavy imports happen inside the handlers (``--help`` stays fast).
 """
 
 from __future__ import annotations
@@ -12,13 +13,29 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 
 STUDY_OMEGA0 = {"pid": 0.5, "pd": 0.8}
 PAPER_OMEGA0_RANGE = {"pid": (0.2, 0.65), "pd": (0.1, 1.0)}
-PHYSICAL = (("mass", "m", "platform mass m [kg]"), ("inertia", "inertia", "winder inertia I [kg m²]"),
-            ("radius", "radius", "winder radius R [m]"), ("friction", "b", "viscous friction b [N/(m/s)]"),
-            ("damping_ratio", "xi", "design damping ratio ξ"), ("mean_torque", "c_moy", "mean winding torque C_moy [N m]"))
-COMMON_JSON_KEYS = "controller, omega0, params (m, inertia, radius, b, xi, c_moy, winders), min_tension"
+#: (option, CDPRParams field, help text with unit, Table I value as printed in --help)
+PHYSICAL = (("mass", "m", "platform mass m [kg]", "1"),
+            ("inertia", "inertia", "winder inertia I [kg m²]", "5e-05"),
+            ("radius", "radius", "winder radius R [m]", "0.05"),
+            ("friction", "b", "viscous friction b [N/(m/s)]", "0.7"),
+            ("damping_ratio", "xi", "design damping ratio ξ [-]", "0.7"),
+            ("mean_torque", "c_moy", "mean winding torque C_moy [N m]", "0.05"))
+FIELD_OPTION = {name: "--" + flag.replace("_", "-") for flag, name, _t, _v in PHYSICAL}
+FIELD_OPTION["omega0"] = "--omega0"
+COMMON_JSON_KEYS = ("controller (pd|pid), omega0 [rad/s], params {m [kg], inertia [kg m²], radius [m], b [N s/m], "
+                    "xi [-], c_moy [N m], winders [[x, y] m]}, min_tension [N] (the requested minimum)")
+EXIT_BAD_INPUT = 2
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument error is one line and a pointer to --help, not the whole usage block."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
 
 
 def _finite(text: str) -> float:
@@ -48,10 +65,21 @@ def _nonneg(text: str) -> float:
 def _plot_file(text: str) -> str:
     if not text.lower().endswith((".png", ".svg")):
         raise argparse.ArgumentTypeError(f"plot file must end in .png or .svg, got {text!r}")
+    # a figure is written where asked, never into folders created on the way
+    if not Path(text).expanduser().parent.is_dir():
+        raise argparse.ArgumentTypeError(f"the folder of {text!r} does not exist")
     return text
 
 
-def _levels(text: str) -> int:
+def _export_file(text: str) -> str:
+    if not text.lower().endswith((".csv", ".npz")):
+        raise argparse.ArgumentTypeError(f"export file must end in .csv or .npz, got {text!r}")
+    if not Path(text).expanduser().parent.is_dir():
+        raise argparse.ArgumentTypeError(f"the folder of {text!r} does not exist")
+    return text
+
+
+def _count(text: str) -> int:
     try:
         v = int(text)
     except ValueError:
@@ -61,18 +89,28 @@ def _levels(text: str) -> int:
     return v
 
 
+def _dpi(text: str) -> int:
+    v = _count(text)
+    if not 30 <= v <= 1200:
+        raise argparse.ArgumentTypeError(f"must be in [30, 1200], got {text!r}")
+    return v
+
+
 def _common() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(add_help=False)
     g = p.add_argument_group("model")
     g.add_argument("--controller", choices=("pd", "pid"), default="pid", help="controller (default pid)")
-    g.add_argument("--omega0", type=_positive, help="natural frequency ω0 [rad/s] (default: PID 0.5, PD 0.8)")
-    for flag, _name, text in PHYSICAL:
-        g.add_argument("--" + flag.replace("_", "-"), dest=flag, type=_finite, help=f"{text} (default: Table I)")
-    g.add_argument("--min-tension", type=_nonneg, default=0.0,
+    g.add_argument("--omega0", type=_positive, metavar="RAD_S",
+                   help="natural frequency ω0 [rad/s] (default: PID 0.5, PD 0.8)")
+    for flag, _name, text, value in PHYSICAL:
+        g.add_argument("--" + flag.replace("_", "-"), dest=flag, type=_finite, metavar="V",
+                       help=f"{text} (default: Table I, {value})")
+    g.add_argument("--min-tension", type=_nonneg, default=0.0, metavar="N",
                    help="minimum cable tension for the usable domain [N] (default 0)")
     o = p.add_argument_group("output")
-    o.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
-    o.add_argument("--plot", type=_plot_file, metavar="FILE", help="write a figure (.png or .svg)")
+    o.add_argument("--json", action="store_true", help="print the result as JSON on stdout (keys below)")
+    o.add_argument("--plot", type=_plot_file, metavar="FILE", help="write a figure (.png or .svg; its folder must exist)")
+    o.add_argument("--dpi", type=_dpi, default=150, help="resolution of a PNG figure [dots per inch] (default 150)")
     return p
 
 
@@ -80,119 +118,172 @@ def _epilog(keys: str) -> str:
     return f"JSON keys (--json): {COMMON_JSON_KEYS}; {keys}"
 
 
-def _angle_option(parser: argparse.ArgumentParser) -> None:
+def _angle_option(parser: argparse.ArgumentParser, default: str = "0 and 90") -> None:
     parser.add_argument("--angle", type=_finite, action="append", metavar="DEG",
-                        help="direction φ in degrees (repeatable; default 0 and 90)")
+                        help=f"direction φ of the ray q_r = r (cos φ, sin φ) [deg] (repeatable; default {default})")
+
+
+def _export_option(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--export", type=_export_file, metavar="FILE",
+                        help=f"write {what} as .csv (one table) or .npz (arrays by name)")
+
+
+def _add(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(name, **kwargs)
+    p.__class__ = OneLineParser
+    return p
+
+
+SPECIAL_KEYS = ("{kind (LP|H|BP|EP), r [m], q_ref [m], position [m], n_unstable_after, omega [rad/s], l1, a}")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     common = _common()
     fmt = argparse.RawDescriptionHelpFormatter
 
-    ray = subparsers.add_parser(
-        "ray", parents=[common], formatter_class=fmt,
+    ray = _add(
+        subparsers, "ray", parents=[common], formatter_class=fmt,
         help="continuation from the centre along rays: first loss of stability and special points",
         description="One-parameter continuation (engine) of the centre equilibrium in r, q_r = r(cos φ, sin φ), "
                     "for each --angle; the first loss of stability and every special point (LP, H, BP) on the way, "
-                    "cross-checked by the independent ray oracle. --plot: branches on (x, y) (paper Figs. 4a/5a).",
-        epilog=_epilog("rays: [{angle_deg, first_instability: {kind (fold|hopf|branch_point|none), r, q_ref, "
-                       "position, omega, l1}, oracle: {kind, r}, special_points: [{kind, r, q_ref, position, "
-                       "n_unstable_after, omega, l1, a}], termination, r_end}]"))
+                    "cross-checked by the independent ray oracle, and where the stable branch ends: at the first "
+                    "loss of stability, where the equilibrium leaves the winder triangle, or at --rmax. --plot: the "
+                    "branches in the equilibrium-position plane (paper Figs. 4a/5a) and the bifurcation diagram "
+                    "(r against the distance of the equilibrium from the centre).",
+        epilog=_epilog("rays: [{angle_deg [deg], first_instability: {kind (fold|hopf|branch_point|none), r [m], "
+                       "q_ref [m], position [m], omega [rad/s], l1, inside_workspace}, oracle: {kind, r [m]}, "
+                       f"special_points: [{SPECIAL_KEYS}], r_workspace [m] (where the equilibrium leaves the winder "
+                       "triangle; null: not on the branch), termination (fold|hopf|branch_point|left_workspace|rmax|"
+                       "<engine reason>), r_end [m] (where the stable part in the workspace ends), continuation "
+                       "{termination, r_end [m]} (the engine's run)}]"))
     _angle_option(ray)
-    ray.add_argument("--rmax", type=_positive, default=0.6, help="largest r to continue to (default 0.6)")
+    ray.add_argument("--rmax", type=_positive, default=0.6, metavar="M", help="largest r to continue to [m] (default 0.6)")
+    _export_option(ray, "the branches (r, state, n_unstable per point)")
     ray.set_defaults(handler=_guard(run_ray))
 
-    dom = subparsers.add_parser(
-        "domain", parents=[common], formatter_class=fmt,
+    dom = _add(
+        subparsers, "domain", parents=[common], formatter_class=fmt,
         help="usable-domain boundary, stable boundary, special points, areas, certification, Hopf criticality",
         description="The usable domain U = stable ∩ tension-feasible ∩ workspace (load_or_compute, cached). "
                     "A Hopf stability boundary is cut at its GH points into arcs, each classified by the sign "
                     "of l1 on its middle ray: supercritical (soft: a small stable oscillation past it) or "
                     "subcritical (hard: an unstable cycle inside the domain shrinks the basin). "
-                    "--plot: the boundary in the reference plane coloured by vertex kind and the stability "
-                    "boundary's image in the equilibrium-position plane, with the winder triangle.",
-        epilog=_epilog("domain_id, area, stable_area, boundary_curve, kind_counts {kind: vertices}, special_points "
-                       "[{kind, q_ref, position, data}], certification {samples, min_decay_rate, certified, pockets}, "
-                       "radial_extent {r_min, r_max}, info (timings), usable_boundary [[x_r, y_r, kind]...], "
-                       "hopf_arcs [{from_deg, to_deg, mid_deg, r_mid, l1, criticality (supercritical|subcritical|"
-                       "undetermined)}] (a Hopf boundary cut at its GH points; [] for a fold boundary)"))
-    dom.add_argument("--cache-dir", help="domain cache directory (default ~/.cache/cdpr_stability)")
+                    "--plot: the boundary in the reference plane coloured by vertex kind (zoomed on the domain, "
+                    "the winder triangle as an inset) and the stability boundary's image in the "
+                    "equilibrium-position plane.",
+        epilog=_epilog("domain_id, area [m²], stable_area [m²], boundary_curve (fold|hopf), kind_counts {kind: "
+                       "vertices}, special_points [{kind, q_ref [m], position [m], data {omega [rad/s], l1, "
+                       "phi_deg [deg], r [m], ...}}], certification {samples, min_decay_rate [1/s], certified, "
+                       "pockets}, radial_extent {r_min [m], r_max [m]}, info (timings [s]), usable_boundary [[x_r "
+                       "[m], y_r [m], kind (fold|hopf|branch_point|tension|workspace)]...], hopf_arcs [{from_deg, "
+                       "to_deg, mid_deg [deg], r_mid [m], l1, criticality (supercritical|subcritical|undetermined)}] "
+                       "(a Hopf boundary cut at its GH points; [] for a fold boundary)"))
+    dom.add_argument("--cache-dir", metavar="DIR", help="domain cache directory (default ~/.cache/cdpr_stability)")
+    _export_option(dom, "the usable and stable boundaries (x_r, y_r, kind; equilibrium x, y)")
     dom.set_defaults(handler=_guard(run_domain))
 
-    cyc = subparsers.add_parser(
-        "cycles", parents=[common], formatter_class=fmt,
+    cyc = _add(
+        subparsers, "cycles", parents=[common], formatter_class=fmt,
         help="the oscillations born where a ray crosses a Hopf boundary (limit cycles in r)",
         description="For each --angle, the first Hopf point on the ray and the family of limit cycles born "
                     "there (engine: orthogonal collocation, Floquet multipliers), continued in r: "
                     "supercritical (l1 < 0): stable cycles past the boundary, the sustained oscillation a "
                     "reference there gives; subcritical (l1 > 0): unstable cycles inside the stable domain, "
-                    "each bounding the basin of attraction of the equilibrium at its r. --plot: the orbits in "
-                    "the (x, y) plane and their position amplitude against r − r_H.",
-        epilog=_epilog("rays: [{angle_deg, r_hopf, omega, period_at_onset, l1, criticality, cycles: [{r, period, "
-                       "position_amplitude, stable, state0}]}]"))
+                    "each bounding the basin of attraction of the equilibrium at its r. The text shows about "
+                    "9 cycles per ray (--json lists all). A PD boundary has no Hopf point (folds and branch "
+                    "points only): no cycles are born on it. --plot: the orbits in the (x, y) plane and their "
+                    "position amplitude against r − r_H.",
+        epilog=_epilog("rays: [{angle_deg [deg], r_hopf [m], omega [rad/s], period_at_onset [s], l1, criticality "
+                       "(supercritical|subcritical|undetermined), cycles: [{r [m], period [s], position_amplitude [m], "
+                       "stable, state0 (state on the orbit at t = 0), floquet_multipliers [[re, im]...] (the "
+                       "trivial one, closest to 1, included)}]}]"))
     _angle_option(cyc)
-    cyc.add_argument("--points", type=_levels, default=40, help="cycles per ray (default 40)")
+    cyc.add_argument("--points", type=_count, default=40, metavar="N", help="cycles per ray (default 40)")
+    _export_option(cyc, "the cycle families (r, period, amplitude, stability per cycle)")
     cyc.set_defaults(handler=_guard(run_cycles))
 
-    sur = subparsers.add_parser(
-        "surface", parents=[common], formatter_class=fmt,
+    sur = _add(
+        subparsers, "surface", parents=[common], formatter_class=fmt,
         help="ω0 sweep of the stability boundary (isolines, 3-D surface) and the (ω0, r) continuation",
         description="Stability boundaries for --levels values of ω0 in [--omega0-min, --omega0-max] on --jobs "
                     "processes (progress on stderr), then the (ω0, r) continuation of the first instability along "
-                    "fixed directions (--angle) with the codim-2 points met, and the verdict on the paper's HH "
-                    "(PID) / CP (PD) at the centre at the lowest ω0.",
-        epilog=_epilog("omega0_range, levels: [{omega0, curve, closed, area, n_vertices, codim2, elapsed_s, "
-                       "error?}], timing {wall_s, cpu_s, workers, levels}, omega_curves: [{phi_deg, curve_kind, "
-                       "start, omega0_range, r_range, omega0[], r[], codim2 [{kind, omega0, r, q_ref, position, "
-                       "data}], low_end, termination}], verdict {claim, confirmed, summary, met, low_end}"))
-    sur.add_argument("--omega0-min", type=_positive, help="lowest ω0 (default: paper, PID 0.2, PD 0.1)")
-    sur.add_argument("--omega0-max", type=_positive, help="highest ω0 (default: paper, PID 0.65, PD 1.0)")
-    sur.add_argument("--levels", type=_levels, default=10, help="number of ω0 levels (default 10)")
-    sur.add_argument("--jobs", type=_levels, default=2, help="worker processes (default 2)")
-    sur.add_argument("--angle", type=_finite, action="append", metavar="DEG",
-                     help="direction of the (ω0, r) continuation (repeatable; default 0, 30, 90)")
+                    "fixed directions (--angle, progress on stderr) with the codim-2 points met, and the verdict "
+                    "on the paper's HH (PID) / CP (PD) at the centre at the lowest ω0. The sweep's codim-2 points "
+                    "are CP, BT, ZH and HH; GH points are not searched there (`domain --omega0 W` lists them). "
+                    "r* is the radius of the first instability along a direction.",
+        epilog=_epilog("omega0_range [rad/s], levels: [{omega0 [rad/s], curve (fold|hopf), closed, star_shaped, "
+                       "area [m²], n_vertices, q_ref [[x_r, y_r] m], codim2 [{kind (CP|BT|ZH|HH), q_ref [m], "
+                       "position [m], data}], elapsed_s [s], error?}], timing {wall_s [s], cpu_s [s], workers, "
+                       "levels}, omega_curves: [{phi_deg [deg], curve_kind, start, omega0_range [rad/s], r_range "
+                       "[m], omega0[] [rad/s], r[] [m], codim2 [{kind, omega0 [rad/s], r [m], q_ref [m], position "
+                       "[m], data}], low_end, termination}], verdict {claim, confirmed, summary, met, low_end}"))
+    sur.add_argument("--omega0-min", type=_positive, metavar="RAD_S",
+                     help="lowest ω0 [rad/s] (default: the paper's, PID 0.2, PD 0.1)")
+    sur.add_argument("--omega0-max", type=_positive, metavar="RAD_S",
+                     help="highest ω0 [rad/s] (default: the paper's, PID 0.65, PD 1.0)")
+    sur.add_argument("--levels", type=_count, default=10, metavar="N", help="number of ω0 levels (default 10)")
+    sur.add_argument("--jobs", type=_count, default=2, metavar="N", help="worker processes (default 2)")
+    _angle_option(sur, "0, 30, 90; for the (ω0, r) continuation")
     sur.add_argument("--no-omega-continuation", action="store_true", help="skip the (ω0, r) continuation")
+    _export_option(sur, "the isolines (omega0, x_r, y_r, x, y per vertex)")
     sur.set_defaults(handler=_guard(run_surface))
 
-    mar = subparsers.add_parser(
-        "margin", parents=[common], formatter_class=fmt,
+    mar = _add(
+        subparsers, "margin", parents=[common], formatter_class=fmt,
         help="signed margin of a reference to the usable-domain boundary",
         description="Signed distance of q_r = (X_R, Y_R) to the usable-domain boundary (+ inside), the "
                     "classification reason and the nearest boundary point and kind.",
-        epilog=_epilog("q_ref, margin, inside, reason, nearest_kind, nearest_point, domain_id"))
-    mar.add_argument("x_r", type=_finite, metavar="X_R")
-    mar.add_argument("y_r", type=_finite, metavar="Y_R")
-    mar.add_argument("--cache-dir", help="domain cache directory (default ~/.cache/cdpr_stability)")
+        epilog=_epilog("q_ref [m], margin [m] (+ inside), inside, reason, nearest_kind, nearest_point [m], domain_id"))
+    mar.add_argument("x_r", type=_finite, metavar="X_R", help="reference x_r [m]")
+    mar.add_argument("y_r", type=_finite, metavar="Y_R", help="reference y_r [m]")
+    mar.add_argument("--cache-dir", metavar="DIR", help="domain cache directory (default ~/.cache/cdpr_stability)")
     mar.set_defaults(handler=_guard(run_margin))
 
-    sim = subparsers.add_parser(
-        "simulate", parents=[common], formatter_class=fmt,
+    from .response import WORDS
+
+    sim = _add(
+        subparsers, "simulate", parents=[common], formatter_class=fmt,
         help="time response to a reference step (confirms a boundary from inside / outside)",
         description="Integrates the closed loop (model.simulate, DOP853) from rest at --from (default the "
-                    "centre) with the reference (X_R, Y_R); reports settled / oscillating (growing|decaying) / "
-                    "converging / drifting away / reached a winder / left workspace, the final position and the minimum tension.",
-        epilog=_epilog("q_ref, start, duration, outcome (settled|oscillating_growing|oscillating_decaying|"
-                       "converging|drifting_away|winder_reached|left_workspace|failed), termination, final_time, final_position, "
-                       "equilibrium_position, min_tension, amplitude_late, amplitude_early, growth_rate (1/s, envelope of the second half), events [{kind, time, "
-                       "index}]"))
-    sim.add_argument("x_r", type=_finite, metavar="X_R")
-    sim.add_argument("y_r", type=_finite, metavar="Y_R")
-    sim.add_argument("--duration", type=_positive, default=120.0, help="simulated time [s] (default 120)")
+                    "centre) with the reference (X_R, Y_R). The verdict comes from the model first: the "
+                    "equilibrium connected to the centre and its eigenvalues (stable: where the response goes; "
+                    "unstable: never settled on; none: past a fold), then the envelope of the deviation from it, "
+                    "window by window. Without --duration, the duration follows the slowest mode (e^12 of decay "
+                    "or growth and 20 of its periods, 20 s to 3000 s). Events (winder reached, workspace left, a "
+                    "cable's tension crossing --min-tension) are listed.",
+        epilog=_epilog(f"q_ref [m], start [m], duration [s], outcome ({'|'.join(WORDS)}), termination, final_time "
+                       "[s], final_position [m], equilibrium_position [m] (null: none connected to the centre), "
+                       "equilibrium_stable, slowest_eigenvalue [re, im] [1/s], observed_min_tension [N], "
+                       "amplitude_early, amplitude_late [m] (envelope of the deviation from the equilibrium: first "
+                       "and last window of the second half), growth_rate [1/s] (of that envelope), window [s], "
+                       "settle_time_estimate [s] (to 1e-6 m; stable equilibrium only), events [{kind "
+                       "(winder_reached|left_workspace|cable_slack|cable_taut), time [s], index (winder / edge / "
+                       "cable, 0-based)}]"))
+    sim.add_argument("x_r", type=_finite, metavar="X_R", help="reference x_r [m]")
+    sim.add_argument("y_r", type=_finite, metavar="Y_R", help="reference y_r [m]")
+    sim.add_argument("--duration", type=_positive, metavar="S",
+                     help="simulated time [s] (default: from the slowest mode of the equilibrium, 20 s to 3000 s)")
     sim.add_argument("--from", dest="start", type=_finite, nargs=2, metavar=("X", "Y"), default=(0.0, 0.0),
-                     help="start position at rest (default 0 0)")
+                     help="start position at rest [m] (default 0 0)")
     sim.set_defaults(handler=_guard(run_simulate))
 
 
 # ------------------------------------------------------------------------------ plumbing
 def _guard(handler):
-    """Typed model / continuation errors → their message on stderr, exit 1."""
+    """A parameter the model refuses → one line, exit 2 (bad input, like an argument); typed model /
+    continuation errors → their message on stderr, exit 1."""
 
     def run(args: argparse.Namespace) -> int:
         from cdpr_stability.continuation import ContinuationError
-        from cdpr_stability.model import ModelError
+        from cdpr_stability.model import ModelError, ModelParameterError
 
         try:
             return handler(args)
+        except ModelParameterError as error:
+            option = FIELD_OPTION.get(error.field)
+            where = f"argument {option}: " if option else ""
+            print(f"cdpr-stability {args.command}: error: {where}{error} (see --help)", file=sys.stderr)
+            return EXIT_BAD_INPUT
         except (ModelError, ContinuationError, ValueError, RuntimeError, ArithmeticError) as error:
             print(f"{args.command}: error: {type(error).__name__}: {error}", file=sys.stderr)
             return 1
@@ -203,7 +294,7 @@ def _guard(handler):
 def _setup(args):
     from cdpr_stability.model import CDPRParams, validate_omega0
 
-    overrides = {name: getattr(args, flag) for flag, name, _ in PHYSICAL if getattr(args, flag) is not None}
+    overrides = {name: getattr(args, flag) for flag, name, _t, _v in PHYSICAL if getattr(args, flag) is not None}
     params = CDPRParams().replace(**overrides) if overrides else CDPRParams()
     omega0 = validate_omega0(args.omega0 if args.omega0 is not None else STUDY_OMEGA0[args.controller])
     return params, omega0
@@ -232,6 +323,8 @@ def _jsonable(v):
         return [_jsonable(x) for x in v]
     if isinstance(v, np.ndarray):
         return _jsonable(v.tolist())
+    if isinstance(v, (complex, np.complexfloating)):
+        return [_jsonable(float(v.real)), _jsonable(float(v.imag))]
     if isinstance(v, (np.floating, float)):
         f = float(v)
         return f if math.isfinite(f) else None
@@ -240,6 +333,14 @@ def _jsonable(v):
     if isinstance(v, (np.bool_,)):
         return bool(v)
     return v
+
+
+def _degrees(data: dict) -> dict:
+    """A special point's data with its direction in degrees only (``phi`` [rad] → ``phi_deg``)."""
+    out = {k: v for k, v in data.items() if k != "phi"}
+    if "phi" in data:
+        out["phi_deg"] = math.degrees(float(data["phi"]))
+    return out
 
 
 def _fmt_m(value: float, sign: str = "") -> str:
@@ -252,68 +353,134 @@ def _fmt_xy(v) -> str:
     return f"({_fmt_m(v[0])}, {_fmt_m(v[1])})"
 
 
+def _title(args, omega0) -> str:
+    return f"{args.controller.upper()}, ω0 = {omega0:g} rad/s"
+
+
+def _saved(args, lines: list[str]) -> None:
+    lines.append(f"plot: {args.plot}")
+
+
 # ----------------------------------------------------------------------------------- ray
-def run_ray(args) -> int:
+KIND_NAMES_SP = {"LP": "fold", "H": "hopf", "BP": "branch_point"}
+
+
+def _workspace_exit(r, xy, winders):
+    """(r where the branch's equilibrium first leaves the winder triangle, the index of its first point
+    outside); (None, len) if it stays inside.  Linear in the edge distance between the two points."""
+    import numpy as np
+
+    from cdpr_stability.model.geometry import edge_distances
+
+    ed = np.min(edge_distances(np.asarray(xy), winders), axis=1)
+    out = np.flatnonzero(ed <= 0.0)
+    if not out.size:
+        return None, len(r)
+    k = int(out[0])
+    if k == 0:
+        return float(r[0]), 0
+    f = ed[k - 1] / (ed[k - 1] - ed[k])
+    return float(r[k - 1] + f * (r[k] - r[k - 1])), k
+
+
+def _ray_result(cl, deg: float, rmax: float) -> tuple[dict, dict]:
+    import numpy as np
+
     from cdpr_stability.continuation import ContinuationSettings
     from cdpr_stability.domain import continue_ray, ray_oracle
     from cdpr_stability.domain.kinds import ray_direction
+
+    phi = math.radians(deg)
+    st = ContinuationSettings(init_step=0.005, max_step=0.02, max_points=800, bounds={"r": (-1e-9, rmax)})
+    rb = continue_ray(cl, phi, r_max=rmax, settings=st)
+    br = rb.branch
+    nun = br.n_unstable
+    r_all = br.param("r")
+    sps = []
+    for sp in rb.special_points:
+        d = {"kind": sp.kind.value, "r": float(sp.p[0]), "q_ref": (float(sp.p[0]) * ray_direction(phi)).tolist(),
+             "position": [float(sp.x[0]), float(sp.x[1])],
+             "n_unstable_after": int(nun[min(sp.index + 1, len(nun) - 1)])}
+        for key in ("omega", "l1", "a"):
+            if key in sp.data:
+                d[key] = float(sp.data[key])
+        sps.append(d)
+    r_ws, k_ws = _workspace_exit(r_all, br.x[:, 0:2], cl.winders)
+    first = {"kind": "none", "r": None}
+    if rb.first_loss is not None:
+        sp = rb.first_loss
+        first = {"kind": KIND_NAMES_SP[sp.kind.value], "r": rb.first_loss_r,
+                 "q_ref": (rb.first_loss_r * ray_direction(phi)).tolist(),
+                 "position": [float(sp.x[0]), float(sp.x[1])],
+                 "omega": float(sp.data.get("omega", 0.0)) if sp.kind.value == "H" else 0.0,
+                 "l1": float(sp.data["l1"]) if "l1" in sp.data else None,
+                 "inside_workspace": bool(sp.index < k_ws)}
+    engine_term = br.termination.value if br.termination else None
+    if rb.first_loss is not None and rb.first_loss.index < k_ws:
+        termination, r_end = first["kind"], float(rb.first_loss_r)
+    elif r_ws is not None:
+        termination, r_end = "left_workspace", r_ws
+    elif r_all[-1] >= rmax * (1 - 1e-9):
+        termination, r_end = "rmax", float(rmax)
+    else:
+        termination, r_end = engine_term, float(r_all[-1])
+    orc = ray_oracle(cl, phi, r_max=rmax, tol=1e-12)
+    ray = {"angle_deg": deg, "first_instability": first,
+           "oracle": {"kind": orc.kind.name.lower(), "r": orc.r if orc.kind.name != "NONE" else None},
+           "special_points": sps, "r_workspace": r_ws, "termination": termination, "r_end": r_end,
+           "continuation": {"termination": engine_term, "r_end": float(r_all[-1])}}
+    plot = {"angle_deg": deg, "r": r_all, "state": br.x, "branch_xy": br.x[:, :2], "stable": nun == 0,
+            "special_points": sps, "inside": np.arange(len(r_all)) < k_ws, "r_workspace": r_ws,
+            "n_unstable": nun, "max_real": np.max(np.real(br.eigenvalues), axis=1)}
+    return ray, plot
+
+
+TERMINATION_WORDS = {"left_workspace": "the equilibrium leaves the winder triangle",
+                     "rmax": "--rmax reached", "fold": "fold", "hopf": "Hopf", "branch_point": "branch point"}
+
+
+def run_ray(args) -> int:
     from cdpr_stability.model import ClosedLoop
 
     params, omega0 = _setup(args)
     cl = ClosedLoop(params, args.controller, omega0)
-    angles = args.angle or [0.0, 90.0]
     out = _header(args, params, omega0)
     out["rays"] = []
-    lines = [f"ray: {args.controller.upper()} ω0={omega0:g}, r ≤ {args.rmax:g}"]
+    lines = [f"ray: {_title(args, omega0)}, r ≤ {args.rmax:g} m"]
     plot_rays = []
-    kind_names = {"LP": "fold", "H": "hopf", "BP": "branch_point"}
-    for deg in angles:
-        phi = math.radians(deg)
-        st = ContinuationSettings(init_step=0.005, max_step=0.02, max_points=800, bounds={"r": (-1e-9, args.rmax)})
-        rb = continue_ray(cl, phi, r_max=args.rmax, settings=st)
-        br = rb.branch
-        nun = br.n_unstable
-        sps = []
-        for sp in rb.special_points:
-            d = {"kind": sp.kind.value, "r": float(sp.p[0]), "q_ref": (float(sp.p[0]) * ray_direction(phi)).tolist(),
-                 "position": [float(sp.x[0]), float(sp.x[1])],
-                 "n_unstable_after": int(nun[min(sp.index + 1, len(nun) - 1)])}
-            for key in ("omega", "l1", "a"):
-                if key in sp.data:
-                    d[key] = float(sp.data[key])
-            sps.append(d)
-        first = {"kind": "none", "r": None}
-        if rb.first_loss is not None:
-            sp = rb.first_loss
-            first = {"kind": kind_names[sp.kind.value], "r": rb.first_loss_r,
-                     "q_ref": (rb.first_loss_r * ray_direction(phi)).tolist(),
-                     "position": [float(sp.x[0]), float(sp.x[1])],
-                     "omega": float(sp.data.get("omega", 0.0)) if sp.kind.value == "H" else 0.0,
-                     "l1": float(sp.data["l1"]) if "l1" in sp.data else None}
-        orc = ray_oracle(cl, phi, r_max=args.rmax, tol=1e-12)
-        rays = {"angle_deg": deg, "first_instability": first,
-                "oracle": {"kind": orc.kind.name.lower(), "r": orc.r if orc.kind.name != "NONE" else None},
-                "special_points": sps, "termination": br.termination.value if br.termination else None,
-                "r_end": float(br.param("r")[-1])}
-        out["rays"].append(rays)
-        plot_rays.append({"angle_deg": deg, "branch_xy": br.x[:, :2], "stable": nun == 0, "special_points": sps})
-        if first["kind"] == "none":
-            lines.append(f"  φ={deg:g}°: stable up to r={rays['r_end']:.4f} ({rays['termination']})")
+    for deg in args.angle or [0.0, 90.0]:
+        ray, plot = _ray_result(cl, deg, args.rmax)
+        out["rays"].append(ray)
+        plot_rays.append(plot)
+        first = ray["first_instability"]
+        how = TERMINATION_WORDS.get(ray["termination"], f"continuation stopped: {ray['termination']}")
+        if first["kind"] == "none" or not first["inside_workspace"]:
+            lines.append(f"  φ={deg:g}°: stable up to r = {ray['r_end']:.6f} m ({how}); "
+                         f"termination {ray['termination']}, r_end {ray['r_end']:.6f} m")
+            if first["kind"] != "none":
+                lines.append(f"     then {first['kind']} at r={first['r']:.8f} m, outside the winder triangle")
         else:
             extra = f", ω={first['omega']:.6f} rad/s, l1={first['l1']:.4g}" if first["kind"] == "hopf" else ""
-            lines.append(f"  φ={deg:g}°: first loss of stability: {first['kind']} at r={first['r']:.8f}, "
+            lines.append(f"  φ={deg:g}°: first loss of stability: {first['kind']} at r={first['r']:.8f} m, "
                          f"q_r={_fmt_xy(first['q_ref'])}, equilibrium {_fmt_xy(first['position'])}{extra} "
-                         f"[oracle: {rays['oracle']['kind']} r={orc.r:.8f}]")
-        for d in sps:
+                         f"[oracle: {ray['oracle']['kind']} r={ray['oracle']['r'] or float('nan'):.8f}]; "
+                         f"termination {ray['termination']}, r_end {ray['r_end']:.6f} m")
+        for d in ray["special_points"]:
             if d["kind"] == "EP":
                 continue
             extra = "".join(f" {k}={d[k]:.4g}" for k in ("omega", "l1", "a") if k in d)
-            lines.append(f"     {d['kind']:>2} r={d['r']:.6f} position {_fmt_xy(d['position'])}{extra}")
+            lines.append(f"     {d['kind']:>2} r={d['r']:.6f} m, equilibrium {_fmt_xy(d['position'])}{extra}")
+    if args.export:
+        from .export import export_rays
+
+        export_rays(args.export, plot_rays)
+        lines.append(f"export: {args.export}")
     if args.plot:
         from .plots import plot_rays as _plot
 
-        _plot(args.plot, plot_rays, cl.winders, f"{args.controller.upper()} ω0={omega0:g}: equilibrium branches")
-        lines.append(f"plot: {args.plot}")
+        _plot(args.plot, plot_rays, cl.winders, f"{_title(args, omega0)}: equilibrium branches along rays",
+              dpi=args.dpi)
+        _saved(args, lines)
     _emit(args, out, lines)
     return 0
 
@@ -326,85 +493,157 @@ def _domain(args, params, omega0):
                            cache_dir=getattr(args, "cache_dir", None))
 
 
-def _hopf_arcs(params, controller: str, omega0: float, special_points: list[dict]) -> list[dict]:
+def _hopf_arcs(params, controller: str, omega0: float, gh_phis: list[float]) -> list[dict]:
     from cdpr_stability.domain.criticality import hopf_arcs
     from cdpr_stability.model import ClosedLoop
 
-    gh = [s["data"]["phi"] for s in special_points if s["kind"] == "GH"]
-    return [a.to_dict() for a in hopf_arcs(ClosedLoop(params, controller, omega0), gh)]
+    return [a.to_dict() for a in hopf_arcs(ClosedLoop(params, controller, omega0), gh_phis)]
+
+
+def _kind_name(k: int) -> str:
+    from cdpr_stability.domain import BoundaryKind
+
+    return BoundaryKind(int(k)).name.lower()
 
 
 def run_domain(args) -> int:
     import numpy as np
 
-    from cdpr_stability.domain import BoundaryKind
-
     params, omega0 = _setup(args)
     dom = _domain(args, params, omega0)
-    counts = {BoundaryKind(int(k)).name.lower(): int(n) for k, n in zip(*np.unique(dom.kinds, return_counts=True))}
+    counts = {_kind_name(k): int(n) for k, n in zip(*np.unique(dom.kinds, return_counts=True))}
     cert = dom.certification.to_dict()
-    sps = [{"kind": s["kind"], "q_ref": s["q_ref"], "position": s["state"][:2], "data": s.get("data", {})}
+    sps = [{"kind": s["kind"], "q_ref": s["q_ref"], "position": s["state"][:2], "data": _degrees(s.get("data", {}))}
            for s in dom.special_points]
     out = dict(_header(args, params, omega0), domain_id=dom.domain_id, area=dom.area, stable_area=dom.stable_area,
                boundary_curve=dom.info.get("boundary_curve"), kind_counts=counts, special_points=sps,
                certification=cert, radial_extent={"r_min": float(dom.r.min()), "r_max": float(dom.r.max())},
                info=dom.info,
-               usable_boundary=np.column_stack([dom.vertices, dom.kinds]).tolist())
-    lines = [f"domain: {args.controller.upper()} ω0={omega0:g}, min tension {args.min_tension:g} N (id {dom.domain_id[:12]})",
+               usable_boundary=[[float(x), float(y), _kind_name(k)] for (x, y), k in zip(dom.vertices, dom.kinds)])
+    lines = [f"domain: {_title(args, omega0)}, min tension {args.min_tension:g} N (id {dom.domain_id[:12]})",
              f"  usable area {dom.area:.6f} m², stable area {dom.stable_area:.6f} m², boundary curve "
-             f"{out['boundary_curve']}, r ∈ [{dom.r.min():.5f}, {dom.r.max():.5f}]",
+             f"{out['boundary_curve']}, r ∈ [{dom.r.min():.5f}, {dom.r.max():.5f}] m",
              "  boundary vertices by kind: " + ", ".join(f"{k} {n}" for k, n in counts.items()),
              f"  certification: {cert['samples']} samples, min decay rate {cert['min_decay_rate']:.4g} 1/s, "
              f"{'certified' if cert['certified'] else 'NOT certified: %d pockets' % len(cert['pockets'])}"]
     for s in sps:
         lines.append(f"  {s['kind']:>2} at q_r={_fmt_xy(s['q_ref'])}, equilibrium {_fmt_xy(s['position'])}"
                      + ("  (branch point on its ray)" if s["data"].get("branch_point") else ""))
-    out["hopf_arcs"] = _hopf_arcs(params, args.controller, omega0, sps) if out["boundary_curve"] == "hopf" else []
+    gh = [math.radians(s["data"]["phi_deg"]) for s in sps if s["kind"] == "GH"]
+    out["hopf_arcs"] = _hopf_arcs(params, args.controller, omega0, gh) if out["boundary_curve"] == "hopf" else []
     for a in out["hopf_arcs"]:
         lines.append(f"  Hopf arc {a['from_deg']:7.2f}° .. {a['to_deg']:7.2f}°: {a['criticality']:<13} "
-                     f"(l1 = {a['l1']:+.4g} at {a['mid_deg']:.1f}°, r = {a['r_mid']:.5f})")
+                     f"(l1 = {a['l1']:+.4g} at {a['mid_deg']:.1f}°, r = {a['r_mid']:.5f} m)")
+    if args.export:
+        from .export import export_domain
+
+        export_domain(args.export, dom)
+        lines.append(f"export: {args.export}")
     if args.plot:
         from .plots import plot_domain
 
-        plot_domain(args.plot, dom, params.winders_array, f"{args.controller.upper()} ω0={omega0:g}")
-        lines.append(f"plot: {args.plot}")
+        plot_domain(args.plot, dom, params.winders_array, _title(args, omega0), hopf_arcs=out["hopf_arcs"],
+                    dpi=args.dpi)
+        _saved(args, lines)
     _emit(args, out, lines)
     return 0
 
 
 # -------------------------------------------------------------------------------- cycles
+#: about this many cycles of each family in the text (the JSON has all)
+CYCLES_SHOWN = 9
+
+
+def _shown(n: int) -> list[int]:
+    step = max(1, math.ceil((n - 1) / (CYCLES_SHOWN - 1)))
+    idx = list(range(0, n, step))
+    if idx[-1] != n - 1:
+        idx.append(n - 1)
+    return idx
+
+
 def run_cycles(args) -> int:
-    from cdpr_stability.domain.cycles import ray_cycles
+    from cdpr_stability.domain.cycles import NoHopfOnRayError, ray_cycles
     from cdpr_stability.model import ClosedLoop
 
     params, omega0 = _setup(args)
     cl = ClosedLoop(params, args.controller, omega0)
     out = dict(_header(args, params, omega0), rays=[])
-    lines = [f"cycles: {args.controller.upper()} ω0={omega0:g}"]
+    lines = [f"cycles: {_title(args, omega0)}"]
     families = []
     for deg in args.angle or [0.0, 90.0]:
-        fam = ray_cycles(cl, math.radians(deg), max_points=args.points)
+        try:
+            fam = ray_cycles(cl, math.radians(deg), max_points=args.points)
+        except NoHopfOnRayError as error:
+            why = ("a PD stability boundary has no Hopf point (folds and branch points only), so no limit "
+                   "cycles are born on it; " if args.controller == "pd" else "")
+            print(f"cycles: error: {why}no cycles on the ray φ={deg:g}°: {error}", file=sys.stderr)
+            return 1
         families.append(fam)
+        cycles = []
+        for c, pt in zip(fam.cycles, fam.branch.points):
+            cycles.append(dict(c.to_dict(), floquet_multipliers=[[float(m.real), float(m.imag)]
+                                                                 for m in pt.eigenvalues]))
         out["rays"].append({"angle_deg": deg, "r_hopf": fam.r_hopf, "omega": fam.omega,
                             "period_at_onset": 2 * math.pi / fam.omega, "l1": fam.l1, "criticality": fam.criticality,
-                            "cycles": [c.to_dict() for c in fam.cycles]})
+                            "cycles": cycles})
         side = "past the boundary (r > r_H)" if fam.criticality == "supercritical" else \
             "inside the stable domain (r < r_H), each bounding the basin of attraction at its r"
-        lines.append(f"  φ={deg:g}°: Hopf at r={fam.r_hopf:.8f}, ω={fam.omega:.6f} rad/s "
-                     f"(T={2 * math.pi / fam.omega:.4f} s), l1={fam.l1:+.4g}: {fam.criticality}; cycles {side}")
-        for c in fam.cycles[:: max(1, len(fam.cycles) // 8)] + fam.cycles[-1:]:
-            lines.append(f"     r={c.r:.8f} (r − r_H = {c.r - fam.r_hopf:+.3e})  T={c.period:.4f} s  "
+        shown = _shown(len(fam.cycles)) if fam.cycles else []
+        lines.append(f"  φ={deg:g}°: Hopf at r={fam.r_hopf:.8f} m, ω={fam.omega:.6f} rad/s "
+                     f"(T={2 * math.pi / fam.omega:.4f} s), l1={fam.l1:+.4g}: {fam.criticality}; cycles {side}; "
+                     f"{len(shown)} of {len(fam.cycles)} cycles shown (--json: all)")
+        for k in shown:
+            c = fam.cycles[k]
+            lines.append(f"     #{k + 1:<3} r={c.r:.8f} m (r − r_H = {c.r - fam.r_hopf:+.3e} m)  T={c.period:.4f} s  "
                          f"position amplitude {c.position_amplitude:.4g} m  {'stable' if c.stable else 'unstable'}")
+    if args.export:
+        from .export import export_cycles
+
+        export_cycles(args.export, families)
+        lines.append(f"export: {args.export}")
     if args.plot:
         from .plots import plot_cycles
 
-        plot_cycles(args.plot, families, f"{args.controller.upper()} ω0={omega0:g}: cycles born at Hopf")
-        lines.append(f"plot: {args.plot}")
+        plot_cycles(args.plot, families, f"{_title(args, omega0)}: limit cycles born at the Hopf points",
+                    dpi=args.dpi)
+        _saved(args, lines)
     _emit(args, out, lines)
     return 0
 
 
 # ------------------------------------------------------------------------------- surface
+def _omega_curves(params, controller: str, angles: list[float], rng, jobs: int):
+    """The (ω0, r) continuation per direction, with a progress line per direction as it finishes (the
+    domain's omega_study reports nothing until all are done)."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    from cdpr_stability.domain import omega_continuation as oc
+
+    from .progress import Progress
+
+    bar = Progress(len(angles), "surface: (ω0, r) continuation")
+    tasks = [(params.to_dict(), controller, math.radians(a), tuple(rng)) for a in angles]
+    curves = [None] * len(tasks)
+    if jobs <= 1 or len(tasks) == 1:
+        for i, task in enumerate(tasks):
+            curves[i] = oc._one_direction(task)
+            bar(i + 1, f"φ={angles[i]:g}°")
+    else:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) as ex:
+            futures = {ex.submit(oc._one_direction, task): i for i, task in enumerate(tasks)}
+            for done, fut in enumerate(as_completed(futures), start=1):
+                i = futures[fut]
+                curves[i] = fut.result()
+                bar(done, f"φ={angles[i]:g}°")
+    bar.close()
+    return curves
+
+
+def _codim2_json(points: list[dict]) -> list[dict]:
+    return [dict(p, data=_degrees(p.get("data", {}))) for p in points]
+
+
 def run_surface(args) -> int:
     import numpy as np
 
@@ -416,53 +655,64 @@ def run_surface(args) -> int:
     lo = args.omega0_min if args.omega0_min is not None else PAPER_OMEGA0_RANGE[args.controller][0]
     hi = args.omega0_max if args.omega0_max is not None else PAPER_OMEGA0_RANGE[args.controller][1]
     if not lo < hi and not (lo == hi and args.levels == 1):
-        print("surface: error: need --omega0-min < --omega0-max", file=sys.stderr)
-        return 2
+        print(f"cdpr-stability surface: error: need --omega0-min < --omega0-max, got {lo:g} and {hi:g} (see --help)",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
     omegas = np.linspace(lo, hi, args.levels)
     bar = Progress(len(omegas), "surface: boundaries")
     levels = sweep_mod.sweep_omega0(params, args.controller, omegas, max_workers=args.jobs,
                                     progress=lambda d, n, r: bar(d, f"ω0={r['omega0']:.3g} {r['elapsed_s']:.1f}s"))
     bar.close()
-    timing = dict(sweep_mod.LAST_SWEEP)
+    timing = {k: v for k, v in sweep_mod.LAST_SWEEP.items() if k != "worker_pids"}
     out = dict(_header(args, params, None), omega0_range=[lo, hi], timing=timing)
     out.pop("omega0")
-    out["levels"] = [{k: v for k, v in lv.items() if k not in ("q_ref", "q_eq", "kinds")} |
-                     ({"n_vertices": len(lv["q_ref"]), "q_ref": np.asarray(lv["q_ref"]).tolist()} if "q_ref" in lv else {})
-                     for lv in levels]
-    lines = [f"surface: {args.controller.upper()} ω0 ∈ [{lo:g}, {hi:g}], {len(omegas)} levels, "
-             f"{timing['workers']} workers: {timing['wall_s']:.2f} s wall ({timing['cpu_s']:.2f} s compute)"]
+    out["levels"] = []
+    for lv in levels:
+        d = {k: v for k, v in lv.items() if k not in ("q_ref", "q_eq", "kinds", "worker", "codim2")}
+        if "q_ref" in lv:
+            d.update(n_vertices=len(lv["q_ref"]), q_ref=np.asarray(lv["q_ref"]).tolist(),
+                     codim2=_codim2_json(lv["codim2"]))
+        out["levels"].append(d)
+    lines = [f"surface: {args.controller.upper()} ω0 ∈ [{lo:g}, {hi:g}] rad/s, {len(omegas)} levels, "
+             f"{timing['workers']} workers: {timing['wall_s']:.2f} s wall ({timing['cpu_s']:.2f} s compute); "
+             "codim-2 points of the sweep: CP, BT, ZH, HH (GH not searched: `domain --omega0 W` lists them)"]
     for lv in levels:
         if "error" in lv:
-            lines.append(f"  ω0={lv['omega0']:.4f}: ERROR {lv['error']}")
+            lines.append(f"  ω0={lv['omega0']:.4f} rad/s: ERROR {lv['error']}")
         else:
-            cps = ",".join(c["kind"] for c in lv["codim2"]) or "-"
-            lines.append(f"  ω0={lv['omega0']:.4f}: {lv['curve']} boundary, area {lv['area']:.6f} m², "
-                         f"{len(lv['q_ref'])} vertices, codim-2 {cps} ({lv['elapsed_s']:.2f} s)")
+            cps = ",".join(c["kind"] for c in lv["codim2"]) or "none"
+            lines.append(f"  ω0={lv['omega0']:.4f} rad/s: {lv['curve']} boundary, area {lv['area']:.6f} m², "
+                         f"{len(lv['q_ref'])} vertices, codim-2 (CP/BT/ZH/HH): {cps} ({lv['elapsed_s']:.2f} s)")
     curves_d = []
     if not args.no_omega_continuation:
-        from cdpr_stability.domain.omega_continuation import omega_study, paper_claim_verdict
+        from cdpr_stability.domain.omega_continuation import paper_claim_verdict
 
         angles = args.angle or [0.0, 30.0, 90.0]
-        print(f"surface: (ω0, r) continuation along {len(angles)} directions ...", file=sys.stderr, flush=True)
-        curves = omega_study(params, args.controller, [math.radians(a) for a in angles], omega0_range=(lo, hi),
-                             max_workers=args.jobs)
+        curves = _omega_curves(params, args.controller, angles, (lo, hi), args.jobs)
         curves_d = [c.to_dict() for c in curves]
+        for c in curves_d:
+            c["codim2"] = _codim2_json(c["codim2"])
         verdict = paper_claim_verdict(curves)
         out["omega_curves"] = curves_d
         out["verdict"] = verdict
-        lines.append("(ω0, r) continuation of the first instability:")
+        lines.append("(ω0, r) continuation of the first instability (r* [m] against ω0 [rad/s]):")
         for c in curves_d:
             cps = "; ".join(f"{p['kind']} ω0={p['omega0']:.5f} r={p['r']:.5f}" for p in c["codim2"]) or "none"
             lines.append(f"  φ={c['phi_deg']:g}° {c['curve_kind']}: ω0 {c['omega0_range'][0]:.3g}→"
-                         f"{c['omega0_range'][1]:.3g}, r {c['r_range'][0]:.5f}→{c['r_range'][1]:.5f}, "
+                         f"{c['omega0_range'][1]:.3g}, r* {c['r_range'][0]:.5f}→{c['r_range'][1]:.5f}, "
                          f"codim-2: {cps} ({c['elapsed_s']:.1f} s)")
         lines.append("verdict: " + verdict["summary"])
+    if args.export:
+        from .export import export_levels
+
+        export_levels(args.export, levels)
+        lines.append(f"export: {args.export}")
     if args.plot:
         from .plots import plot_surface
 
         plot_surface(args.plot, levels, params.winders_array, curves_d,
-                     f"{args.controller.upper()} stability boundary over ω0")
-        lines.append(f"plot: {args.plot}")
+                     f"{args.controller.upper()}: stability boundary over ω0", dpi=args.dpi)
+        _saved(args, lines)
     _emit(args, out, lines)
     return 0
 
@@ -471,109 +721,83 @@ def run_surface(args) -> int:
 def run_margin(args) -> int:
     import numpy as np
 
-    from cdpr_stability.domain import BoundaryKind
-
     params, omega0 = _setup(args)
     dom = _domain(args, params, omega0)
     q = np.array([args.x_r, args.y_r])
     d, kinds, near = dom.margin(q[None])
     inside, reason = dom.classify(q)
     out = dict(_header(args, params, omega0), q_ref=q.tolist(), margin=float(d[0]), inside=bool(inside),
-               reason=reason, nearest_kind=BoundaryKind(int(kinds[0])).name.lower(), nearest_point=near[0].tolist(),
+               reason=reason, nearest_kind=_kind_name(kinds[0]), nearest_point=near[0].tolist(),
                domain_id=dom.domain_id)
-    lines = [f"margin: q_r={_fmt_xy(q)} {args.controller.upper()} ω0={omega0:g}: margin {_fmt_m(d[0], '+')} m, "
+    lines = [f"margin: q_r={_fmt_xy(q)} m {_title(args, omega0)}: margin {_fmt_m(d[0], '+')} m, "
              f"{'inside' if inside else 'outside'} ({reason}); nearest boundary {out['nearest_kind']} at "
-             f"{_fmt_xy(near[0])}"]
+             f"{_fmt_xy(near[0])} m"]
     if args.plot:
-        from .plots import _pyplot, _save, _coloured_polyline, _triangle
+        from .plots import plot_margin
 
-        plt = _pyplot()
-        fig, ax = plt.subplots(figsize=(6, 6))
-        _coloured_polyline(ax, dom.vertices, dom.kinds)
-        _triangle(ax, params.winders_array)
-        ax.plot(*q, "k+", ms=10)
-        ax.plot([q[0], near[0][0]], [q[1], near[0][1]], "k:")
-        ax.set_aspect("equal")
-        ax.legend(fontsize=8)
-        ax.set_title(f"margin {d[0]:+.4f} m ({reason})")
-        _save(fig, args.plot)
-        lines.append(f"plot: {args.plot}")
+        plot_margin(args.plot, dom, params.winders_array, q, near[0], float(d[0]), reason,
+                    _title(args, omega0), dpi=args.dpi)
+        _saved(args, lines)
     _emit(args, out, lines)
     return 0
 
 
 # ------------------------------------------------------------------------------ simulate
-def _amplitude(X) -> float:
-    import numpy as np
-
-    return float(np.max(np.ptp(X[:, 0:2], axis=0))) if len(X) else float("nan")
+EVENT_WORDS = {"winder_reached": "reached winder A{n}", "left_workspace": "crossed the workspace edge opposite A{n}",
+               "cable_slack": "cable {n} below the minimum tension", "cable_taut": "cable {n} back above the minimum tension"}
 
 
 def run_simulate(args) -> int:
     import numpy as np
 
-    from cdpr_stability.model import ClosedLoop, EquilibriumNotFoundError, simulate
+    from cdpr_stability.model import ClosedLoop, simulate
+
+    from .response import auto_duration, classify, connected_equilibrium, model_reason
 
     params, omega0 = _setup(args)
     cl = ClosedLoop(params, args.controller, omega0)
     q = np.array([args.x_r, args.y_r])
+    eq = connected_equilibrium(cl, q)
+    duration = args.duration if args.duration is not None else auto_duration(eq)
     x0 = np.zeros(cl.n_states)
     x0[0:2] = args.start
-    t_eval = np.linspace(0.0, args.duration, int(max(200, 20 * args.duration)) + 1)
-    res = simulate(cl, x0, q, args.duration, t_eval=t_eval, gamma_min=args.min_tension * params.radius)
+    t_eval = np.linspace(0.0, duration, int(min(max(400, 20 * duration), 100_000)) + 1)
+    res = simulate(cl, x0, q, duration, t_eval=t_eval, gamma_min=args.min_tension * params.radius)
     X, t = res.states, res.t
-    try:
-        x_eq = cl.solve_equilibrium(q, guess=X[-1])
-        eq_pos = x_eq[0:2].tolist()
-    except EquilibriumNotFoundError:
-        eq_pos = None
-    n = len(t)
-    early, late = X[n // 2: 3 * n // 4], X[3 * n // 4:]
-    a_early, a_late = _amplitude(early), _amplitude(late)
-    # envelope growth rate over the second half: log(peak-to-peak) of 4 windows against time
-    wins = np.array_split(np.arange(n // 2, n), 4)
-    amps = np.array([_amplitude(X[w]) for w in wins if len(w) > 2])
-    tc = np.array([t[w].mean() for w in wins if len(w) > 2])
-    growth = float(np.polyfit(tc, np.log(np.maximum(amps, 1e-300)), 1)[0]) if len(amps) >= 2 else float("nan")
-    term = res.termination.value
-    if term in ("winder_reached", "left_workspace", "failed"):
-        outcome = term
-    elif a_late < 1e-5:
-        outcome = "settled"
-    elif growth > 0:
-        outcome = "oscillating_growing" if _oscillates(late) else "drifting_away"
-    else:
-        outcome = "oscillating_decaying" if _oscillates(late) else "converging"
+    v = classify(res, eq)
     min_t = float(np.min(res.tensions)) if res.tensions.size else float("nan")
     events = [{"kind": e.kind.value, "time": e.time, "index": e.index} for e in res.events]
-    out = dict(_header(args, params, omega0), q_ref=q.tolist(), start=list(args.start), duration=args.duration,
-               outcome=outcome, termination=term, final_time=float(t[-1]), final_position=X[-1, 0:2].tolist(),
-               equilibrium_position=eq_pos, min_tension=min_t, amplitude_late=a_late, amplitude_early=a_early,
-               growth_rate=growth,
-               events=events)
-    words = {"settled": "settled", "oscillating_growing": "oscillating, growing",
-             "oscillating_decaying": "oscillating, decaying (not yet settled)", "converging": "converging (not yet settled)",
-             "drifting_away": "drifting away (no equilibrium reached)",
-             "winder_reached": "reached a winder", "left_workspace": "left the workspace", "failed": "integration failed"}
-    lines = [f"simulate: {args.controller.upper()} ω0={omega0:g}, q_r={_fmt_xy(q)} from {_fmt_xy(args.start)}, "
-             f"{args.duration:g} s: {words[outcome]} at t={t[-1]:.2f} s (envelope growth rate {growth:+.3g} 1/s)",
-             f"  final position {_fmt_xy(X[-1, 0:2])}" + (f", equilibrium {_fmt_xy(eq_pos)}" if eq_pos else ""),
-             f"  oscillation amplitude (peak-to-peak) {a_early:.3g} m → {a_late:.3g} m over the last two quarters; "
-             f"min tension {min_t:.4g} N; {len(events)} events"]
+    eq_pos = eq.state[0:2].tolist() if eq.state is not None else None
+    out = dict(_header(args, params, omega0), q_ref=q.tolist(), start=list(args.start), duration=duration,
+               outcome=v.outcome, termination=res.termination.value, final_time=float(t[-1]),
+               final_position=X[-1, 0:2].tolist(), equilibrium_position=eq_pos, equilibrium_stable=eq.stable,
+               slowest_eigenvalue=eq.slowest, observed_min_tension=min_t, amplitude_early=v.amplitude_early,
+               amplitude_late=v.amplitude_late, growth_rate=v.growth_rate, window=v.window,
+               settle_time_estimate=v.settle_time, events=events)
+    chosen = "" if args.duration is not None else " (from the slowest mode)"
+    lines = [f"simulate: {_title(args, omega0)}, q_r={_fmt_xy(q)} m from {_fmt_xy(args.start)} m, "
+             f"{duration:.4g} s{chosen}: {v.words} at t={t[-1]:.2f} s",
+             f"  model: {model_reason(eq)}"
+             + (f", at {_fmt_xy(eq_pos)} m" if eq_pos else ""),
+             f"  final position {_fmt_xy(X[-1, 0:2])} m; deviation envelope {v.amplitude_early:.3g} m → "
+             f"{v.amplitude_late:.3g} m over the second half (windows of {v.window:.3g} s, growth rate "
+             f"{v.growth_rate:+.3g} 1/s); min tension {min_t:.4g} N"]
+    if v.settle_time is not None:
+        lines.append(f"  settles to 1e-6 m at about t = {v.settle_time:.0f} s (slowest mode)")
+    if events:
+        lines.append(f"  {len(events)} event{'s' if len(events) > 1 else ''}:")
+        for e in events:
+            lines.append(f"     t={e['time']:.3f} s  {EVENT_WORDS[e['kind']].format(n=e['index'] + 1)}")
+    else:
+        lines.append("  no events")
     if args.plot:
         from .plots import plot_simulation
 
-        plot_simulation(args.plot, res, cl.winders, f"{args.controller.upper()} ω0={omega0:g} q_r={_fmt_xy(q)}: "
-                                                    f"{words[outcome]}")
-        lines.append(f"plot: {args.plot}")
+        dom = _domain(args, params, omega0)
+        plot_simulation(args.plot, res, cl.winders, f"{_title(args, omega0)}, q_r = {_fmt_xy(q)} m: {v.words}",
+                        equilibrium=eq_pos, min_tension=args.min_tension, boundary=(dom.vertices, dom.kinds),
+                        stable_image=dom.stable_q_eq,
+                        dpi=args.dpi)
+        _saved(args, lines)
     _emit(args, out, lines)
     return 0
-
-
-def _oscillates(X) -> bool:
-    import numpy as np
-
-    if len(X) < 4:
-        return False
-    dx = np.diff(X[:, 0] - X[:, 0].mean())
-    return int(np.sum(np.sign(dx[1:]) != np.sign(dx[:-1]))) >= 2

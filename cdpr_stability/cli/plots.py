@@ -1,12 +1,20 @@
 """Figures of the analysis commands (matplotlib, Agg backend; PNG or SVG by the file's extension).
 
-ray:      branches projected on (x, y), stable solid / unstable dashed, labelled special points (Figs. 4a/5a)
-domain:   usable boundary in the reference plane coloured by vertex kind + its image in the equilibrium
-          plane, with the winder triangle
-surface:  ω0 isolines (reference and equilibrium planes), the 3-D surface ω0(x_r, y_r), the (ω0, r) curves
-simulate: time series (position, tensions) and the trajectory in the plane
-cycles:   the periodic orbits born at a Hopf point, in the (x, y) plane (stable solid / unstable dashed),
-          and their position amplitude against r
+Each ``figure_*`` builds a :class:`matplotlib.figure.Figure` (the tests inspect it: labels, limits,
+text overlaps); each ``plot_*`` builds and saves it.
+
+ray:      (a) the equilibrium branches in the equilibrium-position plane, the reference rays dotted,
+          clipped at the winder triangle, stable solid / unstable dashed, one colour per ray (Figs. 4a/5a);
+          (b) the bifurcation diagram, distance of the equilibrium from the centre against r
+domain:   (a) usable boundary in the reference plane by vertex kind, a Hopf boundary split into its
+          supercritical / subcritical arcs, the stability boundary under it; (b) the stability boundary's
+          image in the equilibrium plane; (c) both in the whole winder triangle (context)
+surface:  ω0 isolines (reference and equilibrium planes, clipped to the triangle), the 3-D surface
+          ω0(x_r, y_r) with floor contours at the same levels, the (ω0, r*) curves
+simulate: position and tensions against time, the trajectory over the usable boundary with the
+          reference, the equilibrium and the start
+cycles:   the periodic orbits born at a Hopf point in the (x, y) plane and their position amplitude
+          against r − r_H, one colour per ray
 """
 
 from __future__ import annotations
@@ -16,9 +24,20 @@ from pathlib import Path
 
 import numpy as np
 
+from cdpr_stability.domain.kinds import KIND_NAMES
+
 KIND_COLOURS = {0: "0.5", 1: "tab:blue", 2: "tab:red", 3: "tab:purple", 4: "tab:orange", 5: "tab:green"}
-KIND_NAMES = {0: "none", 1: "fold", 2: "Hopf", 3: "branch point", 4: "tension", 5: "workspace"}
 POINT_MARKERS = {"LP": "s", "H": "o", "BP": "D", "CP": "^", "BT": "v", "ZH": "P", "HH": "X", "GH": "*", "EP": "."}
+POINT_NAMES = {"LP": "LP (fold)", "H": "H (Hopf)", "BP": "BP (branch point)", "CP": "CP (cusp)",
+               "BT": "BT (Bogdanov-Takens)", "ZH": "ZH (zero-Hopf)", "HH": "HH (double Hopf)",
+               "GH": "GH (generalised Hopf)"}
+#: a Hopf arc by criticality: (colour, line style, legend)
+CRITICALITY_STYLE = {"supercritical": ("tab:red", "-", "Hopf, supercritical (l1 < 0, soft)"),
+                     "subcritical": ("darkred", (0, (4, 2)), "Hopf, subcritical (l1 > 0, hard)"),
+                     "undetermined": ("tab:red", ":", "Hopf, criticality undetermined")}
+RAY_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+#: context margin around a zoomed domain, as a fraction of its extent
+ZOOM_MARGIN = 0.12
 
 
 def _pyplot():
@@ -30,205 +49,500 @@ def _pyplot():
     return plt
 
 
-def _save(fig, path) -> Path:
+def _save(fig, path, dpi: int = 150) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
     _pyplot().close(fig)
     return path
 
 
-def _triangle(ax, winders) -> None:
+def _triangle(ax, winders, labels: bool = True) -> None:
     w = np.vstack([winders, winders[:1]])
     ax.plot(w[:, 0], w[:, 1], "k-", lw=0.8, alpha=0.6)
     ax.plot(winders[:, 0], winders[:, 1], "ko", ms=4)
-    for k, (x, y) in enumerate(winders):
-        ax.annotate(f"A{k + 1}", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    if labels:
+        c = np.mean(winders, axis=0)
+        for k, (x, y) in enumerate(winders):
+            d = np.array([x, y]) - c
+            d = d / (np.hypot(*d) or 1.0)
+            ax.annotate(f"A{k + 1}", (x, y), textcoords="offset points", xytext=(9 * d[0], 9 * d[1]),
+                        ha="center", va="center", fontsize=8)
 
 
-def _coloured_polyline(ax, V, kinds, closed=True, lw=1.6) -> None:
+def _zoom(ax, *point_sets, margin: float = ZOOM_MARGIN) -> None:
+    """Limits around the points with ``margin`` of their extent on each side (equal aspect)."""
+    P = np.vstack([np.asarray(p, dtype=float).reshape(-1, 2) for p in point_sets if len(p)])
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    half = 0.5 * max(float(np.max(hi - lo)), 1e-6) * (1 + 2 * margin)
+    mid = 0.5 * (lo + hi)
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_aspect("equal", adjustable="box")
+
+
+def _runs(mask: np.ndarray):
+    """(start, stop) index ranges of equal values of ``mask``, each extended by one point so that
+    consecutive runs join."""
+    n = len(mask)
+    k = 0
+    while k < n - 1:
+        j = k
+        while j + 1 < n - 1 and mask[j + 1] == mask[k]:
+            j += 1
+        yield k, j + 2, mask[k]
+        k = j + 1
+
+
+def _vertex_style(kinds: np.ndarray, angles_deg: np.ndarray, arcs) -> list[tuple]:
+    """Per vertex: (colour, line style, legend label); Hopf vertices styled by the criticality of the arc
+    holding their polar angle."""
+    out = []
+    for k, a in zip(kinds, angles_deg):
+        k = int(k)
+        if k == 2 and arcs:
+            crit = "undetermined"
+            for arc in arcs:
+                if (a - arc["from_deg"]) % 360.0 <= (arc["to_deg"] - arc["from_deg"]) + 1e-9:
+                    crit = arc["criticality"]
+                    break
+            out.append(CRITICALITY_STYLE[crit])
+        else:
+            out.append((KIND_COLOURS.get(k, "k"), "-", KIND_NAMES.get(k, str(k))))
+    return out
+
+
+def _styled_polyline(ax, V, styles, closed: bool = True, lw: float = 1.8, seen: set | None = None) -> None:
     V = np.asarray(V)
-    kinds = np.asarray(kinds, dtype=int)
     n = len(V)
-    seen = set()
+    seen = set() if seen is None else seen
     m = n if closed else n - 1
     k = 0
     while k < m:
         j = k
-        while j + 1 < m and kinds[(j + 1) % n] == kinds[k]:
+        while j + 1 < m and styles[(j + 1) % n] == styles[k]:
             j += 1
         idx = [(i % n) for i in range(k, j + 2)]
-        kd = int(kinds[k])
-        ax.plot(V[idx, 0], V[idx, 1], "-", color=KIND_COLOURS.get(kd, "k"), lw=lw,
-                label=None if kd in seen else KIND_NAMES.get(kd, str(kd)))
-        seen.add(kd)
+        colour, ls, label = styles[k]
+        ax.plot(V[idx, 0], V[idx, 1], color=colour, ls=ls, lw=lw, label=None if label in seen else label,
+                zorder=3, solid_capstyle="butt")
+        seen.add(label)
         k = j + 1
 
 
-def plot_rays(path, rays: list[dict], winders, title: str = "") -> Path:
-    """``rays``: dicts with ``angle_deg``, ``branch_xy`` (N, 2), ``stable`` (N,), ``special_points``."""
+def _coloured_polyline(ax, V, kinds, closed=True, lw=1.6) -> None:
+    kinds = np.asarray(kinds, dtype=int)
+    _styled_polyline(ax, V, [(KIND_COLOURS.get(int(k), "k"), "-", KIND_NAMES.get(int(k), str(k))) for k in kinds],
+                     closed, lw)
+
+
+def _mark_points(ax, points: list[tuple[str, float, float]], seen: set) -> None:
+    """Special points as markers named in the legend (no text on the axes: points meet in pairs,
+    e.g. the GH points either side of a symmetry axis, and their labels would overlap)."""
+    for kind, x, y in points:
+        label = POINT_NAMES.get(kind, kind)
+        ax.plot(x, y, POINT_MARKERS.get(kind, "o"), color="k", mfc="white", ms=8 if kind == "GH" else 6, mew=1.1,
+                zorder=5, label=None if label in seen else label)
+        seen.add(label)
+
+
+def text_overlaps(fig) -> list[tuple[str, str]]:
+    """Pairs of visible, non-empty texts of ``fig`` whose rendered boxes intersect (titles, labels, tick
+    labels, annotations, legend entries), each pair checked within the same axes or between the figure's
+    and an axes' own texts."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    groups = []
+    for ax in fig.axes:
+        texts = [t for t in ax.texts if t.get_visible() and t.get_text().strip()]
+        texts += [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label]
+        texts += [t for t in ax.get_xticklabels() + ax.get_yticklabels() if t.get_visible()]
+        leg = ax.get_legend()
+        if leg is not None:
+            texts += leg.get_texts()
+        groups.append([t for t in texts if t.get_visible() and t.get_text().strip()])
+    figure_texts = [t for t in fig.texts if t.get_visible() and t.get_text().strip()]
+    if getattr(fig, "_suptitle", None) is not None:
+        figure_texts.append(fig._suptitle)
+    for leg in fig.legends:
+        figure_texts += leg.get_texts()
+    pairs = []
+
+    def check(a_list, b_list, same):
+        for i, a in enumerate(a_list):
+            ba = a.get_window_extent(renderer)
+            for b in (a_list[i + 1:] if same else b_list):
+                bb = b.get_window_extent(renderer)
+                if ba.width and bb.width and ba.overlaps(bb):
+                    pairs.append((a.get_text(), b.get_text()))
+
+    for g in groups:
+        check(g, g, True)
+    check(figure_texts, figure_texts, True)
+    for g in groups:
+        check(figure_texts, g, False)
+    return pairs
+
+
+# ------------------------------------------------------------------------------------ ray
+def figure_rays(rays: list[dict], winders, title: str = ""):
+    """``rays``: dicts with ``angle_deg``, ``r``, ``branch_xy`` (N, 2), ``stable`` (N,), ``inside`` (N,)
+    (the equilibrium inside the winder triangle), ``max_real`` (N,) (largest Re λ), ``special_points``
+    (kind, r, position)."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 6.0))
-    _triangle(ax, np.asarray(winders))
-    for ray in rays:
+    winders = np.asarray(winders)
+    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(16, 5.6))
+    _triangle(ax, winders)
+    seen: set = set()
+    reach = max(float(np.max(np.abs(winders))), 1e-3)
+    shown = [np.zeros((1, 2))]
+    exits = False
+    for n, ray in enumerate(rays):
+        colour = RAY_COLOURS[n % len(RAY_COLOURS)]
         xy, st = np.asarray(ray["branch_xy"]), np.asarray(ray["stable"], dtype=bool)
-        colour = None
-        k = 0
-        while k < len(xy) - 1:          # runs of equal stability, drawn as one line each
-            j = k
-            while j + 1 < len(xy) - 1 and st[j + 1] == st[k]:
-                j += 1
-            line, = ax.plot(xy[k:j + 2, 0], xy[k:j + 2, 1], "-" if st[k] else "--", color=colour, lw=1.5)
-            colour = line.get_color()
-            k = j + 1
-        for sp in ray["special_points"]:
-            if sp["kind"] == "EP":
-                continue
-            x, y = sp["position"]
-            ax.plot(x, y, POINT_MARKERS.get(sp["kind"], "o"), color="k", ms=6, mfc="none")
-            ax.annotate(sp["kind"], (x, y), textcoords="offset points", xytext=(5, -10), fontsize=8)
-        ax.plot([], [], "-", color=colour, label=f"φ = {ray['angle_deg']:g}°")
-    ax.plot([], [], "k-", label="stable")
-    ax.plot([], [], "k--", label="unstable")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title(title or "equilibrium branches along rays")
-    ax.legend(fontsize=8, loc="lower right")
-    return _save(fig, path)
-
-
-def plot_domain(path, dom, winders, title: str = "") -> Path:
-    plt = _pyplot()
-    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 5.6))
-    _coloured_polyline(a, dom.vertices, dom.kinds)
-    a.plot(*np.vstack([dom.stable_q_ref, dom.stable_q_ref[:1]]).T, "k:", lw=0.8, label="stable boundary")
-    for sp in dom.special_points:
-        x, y = sp["q_ref"]
-        a.plot(x, y, POINT_MARKERS.get(sp["kind"], "o"), color="k", mfc="none", ms=7)
-        a.annotate(sp["kind"], (x, y), textcoords="offset points", xytext=(5, 4), fontsize=8)
-    _triangle(a, np.asarray(winders))
-    a.set_title("usable domain, reference plane (x_r, y_r)")
-    a.set_xlabel("x_r [m]")
-    a.set_ylabel("y_r [m]")
-    a.legend(fontsize=8, loc="lower right")
-    a.set_aspect("equal")
-    _coloured_polyline(b, dom.stable_q_eq, dom.stable_vertex_kinds)
-    for sp in dom.special_points:
-        x, y = sp["state"][:2]
-        b.plot(x, y, POINT_MARKERS.get(sp["kind"], "o"), color="k", mfc="none", ms=7)
-    _triangle(b, np.asarray(winders))
-    b.set_title("stability boundary, equilibrium plane (x, y)")
-    b.set_xlabel("x [m]")
-    b.set_ylabel("y [m]")
-    b.legend(fontsize=8, loc="lower right")
-    b.set_aspect("equal")
+        inside = np.asarray(ray.get("inside", np.ones(len(xy), bool)), dtype=bool)
+        keep = int(np.count_nonzero(np.cumprod(inside)))          # the branch up to its exit from the triangle
+        xy, st, r = xy[:keep], st[:keep], np.asarray(ray["r"])[:keep]
+        mr = np.asarray(ray.get("max_real", np.full(len(inside), np.nan)))[:keep]
+        shown.append(xy)
+        e = np.array([math.cos(math.radians(ray["angle_deg"])), math.sin(math.radians(ray["angle_deg"]))])
+        ax.plot([0, reach * 2 * e[0]], [0, reach * 2 * e[1]], ":", color=colour, lw=0.9, zorder=1)
+        dist = np.hypot(xy[:, 0], xy[:, 1])
+        for a, b, stable in _runs(st):
+            ls = "-" if stable else "--"
+            ax.plot(xy[a:b, 0], xy[a:b, 1], ls=ls, color=colour, lw=1.8, zorder=3)
+            bx.plot(r[a:b], dist[a:b], ls=ls, color=colour, lw=1.8, zorder=3)
+            cx.plot(r[a:b], mr[a:b], ls=ls, color=colour, lw=1.8, zorder=3)
+        ax.plot([], [], "-", color=colour, lw=1.8, label=f"φ = {ray['angle_deg']:g}°")
+        if 0 < keep < len(inside):
+            exits = True
+            for axis, point in ((ax, xy[-1]), (bx, (r[-1], dist[-1]))):
+                axis.plot(*point, "|", color=colour, ms=12, mew=2.2, zorder=4)
+        pts = [sp for sp in ray["special_points"] if sp["kind"] != "EP"
+               and np.all(_edge_distances(np.asarray(sp["position"])[None], winders) > 0)]
+        _mark_points(ax, [(sp["kind"], *sp["position"]) for sp in pts], seen)
+        for sp in pts:
+            marker = dict(color="k", mfc="white", ms=7, mew=1.1, zorder=5)
+            bx.plot(sp["r"], math.hypot(*sp["position"]), POINT_MARKERS.get(sp["kind"], "o"), **marker)
+            cx.plot(sp["r"], 0.0, POINT_MARKERS.get(sp["kind"], "o"), **marker)
+    ax.plot([], [], "k-", label="stable equilibrium")
+    ax.plot([], [], "k--", label="unstable equilibrium")
+    ax.plot([], [], "k:", lw=0.9, label="reference ray q_r = r (cos φ, sin φ)")
+    if exits:
+        ax.plot([], [], "k|", ms=10, mew=2, ls="none", label="equilibrium leaves the winder triangle")
+    _zoom(ax, *shown, margin=0.15)
+    ax.set_xlabel("equilibrium position x [m]")
+    ax.set_ylabel("equilibrium position y [m]")
+    ax.set_title("(a) equilibrium positions along each reference ray\n(equilibrium plane; the rays are in the "
+                 "reference plane)", fontsize=10)
+    bx.set_xlabel("reference distance r = |q_r| [m]")
+    bx.set_ylabel("equilibrium distance from the centre |q*| [m]")
+    bx.set_title("(b) bifurcation diagram", fontsize=10)
+    cx.axhline(0.0, color="k", lw=0.8)
+    cx.set_xlabel("reference distance r = |q_r| [m]")
+    cx.set_ylabel("largest real part of the eigenvalues [1/s]")
+    cx.set_title("(c) stability along the rays", fontsize=10)
+    for axis in (bx, cx):
+        axis.grid(alpha=0.3)
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), fontsize=8, frameon=False,
+               bbox_to_anchor=(0.5, -0.02))
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    return fig
 
 
-def plot_surface(path, levels: list[dict], winders, curves: list[dict] | None = None, title: str = "") -> Path:
+def plot_rays(path, rays: list[dict], winders, title: str = "", *, dpi: int = 150) -> Path:
+    return _save(figure_rays(rays, winders, title), path, dpi)
+
+
+# --------------------------------------------------------------------------------- domain
+def figure_domain(dom, winders, title: str = "", hopf_arcs=()):
+    plt = _pyplot()
+    winders = np.asarray(winders)
+    fig = plt.figure(figsize=(13.5, 5.8))
+    gs = fig.add_gridspec(1, 3, width_ratios=[1, 1, 0.62])
+    a, b, c = fig.add_subplot(gs[0]), fig.add_subplot(gs[1]), fig.add_subplot(gs[2])
+    arcs = list(hopf_arcs or [])
+    Vs = np.asarray(dom.stable_q_ref)
+    Es = np.asarray(dom.stable_q_eq)
+    ang_s = np.degrees(np.arctan2(Vs[:, 1], Vs[:, 0]))
+    s_styles = _vertex_style(np.asarray(dom.stable_vertex_kinds), ang_s, arcs)
+    V = np.asarray(dom.vertices)
+    u_styles = _vertex_style(np.asarray(dom.kinds), np.degrees(np.arctan2(V[:, 1], V[:, 0])), arcs)
+    seen: set = set()
+    # the stability boundary first, wide and light: visible where the usable boundary leaves it
+    a.plot(*np.vstack([Vs, Vs[:1]]).T, "-", color="0.75", lw=5.0, zorder=2, solid_capstyle="round",
+           label="stability boundary")
+    seen.add("stability boundary")
+    _styled_polyline(a, V, u_styles, seen=seen)
+    a.fill(V[:, 0], V[:, 1], color="0.9", zorder=0, label="usable domain")
+    _mark_points(a, [(sp["kind"], *sp["q_ref"]) for sp in dom.special_points], seen)
+    a.plot(0, 0, "k+", ms=8, zorder=4)
+    _zoom(a, V, Vs)
+    a.set_xlabel("reference x_r [m]")
+    a.set_ylabel("reference y_r [m]")
+    a.set_title("(a) usable domain, reference plane", fontsize=10)
+    _styled_polyline(b, Es, s_styles, seen=seen)
+    _mark_points(b, [(sp["kind"], *sp["state"][:2]) for sp in dom.special_points], seen)
+    b.plot(0, 0, "k+", ms=8, zorder=4)
+    _zoom(b, Es)
+    b.set_xlabel("equilibrium position x [m]")
+    b.set_ylabel("equilibrium position y [m]")
+    b.set_title("(b) stability boundary, equilibrium plane", fontsize=10)
+    for ax in (a, b):
+        ax.grid(alpha=0.25)
+    _triangle(c, winders)
+    c.fill(V[:, 0], V[:, 1], color="tab:red", alpha=0.35, lw=0)
+    c.plot(*np.vstack([V, V[:1]]).T, "-", color="k", lw=0.6)
+    lim = 1.12 * float(np.max(np.abs(winders)))
+    c.set_xlim(-lim, lim)
+    c.set_ylim(-lim, lim)
+    c.set_aspect("equal", adjustable="box")
+    c.set_xlabel("x_r [m]")
+    c.set_ylabel("y_r [m]")
+    c.set_title("(c) in the winder triangle", fontsize=10)
+    handles, labels = a.get_legend_handles_labels()
+    hb, lb = b.get_legend_handles_labels()
+    for h, lab in zip(hb, lb):
+        if lab not in labels:
+            handles.append(h)
+            labels.append(lab)
+    fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), fontsize=8, frameon=False,
+               bbox_to_anchor=(0.5, -0.02))
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    return fig
+
+
+def plot_domain(path, dom, winders, title: str = "", *, hopf_arcs=(), dpi: int = 150) -> Path:
+    return _save(figure_domain(dom, winders, title, hopf_arcs), path, dpi)
+
+
+# -------------------------------------------------------------------------------- surface
+def figure_surface(levels: list[dict], winders, curves: list[dict] | None = None, title: str = ""):
     """``levels``: sweep results (omega0, q_ref, q_eq); ``curves``: OmegaCurve.to_dict() results."""
     from matplotlib import cm
+    from matplotlib.patches import Polygon
 
     from cdpr_stability.domain import polyline_radial
 
     plt = _pyplot()
+    winders = np.asarray(winders)
     good = [lv for lv in levels if "error" not in lv]
-    fig = plt.figure(figsize=(13, 10))
+    fig = plt.figure(figsize=(13, 10.5))
     a = fig.add_subplot(2, 2, 1)
     b = fig.add_subplot(2, 2, 2)
     c = fig.add_subplot(2, 2, 3, projection="3d")
     d = fig.add_subplot(2, 2, 4)
     ws = np.array([lv["omega0"] for lv in good]) if good else np.zeros(0)
-    norm = plt.Normalize(ws.min() if ws.size else 0, ws.max() if ws.size else 1)
-    for lv in good:
-        col = cm.viridis(norm(lv["omega0"]))
-        for ax, key in ((a, "q_ref"), (b, "q_eq")):
+    lo, hi = (float(ws.min()), float(ws.max())) if ws.size else (0.0, 1.0)
+    norm = plt.Normalize(lo, hi if hi > lo else lo + 1e-9)
+    cmap = cm.viridis
+    for ax, key in ((a, "q_ref"), (b, "q_eq")):
+        clip = Polygon(winders, closed=True, transform=ax.transData, facecolor="none", edgecolor="none")
+        ax.add_patch(clip)
+        pts = []
+        for lv in good:
             V = np.asarray(lv[key])
-            ax.plot(*np.vstack([V, V[:1]]).T, "-", color=col, lw=1.0)
-    for ax, name in ((a, "reference plane (x_r, y_r)"), (b, "equilibrium plane (x, y)")):
-        _triangle(ax, np.asarray(winders))
-        ax.set_aspect("equal")
-        ax.set_title(f"ω0 isolines, {name}")
-    sm = cm.ScalarMappable(norm=norm, cmap="viridis")
-    fig.colorbar(sm, ax=[a, b], label="ω0 [rad/s]", shrink=0.8)
+            pts.append(V)
+            line, = ax.plot(*np.vstack([V, V[:1]]).T, "-", color=cmap(norm(lv["omega0"])), lw=1.1)
+            line.set_clip_path(clip)              # an isoline beyond the workspace is not drawn
+        _triangle(ax, winders)
+        inside = [P[np.all(_edge_distances(P, winders) > 0, axis=1)] for P in pts]
+        inside = [P for P in inside if len(P)]
+        _zoom(ax, *(inside or [winders]), margin=0.08)
+        ax.grid(alpha=0.25)
+    a.set_xlabel("reference x_r [m]")
+    a.set_ylabel("reference y_r [m]")
+    a.set_title("(a) ω0 isolines of the stability boundary, reference plane", fontsize=10)
+    b.set_xlabel("equilibrium position x [m]")
+    b.set_ylabel("equilibrium position y [m]")
+    b.set_title("(b) the same isolines, equilibrium plane", fontsize=10)
+    # one colour bar for the isolines, the surface and its floor contours, in its own axes at the right
+    fig.subplots_adjust(left=0.07, right=0.88, wspace=0.38, hspace=0.3)
+    cax = fig.add_axes([0.91, 0.3, 0.015, 0.4])
+    fig.colorbar(cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax, label="ω0 [rad/s]")
     if len(good) >= 2:
         th = np.linspace(-math.pi, math.pi, 181)
         R = np.array([polyline_radial(np.asarray(lv["q_ref"]), th) for lv in good])
         W = np.repeat(ws[:, None], th.size, axis=1)
-        c.plot_surface(R * np.cos(th), R * np.sin(th), W, cmap="viridis", linewidth=0, alpha=0.85)
-        c.contour(R * np.cos(th), R * np.sin(th), W, zdir="z", offset=ws.min(), cmap="viridis", levels=len(good))
-    c.set_xlabel("x_r")
-    c.set_ylabel("y_r")
-    c.set_zlabel("ω0")
-    c.set_title("stability boundary surface")
-    for cur in curves or []:
-        d.plot(cur["omega0"], cur["r"], "-", label=f"φ={cur['phi_deg']:.0f}° ({cur['curve_kind']})")
-        for cp in cur["codim2"]:
-            d.plot(cp["omega0"], cp["r"], POINT_MARKERS.get(cp["kind"], "o"), color="k", mfc="none")
-            d.annotate(cp["kind"], (cp["omega0"], cp["r"]), textcoords="offset points", xytext=(4, 4), fontsize=8)
+        Xs, Ys = R * np.cos(th), R * np.sin(th)
+        c.plot_surface(Xs, Ys, W, cmap=cmap, norm=norm, linewidth=0, alpha=0.85, shade=False)
+        # floor contours at exactly the sweep's ω0 values, coloured like the surface and the colour bar
+        for lv, x_, y_ in zip(good, Xs, Ys):
+            c.plot(x_, y_, np.full_like(x_, lo), color=cmap(norm(lv["omega0"])), lw=0.9)
+    c.set_xlabel("x_r [m]", labelpad=8)
+    c.set_ylabel("y_r [m]", labelpad=8)
+    c.set_zlabel("ω0 [rad/s]", labelpad=8)
+    c.set_title("(c) stability boundary surface ω0(x_r, y_r)", fontsize=10)
+    c.tick_params(labelsize=7)
+    for n, cur in enumerate(curves or []):
+        colour = RAY_COLOURS[n % len(RAY_COLOURS)]
+        d.plot(cur["omega0"], cur["r"], "-", color=colour, label=f"φ = {cur['phi_deg']:.0f}° ({cur['curve_kind']})")
+    seen: set = set()
+    _mark_points(d, [(cp["kind"], cp["omega0"], cp["r"]) for cur in curves or [] for cp in cur["codim2"]], seen)
     d.set_xlabel("ω0 [rad/s]")
-    d.set_ylabel("r* [m]")
-    d.set_title("first instability in (ω0, r) (continuation)")
+    d.set_ylabel("r* [m]: radius of the first instability along φ")
+    d.set_title("(d) first instability in (ω0, r), continuation", fontsize=10)
+    d.grid(alpha=0.3)
     if curves:
         d.legend(fontsize=8)
+    else:
+        d.text(0.5, 0.5, "(ω0, r) continuation not run", ha="center", va="center", transform=d.transAxes,
+               color="0.4")
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return fig
 
 
-def plot_simulation(path, res, winders, title: str = "") -> Path:
+def _edge_distances(P, winders):
+    from cdpr_stability.model.geometry import edge_distances
+
+    return edge_distances(np.asarray(P), winders)
+
+
+def plot_surface(path, levels: list[dict], winders, curves: list[dict] | None = None, title: str = "", *,
+                 dpi: int = 150) -> Path:
+    return _save(figure_surface(levels, winders, curves, title), path, dpi)
+
+
+# ------------------------------------------------------------------------------- simulate
+def _legend_below(ax, ncol: int = 3) -> None:
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, frameon=False)
+
+
+def figure_simulation(res, winders, title: str = "", *, equilibrium=None, min_tension: float = 0.0,
+                      boundary=None, stable_image=None):
+    """``boundary``: (vertices, kinds) of the usable domain (reference plane); ``stable_image``: the
+    stability boundary's image in the equilibrium-position plane, where the trajectory is (for the PD
+    the two differ: the equilibrium is not at the reference)."""
     plt = _pyplot()
-    fig, (a, b, c) = plt.subplots(1, 3, figsize=(15, 4.5))
+    winders = np.asarray(winders)
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(16, 5.6), gridspec_kw={"width_ratios": [1.3, 1.3, 1]})
     t, X = res.t, res.states
-    a.plot(t, X[:, 0], label="x")
-    a.plot(t, X[:, 1], label="y")
-    a.axhline(res.q_ref[0], color="C0", ls=":", lw=0.8)
-    a.axhline(res.q_ref[1], color="C1", ls=":", lw=0.8)
-    a.set_xlabel("t [s]")
-    a.set_ylabel("position [m]")
-    a.legend()
+    a.plot(t, X[:, 0], color="C0", label="x")
+    a.plot(t, X[:, 1], color="C1", label="y")
+    a.axhline(res.q_ref[0], color="C0", ls=":", lw=1.0, label="reference x_r, y_r")
+    a.axhline(res.q_ref[1], color="C1", ls=":", lw=1.0)
+    if equilibrium is not None:
+        a.axhline(equilibrium[0], color="C0", ls="--", lw=0.9, label="equilibrium x*, y*")
+        a.axhline(equilibrium[1], color="C1", ls="--", lw=0.9)
+    a.set_xlabel("time t [s]")
+    a.set_ylabel("platform position [m]")
+    a.set_title("position", fontsize=10)
+    _legend_below(a, 4)
+    a.grid(alpha=0.3)
     for k in range(res.tensions.shape[1]):
         b.plot(t, res.tensions[:, k], label=f"cable {k + 1}")
-    b.axhline(0, color="k", lw=0.6)
-    b.set_xlabel("t [s]")
-    b.set_ylabel("tension [N]")
-    b.legend()
-    c.plot(X[:, 0], X[:, 1], "-", lw=0.8)
-    c.plot(*res.q_ref, "r+", ms=10, label="reference")
-    _triangle(c, np.asarray(winders))
-    c.set_aspect("equal")
-    c.legend(fontsize=8)
+    b.axhline(min_tension, color="k", lw=0.8, ls="--", label=f"minimum tension {min_tension:g} N")
+    b.set_xlabel("time t [s]")
+    b.set_ylabel("cable tension [N]")
+    b.set_title("cable tensions", fontsize=10)
+    _legend_below(b, 4)
+    b.grid(alpha=0.3)
+    pts = [X[:, 0:2], np.asarray(res.q_ref)[None]]
+    if boundary is not None:
+        V, K = boundary
+        c.plot(*np.vstack([V, V[:1]]).T, "-", color="tab:red", lw=1.4, label="usable boundary (reference plane)")
+        pts.append(np.asarray(V))
+    if stable_image is not None:
+        E = np.asarray(stable_image)
+        c.plot(*np.vstack([E, E[:1]]).T, "--", color="0.45", lw=1.2,
+               label="stability boundary (equilibrium plane)")
+        pts.append(E)
+    c.plot(X[:, 0], X[:, 1], "-", color="0.15", lw=0.7, label="trajectory")
+    c.plot(*X[0, 0:2], "o", color="0.2", mfc="white", ms=6, label="start", zorder=5)
+    c.plot(*res.q_ref, "+", color="tab:red", ms=12, mew=2, label="reference q_r", zorder=5)
+    if equilibrium is not None:
+        c.plot(*equilibrium, "x", color="tab:blue", ms=9, mew=2, label="equilibrium x*", zorder=5)
+        pts.append(np.asarray(equilibrium)[None])
+    _triangle(c, winders)
+    reach = 2.0 * float(np.max(np.abs(winders)))
+    _zoom(c, *[P for P in pts if np.all(np.abs(P) < reach)], margin=0.1)
+    c.set_xlabel("x [m]")
+    c.set_ylabel("y [m]")
+    c.set_title("trajectory in the position plane", fontsize=10)
+    _legend_below(c, 2)
+    c.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    fig.tight_layout()
+    return fig
 
 
-def plot_cycles(path, families: list, title: str = "") -> Path:
-    """``families``: :class:`~cdpr_stability.domain.cycles.RayCycles`; left the orbits' positions (a
-    few of each family, zoomed on them: they are centimetres wide), right the position amplitude
-    against r - r_H."""
+def plot_simulation(path, res, winders, title: str = "", *, equilibrium=None, min_tension: float = 0.0,
+                    boundary=None, stable_image=None, dpi: int = 150) -> Path:
+    return _save(figure_simulation(res, winders, title, equilibrium=equilibrium, min_tension=min_tension,
+                                   boundary=boundary, stable_image=stable_image), path, dpi)
+
+
+# --------------------------------------------------------------------------------- cycles
+def figure_cycles(families: list, title: str = ""):
+    """``families``: :class:`~cdpr_stability.domain.cycles.RayCycles`; left a few orbits of each family
+    (zoomed on them: they are centimetres wide), right the position amplitude against r − r_H."""
+    from matplotlib.ticker import MaxNLocator
+
     plt = _pyplot()
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 5))
-    for fam in families:
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5.4))
+    for n, fam in enumerate(families):
+        colour = RAY_COLOURS[n % len(RAY_COLOURS)]
         deg = math.degrees(fam.phi)
-        for k, pt in enumerate(fam.branch.points[:: max(1, len(fam.branch) // 8)]):
+        for pt in fam.branch.points[:: max(1, len(fam.branch) // 8)]:
             U = np.asarray(pt.data["profile"])
-            ax.plot(U[:, 0], U[:, 1], "-" if pt.n_unstable == 0 else "--", lw=0.9,
-                    color="tab:green" if pt.n_unstable == 0 else "tab:red")
+            ax.plot(U[:, 0], U[:, 1], "-" if pt.n_unstable == 0 else "--", lw=0.9, color=colour)
         dr = np.array([c.r - fam.r_hopf for c in fam.cycles])
         amp = np.array([c.position_amplitude for c in fam.cycles])
-        ax2.plot(dr, amp, "o-", ms=3, label=f"φ={deg:g}°, {fam.criticality}")
+        ax2.plot(dr, amp, "-" if fam.criticality == "supercritical" else "--", color=colour)
+        ax2.plot(dr, amp, "o", ms=3, color=colour, label=f"φ = {deg:g}°, {fam.criticality}")
+        ax.plot([], [], "-", color=colour, label=f"φ = {deg:g}°")
+    ax.plot([], [], "k-", label="stable cycle")
+    ax.plot([], [], "k--", label="unstable cycle")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title("orbits (stable solid, unstable dashed)")
+    ax.set_title("orbits in the (x, y) plane", fontsize=10)
     ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
     ax2.axvline(0.0, color="0.5", lw=0.8)
-    ax2.set_xlabel("r − r_H [m]")
-    ax2.set_ylabel("position amplitude [m]")
+    ax2.set_xlabel("r − r_H [m] (reference distance past the Hopf point)")
+    ax2.set_ylabel("position amplitude max |q − mean q| [m]")
+    ax2.set_title("amplitude of the cycles", fontsize=10)
+    ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8)
+    for axis in (ax.xaxis, ax.yaxis, ax2.xaxis, ax2.yaxis):
+        axis.set_major_locator(MaxNLocator(5))
+    ax2.ticklabel_format(axis="x", style="sci", scilimits=(-2, 2))
     fig.suptitle(title)
-    return _save(fig, path)
+    fig.tight_layout()
+    return fig
+
+
+def plot_cycles(path, families: list, title: str = "", *, dpi: int = 150) -> Path:
+    return _save(figure_cycles(families, title), path, dpi)
+
+
+# --------------------------------------------------------------------------------- margin
+def figure_margin(dom, winders, q, near, margin: float, reason: str, title: str = ""):
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 6.4))
+    _coloured_polyline(ax, dom.vertices, dom.kinds)
+    _triangle(ax, np.asarray(winders))
+    ax.plot(*q, "k+", ms=12, mew=2, label="reference q_r")
+    ax.plot([q[0], near[0]], [q[1], near[1]], "k:", label="to the nearest boundary point")
+    reach = 2.0 * float(np.max(np.abs(winders)))
+    # a reference far outside (margin 1e308 0) is not zoomed on: the domain would vanish
+    _zoom(ax, dom.vertices, *([np.asarray(q)[None]] if np.all(np.abs(q) < reach) else []), margin=0.1)
+    ax.set_xlabel("reference x_r [m]")
+    ax.set_ylabel("reference y_r [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(f"{title}\nmargin {margin:+.4f} m ({reason})" if title else f"margin {margin:+.4f} m ({reason})",
+                 fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_margin(path, dom, winders, q, near, margin: float, reason: str, title: str = "", *, dpi: int = 150) -> Path:
+    return _save(figure_margin(dom, winders, q, near, margin, reason, title), path, dpi)

@@ -94,8 +94,9 @@ def test_domain_pid_reports_the_criticality_of_its_hopf_arcs(cache_dir):
     arcs = out["hopf_arcs"]
     assert out["boundary_curve"] == "hopf" and len(arcs) == 6
     assert all({"from_deg", "to_deg", "mid_deg", "r_mid", "l1", "criticality"} <= a.keys() for a in arcs)
-    gh = sorted(sp["data"]["phi"] for sp in out["special_points"] if sp["kind"] == "GH")
-    assert sorted(math.radians(a["from_deg"]) for a in arcs) == pytest.approx(gh, abs=1e-12)
+    gh = sorted(sp["data"]["phi_deg"] for sp in out["special_points"] if sp["kind"] == "GH")
+    assert all("phi" not in sp["data"] for sp in out["special_points"])         # degrees only
+    assert sorted(a["from_deg"] for a in arcs) == pytest.approx(gh, abs=1e-9)
     assert [a["criticality"] for a in arcs].count("subcritical") == 3
     assert all((a["l1"] > 0) == (a["criticality"] == "subcritical") for a in arcs)
 
@@ -171,7 +172,7 @@ def test_surface_small_sweep(tmp_path):
     (["margin", "0.1"], 2, "required"),
     (["simulate", "0.1", "nan"], 2, "finite"),
     (["surface", "--levels", "0"], 2, ">= 1"),
-    (["ray", "--mass", "-1"], 1, "m: must be > 0"),
+    (["ray", "--mass", "-1"], 2, "argument --mass: m: must be > 0"),
     (["surface", "--omega0-min", "0.5", "--omega0-max", "0.3"], 2, "omega0-min"),
 ])
 def test_bad_input(argv, code, message):
