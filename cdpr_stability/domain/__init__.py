@@ -10,7 +10,7 @@ raises :class:`DomainComputationCancelled` when ``cancelled()`` turns True betwe
 is verified against the request before use (:mod:`.verify`, :class:`CacheVerificationError`).
 """
 
-from .artifact import (COMPUTE_CALLS, DEFAULT_SETTINGS, DomainComputationCancelled, StabilityDomain, canonical_inputs,
+from .artifact import (DEFAULT_SETTINGS, DomainComputationCancelled, StabilityDomain, canonical_inputs,
                        compute_domain, default_cache_dir, domain_hash, evict_least_recently_used, load_or_compute)
 from .boundary import (BoundaryError, Codim2Point, StabilityBoundary, compute_stability_boundary, polyline_radial,
                        ray_crossings)
@@ -20,18 +20,19 @@ from .cycles import NoHopfOnRayError, RayCycle, RayCycles, ray_cycles
 from .feasibility import RadialScan, scan_feasibility
 from .kinds import BoundaryKind
 from .margin import MarginIndex, RejectionReasons, scan_rejection_radii
-from .rays import RayBranch, RayCrossing, continue_ray, ray_oracle, ray_problem
+from .problems import EngineCurve, ray_problem
+from .rays import RayBranch, RayCrossing, continue_ray, ray_oracle
 from .usable import NonStarShapedDomainError, UsableDomain, compute_usable, polygon_area, solve_corner
 from .verify import CacheVerificationError, SpotCheck, spot_check
 
 __all__ = [
     "BoundaryKind", "StabilityDomain", "load_or_compute", "compute_domain", "domain_hash", "canonical_inputs",
-    "default_cache_dir", "DEFAULT_SETTINGS", "COMPUTE_CALLS", "DomainComputationCancelled", "evict_least_recently_used",
+    "default_cache_dir", "DEFAULT_SETTINGS", "DomainComputationCancelled", "evict_least_recently_used",
     "CacheVerificationError", "SpotCheck", "spot_check",
     "RejectionReasons", "scan_rejection_radii",
     "StabilityBoundary", "Codim2Point", "compute_stability_boundary", "polyline_radial", "ray_crossings",
     "Certification", "certify_interior", "certify_pointwise", "connected_equilibria", "RadialScan", "scan_feasibility",
-    "MarginIndex", "RayBranch", "RayCrossing", "continue_ray", "ray_oracle", "ray_problem",
+    "MarginIndex", "RayBranch", "RayCrossing", "continue_ray", "ray_oracle", "ray_problem", "EngineCurve",
     "UsableDomain", "compute_usable", "polygon_area", "NonStarShapedDomainError", "solve_corner", "BoundaryError",
     "HopfArc", "hopf_arcs", "NoHopfOnRayError", "RayCycle", "RayCycles", "ray_cycles",
 ]

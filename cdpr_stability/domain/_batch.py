@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import ClosedLoop
-from ..model.fast_paths import jacobian_state_batch
 
 _H = 1e-30  # complex step: exact derivatives to rounding, no subtraction error
 
@@ -31,13 +30,13 @@ def batch_jacobian(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> np.ndarray:
 
 def newton_jacobian(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """∂f/∂x at each row for Newton steps and branch (det-sign) tests: the model's analytic formulas
-    batched (:func:`~cdpr_stability.model.fast_paths.jacobian_state_batch`, ~4-7x cheaper than the
-    complex step) for an exact :class:`ClosedLoop`; the complex step through ``cl.rhs`` (:func:`batch_jacobian`)
+    batched (``cl.equations.jacobians``, ~4-7x cheaper than the complex step) for an exact
+    :class:`ClosedLoop`; the complex step through ``cl.rhs`` (:func:`batch_jacobian`)
     for a subclass whose ``rhs`` may differ.  Only the iteration uses it: the roots are those of
     ``cl.rhs``, and the certification's eigenvalues keep the complex step."""
     cls = type(cl)
     if cls.rhs is ClosedLoop.rhs and cls.jacobians is ClosedLoop.jacobians:
-        return jacobian_state_batch(X, Q, cl.design.gains, cl.winders, *cl._phys)
+        return cl.equations.jacobians(X, Q)[0]
     return batch_jacobian(cl, X, Q)
 
 

@@ -6,7 +6,7 @@ traced with :func:`cdpr_stability.continuation.continue_hopf_curve` (PID: a comp
 from the first loss of stability on one ray (:func:`.rays.ray_oracle`).  Codim-2 points (CP, BT, ZH,
 HH, GH) are the engine's special points.
 
-The closed loop is given to the engine as a problem in normalised coordinates (:class:`EngineCurve`):
+The closed loop is given to the engine as a problem in normalised coordinates (:class:`.problems.EngineCurve`):
 q_r = ρ0·ρ·(cos φ, sin φ) (polar, for a symmetric sector) or q_r = ρ0·(a, b) (Cartesian, for a full
 closed curve), ρ0 = the start radius, and states scaled by their sensitivity to q_r at the centre, so
 that the engine's arclength is ≈ |Δq_r|/ρ0 whatever the size of the domain (at PD ω0 = 0.1 it is ~30×
@@ -27,18 +27,17 @@ labelled BRANCH_POINT when the ray is tangent to the cusp there (rank [A, f_r] <
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ..continuation import (ContinuationProblem, ContinuationSettings, FoldCurveSystem, HopfCurveSystem,
-                            continue_fold_curve, continue_hopf_curve)
+from ..continuation import ContinuationSettings, continue_fold_curve, continue_hopf_curve
 from ..model import ClosedLoop
 from .kinds import BoundaryKind, ray_direction
+from .problems import EngineCurve, curve_system
 from .rays import ray_oracle
-from .symmetry import Symmetry, apply_blocks, detect_symmetry
+from .symmetry import Symmetry, apply_blocks, detect_symmetry, mirror
 
 
 class BoundaryError(RuntimeError):
@@ -58,108 +57,6 @@ class Codim2Point:
     def to_dict(self) -> dict:
         return {"kind": self.kind, "q_ref": self.q_ref.tolist(), "state": self.state.tolist(),
                 "index": int(self.index), "data": {k: float(v) for k, v in self.data.items()}}
-
-
-# ----------------------------------------------------------------------------- engine problem
-class EngineCurve:
-    """The closed loop as a :class:`ContinuationProblem` with normalised parameters and scaled states.
-
-    polar:     p = (φ, ρ),  q_r = ρ0 ρ (cos φ, sin φ);   Cartesian: p = (a, b),  q_r = ρ0 (a, b).
-    x = s ⊙ x̃ with s_i = ρ0·max(|row i of A0⁻¹B0|, 1) (A0, B0: Jacobians at the centre).
-    """
-
-    def __init__(self, cl: ClosedLoop, rho0: float, *, polar: bool) -> None:
-        self.cl, self.rho0, self.polar = cl, float(rho0), polar
-        n = cl.n_states
-        A0, B0 = cl.jacobians(np.zeros(n), np.zeros(2))
-        sens = np.linalg.norm(np.linalg.solve(A0, B0), axis=1)
-        self.s = self.rho0 * np.maximum(sens, 1.0)
-        self._inv_s = 1.0 / self.s
-        self._inv_s_col = self._inv_s[:, None]
-        self._S = self.s[None, :] * self._inv_s[:, None]        # Ã = diag(1/s) A diag(s) = A ⊙ S
-        self._dq_cart = self.rho0 * np.eye(2)
-        self._scalar = cl.has_scalar_path
-        self.names = ("phi", "rho") if polar else ("a", "b")
-        self._key = None
-        self._val = None
-
-    def q_of(self, p) -> np.ndarray:
-        p = np.asarray(p)
-        if self.polar:
-            return self.rho0 * p[..., 1, None] * np.stack([np.cos(p[..., 0]), np.sin(p[..., 0])], axis=-1)
-        return self.rho0 * p
-
-    def p_of(self, q) -> np.ndarray:
-        q = np.asarray(q, dtype=float)
-        if self.polar:
-            return np.stack([np.arctan2(q[..., 1], q[..., 0]), np.hypot(q[..., 0], q[..., 1]) / self.rho0], axis=-1)
-        return q / self.rho0
-
-    def _eval(self, xt, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(f̃, ∂f̃/∂x̃, ∂f̃/∂p) at one point, f̃ = f(s ⊙ x̃, q(p)) / s, ∂f̃/∂x̃ = diag(1/s) A diag(s),
-        ∂f̃/∂p = diag(1/s) B ∂q/∂p (polar: ∂q/∂(φ, ρ) = ρ0 [ρ e⊥, e], e = (cos φ, sin φ)).
-
-        One scalar pass of the model gives f, A and B together, remembered for the last point: the
-        engine asks for f, f_x and f_p at the same point (``f_and_jacobians``)."""
-        xt = np.asarray(xt, dtype=float)
-        p = np.asarray(p, dtype=float)
-        key = xt.tobytes() + p.tobytes()
-        if key == self._key:
-            return self._val
-        x = self.s * xt
-        if self.polar:
-            ph, rho = p.tolist()
-            c, sn = math.cos(ph), math.sin(ph)
-            r = self.rho0 * rho
-            q0, q1 = r * c, r * sn
-            dq = np.array([[-q1, self.rho0 * c], [q0, self.rho0 * sn]])
-        else:
-            q0, q1 = (self.rho0 * p).tolist()
-            dq = self._dq_cart
-        if self._scalar and xt.shape == (self.s.size,):
-            fl, A, B = self.cl.fjac_floats(x.tolist(), q0, q1)
-            f = np.array(fl)
-        else:
-            f, A, B = self.cl.rhs_and_jacobians(x, np.array([q0, q1]))
-        self._val = (f * self._inv_s, A * self._S, (B @ dq) * self._inv_s_col)
-        self._key = key
-        return self._val
-
-    def f(self, xt, p):
-        return self._eval(xt, p)[0].copy()
-
-    def jac_x(self, xt, p):
-        return self._eval(xt, p)[1].copy()
-
-    def jac_p(self, xt, p):
-        return self._eval(xt, p)[2].copy()
-
-    def problem(self, x: np.ndarray, q: np.ndarray) -> ContinuationProblem:
-        return ContinuationProblem(self.f, x0=np.asarray(x) / self.s, p0=self.p_of(q), param_names=self.names,
-                                   jac_x=self.jac_x, jac_p=self.jac_p, name=f"cdpr-{self.cl.kind.value}-domain",
-                                   f_and_jacobians=lambda xt, p: tuple(a.copy() for a in self._eval(xt, p)))
-
-    def unpack(self, X: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(q_ref (N, 2), states (N, n)) from engine points (x̃, p)."""
-        return self.q_of(np.asarray(P)), np.asarray(X) * self.s
-
-
-def _kappa(cl: ClosedLoop, x, q) -> float:
-    ev = cl.eigenvalues(x, q)
-    cand = ev[ev.imag > 0]
-    return float(cand[np.argmin(np.abs(cand.real))].imag ** 2) if cand.size else 0.0
-
-
-def curve_system(ec: "EngineCurve", curve_kind: str, cl: ClosedLoop, x0: np.ndarray, q0: np.ndarray):
-    """The engine's fold (det f_x = 0) or Hopf (f_x² + κI singular, κ = ω²) curve system in the two
-    normalised reference coordinates, and its start vector z = (x/s, p[, κ]) at the point (x0, q0)."""
-    pb = ec.problem(x0, q0)
-    p0 = ec.p_of(q0)
-    if curve_kind == "hopf":
-        kap = _kappa(cl, x0, q0)
-        return (HopfCurveSystem(pb, [0, 1], p0, ContinuationSettings(), x0 / ec.s, kap),
-                np.concatenate([x0 / ec.s, p0, [kap]]))
-    return FoldCurveSystem(pb, [0, 1], p0, ContinuationSettings(), x0 / ec.s), np.concatenate([x0 / ec.s, p0])
 
 
 # ----------------------------------------------------------------------------- boundary
@@ -410,9 +307,8 @@ def _trace_sector(cl, sym: Symmetry, kind, start, rho0, step, detect_gh, info):
         return None
     # ends on the mirror lines: the equilibria there must be symmetric (else the curve crosses the
     # mirror line obliquely and its mirror image is another branch: not unfoldable)
-    from .symmetry import _mirror
     for j, a in ((0, lo), (-1, hi)):
-        xm = apply_blocks(X[j], _mirror(a))
+        xm = apply_blocks(X[j], mirror(a))
         if np.max(np.abs(xm - X[j])) > 1e-5 * (1 + np.max(np.abs(X[j]))):
             info["sector_rejected"] = f"asymmetric equilibrium at the sector end φ={a:.6f}"
             return None

@@ -22,7 +22,8 @@ from ..continuation import Branch, ContinuationSettings, continue_limit_cycles
 from ..continuation.limit_cycles import cycle_values
 from ..model import ClosedLoop
 from .criticality import criticality_of
-from .rays import continue_ray, ray_problem
+from .problems import ray_problem
+from .rays import continue_ray
 
 
 class NoHopfOnRayError(ValueError):

@@ -8,7 +8,7 @@ codim-1 curve in the (ω0, r) plane with the minimally augmented systems of
 * PID (Hopf): :func:`~cdpr_stability.continuation.continue_hopf_curve`, tests BT, ZH, HH, GH;
 * PD (fold):  :func:`~cdpr_stability.continuation.continue_fold_curve`, tests CP, BT, ZH (BP).
 
-The continuation problem is :func:`.rays.ray_problem`: parameters (r, φ, ω0, m, I, R, b, ξ, C_moy), free
+The continuation problem is :func:`.problems.ray_problem`: parameters (r, φ, ω0, m, I, R, b, ξ, C_moy), free
 ("omega0", "r").  On the three symmetric rays of the PD (toward the triangle's edge midpoints, e.g. +y)
 the first instability is a symmetry-breaking pitchfork for every ω0: the curve {f = 0, det f_x = 0} is
 then a line of pitchforks, on which the fold coefficient vanishes identically (by the mirror symmetry),
@@ -32,7 +32,8 @@ import numpy as np
 
 from ..model import CDPRParams, ClosedLoop
 from .kinds import BoundaryKind, ray_direction
-from .rays import ray_oracle, ray_problem
+from .problems import ray_problem
+from .rays import ray_oracle
 
 #: The paper's ω0 ranges (Section IV.B).
 PAPER_OMEGA0_RANGE = {"pid": (0.2, 0.65), "pd": (0.1, 1.0)}

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..model import ClosedLoop, EquilibriumNotFoundError
 from .kinds import BoundaryKind, ray_direction
+from .problems import RAY_PARAM_NAMES, ray_problem  # noqa: F401 - the rays' engine problem, re-exported
 
 #: |Im λ| below which the critical eigenvalue is taken as real (fold / branch point), [rad/s].
 REAL_EIG_TOL = 1e-6
@@ -120,66 +121,6 @@ def ray_oracle(cl: ClosedLoop, phi: float, *, r_max: float = 1.0, dr: float = 0.
 
 
 # ----------------------------------------------------------------------------- engine-based rays
-RAY_PARAM_NAMES: tuple[str, ...] = ("r", "phi", "omega0", "m", "inertia", "radius", "b", "xi", "c_moy")
-
-
-def ray_problem(cl: ClosedLoop, phi: float, r0: float = 0.0, x0: np.ndarray | None = None):
-    """Continuation problem f(x, p) with p = (r, φ, ω0, m, I, R, b, ξ, C_moy) and q_r = r(cos φ, sin φ).
-
-    Chain rule for ∂f/∂p: ∂f/∂r = B e(φ), ∂f/∂φ = B r e(φ)^⊥ (B = ∂f/∂q_r, analytic); the physical
-    parameters' columns come from :class:`CDPRVectorField.jac_p` (complex step through the synthesis).
-    """
-    from ..continuation import ContinuationProblem
-    from ..model import vector_field
-
-    from ..model.closed_loop import rhs_raw
-    from ..model.controllers import synthesise_gains
-
-    vf = vector_field(cl.kind, cl.params)
-    winders = cl.winders
-
-    def full(p):
-        r, ph = p[0], p[1]
-        return np.concatenate([[r * np.cos(ph), r * np.sin(ph)], p[2:]])
-
-    def f(x, p):
-        # Complex-step safe in x and p (the engine then differentiates exactly).
-        p = np.asarray(p)
-        if np.iscomplexobj(p) and np.any(p[2:].imag != 0):
-            g = synthesise_gains(cl.kind, *p[2:9], winders)
-        else:
-            g = vf._gains(np.real(p).astype(float))
-        q = p[0] * np.array([np.cos(p[1]), np.sin(p[1])])
-        return rhs_raw(np.asarray(x), q, g, p[3], p[4], p[5], p[6], winders)
-
-    def jac_x(x, p):
-        return vf.jac_x(x, full(p))
-
-    def jac_p(x, p):
-        r, ph = p[0], p[1]
-        jp = vf.jac_p(x, full(p))
-        e, ep = np.array([np.cos(ph), np.sin(ph)]), np.array([-np.sin(ph), np.cos(ph)])
-        return np.column_stack([jp[:, 0:2] @ e, jp[:, 0:2] @ (r * ep), jp[:, 2:]])
-
-    def f_and_jacobians(x, p, free=None):
-        # (f, f_x, f_p[:, free]) from one model pass (vf.f_and_jacobians): only the requested
-        # physical columns are complex-stepped, (r, φ) by the chain rule above
-        ks = range(len(RAY_PARAM_NAMES)) if free is None else [int(k) for k in free]
-        phys = [k for k in ks if k >= 2]
-        fv, A, Pq = vf.f_and_jacobians(x, full(p), [0, 1, *phys])
-        r, ph = float(p[0]), float(p[1])
-        e, ep = np.array([np.cos(ph), np.sin(ph)]), np.array([-np.sin(ph), np.cos(ph)])
-        out = np.empty((fv.size, len(ks)))
-        for c, k in enumerate(ks):
-            out[:, c] = Pq[:, 0:2] @ e if k == 0 else Pq[:, 0:2] @ (r * ep) if k == 1 else Pq[:, 2 + phys.index(k)]
-        return fv, A, out
-
-    p0 = np.array([r0, phi, cl.omega0, *cl.params.physical_tuple()])
-    x0 = np.zeros(cl.n_states) if x0 is None else x0
-    return ContinuationProblem(f, x0=x0, p0=p0, param_names=RAY_PARAM_NAMES, free="r", jac_x=jac_x, jac_p=jac_p,
-                               f_and_jacobians=f_and_jacobians, name=f"cdpr-{cl.kind.value}-ray")
-
-
 @dataclass
 class RayBranch:
     """Engine continuation along one ray: the branch, its special points, the first loss of stability."""

@@ -28,7 +28,7 @@ def _rot(a: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def _mirror(a: float) -> np.ndarray:
+def mirror(a: float) -> np.ndarray:
     """Reflection about the line through the origin at angle a."""
     c, s = np.cos(2 * a), np.sin(2 * a)
     return np.array([[c, s], [s, -c]])
@@ -46,13 +46,13 @@ class Symmetry:
 
     @property
     def mirror_end(self) -> np.ndarray:
-        return _mirror(self.alpha + np.pi / 3)
+        return mirror(self.alpha + np.pi / 3)
 
     @property
     def elements(self) -> list[np.ndarray]:
         """The six group elements (3 rotations, 3 reflections)."""
         R = [_rot(k * 2 * np.pi / 3) for k in range(3)]
-        return R + [r @ _mirror(self.alpha) for r in R]
+        return R + [r @ mirror(self.alpha) for r in R]
 
     def unfold_arc(self, P: np.ndarray) -> np.ndarray:
         """Closed polyline (6m, 2k) from an arc P (m+1, 2k) of 2-vector blocks ordered from φ = α to

@@ -27,7 +27,8 @@ import numpy as np
 
 from ..model import ClosedLoop
 from ..model.geometry import edge_distances
-from .boundary import EngineCurve, StabilityBoundary, curve_system, polyline_radial
+from .boundary import StabilityBoundary, polyline_radial
+from .problems import EngineCurve, curve_system
 from .certify import connected_equilibria
 from .feasibility import RadialScan, scan_feasibility
 from .kinds import BoundaryKind, ray_direction

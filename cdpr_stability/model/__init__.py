@@ -1,5 +1,6 @@
 """Pure-Python physics core of the planar 3-cable CDPR (MODEL.md): parameters, geometry, PD/PID
-controller synthesis, closed-loop vector field with analytic Jacobians, tension feasibility,
+controller synthesis, the closed-loop equations written once (:mod:`.equations`: f, analytic Jacobians and
+the scalar fast paths generated from one program), tension feasibility,
 a fixed-step RK4 simulator and offline ``solve_ivp`` simulations. No ROS imports here.
 
 Corrections to the paper (StabCont, sections III-IV) implemented here, per MODEL.md:
@@ -15,6 +16,7 @@ here PID loses stability by Hopf at x_r ≈ 0.127 and the PD folds at x_r ≈ 0.
 
 from .closed_loop import ClosedLoop
 from .controllers import ControllerDesign, ControllerKind, Gains, design_controller, synthesise_gains
+from .equations import LoopEquations
 from .errors import EquilibriumNotFoundError, ModelError, ModelParameterError
 from .geometry import (cable_lengths, cable_vectors, distance_to_boundary, edge_distances, inside_workspace,
                        jdot_qdot, kinematic_jacobian, rotation_matrix)
@@ -33,7 +35,7 @@ __all__ = [
     "distance_to_boundary", "inside_workspace", "rotation_matrix",
     "ControllerKind", "ControllerDesign", "Gains", "design_controller", "synthesise_gains",
     "plant_acceleration", "mass_matrix",
-    "ClosedLoop",
+    "ClosedLoop", "LoopEquations",
     "CDPRVectorField", "vector_field", "PARAM_NAMES",
     "tension_feasible", "tension_margin", "tensions_from_torques", "slack_cables",
     "FixedStepIntegrator", "IntegratorStatus", "DEFAULT_WINDER_RADIUS",

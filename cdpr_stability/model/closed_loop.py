@@ -1,7 +1,10 @@
-"""Closed-loop vector field of the CDPR under PD or PID control, with analytic Jacobians.
+"""The CDPR under its PD or PID controller: :class:`ClosedLoop`, the model object of a fixed design.
 
 State: PD (x, y, ẋ, ẏ); PID (x, y, ẋ, ẏ, I_x, I_y) with İ = q − q_r.
   q̈ = M(q)⁻¹ (−I Jᵀ(J̇ q̇) − b q̇ − J(q)ᵀ Γ),   Γ = Γ_c + Kd q̇ + Kp q + Kr q_r (+ Ki I).
+The equations themselves (f, its analytic Jacobians, the torques, the scalar fast paths) are those of
+:mod:`.equations`, bound once in :attr:`ClosedLoop.equations`; this class adds the design, the
+equilibria (Newton), the tensions and the eigenvalues.
 """
 
 from __future__ import annotations
@@ -11,111 +14,13 @@ import math
 import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv
 
-from .controllers import ControllerDesign, ControllerKind, Gains
+from .controllers import ControllerDesign, ControllerKind
+from .equations import LoopEquations
 from .errors import EquilibriumNotFoundError
-from .fast_paths import cable_table, fjac_scalar, rhs_scalar
 from .parameters import CDPRParams
-from .plant import _solve_mass
 from .tensions import tension_feasible
 
-_EYE2 = np.eye(2)
 _F64 = np.dtype(float)
-
-
-def torques_raw(state: np.ndarray, q_ref: np.ndarray, g: Gains) -> np.ndarray:
-    """Γ = Γ_c + Kd q̇ + Kp q + Kr q_r (+ Ki I), broadcasting over leading dimensions."""
-    gam = g.gamma_c + state[..., 0:2] @ g.Kp.T + state[..., 2:4] @ g.Kd.T + np.asarray(q_ref) @ g.Kr.T
-    if g.Ki is not None:
-        gam = gam + state[..., 4:6] @ g.Ki.T
-    return gam
-
-
-def rhs_raw(state, q_ref, g: Gains, m, inertia, radius, b, winders, unilateral: bool = False) -> np.ndarray:
-    """Closed-loop f(state, q_r) for scalar (possibly complex) parameters; broadcasts.
-
-    ``unilateral``: the plant sees max(Γ_k, 0) (a slack cable cannot push). Not complex-step safe.
-    """
-    state = np.asarray(state)
-    q_ref = np.asarray(q_ref)
-    gam = torques_raw(state, q_ref, g)
-    if unilateral:
-        gam = np.maximum(gam, 0.0)
-    # component by component (x, y of every 2-vector; cables along the last axis): the operations of the
-    # vector form d = |q − A_k|, u = (q − A_k)/d, … in the same order (sums over 2 or 3 terms in index
-    # order; equal to it bit for bit on batches, to rounding otherwise), without numpy's reductions over
-    # tiny axes (~2x faster on the batched complex-step Jacobians)
-    q0, q1, v0, v1 = state[..., 0], state[..., 1], state[..., 2], state[..., 3]
-    w = np.asarray(winders)
-    dx = q0[..., None] - w[:, 0]
-    dy = q1[..., None] - w[:, 1]
-    d = np.sqrt(dx * dx + dy * dy)
-    u0, u1 = dx / d, dy / d
-    uv = u0 * v0[..., None] + u1 * v1[..., None]
-    c = ((v0 * v0 + v1 * v1)[..., None] - uv * uv) / (radius * d)
-    J0, J1 = u0 / radius, u1 / radius
-    t = inertia * c + gam
-    h0 = -((J0[..., 0] * t[..., 0] + J0[..., 1] * t[..., 1]) + J0[..., 2] * t[..., 2]) - b * v0
-    h1 = -((J1[..., 0] * t[..., 0] + J1[..., 1] * t[..., 1]) + J1[..., 2] * t[..., 2]) - b * v1
-    # q̈ = M⁻¹ h, M = m I₂ + I JᵀJ (the explicit 2×2 inverse of plant._solve_mass)
-    m11 = m + inertia * ((J0[..., 0] * J0[..., 0] + J0[..., 1] * J0[..., 1]) + J0[..., 2] * J0[..., 2])
-    m12 = inertia * ((J0[..., 0] * J1[..., 0] + J0[..., 1] * J1[..., 1]) + J0[..., 2] * J1[..., 2])
-    m22 = m + inertia * ((J1[..., 0] * J1[..., 0] + J1[..., 1] * J1[..., 1]) + J1[..., 2] * J1[..., 2])
-    det = m11 * m22 - m12 * m12
-    parts = [v0, v1, (m22 * h0 - m12 * h1) / det, (m11 * h1 - m12 * h0) / det]
-    if g.Ki is not None:
-        parts += [q0 - q_ref[..., 0], q1 - q_ref[..., 1]]
-    return np.stack(parts, axis=-1)
-
-
-def jacobians_raw(state, q_ref, g: Gains, m, inertia, radius, b, winders) -> tuple[np.ndarray, np.ndarray]:
-    """Analytic (∂f/∂state, ∂f/∂q_r) at one state.
-
-    With P_k = I₂ − u_k u_kᵀ (∂u_k/∂q = P_k/d_k), c_k = q̇ᵀP_k q̇/(R d_k):
-      ∂c_k/∂q = −(2 (u_k·q̇) P_k q̇ + (q̇ᵀP_k q̇) u_k)/(R d_k²),   ∂c_k/∂q̇ = 2 P_k q̇/(R d_k),
-      ∂(JᵀΓ)/∂q = Σ Γ_k P_k/(R d_k) + Jᵀ Kp,  ∂(M a)/∂q|_a = (I/R²) Σ [(u_k·a) P_k + u_k (P_k a)ᵀ]/d_k,
-      ∂q̈/∂z = M⁻¹ (∂h/∂z − ∂(M a)/∂z|_a),  h = −I Jᵀc − b q̇ − JᵀΓ.
-    """
-    state = np.asarray(state)
-    q_ref = np.asarray(q_ref)
-    q, v = state[0:2], state[2:4]
-    gam = torques_raw(state, q_ref, g)
-    diff = q[None, :] - winders
-    d = np.sqrt(np.sum(diff * diff, axis=-1))
-    u = diff / d[:, None]
-    J = u / radius
-    Pk = _EYE2[None, :, :] - u[:, :, None] * u[:, None, :]
-    uv = u @ v
-    Pv = v[None, :] - uv[:, None] * u
-    vPv = v @ v - uv * uv
-    c = vPv / (radius * d)
-    dc_dq = -(2.0 * uv[:, None] * Pv + vPv[:, None] * u) / (radius * d * d)[:, None]
-    dc_dv = 2.0 * Pv / (radius * d)[:, None]
-    h = -J.T @ (inertia * c + gam) - b * v
-    M = m * _EYE2 + inertia * (J.T @ J)
-    Minv = np.linalg.inv(M)
-    a = Minv @ h
-    dJtc_dq = (np.einsum("kij,k->ij", Pk, c / d) + u.T @ dc_dq) / radius
-    dJtc_dv = (u.T @ dc_dv) / radius
-    dJtG_dq = np.einsum("kij,k->ij", Pk, gam / (radius * d)) + J.T @ g.Kp
-    ua = u @ a
-    Pa = a[None, :] - ua[:, None] * u
-    dMa_dq = (inertia / radius**2) * (np.einsum("kij,k->ij", Pk, ua / d) + (u / d[:, None]).T @ Pa)
-    da_dq = Minv @ (-inertia * dJtc_dq - dJtG_dq - dMa_dq)
-    da_dv = Minv @ (-inertia * dJtc_dv - b * _EYE2 - J.T @ g.Kd)
-    da_dr = Minv @ (-(J.T @ g.Kr))
-    n = state.shape[0]
-    dtype = np.result_type(da_dq, da_dv)
-    A = np.zeros((n, n), dtype=dtype)
-    B = np.zeros((n, 2), dtype=np.result_type(dtype, da_dr))
-    A[0:2, 2:4] = _EYE2
-    A[2:4, 0:2] = da_dq
-    A[2:4, 2:4] = da_dv
-    B[2:4, :] = da_dr
-    if g.Ki is not None:
-        A[2:4, 4:6] = Minv @ (-(J.T @ g.Ki))
-        A[4:6, 0:2] = _EYE2
-        B[4:6, :] = -_EYE2
-    return A, B
 
 
 class ClosedLoop:
@@ -131,12 +36,9 @@ class ClosedLoop:
         self.kind = self.design.kind
         self.omega0 = self.design.omega0
         self._winders = params.winders_array
-        self._phys = (params.m, params.inertia, params.radius, params.b)
-        # one real state: the scalar-Python path of :mod:`.fast_paths` (numpy's per-call overhead on
-        # 2-vectors is ~10x the arithmetic; this is the hot path of the domain computation)
-        self._cables = cable_table(self.design.gains, self._winders)
-        self._phys_f = tuple(float(v) for v in self._phys)
-        self._pid = self.design.gains.Ki is not None
+        #: the closed-loop equations of this design (:mod:`.equations`): array and scalar paths
+        self.equations = LoopEquations(self.design.gains, params.m, params.inertia, params.radius, params.b,
+                                       self._winders)
         scale = float(np.max(np.sqrt(np.sum(self._winders**2, axis=1))))
         self._max_newton_step = 0.25 * scale
         self._max_equilibrium_radius = 10.0 * scale
@@ -163,8 +65,8 @@ class ClosedLoop:
         if not unilateral:
             a = self._scalar_args(state, q_ref)
             if a is not None:
-                return np.array(rhs_scalar(a[0], a[1], a[2], self._cables, *self._phys_f, self._pid))
-        return rhs_raw(state, q_ref, self.design.gains, *self._phys, self._winders, unilateral)
+                return np.array(self.equations.rhs_floats(*a))
+        return self.equations.rhs(state, q_ref, unilateral=unilateral)
 
     def jacobian_state(self, state: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
         """Analytic ∂f/∂x, shape (n, n)."""
@@ -175,13 +77,13 @@ class ClosedLoop:
         return self.jacobians(state, q_ref)[1]
 
     def jacobians(self, state: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(∂f/∂x, ∂f/∂q_r) in one pass (:func:`.fast_paths.fjac_scalar` for one real state, else
-        :func:`jacobians_raw`; the same formulas)."""
+        """(∂f/∂x, ∂f/∂q_r) in one pass (the scalar path for one real state, else the broadcasting one;
+        the same formulas, :mod:`.equations`)."""
         a = self._scalar_args(state, q_ref)
         if a is not None:
-            _f, A, B = fjac_scalar(a[0], a[1], a[2], self._cables, *self._phys_f, self._pid)
+            _f, A, B = self.fjac_floats(*a)
             return A, B
-        return jacobians_raw(state, q_ref, self.design.gains, *self._phys, self._winders)
+        return self.equations.jacobians(state, q_ref)
 
     @property
     def has_scalar_path(self) -> bool:
@@ -192,8 +94,11 @@ class ClosedLoop:
 
     def fjac_floats(self, x: list, r0: float, r1: float) -> tuple[list, np.ndarray, np.ndarray]:
         """(f as a list, ∂f/∂x, ∂f/∂q_r) for a state given as Python floats and q_r = (r0, r1): the
-        scalar pass without argument checks (callers test :attr:`has_scalar_path` once)."""
-        return fjac_scalar(x, r0, r1, self._cables, *self._phys_f, self._pid)
+        scalar pass without argument checks (callers test :attr:`has_scalar_path` once); the two blocks
+        are views of one (n, n + 2) array."""
+        f, J = self.equations.fjac_floats(x, r0, r1)
+        n = len(f)
+        return f, J[:, :n], J[:, n:]
 
     def rhs_and_jacobians(self, state: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(f, ∂f/∂x, ∂f/∂q_r) at one state: one scalar pass for a real state (f is a by-product of the
@@ -202,15 +107,15 @@ class ClosedLoop:
         if cls.rhs is ClosedLoop.rhs and cls.jacobians is ClosedLoop.jacobians:
             a = self._scalar_args(state, q_ref)
             if a is not None:
-                f, A, B = fjac_scalar(a[0], a[1], a[2], self._cables, *self._phys_f, self._pid)
+                f, A, B = self.fjac_floats(*a)
                 return np.array(f), A, B
         A, B = self.jacobians(state, q_ref)
         return self.rhs(state, q_ref), A, B
 
     def winding_torques(self, state: np.ndarray, q_ref: np.ndarray, *, unilateral: bool = False) -> np.ndarray:
         """Commanded winding torques Γ = Γ_p + C_moy·1 [N m], shape (..., 3)."""
-        gam = torques_raw(np.asarray(state, dtype=float), np.asarray(q_ref, dtype=float), self.design.gains)
-        return np.maximum(gam, 0.0) if unilateral else gam
+        return self.equations.torques(np.asarray(state, dtype=float), np.asarray(q_ref, dtype=float),
+                                      unilateral=unilateral)
 
     def cable_tensions(self, state: np.ndarray, q_ref: np.ndarray, *, unilateral: bool = False) -> np.ndarray:
         """Cable tensions T_k = Γ_k / R [N] (negative = the cable would have to push)."""
@@ -282,15 +187,17 @@ class ClosedLoop:
 
     def _newton_scalar(self, x0: np.ndarray, q_ref: np.ndarray, tol: float, max_iter: int) -> tuple[list, float]:
         """The Newton iteration of :meth:`solve_equilibrium` on Python floats (same steps, same tests):
-        f and ∂f/∂x from one :func:`.fast_paths.fjac_scalar` pass, the step from LAPACK ``dgesv``
+        f and ∂f/∂x from one scalar pass (:meth:`fjac_floats`), the step from LAPACK ``dgesv``
         (numpy.linalg's per-call overhead is ~3x the 4x4 / 6x6 solve).  Returns (x, |f|)."""
         r0, r1 = q_ref.tolist()
-        cab, phys, pid = self._cables, self._phys_f, self._pid
+        fjac, rhs = self.equations.fjac_floats, self.equations.rhs_floats
+        n = self.n_states
         cap = self._max_newton_step
         x = x0.tolist()
         res = math.inf
         for _ in range(max_iter):
-            f, A, _B = fjac_scalar(x, r0, r1, cab, *phys, pid)
+            f, J = fjac(x, r0, r1)
+            A = J[:, :n]
             res = math.sqrt(sum(v * v for v in f))
             if not math.isfinite(res) or res <= tol:
                 break
@@ -306,7 +213,7 @@ class ClosedLoop:
                 dx = [d * sc for d in dx]
             x = [a + d for a, d in zip(x, dx)]
             if math.sqrt(sum(d * d for d in dx)) <= tol * (1.0 + math.sqrt(sum(a * a for a in x))):
-                f = rhs_scalar(x, r0, r1, cab, *phys, pid)
+                f = rhs(x, r0, r1)
                 res = math.sqrt(sum(v * v for v in f))
                 if res <= 1e3 * tol:
                     break

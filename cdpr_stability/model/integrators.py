@@ -9,7 +9,6 @@ import numpy as np
 from math import isfinite
 
 from .closed_loop import ClosedLoop
-from .scalar_rhs import scalar_field
 
 #: Default radius around a winder [m] below which the platform is considered to have reached it.
 DEFAULT_WINDER_RADIUS = 0.02
@@ -74,7 +73,8 @@ class FixedStepIntegrator:
         """Change the reference q_r (takes effect at the next step)."""
         q = np.asarray(q_ref, dtype=float)
         self._q_ref = (float(q[0]), float(q[1]))
-        self._f = scalar_field(self.closed_loop, self._q_ref, self.unilateral_cables)
+        # the model's float field for this reference (unrolled, constants bound: see .equations)
+        self._f = self.closed_loop.equations.plant_field(self._q_ref, self.unilateral_cables)
 
     def reset(self, state: np.ndarray | None = None, time: float = 0.0) -> None:
         """Set the state (default: centre at rest) and time, and clear the status."""

@@ -1,14 +1,20 @@
-"""The scalar-Python fast path (one real state) against the broadcasting reference formulas."""
+"""The generated paths of the one closed-loop program (model/equations.py): the scalar-Python fast path
+(one real state) against the broadcasting one, both against an independent vector form of the model."""
 
 import numpy as np
 import pytest
 
 from cdpr_stability.model import CDPRParams, ClosedLoop, ControllerKind
-from cdpr_stability.model.closed_loop import jacobians_raw, rhs_raw
-from cdpr_stability.model.fast_paths import cable_table, fjac_flat, fjac_scalar, rhs_scalar
+from cdpr_stability.model.equations import LoopEquations
 
 PARAMS = CDPRParams(m=1.3, inertia=6e-5, b=0.8, c_moy=0.07,
                     winders=((-0.5, -0.3), (0.6, -0.25), (0.05, 0.55)))   # asymmetric: every term matters
+
+
+def _equations(cl):
+    """The closed loop's equations bound afresh from its design (not the instance ``cl`` uses)."""
+    p = cl.params
+    return LoopEquations(cl.design.gains, p.m, p.inertia, p.radius, p.b, cl.winders)
 
 
 def _samples(cl, rng, k=20):
@@ -20,33 +26,52 @@ def _samples(cl, rng, k=20):
 @pytest.mark.parametrize("kind", list(ControllerKind))
 def test_scalar_functions_equal_reference(kind):
     cl = ClosedLoop(PARAMS, kind, 0.6)
-    g = cl.design.gains
-    tab = cable_table(g, cl.winders)
-    phys = (PARAMS.m, PARAMS.inertia, PARAMS.radius, PARAMS.b)
+    eq = _equations(cl)
     for x, q in _samples(cl, np.random.default_rng(3)):
-        f_ref = rhs_raw(x, q, g, *phys, cl.winders)
-        A_ref, B_ref = jacobians_raw(x, q, g, *phys, cl.winders)
-        f1 = rhs_scalar(x.tolist(), q[0], q[1], tab, *phys, kind is ControllerKind.PID)
-        f2, A, B = fjac_scalar(x.tolist(), q[0], q[1], tab, *phys, kind is ControllerKind.PID)
+        f_ref = eq.rhs(x, q)
+        A_ref, B_ref = eq.jacobians(x, q)
+        f1 = eq.rhs_floats(x.tolist(), q[0], q[1])
+        f2, A, B = cl.fjac_floats(x.tolist(), q[0], q[1])
         sc = 1.0 + np.max(np.abs(A_ref))
         np.testing.assert_allclose(f1, f_ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(f_ref))))
         np.testing.assert_allclose(f2, f_ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(f_ref))))
         np.testing.assert_allclose(A, A_ref, rtol=0, atol=1e-14 * sc)
         np.testing.assert_allclose(B, B_ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(B_ref))))
         assert A.shape == A_ref.shape and B.shape == B_ref.shape
-        f3, J = fjac_flat(x.tolist(), q[0], q[1], tab, *phys, kind is ControllerKind.PID)
+        f3, J = eq.fjac_floats(x.tolist(), q[0], q[1])
         np.testing.assert_allclose(f3, f_ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(f_ref))))
         np.testing.assert_allclose(J, np.hstack([A_ref, B_ref]), rtol=0, atol=1e-14 * (sc + np.max(np.abs(B_ref))))
 
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
+def test_scalar_and_array_forms_agree_bit_for_bit(kind):
+    """The two forms generated from the one program perform the same operations in the same order."""
+    cl = ClosedLoop(PARAMS, kind, 0.6)
+    eq = _equations(cl)
+    pts = list(_samples(cl, np.random.default_rng(4), 30))
+    X, Q = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
+    F, (A, B) = eq.rhs(X, Q), eq.jacobians(X, Q)
+    for i, (x, q) in enumerate(pts):
+        f, J = eq.fjac_floats(x.tolist(), q[0], q[1])
+        np.testing.assert_array_equal(eq.rhs_floats(x.tolist(), q[0], q[1]), F[i])
+        np.testing.assert_array_equal(f, F[i])
+        np.testing.assert_array_equal(J, np.hstack([A[i], B[i]]))
+    # the plant's field (reference bound, 6-slot state) is the same program
+    field = eq.plant_field((0.01, -0.02))
+    for x in X[:5]:
+        padded = np.concatenate([x, np.zeros(6 - x.size)])
+        got = field(*padded.tolist())[: x.size]
+        np.testing.assert_array_equal(got, eq.rhs(x, np.array([0.01, -0.02])))
+
+
+@pytest.mark.parametrize("kind", list(ControllerKind))
 def test_closed_loop_routes_one_real_state_to_the_fast_path(kind):
     cl = ClosedLoop(PARAMS, kind, 0.4)
-    g, phys = cl.design.gains, (PARAMS.m, PARAMS.inertia, PARAMS.radius, PARAMS.b)
+    eq = _equations(cl)
     for x, q in _samples(cl, np.random.default_rng(8), 5):
         f, A, B = cl.rhs_and_jacobians(x, q)
-        A_ref, B_ref = jacobians_raw(x, q, g, *phys, cl.winders)
-        np.testing.assert_allclose(cl.rhs(x, q), rhs_raw(x, q, g, *phys, cl.winders), rtol=1e-13, atol=1e-15)
+        A_ref, B_ref = eq.jacobians(x, q)
+        np.testing.assert_allclose(cl.rhs(x, q), eq.rhs(x, q), rtol=1e-13, atol=1e-15)
         np.testing.assert_array_equal(f, cl.rhs(x, q))
         np.testing.assert_array_equal(A, cl.jacobian_state(x, q))
         np.testing.assert_array_equal(B, cl.jacobian_reference(x, q))
@@ -60,8 +85,7 @@ def test_closed_loop_routes_one_real_state_to_the_fast_path(kind):
     x = np.zeros(cl.n_states)
     x[0:2] = (0.0, 0.45)
     q = np.array([0.0, -0.4])
-    np.testing.assert_array_equal(cl.rhs(x, q, unilateral=True),
-                                  rhs_raw(x, q, g, *phys, cl.winders, unilateral=True))
+    np.testing.assert_array_equal(cl.rhs(x, q, unilateral=True), eq.rhs(x, q, unilateral=True))
 
 
 def test_subclass_overriding_rhs_is_honoured_by_rhs_and_jacobians():
@@ -78,15 +102,12 @@ def test_subclass_overriding_rhs_is_honoured_by_rhs_and_jacobians():
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
 def test_batched_state_jacobian_equals_reference(kind):
-    from cdpr_stability.model.fast_paths import jacobian_state_batch
-
     cl = ClosedLoop(PARAMS, kind, 0.7)
-    g, phys = cl.design.gains, (PARAMS.m, PARAMS.inertia, PARAMS.radius, PARAMS.b)
     rng = np.random.default_rng(21)
     pts = list(_samples(cl, rng, 40))
     X, Q = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
-    A = jacobian_state_batch(X, Q, g, cl.winders, *phys)
-    ref = np.stack([jacobians_raw(x, q, g, *phys, cl.winders)[0] for x, q in pts])
+    A = cl.equations.jacobians(X, Q)[0]
+    ref = np.stack([cl.jacobian_state(x, q) for x, q in pts])          # the scalar path, point by point
     assert A.shape == ref.shape
     np.testing.assert_allclose(A, ref, rtol=0, atol=1e-14 * (1 + np.max(np.abs(ref))))
 
@@ -114,20 +135,36 @@ def test_scalar_newton_equals_generic_newton(kind, omega0):
         x = fast.solve_equilibrium(q)
         assert isinstance(x, np.ndarray) and x.shape == x_ref.shape
         np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-13)
-    if kind == "pd":                                     # far beyond the fold: no equilibrium nearby
+    if kind == "pd":                                     # far beyond the fold, Newton from the centre:
+        outcomes = []
         for cl in (fast, ref):
-            with pytest.raises(EquilibriumNotFoundError):
-                cl.solve_equilibrium(np.array([0.0, -0.9]), guess=np.zeros(fast.n_states))
+            try:
+                outcomes.append(cl.solve_equilibrium(np.array([0.0, -0.9]), guess=np.zeros(fast.n_states)))
+            except EquilibriumNotFoundError:
+                outcomes.append(None)
+        if omega0 >= 0.8:                                # no equilibrium nearby
+            assert outcomes == [None, None]
+        elif any(o is not None for o in outcomes):
+            # at ω0 = 0.1 the gains are weak and the tension stiffness keeps symmetry-broken equilibria near
+            # the centre; whether the iteration, which starts on the mirror line, leaves it for one of them is
+            # decided by rounding: both versions must then agree on the same true equilibrium
+            assert outcomes[0] is not None and outcomes[1] is not None
+            np.testing.assert_allclose(outcomes[0], outcomes[1], rtol=0, atol=1e-12)
+            assert np.max(np.abs(fast.rhs(outcomes[0], np.array([0.0, -0.9])))) < 1e-14
 
 
 def _rhs_vector_form(state, q_ref, g, m, inertia, radius, b, winders, unilateral=False):
     """The closed-loop rhs in its vector form (the reference for the component-wise rhs_raw)."""
-    from cdpr_stability.model.closed_loop import torques_raw
     from cdpr_stability.model.plant import _solve_mass
 
     state, q_ref = np.asarray(state), np.asarray(q_ref)
     q, v = state[..., 0:2], state[..., 2:4]
-    gam = torques_raw(state, q_ref, g)
+    def lin(K, z):                     # K z per cable, (..., 3), as K[:, 0] z0 + K[:, 1] z1 (no BLAS reordering)
+        return z[..., 0, None] * K[:, 0] + z[..., 1, None] * K[:, 1]
+
+    gam = (g.gamma_c + lin(g.Kr, q_ref)) + lin(g.Kp, q) + lin(g.Kd, v)
+    if g.Ki is not None:
+        gam = gam + lin(g.Ki, state[..., 4:6])
     if unilateral:
         gam = np.maximum(gam, 0.0)
     diff = q[..., None, :] - winders
@@ -142,16 +179,17 @@ def _rhs_vector_form(state, q_ref, g, m, inertia, radius, b, winders, unilateral
 
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
-def test_rhs_raw_equals_the_vector_form(kind):
+def test_array_rhs_equals_the_vector_form(kind):
     cl = ClosedLoop(PARAMS, kind, 0.7)
     g, phys, W = cl.design.gains, (PARAMS.m, PARAMS.inertia, PARAMS.radius, PARAMS.b), cl.winders
+    eq = _equations(cl)
     rng = np.random.default_rng(13)
     n = cl.n_states
     for shape in [(n,), (40, n), (5, 3, n)]:
         X = rng.normal(size=shape) * 0.2
         Q = rng.normal(size=shape[:-1] + (2,)) * 0.2
         for Xc, uni in ((X, False), (X, True), (X + 1e-30j * rng.normal(size=shape), False)):
-            got, ref = rhs_raw(Xc, Q, g, *phys, W, uni), _rhs_vector_form(Xc, Q, g, *phys, W, uni)
+            got, ref = eq.rhs(Xc, Q, unilateral=uni), _rhs_vector_form(Xc, Q, g, *phys, W, uni)
             assert got.shape == ref.shape and got.dtype == ref.dtype
             if len(shape) > 1:
                 np.testing.assert_array_equal(got, ref)        # batches: bit for bit

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from cdpr_stability.model import CDPRParams, ClosedLoop
-from cdpr_stability.model.scalar_rhs import scalar_field
 
 
 @pytest.mark.parametrize("kind, omega0", [("pd", 0.8), ("pid", 0.5), ("pid", 2.0)])
@@ -18,5 +17,5 @@ def test_scalar_field_matches_closed_loop(kind, omega0, unilateral):
         expected = closed_loop.rhs(state, q_ref, unilateral=unilateral)
         padded = np.zeros(6)
         padded[: state.size] = state
-        got = np.array(scalar_field(closed_loop, tuple(q_ref), unilateral)(*padded))[: state.size]
+        got = np.array(closed_loop.equations.plant_field(tuple(q_ref), unilateral)(*padded))[: state.size]
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)

@@ -61,12 +61,12 @@ def test_design_is_cached_per_parameter_tuple():
     p = vf.param_vector((0.0, 0.0), 0.8)
     x = np.zeros(4)
     vf.f(x, p)
-    g = vf._gains(p)
+    g = vf.gains(p)
     p2 = p.copy()
     p2[0:2] = (0.1, 0.2)  # reference moves, design stays
-    assert vf._gains(p2) is g
+    assert vf.gains(p2) is g
     p2[2] = 0.5
-    assert vf._gains(p2) is not g
+    assert vf.gains(p2) is not g
 
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
@@ -94,30 +94,26 @@ def test_jac_x_is_a_fresh_array():
 
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
-def test_fast_jacobians_equal_jacobians_raw(kind):
-    from cdpr_stability.model.closed_loop import jacobians_raw
-
+def test_fast_jacobians_equal_the_array_jacobians(kind):
     vf = vector_field(kind, CDPRParams(m=1.2, b=0.6))
     rng = np.random.default_rng(21)
     for _ in range(20):
         x = np.concatenate([rng.uniform(-0.25, 0.25, 2), rng.normal(0, 0.5, vf.n_states - 2)])
         p = vf.param_vector(rng.uniform(-0.2, 0.2, 2), rng.uniform(0.3, 1.5))
-        A, B = jacobians_raw(x, p[0:2], vf._gains(p), p[3], p[4], p[5], p[6], vf._winders)
+        A, B = vf.equations(p).jacobians(x, p[0:2])
         np.testing.assert_allclose(vf.jac_x(x, p), A, rtol=1e-12, atol=1e-12 * np.max(np.abs(A)))
         np.testing.assert_allclose(vf.jac_p(x, p, free=[0, 1]), B, rtol=1e-12, atol=1e-12 * np.max(np.abs(B)))
 
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
-def test_fast_rhs_equals_rhs_raw(kind):
-    from cdpr_stability.model.closed_loop import rhs_raw
-
+def test_fast_rhs_equals_the_array_rhs(kind):
     vf = vector_field(kind, CDPRParams(m=1.2, b=0.6))
     rng = np.random.default_rng(22)
     for _ in range(20):
         x = np.concatenate([rng.uniform(-0.25, 0.25, 2), rng.normal(0, 0.5, vf.n_states - 2)])
         p = vf.param_vector(rng.uniform(-0.2, 0.2, 2), rng.uniform(0.3, 1.5))
-        ref = rhs_raw(x, p[0:2], vf._gains(p), p[3], p[4], p[5], p[6], vf._winders)
+        ref = vf.equations(p).rhs(x[None], p[0:2])[0]
         np.testing.assert_allclose(vf.f(x, p), ref, rtol=1e-13, atol=1e-13 * np.max(np.abs(ref)))
-    # batched states still go through rhs_raw
+    # batched states still go through the array path
     X = np.stack([x, 2 * x])
     np.testing.assert_allclose(vf.f(X, p)[1], vf.f(2 * x, p), rtol=1e-13, atol=1e-15)
