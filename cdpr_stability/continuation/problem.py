@@ -70,16 +70,22 @@ class ContinuationProblem:
         :meth:`jacobians` (the per-point calls of the curve systems) call only it; ``jac_x`` / ``jac_p``
         default to its blocks, so everything else (``jac_dir``, ``B``, ``C``, normal forms) treats the
         derivatives as analytic.  Checked once at ``(x0, p0)``: shapes, finiteness, ``f`` agreeing with
-        ``f(x0, p0)``, the blocks agreeing with ``jac_x`` / ``jac_p`` if those are given too, and a
-        central difference of ``f`` along a random direction agreeing with ``f_x u + f_p w``.  The arrays
+        ``f(x0, p0)``, the blocks agreeing with ``jac_x`` / ``jac_p`` if those are given too, and every
+        entry agreeing with a central difference of ``f`` (as separate ``jac_x`` / ``jac_p`` are,
+        ``check_jacobians``).  The arrays
         it returns are handed on to the engine, which may keep them: return fresh ones, not a cache.
     diff : ``'auto'`` (default: analytic > complex step > finite differences), ``'complex'`` or ``'fd'``.
+    check_jacobians : (default True) check the supplied derivatives once at ``(x0, p0)``, entry by
+        entry, against central differences of ``f`` (:meth:`_check_derivatives`: ``f_x`` and the
+        columns of ``f_p`` of ``free`` if set, else all); a wrong entry raises
+        :class:`ProblemDefinitionError` naming it (row, column, supplied and estimated values).
+        ``False`` skips the check (e.g. a model whose f is not smooth at ``x0``).
     """
 
     def __init__(self, f: ArrayFn, x0: Sequence[float], p0: Sequence[float], param_names: Sequence[str] | None = None,
                  free: str | Sequence[str] | None = None, jac_x: ArrayFn | None = None,
                  jac_p: ArrayFn | None = None, diff: str = "auto", name: str = "",
-                 f_and_jacobians: FJacFn | None = None) -> None:
+                 f_and_jacobians: FJacFn | None = None, check_jacobians: bool = True) -> None:
         self.f = f
         self.x0 = np.atleast_1d(np.asarray(x0, dtype=float)).copy()
         self.p0 = np.atleast_1d(np.asarray(p0, dtype=float)).copy()
@@ -104,8 +110,10 @@ class ContinuationProblem:
             raise ProblemDefinitionError(f"f(x0, p0) has shape {f0.shape}, expected ({self.n},)")
         if not np.all(np.isfinite(f0)):
             raise ProblemDefinitionError(f"f(x0, p0) is not finite: {f0}")
-        if f_and_jacobians is not None:
+        if check_jacobians and f_and_jacobians is not None:
             self._check_fjac(f0, user_jac_x, user_jac_p)
+        elif check_jacobians and (jac_x is not None or jac_p is not None):
+            self._check_user_jacobians()
         if diff not in ("auto", "complex", "fd"):
             raise ProblemDefinitionError(f"diff must be 'auto', 'complex' or 'fd', not {diff!r}")
         # with both Jacobians supplied nothing is differentiated by complex step: skip the check
@@ -325,11 +333,7 @@ class ContinuationProblem:
         """Construction-time checks of ``f_and_jacobians`` at ``(x0, p0)`` (see the class docstring);
         raises :class:`ProblemDefinitionError`.  Columns checked: those of ``free`` if set, else all."""
         x, p, n = self.x0, self.p0, self.n
-        names = [self.free] if isinstance(self.free, str) else list(self.free or ())
-        if names and all(nm in self.param_names for nm in names):
-            idx = [self.param_names.index(nm) for nm in names]
-        else:
-            idx = list(range(p.size))
+        idx = self._checked_columns()
         out = self._fjac(x.copy(), p.copy(), free=list(idx)) if self._fjac_free else self._fjac(x.copy(), p.copy())
         try:
             f1, A, P = out
@@ -360,20 +364,77 @@ class ContinuationProblem:
             if not np.allclose(mine, ref, rtol=1e-8, atol=1e-8 * (1.0 + float(np.max(np.abs(ref), initial=0.0)))):
                 raise ProblemDefinitionError(f"f_and_jacobians(x0, p0): its block differs from {nm}(x0, p0) "
                                              f"by {float(np.max(np.abs(mine - ref))):.3g}")
-        # the blocks are derivatives of f: central difference along a random direction (u, w), w in the
-        # checked columns; truncation ~h^2 |D^3 f|, rounding ~eps |f| / h, both far below the tolerance
-        rng = np.random.default_rng(2024)
-        u = rng.standard_normal(n)
-        w = np.zeros(p.size)
-        w[idx] = rng.standard_normal(len(idx))
-        h = 1e-6 * max(1.0, float(np.max(np.abs(x))), float(np.max(np.abs(p[idx]), initial=0.0)))
-        fp, fm = self.rhs(x + h * u, p + h * w), self.rhs(x - h * u, p - h * w)
-        d_fd = (fp - fm) / (2 * h)
-        d_an = A @ u + P @ w[idx]
-        tol = 1e-5 * (1.0 + np.abs(d_fd) + np.abs(d_an)) + 1e3 * _EPS * (np.abs(fp) + np.abs(fm)) / h
-        if not np.all(np.abs(d_fd - d_an) <= tol):
-            raise ProblemDefinitionError("f_and_jacobians(x0, p0): f_x u + f_p w differs from a central "
-                                         f"difference of f ({d_an} vs {d_fd})")
+        self._check_derivatives(A, P, idx, "f_and_jacobians(x0, p0): f_x", "f_and_jacobians(x0, p0): f_p")
+
+    def _checked_columns(self) -> list[int]:
+        """Parameter columns the construction-time checks look at: those of ``free`` if set, else all."""
+        names = [self.free] if isinstance(self.free, str) else list(self.free or ())
+        if names and all(nm in self.param_names for nm in names):
+            return [self.param_names.index(nm) for nm in names]
+        return list(range(self.p0.size))
+
+    def _check_user_jacobians(self) -> None:
+        """Construction-time check of separately supplied ``jac_x`` / ``jac_p`` at ``(x0, p0)``: shapes,
+        finiteness and every entry against a central difference (:meth:`_check_derivatives`)."""
+        x, p, n = self.x0, self.p0, self.n
+        A = P = None
+        idx = self._checked_columns()
+        if self._jac_x is not None:
+            A = np.asarray(self._jac_x(x.copy(), p.copy()), dtype=float)
+            if A.shape != (n, n):
+                raise ProblemDefinitionError(f"jac_x(x0, p0) has shape {A.shape}, expected {(n, n)}")
+        if self._jac_p is not None:
+            P = self._user_jac_p(x.copy(), p.copy(), idx)
+        for nm, a in (("jac_x", A), ("jac_p", P)):
+            if a is not None and not np.all(np.isfinite(a)):
+                raise ProblemDefinitionError(f"{nm}(x0, p0) is not finite: {a}")
+        self._check_derivatives(A, P, idx, "jac_x(x0, p0)", "jac_p(x0, p0)")
+
+    def _check_derivatives(self, A: np.ndarray | None, P: np.ndarray | None, idx: list[int], name_x: str,
+                           name_p: str) -> None:
+        r"""Every entry of ``A = f_x(x0, p0)`` and of ``P = f_p(x0, p0)[:, idx]`` (either may be
+        ``None``: not checked) against a central difference of ``f`` along that coordinate with one
+        Richardson extrapolation,
+
+        .. math::  D(h) = \frac{f(z + h e_j) - f(z - h e_j)}{2h}, \qquad
+                   \hat J_{:j} = \frac{4 D(h) - D(2h)}{3}, \qquad h = \epsilon^{1/5} \max(1, |z_j|)
+
+        (truncation ``O(h^4 |D^5 f|)``, rounding ``~eps |f| / h``: about 1e-10 of the entries).  An
+        entry is wrong when ``|J_ij - \hat J_ij| > 1e-6 (|J_ij| + |\hat J_ij|) + 1e-8 max_kl |J_kl| +
+        100 eps max|f(z +- h e_j)|_i / h``: relative to the entry and to the matrix' magnitude, with the
+        rounding of the difference itself; the first such entry (largest excess) is named in a
+        :class:`ProblemDefinitionError` (row, column, supplied, estimated)."""
+        x, p = self.x0, self.p0
+        checks = []
+        if A is not None:
+            checks.append((A, name_x, [("x", j, j) for j in range(self.n)]))
+        if P is not None:
+            checks.append((P, name_p, [("p", i, c) for c, i in enumerate(idx)]))
+        for J, label, cols in checks:
+            jscale = float(np.max(np.abs(J), initial=0.0))
+            worst = None
+            for kind, j, c in cols:
+                z = x if kind == "x" else p
+                h = _EPS ** 0.2 * max(1.0, abs(float(z[j])))
+
+                def at(t):
+                    zz = z.copy()
+                    zz[j] += t
+                    return self.rhs(zz, p) if kind == "x" else self.rhs(x, zz)
+                f1p, f1m, f2p, f2m = at(h), at(-h), at(2 * h), at(-2 * h)
+                est = (8.0 * (f1p - f1m) - (f2p - f2m)) / (12.0 * h)
+                fmag = np.maximum.reduce([np.abs(f1p), np.abs(f1m), np.abs(f2p), np.abs(f2m)])
+                tol = 1e-6 * (np.abs(J[:, c]) + np.abs(est)) + 1e-8 * jscale + 100 * _EPS * fmag / h
+                excess = np.abs(J[:, c] - est) - tol
+                i = int(np.argmax(excess))
+                if excess[i] > 0 and (worst is None or excess[i] > worst[0]):
+                    col = j if kind == "x" else repr(self.param_names[j])
+                    worst = (float(excess[i]), i, col, float(J[i, c]), float(est[i]))
+            if worst is not None:
+                _, i, col, sup, est_v = worst
+                raise ProblemDefinitionError(
+                    f"{label}[{i}, {col}] = {sup:.10g}, but a central difference of f gives {est_v:.10g} "
+                    f"(row {i}, column {col}; pass check_jacobians=False to skip this check)")
 
     def _user_jac_p(self, x, p, idx) -> np.ndarray:
         """Columns ``idx`` of the user's ``jac_p`` (only those are requested when it takes ``free=``)."""
