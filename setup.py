@@ -9,6 +9,8 @@ from pathlib import Path
 
 from setuptools import find_packages, setup
 
+from cdpr_stability import __version__  # read from package.xml
+
 PACKAGE = "cdpr_stability"
 
 # executable name -> module whose main() it runs; resource/ros2run/<name> wraps each one.
@@ -29,7 +31,7 @@ launch_files = sorted(str(p.relative_to(here)) for p in (here / "launch").glob("
 
 setup(
     name=PACKAGE,
-    version="0.2.0",
+    version=__version__,
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     python_requires=">=3.11",
     data_files=[

@@ -119,8 +119,10 @@ class Diagnostics:
     def __init__(self, node) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
 
+        from cdpr_stability.nodes.topics import DIAGNOSTICS
+
         self.last = None
-        node.create_subscription(DiagnosticArray, "/diagnostics", self._on, 50)
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, 50)
 
     def _on(self, msg) -> None:
         for status in msg.status:
@@ -159,9 +161,9 @@ def main() -> None:
     from geometry_msgs.msg import PointStamped
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+    from cdpr_stability.nodes.topics import CONFIGURATION, DOMAIN, LATCHED, REFERENCE_REQUEST, VERDICT, absolute
+
     cache = tempfile.mkdtemp(prefix="cdpr_bench_cache_")
     args = ["--ros-args", "-r", "__ns:=/cdpr"]
     quiet = dict(cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -180,16 +182,16 @@ def main() -> None:
     try:
         ready: list = []
         configurations: list = []
-        node.create_subscription(DomainDescription, "/cdpr/domain", ready.append, latched)
-        node.create_subscription(PlantConfiguration, "/cdpr/configuration", configurations.append, latched)
+        node.create_subscription(DomainDescription, absolute(DOMAIN), ready.append, LATCHED)
+        node.create_subscription(PlantConfiguration, absolute(CONFIGURATION), configurations.append, LATCHED)
         diagnostics = Diagnostics(node)
         if not spin_until(node, lambda: ready and configurations and diagnostics.ok(), 120):
             raise SystemExit(f"the monitor did not serve a domain in 120 s: {diagnostics.last}")
 
         # -- 1. 50 % outside -----------------------------------------------------------------------
         echo = Probe(node, "/cdpr/echo_in", {"echo": (PointStamped, "/cdpr/echo_out", lambda m: m.point.x)})
-        mixed = MixedProbe(node, "/cdpr/reference_request",
-                           {"verdict": (ReferenceVerdict, "/cdpr/verdict", lambda m: m.request.point.x)})
+        mixed = MixedProbe(node, absolute(REFERENCE_REQUEST),
+                           {"verdict": (ReferenceVerdict, absolute(VERDICT), lambda m: m.request.point.x)})
         cpu0, wall0 = cpu_seconds(monitor_pid), time.monotonic()
         alternate(node, [echo, mixed])
         cpu1, wall1 = cpu_seconds(monitor_pid), time.monotonic()
@@ -232,8 +234,8 @@ def main() -> None:
                 if taken is None:
                     return
                 account(taken[0])
-        verdicts = node.create_subscription(ReferenceVerdict, "/cdpr/verdict", on_raw_verdict, 1000, raw=True)
-        valid_pub = node.create_publisher(PointStamped, "/cdpr/reference_request", 100)
+        verdicts = node.create_subscription(ReferenceVerdict, absolute(VERDICT), on_raw_verdict, 1000, raw=True)
+        valid_pub = node.create_publisher(PointStamped, absolute(REFERENCE_REQUEST), 100)
         spin_for(node, 1.0)       # the flood starts (it waits for the subscription, then 0.5 s)
         i, valid_sent = 0, 0
         cpu0, wall0 = cpu_seconds(monitor_pid), time.monotonic()
@@ -269,7 +271,7 @@ def main() -> None:
 
         # -- 3a. a rogue floods distinct configurations --------------------------------------------------
         rogue = rclpy.create_node("rogue_configurator", namespace="/cdpr")
-        publisher = rogue.create_publisher(PlantConfiguration, "configuration", latched)
+        publisher = rogue.create_publisher(PlantConfiguration, CONFIGURATION, LATCHED)
         real = configurations[-1]
         start = time.monotonic()
         k = 0
@@ -286,8 +288,8 @@ def main() -> None:
         rogue.destroy_node()
         stopped = time.monotonic()
         accepted = []
-        sub_verdicts = node.create_subscription(ReferenceVerdict, "/cdpr/verdict", accepted.append, 100)
-        request_pub = node.create_publisher(PointStamped, "/cdpr/reference_request", 10)
+        sub_verdicts = node.create_subscription(ReferenceVerdict, absolute(VERDICT), accepted.append, 100)
+        request_pub = node.create_publisher(PointStamped, absolute(REFERENCE_REQUEST), 10)
 
         def serving() -> bool:
             msg = PointStamped()

@@ -136,7 +136,8 @@ def main() -> None:
     import rclpy
     from cdpr_stability_msgs.msg import DomainDescription, ReferenceVerdict, StabilityMargin
     from geometry_msgs.msg import PointStamped
-    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    from cdpr_stability.nodes.topics import DOMAIN, LATCHED, MARGIN, REFERENCE_REQUEST, VERDICT, absolute
 
     cache = tempfile.mkdtemp(prefix="cdpr_bench_cache_")
     args = ["--ros-args", "-r", "__ns:=/cdpr"]
@@ -152,17 +153,16 @@ def main() -> None:
     node = rclpy.create_node("latency_bench")
     try:
         ready = []
-        node.create_subscription(DomainDescription, "/cdpr/domain", ready.append,
-                                 QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        node.create_subscription(DomainDescription, absolute(DOMAIN), ready.append, LATCHED)
         deadline = time.monotonic() + 120
         while not ready and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
         if not ready:
             raise SystemExit("monitor did not publish a domain in 120 s")
         echo = Probe(node, "/cdpr/echo_in", {"echo": (PointStamped, "/cdpr/echo_out", lambda m: m.point.x)})
-        monitor = Probe(node, "/cdpr/reference_request", {
-            "verdict": (ReferenceVerdict, "/cdpr/verdict", lambda m: m.request.point.x),
-            "margin": (StabilityMargin, "/cdpr/margin", lambda m: m.reference.x)})
+        monitor = Probe(node, absolute(REFERENCE_REQUEST), {
+            "verdict": (ReferenceVerdict, absolute(VERDICT), lambda m: m.request.point.x),
+            "margin": (StabilityMargin, absolute(MARGIN), lambda m: m.reference.x)})
         gc.collect()
         gc.freeze()  # the bench's own collections would land in the samples of both paths
         cpu0, wall0 = cpu_seconds(monitor_pid), time.monotonic()

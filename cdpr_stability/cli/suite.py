@@ -13,14 +13,10 @@ import shutil
 import sys
 from pathlib import Path
 
+# one parser of positive numbers for every command (a finite number > 0, else a one-line refusal)
+from cdpr_stability.cli.analysis import _positive as _positive_float
+
 DEMO_RUNS = (("pid", 0.5), ("pd", 0.8))
-
-
-def _positive_float(text: str) -> float:
-    value = float(text)
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
-    return value
 
 
 def _domain_id(text: str) -> int:
@@ -75,7 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 # ----------------------------------------------------------------------------------- up
 def run_up_command(args: argparse.Namespace) -> int:
-    from cdpr_stability.suite.launcher import UpOptions, default_domain_id, run_up
+    from cdpr_stability.cli.launcher import UpOptions, default_domain_id, run_up
 
     options = UpOptions(
         params_file=args.params, scenario=args.scenario, controller=args.controller, omega0=args.omega0,
@@ -103,7 +99,7 @@ def check_up_inputs(options) -> int:
     import tempfile
 
     from cdpr_stability.rosenv import InputError, load_params_file
-    from cdpr_stability.suite.launcher import check_commands, find_config, up_commands
+    from cdpr_stability.cli.launcher import check_commands, find_config, up_commands
     from cdpr_stability.suite.scenario import ScenarioError, load_scenario
 
     try:
@@ -126,7 +122,7 @@ def run_demo(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from cdpr_stability.suite.launcher import UpOptions, default_domain_id, find_config, run_up
+    from cdpr_stability.cli.launcher import UpOptions, default_domain_id, find_config, run_up
     from cdpr_stability.suite.plot import format_table, plot_run
 
     chosen_domain = args.domain_id if args.domain_id is not None else default_domain_id()  # $ROS_DOMAIN_ID
@@ -279,7 +275,7 @@ def load_run_data(bag_dir: Path, title: str = ""):
 def run_replay(args: argparse.Namespace) -> int:
     import tempfile
 
-    from cdpr_stability.suite.launcher import Supervisor, default_domain_id, node_command
+    from cdpr_stability.cli.launcher import Supervisor, default_domain_id, node_command
 
     domain_id = default_domain_id() if args.domain_id is None else args.domain_id
     from cdpr_stability.bag.reader import BagReader, BagReadError

@@ -40,8 +40,6 @@ from .verify import CacheVerificationError, check_identity, check_structure, rea
 DEFAULT_SETTINGS: dict[str, Any] = {"n_theta": 720, "boundary_step": None, "dr": 0.01, "certify_rays": 180,
                                     "certify_radial": 30, "certify_grid": 0.01, "detect_gh": True}
 
-#: Counts calls of :func:`compute_domain` (lets tests prove a cache hit did not recompute).
-COMPUTE_CALLS = {"n": 0}
 #: npz key prefix of the margin index's state arrays.
 _INDEX_KEY = "margin_index_"
 #: a cache entry's file name: <sha256 domain_id>.npz (nothing else in the folder is ever deleted)
@@ -65,9 +63,19 @@ def canonical_inputs(params: CDPRParams, kind, omega0: float, min_tension: float
             "code_version": cdpr_stability.__version__}
 
 
+#: the separators of :func:`domain_hash`'s JSON, and those of :func:`.nodes.conversions.configuration_hash`
+#: (json's default): each hash is carried by stored data (cache file names, recorded bags), so each keeps its own
+COMPACT_JSON, SPACED_JSON = (",", ":"), (", ", ": ")
+
+
+def canonical_hash(data: dict, separators: tuple[str, str] = COMPACT_JSON) -> str:
+    """sha256 (64 hex) of the canonical JSON of ``data``: sorted keys, floats as ``repr``, ``separators``."""
+    return hashlib.sha256(json.dumps(data, sort_keys=True, separators=separators).encode()).hexdigest()
+
+
 def domain_hash(inputs: dict) -> str:
     """sha256 of the canonical JSON (sorted keys, repr floats) of all inputs."""
-    return hashlib.sha256(json.dumps(inputs, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+    return canonical_hash(inputs, COMPACT_JSON)
 
 
 @dataclass
@@ -254,33 +262,34 @@ def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: floa
     """Boundary (continuation) → usable radial function → rejection radii → certification → artefact.
     ``cancelled()`` is asked before each stage; True raises :class:`DomainComputationCancelled`."""
     _check_cancelled(cancelled, "the stability boundary")
-    COMPUTE_CALLS["n"] += 1
-    st = dict(DEFAULT_SETTINGS, **(settings or {}))
-    inputs = canonical_inputs(params, kind, omega0, min_tension, st)
+    settings = dict(DEFAULT_SETTINGS, **(settings or {}))
+    inputs = canonical_inputs(params, kind, omega0, min_tension, settings)
     gamma_min = min_tension * params.radius     # N -> N m
     t0 = time.perf_counter()
-    cl = ClosedLoop(params, kind, omega0)
-    b = compute_stability_boundary(cl, step=st["boundary_step"], detect_gh=st["detect_gh"])
+    closed_loop = ClosedLoop(params, kind, omega0)
+    boundary = compute_stability_boundary(closed_loop, step=settings["boundary_step"], detect_gh=settings["detect_gh"])
     t1 = time.perf_counter()
     _check_cancelled(cancelled, "the usable domain")
-    u, _scan = compute_usable(cl, b, n_theta=st["n_theta"], gamma_min=gamma_min, dr=st["dr"])
+    usable, _scan = compute_usable(closed_loop, boundary, n_theta=settings["n_theta"], gamma_min=gamma_min,
+                                   dr=settings["dr"])
     t2 = time.perf_counter()
     _check_cancelled(cancelled, "the rejection radii")
-    r_tension_ray, r_workspace_ray = scan_rejection_radii(cl, u.theta, gamma_min, dr=st["dr"], symmetry=b.symmetry)
+    r_tension_ray, r_workspace_ray = scan_rejection_radii(closed_loop, usable.theta, gamma_min, dr=settings["dr"],
+                                                          symmetry=boundary.symmetry)
     t3 = time.perf_counter()
     _check_cancelled(cancelled, "the certification")
-    cert = certify_interior(cl, u.vertices, n_rays=st["certify_rays"], n_radial=st["certify_radial"],
-                            grid_step=st["certify_grid"])
+    certification = certify_interior(closed_loop, usable.vertices, n_rays=settings["certify_rays"],
+                                     n_radial=settings["certify_radial"], grid_step=settings["certify_grid"])
     t4 = time.perf_counter()
-    sps = [c.to_dict() for c in b.codim2]
-    info = {"boundary_curve": b.curve_kind, "boundary_closed": b.closed, "star_shaped": b.star_shaped,
-            "n_boundary_vertices": len(b.z), "time_boundary_s": t1 - t0, "time_usable_s": t2 - t1,
-            "time_reasons_s": t3 - t2, "time_certify_s": t4 - t3, "time_total_s": t4 - t0,
-            "boundary_traced": b.info.get("traced"), "engine_points": b.info.get("engine_points"),
-            "n_corners": int(len(u.corners))}
-    return StabilityDomain(inputs, domain_hash(inputs), u.theta, u.r, u.kinds, u.r_stable, u.r_tension,
-                           u.r_workspace, u.stable_kinds, b.q_ref, b.q_eq, b.kinds, r_tension_ray, r_workspace_ray,
-                           sps, cert, info)
+    special_points = [c.to_dict() for c in boundary.codim2]
+    info = {"boundary_curve": boundary.curve_kind, "boundary_closed": boundary.closed,
+            "star_shaped": boundary.star_shaped, "n_boundary_vertices": len(boundary.z),
+            "time_boundary_s": t1 - t0, "time_usable_s": t2 - t1, "time_reasons_s": t3 - t2,
+            "time_certify_s": t4 - t3, "time_total_s": t4 - t0, "boundary_traced": boundary.info.get("traced"),
+            "engine_points": boundary.info.get("engine_points"), "n_corners": int(len(usable.corners))}
+    return StabilityDomain(inputs, domain_hash(inputs), usable.theta, usable.r, usable.kinds, usable.r_stable,
+                           usable.r_tension, usable.r_workspace, usable.stable_kinds, boundary.q_ref, boundary.q_eq,
+                           boundary.kinds, r_tension_ray, r_workspace_ray, special_points, certification, info)
 
 
 def default_cache_dir() -> Path:
@@ -300,15 +309,15 @@ def load_or_compute(params: CDPRParams, kind, omega0: float, *, min_tension: flo
     files; None: no bound) are kept, the least recently used deleted.  ``cancelled()`` is asked between
     the stages (and before the store): True raises :class:`DomainComputationCancelled`, nothing is stored.
     ``origin`` / ``verification`` of the result say what happened."""
-    st = dict(DEFAULT_SETTINGS, **(settings or {}))
-    inputs = canonical_inputs(params, kind, omega0, min_tension, st)
-    did = domain_hash(inputs)
-    cdir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    path = cdir / f"{did}.npz"
+    settings = dict(DEFAULT_SETTINGS, **(settings or {}))
+    inputs = canonical_inputs(params, kind, omega0, min_tension, settings)
+    domain_id = domain_hash(inputs)
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    path = folder / f"{domain_id}.npz"
     origin = "computed (no cache entry)"
     if path.exists():
         try:
-            dom = StabilityDomain.load(path, expected_inputs=inputs, expected_id=did)
+            domain = StabilityDomain.load(path, expected_inputs=inputs, expected_id=domain_id)
         except CacheVerificationError as error:
             _LOG.warning("cached domain %s failed verification: %s; recomputing the domain", path, error)
             origin = f"recomputed: cache entry {path} failed verification: {error}"
@@ -318,17 +327,17 @@ def load_or_compute(params: CDPRParams, kind, omega0: float, *, min_tension: flo
             origin = f"recomputed: cache entry {path} failed verification: {type(error).__name__}: {error}"
         else:
             _touch(path)
-            if dom.index_origin != "loaded":
-                _save_quietly(dom, path)
-            return dom
-    dom = compute_domain(params, kind, omega0, min_tension=min_tension, settings=st, cancelled=cancelled)
-    dom.origin = origin
+            if domain.index_origin != "loaded":
+                _save_quietly(domain, path)
+            return domain
+    domain = compute_domain(params, kind, omega0, min_tension=min_tension, settings=settings, cancelled=cancelled)
+    domain.origin = origin
     _check_cancelled(cancelled, "storing the domain")
-    cdir.mkdir(parents=True, exist_ok=True)
-    dom.save(path)
+    folder.mkdir(parents=True, exist_ok=True)
+    domain.save(path)
     if max_entries is not None:
-        evict_least_recently_used(cdir, max_entries, keep=path)
-    return dom
+        evict_least_recently_used(folder, max_entries, keep=path)
+    return domain
 
 
 def evict_least_recently_used(cache_dir, max_entries: int, *, keep: Path | None = None) -> list[Path]:

@@ -18,6 +18,12 @@ class BoundaryKind(enum.IntEnum):
     WORKSPACE = 5     # the equilibrium position reaches the winder triangle's boundary
 
 
+#: the name of each kind in verdict texts, summaries, markers and figures (indexed by the int code too)
+KIND_NAMES: dict[int, str] = {BoundaryKind.NONE: "none", BoundaryKind.FOLD: "fold", BoundaryKind.HOPF: "Hopf",
+                              BoundaryKind.BRANCH_POINT: "branch point", BoundaryKind.TENSION: "tension",
+                              BoundaryKind.WORKSPACE: "workspace"}
+
+
 def ray_direction(phi: float | np.ndarray) -> np.ndarray:
     """e(φ) = (cos φ, sin φ); q_r = r e(φ)."""
     phi = np.asarray(phi, dtype=float)

@@ -7,18 +7,8 @@ level, results returned in input order).  Every result carries ``elapsed_s`` (it
 ``worker`` (the process id), and :func:`sweep_omega0` can report progress through a callback; the
 (ω0, r) continuation along fixed directions is in :mod:`.omega_continuation`.
 
-Timing (2 cores, this machine; ``bench/bench_sweep.py``, best of 3, other jobs running): a 20-level
-sweep took 19 s (PID, [0.2, 0.65]) / 31 s (PD, [0.1, 1.0]) with the engine of f979ce8, 9.3 s / 9.0 s
-wall after the engine's analytic augmented-row gradients (1aaffcb, c9fa616), 4.2 s / 4.0 s with the
-D3 sector of :mod:`.boundary` (8c4b04f), and 2.2 s / 3.9 s wall (3.8 s / 6.3 s on one core) after the
-engine's warm-started Newton-chord location, one-sided augmented-row gradients and one-column Hopf
-pairs (fff24a1, bc80ce5).  Then ~0.3 s per PD level: ~40% the start point (``ray_oracle``), the rest the
-engine on the numpy ``ClosedLoop.jacobians`` (~0.07 ms per call).  With the model's scalar path for one
-real state (:mod:`cdpr_stability.model.fast_paths`: f, ∂f/∂x, ∂f/∂q_r in one ~8 µs pass, used by
-:class:`.boundary.EngineCurve` and by ``solve_equilibrium``; ee27114, f7743aa) and the engine's
-Newton-chord fold / Hopf curves (8c3229d and after): 0.04–0.08 s per level, a 20-level sweep 0.9 s
-(PID) / 1.0 s (PD) on one core, 0.5 s / 0.6 s wall on two (83e06a9 + c0c2ff9).  The process pool costs ~20 ms (fork): one task per level
-keeps both workers busy to the end.
+The process pool costs ~20 ms (fork): one task per level keeps both workers busy to the end.  Timings, and
+how they came down commit by commit: ``bench/RESULTS.md`` ("The ω0 sweep over the commits").
 """
 
 from __future__ import annotations

@@ -19,6 +19,8 @@ from typing import Protocol
 
 import numpy as np
 
+from ..domain.kinds import KIND_NAMES
+
 
 class Reason(enum.IntEnum):
     """Values equal the ReferenceVerdict.REASON_* constants."""
@@ -43,7 +45,6 @@ class Reason(enum.IntEnum):
 FALLBACKS = ("nearest_safe", "centre")
 
 # BoundaryKind codes (cdpr_stability.domain / BoundaryKind.msg).
-_KIND_NAMES = {0: "none", 1: "fold", 2: "Hopf", 3: "branch point", 4: "tension", 5: "workspace"}
 # StabilityDomain.classify reasons -> verdict reasons (anything "outside_stable:<kind>" is unstable).
 _REASON_OF_CLASS = {"tension_infeasible": Reason.TENSION_INFEASIBLE, "outside_workspace": Reason.OUTSIDE_WORKSPACE}
 
@@ -165,13 +166,13 @@ class ReferenceGate:
                             (float(x), float(y)), domain_id=domain_id)
         if margin > 0.0:
             reason = Reason.BELOW_SAFETY_MARGIN
-            text = (f"inside, but {margin:.4f} m from the {_KIND_NAMES[kind]} boundary "
+            text = (f"inside, but {margin:.4f} m from the {KIND_NAMES[kind]} boundary "
                     f"(safety margin {self.policy.safety_margin} m)")
         else:
             _, violated = self.domain.classify(np.array([x, y]))
             reason = _REASON_OF_CLASS.get(violated, Reason.OUTSIDE_STABLE_DOMAIN)
             text = (f"{violated.replace('_', ' ').replace(':', ': ')}; {_metres(-margin)} m outside the usable domain, "
-                    f"nearest boundary: {_KIND_NAMES[kind]}")
+                    f"nearest boundary: {KIND_NAMES[kind]}")
         if self.policy.clamp:
             safe = self._nearest_safe_point(np.array([x, y]), np.array(nearest))
             if safe is not None:

@@ -2,20 +2,17 @@
 
 from __future__ import annotations
 
-import hashlib
-import json
-
 from builtin_interfaces.msg import Time
 from cdpr_stability_msgs.msg import PlantConfiguration
 from geometry_msgs.msg import Point
 
+from cdpr_stability.domain.artifact import SPACED_JSON, canonical_hash
 from cdpr_stability.model import CDPRParams, ControllerKind
 
 
 def configuration_hash(params: CDPRParams, controller: str, omega0: float) -> str:
     """sha256 (16 hex) of what changes the closed-loop dynamics: model, controller, ω0."""
-    canonical = json.dumps({"params": params.to_dict(), "controller": controller, "omega0": omega0}, sort_keys=True)
-    return hashlib.sha256(canonical.encode()).hexdigest()[:16]
+    return canonical_hash({"params": params.to_dict(), "controller": controller, "omega0": omega0}, SPACED_JSON)[:16]
 
 
 def configuration_message(params: CDPRParams, controller: ControllerKind, omega0: float, *,

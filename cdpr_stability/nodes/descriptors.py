@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 
 def declare_float(node: Node, name: str, default: float, low: float, high: float, text: str,
@@ -37,3 +38,11 @@ def declare_value(node: Node, name: str, default, parameter_type: int, text: str
         type=parameter_type, description=text, read_only=read_only, additional_constraints=constraints
     )
     return node.declare_parameter(name, default, descriptor).value
+
+
+def declare_string_list(node: Node, name: str, text: str, *, read_only: bool = False) -> list[str]:
+    """Declare a string-array parameter that may stay unset (an empty list literal, ``[]``, would be read
+    as a byte array); returns its non-empty items, [] when it is unset."""
+    descriptor = ParameterDescriptor(type=ParameterType.PARAMETER_STRING_ARRAY, description=text, read_only=read_only)
+    value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor).value
+    return [item for item in value or () if item]

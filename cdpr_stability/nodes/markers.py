@@ -49,7 +49,8 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from cdpr_stability.suite.summary import KIND_NAMES, reason_name
+from cdpr_stability.domain.kinds import KIND_NAMES
+from cdpr_stability.suite.summary import reason_name
 
 # Colours (r, g, b) by BoundaryKind, matplotlib's "tab" palette as in the CLI's plots.
 KIND_COLOURS = {

@@ -51,7 +51,6 @@ from geometry_msgs.msg import Point, PointStamped
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from cdpr_stability import __version__
@@ -64,8 +63,8 @@ from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
 from cdpr_stability.nodes.conversions import configuration_hash, params_from_configuration
 from cdpr_stability.nodes.descriptors import declare_float, declare_int, declare_value
 from cdpr_stability.nodes.throttle import ThrottledLog
-
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+from cdpr_stability.nodes.topics import (CHECK_REFERENCE, CONFIGURATION, DIAGNOSTICS, DOMAIN, LATCHED, MARGIN,
+                                         REFERENCE, REFERENCE_REQUEST, STATE, VERDICT)
 GATE_PARAMETERS = {"safety_margin", "clamp", "max_reference_age_s", "fallback"}
 #: At most one rejection is logged per this interval [s], with the count of those not logged since: a
 #: log call costs ~0.5 ms in rclpy (it inspects the caller's source), a flood of bad requests must not.
@@ -133,8 +132,8 @@ class MonitorNode(Node):
                                    read_only=True)
         self._me = qualified_name(self.get_namespace(), self.get_name())
         self._plant = qualified_name(self.get_namespace(), plant_node)
-        self._rules = tuple(PublisherRule(topic, self._plant) for topic in ("configuration", "state")) + tuple(
-            PublisherRule(topic, self._me) for topic in ("reference", "verdict", "domain", "margin"))
+        self._rules = tuple(PublisherRule(topic, self._plant) for topic in (CONFIGURATION, STATE)) + tuple(
+            PublisherRule(topic, self._me) for topic in (REFERENCE, VERDICT, DOMAIN, MARGIN))
         self._resolved = {rule.topic: self.resolve_topic_name(rule.topic) for rule in self._rules}
 
         self._clock = self.get_clock()
@@ -151,19 +150,19 @@ class MonitorNode(Node):
         self._integrity_log = ThrottledLog(self.get_logger(), "error", REJECTION_LOG_INTERVAL_S)
         self._unserved = SequenceGapCounter()
         self._unserved_log = ThrottledLog(self.get_logger(), "warn", REJECTION_LOG_INTERVAL_S)
-        self.reference_pub = self.create_publisher(PointStamped, "reference", LATCHED, event_callbacks=_QUIET_PUB)
+        self.reference_pub = self.create_publisher(PointStamped, REFERENCE, LATCHED, event_callbacks=_QUIET_PUB)
         # one verdict per request: the writer keeps as many as the request queue, so that a burst reaches a
         # slower requester instead of being overwritten in the writer's history
-        self.verdict_pub = self.create_publisher(ReferenceVerdict, "verdict", queue_depth, event_callbacks=_QUIET_PUB)
-        self.margin_pub = self.create_publisher(StabilityMargin, "margin", 10, event_callbacks=_QUIET_PUB)
-        self.domain_pub = self.create_publisher(DomainDescription, "domain", LATCHED, event_callbacks=_QUIET_PUB)
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=_QUIET_PUB)
-        self.create_subscription(PlantConfiguration, "configuration", self._on_configuration, LATCHED)
+        self.verdict_pub = self.create_publisher(ReferenceVerdict, VERDICT, queue_depth, event_callbacks=_QUIET_PUB)
+        self.margin_pub = self.create_publisher(StabilityMargin, MARGIN, 10, event_callbacks=_QUIET_PUB)
+        self.domain_pub = self.create_publisher(DomainDescription, DOMAIN, LATCHED, event_callbacks=_QUIET_PUB)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10, event_callbacks=_QUIET_PUB)
+        self.create_subscription(PlantConfiguration, CONFIGURATION, self._on_configuration, LATCHED)
         # The plant state (100 Hz) only feeds the diagnostics (10 Hz): taken serialised, decoded when read.
-        self.create_subscription(PlantState, "state", self._on_state, 10, event_callbacks=_QUIET_SUB, raw=True)
-        self._request_sub = self.create_subscription(PointStamped, "reference_request", self._on_request, queue_depth,
+        self.create_subscription(PlantState, STATE, self._on_state, 10, event_callbacks=_QUIET_SUB, raw=True)
+        self._request_sub = self.create_subscription(PointStamped, REFERENCE_REQUEST, self._on_request, queue_depth,
                                  event_callbacks=_QUIET_SUB)
-        self.create_service(CheckReference, "check_reference", self._on_check)
+        self.create_service(CheckReference, CHECK_REFERENCE, self._on_check)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 

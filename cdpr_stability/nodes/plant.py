@@ -24,7 +24,6 @@ from cdpr_stability_msgs.msg import DomainDescription, PlantConfiguration, Plant
 from geometry_msgs.msg import PointStamped, PoseStamped
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from cdpr_stability.gate.integrity import qualified_name
@@ -35,8 +34,7 @@ from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
 from cdpr_stability.nodes.conversions import configuration_message
 from cdpr_stability.nodes.descriptors import declare_float, declare_value
 from cdpr_stability.nodes.throttle import ThrottledLog
-
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+from cdpr_stability.nodes.topics import CONFIGURATION, DOMAIN, LATCHED, POSE, REFERENCE, RESET, STATE
 
 # ROS parameter name -> CDPRParams field
 MODEL_PARAMETERS = {
@@ -106,12 +104,12 @@ class PlantNode(Node):
         self._domain_lock = threading.Lock()
         self._domain_build: tuple[str, str] | None = None   # (config hash, domain id) being indexed
 
-        self.state_pub = self.create_publisher(PlantState, "state", 10)
-        self.pose_pub = self.create_publisher(PoseStamped, "pose", 10)
-        self.config_pub = self.create_publisher(PlantConfiguration, "configuration", LATCHED)
-        self.create_subscription(PointStamped, "reference", self._on_reference, LATCHED)
-        self.create_subscription(DomainDescription, "domain", self._on_domain, LATCHED)
-        self.create_service(Trigger, "reset", self._on_reset)
+        self.state_pub = self.create_publisher(PlantState, STATE, 10)
+        self.pose_pub = self.create_publisher(PoseStamped, POSE, 10)
+        self.config_pub = self.create_publisher(PlantConfiguration, CONFIGURATION, LATCHED)
+        self.create_subscription(PointStamped, REFERENCE, self._on_reference, LATCHED)
+        self.create_subscription(DomainDescription, DOMAIN, self._on_domain, LATCHED)
+        self.create_service(Trigger, RESET, self._on_reset)
         # A domain index is built in a thread; its completion wakes the executor to judge a pending reference.
         self._domain_indexed = self.create_guard_condition(self._judge_pending_reference)
         # A reference or a domain whose publisher is not identified yet is judged again at this rate.
@@ -192,7 +190,7 @@ class PlantNode(Node):
         if msg is None:
             return
         x, y = msg.point.x, msg.point.y
-        judgement = self.guard.judge(x, y, self._publishers_of("reference"), self.config_hash)
+        judgement = self.guard.judge(x, y, self._publishers_of(REFERENCE), self.config_hash)
         if judgement.follow:
             self.integrator.set_reference((x, y))
         elif not judgement.pending:
@@ -211,7 +209,7 @@ class PlantNode(Node):
         msg = self._pending_domain
         if msg is None:
             return
-        violation = self.guard.domain_source(self._publishers_of("domain"))
+        violation = self.guard.domain_source(self._publishers_of(DOMAIN))
         if violation is None:
             return
         self._pending_domain = None

@@ -25,7 +25,7 @@ from typing import Any
 
 from cdpr_stability.bag.qos import qos_profile
 from cdpr_stability.bag.writer import COMPRESSIONS, BagWriteError, BagWriter
-from cdpr_stability.nodes.common import checking_parameters, refuse_unknown_parameters, run_node
+from cdpr_stability.nodes.common import EXIT_FAILURE, checking_parameters, refuse_unknown_parameters, run_node
 
 USAGE = """usage: python -m cdpr_stability.nodes.recorder [--ros-args -r __ns:=/cdpr -p NAME:=VALUE ...]
 
@@ -36,7 +36,6 @@ compression (zstd|lz4|none). Stop with Ctrl-C / SIGTERM."""
 
 DIAGNOSTICS_TOPIC = "/diagnostics"
 EXCLUDED_BY_DEFAULT = ("/rosout", "/parameter_events")
-EXIT_OK, EXIT_WRITE_ERROR, EXIT_BAD_PARAMETER = 0, 1, 2
 DRAIN_BATCH = 1000  # messages taken per wake-up at most
 
 
@@ -69,11 +68,11 @@ def default_bag_name() -> str:
 
 
 def _make_node_class():  # rclpy is imported only once ensure_localhost() ran
-    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
-    from rclpy.exceptions import ParameterUninitializedException
+    from rcl_interfaces.msg import ParameterType
     from rclpy.node import Node
-    from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from cdpr_stability.nodes.descriptors import declare_float, declare_int, declare_string_list, declare_value
 
     def subscription_qos(publishers: Sequence[Any]) -> QoSProfile:
         """rosbag2's ``adapt_request_to_offers``: what to request given the offers."""
@@ -96,91 +95,35 @@ def _make_node_class():  # rclpy is imported only once ensure_localhost() ran
 
         def __init__(self) -> None:
             super().__init__("recorder")
-            self.declare_parameter(
-                "output_dir",
-                "bags/",
-                ParameterDescriptor(
-                    type=ParameterType.PARAMETER_STRING,
-                    description="Directory that receives the bag directory <output_dir>/<bag_name>.",
-                    read_only=True,
-                ),
-            )
-            self.declare_parameter(
-                "bag_name",
-                "",
-                ParameterDescriptor(
-                    type=ParameterType.PARAMETER_STRING,
-                    description="Name of the bag directory (and its files <bag_name>_N.mcap); "
-                    "empty: rosbag2_YYYY_MM_DD-HH_MM_SS of the start time.",
-                    read_only=True,
-                ),
-            )
-            self.declare_parameter(
-                "topics",
-                Parameter.Type.STRING_ARRAY,  # unset = [] (an empty list literal would be a byte array)
-                ParameterDescriptor(
-                    type=ParameterType.PARAMETER_STRING_ARRAY,
-                    description="Topics to record (relative names resolve in the node namespace), "
-                    "/diagnostics is always added. Empty: every topic on the graph (except "
-                    "/rosout and /parameter_events), discovered periodically.",
-                    read_only=True,
-                ),
-            )
-            self.declare_parameter(
-                "flush_period_s",
-                0.5,
-                ParameterDescriptor(
-                    type=ParameterType.PARAMETER_DOUBLE,
-                    description="Period (s) of chunk close + fsync + metadata.yaml rewrite: "
-                    "a crash loses at most this much data.",
-                    floating_point_range=[FloatingPointRange(from_value=0.05, to_value=10.0, step=0.0)],
-                    read_only=True,
-                ),
-            )
-            self.declare_parameter(
-                "max_bag_size_mb",
-                100,
-                ParameterDescriptor(
-                    type=ParameterType.PARAMETER_INTEGER,
-                    description="Split into a new .mcap file when the current one would exceed this size (MiB).",
-                    integer_range=[IntegerRange(from_value=1, to_value=10000, step=1)],
-                    read_only=True,
-                ),
-            )
-            self.declare_parameter(
-                "compression",
-                "zstd",
-                ParameterDescriptor(
-                    type=ParameterType.PARAMETER_STRING,
-                    description="MCAP chunk compression: zstd, lz4 or none.",
-                    additional_constraints="one of: zstd, lz4, none",
-                    read_only=True,
-                ),
-            )
-            self.declare_parameter(
-                "discovery_period_s",
-                0.5,
-                ParameterDescriptor(
-                    type=ParameterType.PARAMETER_DOUBLE,
-                    description="Period (s) of the graph scan that subscribes to new topics.",
-                    floating_point_range=[FloatingPointRange(from_value=0.05, to_value=60.0, step=0.0)],
-                    read_only=True,
-                ),
-            )
+            output_dir = declare_value(self, "output_dir", "bags/", ParameterType.PARAMETER_STRING,
+                                       "Directory that receives the bag directory <output_dir>/<bag_name>.",
+                                       read_only=True)
+            bag_name = declare_value(self, "bag_name", "", ParameterType.PARAMETER_STRING,
+                                     "Name of the bag directory (and its files <bag_name>_N.mcap); "
+                                     "empty: rosbag2_YYYY_MM_DD-HH_MM_SS of the start time.", read_only=True)
+            wanted = declare_string_list(self, "topics", "Topics to record (relative names resolve in the node "
+                                         "namespace), /diagnostics is always added. Empty: every topic on the graph "
+                                         "(except /rosout and /parameter_events), discovered periodically.",
+                                         read_only=True)
+            flush_period_s = declare_float(self, "flush_period_s", 0.5, 0.05, 10.0,
+                                           "Period (s) of chunk close + fsync + metadata.yaml rewrite: "
+                                           "a crash loses at most this much data.", read_only=True)
+            max_bag_size_mb = declare_int(self, "max_bag_size_mb", 100, 1, 10000,
+                                          "Split into a new .mcap file when the current one would exceed this "
+                                          "size (MiB).", read_only=True)
+            compression = declare_value(self, "compression", "zstd", ParameterType.PARAMETER_STRING,
+                                        "MCAP chunk compression: zstd, lz4 or none.", read_only=True,
+                                        constraints="one of: zstd, lz4, none")
+            discovery_period_s = declare_float(self, "discovery_period_s", 0.5, 0.05, 60.0,
+                                               "Period (s) of the graph scan that subscribes to new topics.",
+                                               read_only=True)
 
-            compression = self.get_parameter("compression").value
             if compression not in COMPRESSIONS or compression == "":
                 raise ValueError(f"parameter compression must be zstd, lz4 or none, got {compression!r}")
-            try:
-                wanted = [t for t in self.get_parameter("topics").value if t]
-            except ParameterUninitializedException:
-                wanted = []
             self._wanted: set[str] | None = None
             if wanted:
                 self._wanted = {self.resolve_topic_name(t) for t in wanted} | {DIAGNOSTICS_TOPIC}
-            output_dir = Path(self.get_parameter("output_dir").value)
-            bag_name = self.get_parameter("bag_name").value or default_bag_name()
-            self.bag_path = output_dir / bag_name
+            self.bag_path = Path(output_dir) / (bag_name or default_bag_name())
             refuse_unknown_parameters(self)  # before the bag directory is created
             if checking_parameters():
                 return  # only the parameters are checked: no bag
@@ -188,8 +131,8 @@ def _make_node_class():  # rclpy is imported only once ensure_localhost() ran
             self.writer = BagWriter(
                 self.bag_path,
                 compression=compression,
-                max_bag_size=int(self.get_parameter("max_bag_size_mb").value) * 1024 * 1024,
-                flush_period_s=float(self.get_parameter("flush_period_s").value),
+                max_bag_size=max_bag_size_mb * 1024 * 1024,
+                flush_period_s=flush_period_s,
             )
             self._recorded: dict[str, Any] = {}
             self._skipped: set[str] = set()
@@ -199,7 +142,7 @@ def _make_node_class():  # rclpy is imported only once ensure_localhost() ran
                 f"to {self.bag_path} ({compression}, flush every {self.writer.flush_period_s} s)"
             )
             self._discover()
-            self._timer = self.create_timer(float(self.get_parameter("discovery_period_s").value), self._discover)
+            self._timer = self.create_timer(discovery_period_s, self._discover)
 
         # ------------------------------------------------------------ discovery
         def _selected(self, name: str) -> bool:
@@ -310,7 +253,7 @@ def _close_and_report(node, code: int) -> int:
 
     if node.failed is not None:
         report(f"{node.failed}; the bag keeps what was flushed before the error")
-        code = EXIT_WRITE_ERROR
+        code = EXIT_FAILURE
     else:
         try:
             node.close_bag()
@@ -318,7 +261,7 @@ def _close_and_report(node, code: int) -> int:
                    f"to {node.bag_path}", fatal=False)
         except BagWriteError as exc:
             report(str(exc))
-            code = EXIT_WRITE_ERROR
+            code = EXIT_FAILURE
     try:
         node.close_bag()
     except BagWriteError:

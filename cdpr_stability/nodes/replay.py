@@ -16,15 +16,13 @@ import time
 
 from rcl_interfaces.msg import ParameterType
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 from cdpr_stability.bag import BagReader, replay
 from cdpr_stability.bag.reader import BagReadError
 from cdpr_stability.nodes.common import run_node
-from cdpr_stability.nodes.descriptors import declare_float, declare_value
+from cdpr_stability.nodes.descriptors import declare_float, declare_string_list, declare_value
 from cdpr_stability.nodes.recorder import import_message_class
 
 USAGE = """replay: republishes a bag (directory or .mcap) with its original timing and QoS.
@@ -74,7 +72,7 @@ class ReplayNode(Node):
                                  "Bag directory (metadata.yaml + *.mcap) or a .mcap file.", read_only=True)
         self.rate = declare_float(self, "rate", 1.0, 1e-3, 1e3, "Playback speed factor (2 = twice as fast).",
                                   read_only=True)
-        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
+        wanted = declare_string_list(self, "topics", "Topics to replay; empty: every topic of the bag.")
         self.wait_s = declare_float(self, "wait_for_subscribers_s", 5.0, 0.0, 600.0,
                                     "Wait up to this long for a first subscriber before playing [s].", read_only=True)
         self.linger_s = declare_float(self, "linger_s", 1.0, 0.0, 3600.0,
@@ -84,10 +82,6 @@ class ReplayNode(Node):
                                             "Exit when the bag is done.", read_only=True)
         if not bag_path:
             raise ValueError("parameter bag is not set")
-        try:
-            wanted = [t for t in self.get_parameter("topics").value if t]
-        except ParameterUninitializedException:
-            wanted = []
         self.bag = BagReader(bag_path)
         unknown = [t for t in wanted if t not in self.bag.topics]
         if unknown:

@@ -15,18 +15,18 @@ import sys
 import time
 
 from cdpr_stability_msgs.msg import DomainDescription, PlantState, ReferenceVerdict, StabilityMargin
-from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterType
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from cdpr_stability.domain.kinds import KIND_NAMES
 from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
 from cdpr_stability.nodes.descriptors import declare_float, declare_int, declare_value
+from cdpr_stability.nodes.monitor_client import MonitorClient
+from cdpr_stability.nodes.topics import STATE
 from cdpr_stability.suite.scenario import ScenarioError, load_scenario
-from cdpr_stability.suite.summary import KIND_NAMES, VerdictTally, reason_name, write_summary
+from cdpr_stability.suite.summary import VerdictTally, reason_name, write_summary
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 EXIT_BAD_SCENARIO = 2
 JUMP_M = 0.01  # an accepted request this far from the previous one gets its own summary line
 
@@ -78,11 +78,9 @@ class ScenarioPlayer(Node):
         self.scenario = load_scenario(path)
 
         self.tally = VerdictTally()
-        self.request_pub = self.create_publisher(PointStamped, "reference_request", 10)
-        self.create_subscription(ReferenceVerdict, "verdict", self._on_verdict, 50)
-        self.create_subscription(StabilityMargin, "margin", self._on_margin, 10)
-        self.create_subscription(PlantState, "state", self._on_state, 10)
-        self.create_subscription(DomainDescription, "domain", self._on_domain, LATCHED)
+        self.monitor = MonitorClient(self, on_verdict=self._on_verdict, on_margin=self._on_margin,
+                                     on_domain=self._on_domain)
+        self.create_subscription(PlantState, STATE, self._on_state, 10)
         self.domain: DomainDescription | None = None
         self._state_seen = False
         self.phase = "waiting"
@@ -145,10 +143,10 @@ class ScenarioPlayer(Node):
             self.wait_for_domain_s = 0.0
         if waited >= self.wait_timeout_s:
             return True
-        if self.request_pub.get_subscription_count() < self.wait_for_subscribers:
+        if self.monitor.request_subscribers() < self.wait_for_subscribers:
             return False
         if self.wait_for_state_subscribers > 0:
-            state_topic = self.resolve_topic_name("state")
+            state_topic = self.resolve_topic_name(STATE)
             if not self._state_seen or \
                     len(self.get_subscriptions_info_by_topic(state_topic)) < self.wait_for_state_subscribers:
                 return False
@@ -187,14 +185,10 @@ class ScenarioPlayer(Node):
                 self._finish()
 
     def _publish(self, sample) -> None:
-        msg = PointStamped()
         stamp = self.get_clock().now()
         if sample.stale:
             stamp = stamp - Duration(nanoseconds=int(self.stale_age_s * 1e9))
-        msg.header.stamp = stamp.to_msg()
-        msg.header.frame_id = sample.frame or WORKSPACE_FRAME
-        msg.point.x, msg.point.y = float(sample.x), float(sample.y)
-        self.request_pub.publish(msg)
+        self.monitor.request(sample.x, sample.y, stamp=stamp, frame_id=sample.frame or WORKSPACE_FRAME)
         self.tally.requests += 1
 
     def _finish(self) -> None:

@@ -21,14 +21,12 @@ from cdpr_stability_msgs.msg import DomainDescription, PlantConfiguration, Plant
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
 
 from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
 from cdpr_stability.nodes.descriptors import declare_float, declare_value
 from cdpr_stability.nodes.markers import domain_markers, live_markers, winders_of
-
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+from cdpr_stability.nodes.topics import CONFIGURATION, DOMAIN, LATCHED, REFERENCE, STATE, VERDICT
 
 USAGE = """visualizer: the suite's domain, plant and verdicts as RViz / Foxglove markers.
 
@@ -58,11 +56,11 @@ class Visualizer(Node):
         self.rejected: ReferenceVerdict | None = None
         self.domain_pub = self.create_publisher(MarkerArray, "markers/domain", LATCHED)
         self.live_pub = self.create_publisher(MarkerArray, "markers/live", 10)
-        self.create_subscription(DomainDescription, "domain", self._on_domain, LATCHED)
-        self.create_subscription(PlantConfiguration, "configuration", self._on_configuration, LATCHED)
-        self.create_subscription(PlantState, "state", self._on_state, 10)
-        self.create_subscription(PointStamped, "reference", self._on_reference, LATCHED)
-        self.create_subscription(ReferenceVerdict, "verdict", self._on_verdict, 50)
+        self.create_subscription(DomainDescription, DOMAIN, self._on_domain, LATCHED)
+        self.create_subscription(PlantConfiguration, CONFIGURATION, self._on_configuration, LATCHED)
+        self.create_subscription(PlantState, STATE, self._on_state, 10)
+        self.create_subscription(PointStamped, REFERENCE, self._on_reference, LATCHED)
+        self.create_subscription(ReferenceVerdict, VERDICT, self._on_verdict, 50)
         self.create_timer(1.0 / rate_hz, self._publish_live)
 
     @property

@@ -1,1 +1,1 @@
-"""Suite logic that needs no rclpy: scenarios, process supervision, plots and reports."""
+"""Scenario runs without rclpy, below the nodes: scenario files, the verdict tally and summary, the figure of a run."""

@@ -11,13 +11,15 @@ from pathlib import Path
 
 import numpy as np
 
-KIND_STYLE = {  # BoundaryKind value -> (label, colour)
-    0: ("none", "0.6"),
-    1: ("fold", "tab:red"),
-    2: ("Hopf", "tab:purple"),
-    3: ("branch point", "tab:orange"),
-    4: ("tension", "tab:blue"),
-    5: ("workspace", "tab:brown"),
+from cdpr_stability.domain.kinds import KIND_NAMES
+
+KIND_COLOURS = {  # BoundaryKind value -> colour (the names are KIND_NAMES)
+    0: "0.6",
+    1: "tab:red",
+    2: "tab:purple",
+    3: "tab:orange",
+    4: "tab:blue",
+    5: "tab:brown",
 }
 
 
@@ -62,7 +64,7 @@ def plot_run(data: RunData, path: str | Path) -> Path:
         loop = np.vstack([vertices, vertices[:1]]) if closed else vertices
         ax_xy.plot(loop[:, 0], loop[:, 1], color="0.75", lw=1.0, zorder=1)
         for kind in np.unique(kinds):
-            label, colour = KIND_STYLE.get(int(kind), (str(kind), "k"))
+            label, colour = KIND_NAMES.get(int(kind), str(kind)), KIND_COLOURS.get(int(kind), "k")
             mask = kinds == kind
             ax_xy.scatter(vertices[mask, 0], vertices[mask, 1], s=6, color=colour, zorder=2,
                           label=f"boundary: {label}" if kind not in seen_kinds else None)

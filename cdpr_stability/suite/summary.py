@@ -9,9 +9,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cdpr_stability.domain.kinds import KIND_NAMES
 from cdpr_stability.gate import Reason
-
-KIND_NAMES = {0: "none", 1: "fold", 2: "Hopf", 3: "branch point", 4: "tension", 5: "workspace"}
 
 
 def reason_name(code: int) -> str:

@@ -24,3 +24,20 @@ def loops(params):
 @pytest.fixture(scope="session")
 def domains(params):
     return {k: compute_domain(params, k, w) for k, w in CASES.items()}
+
+
+@pytest.fixture
+def computations(monkeypatch) -> list[tuple]:
+    """The domain computations :func:`load_or_compute` starts during the test, one (args, kwargs) each: the
+    real :func:`compute_domain` wrapped where load_or_compute calls it, so a hit that recomputed is seen."""
+    from cdpr_stability.domain import artifact
+
+    calls: list[tuple] = []
+    real = artifact.compute_domain
+
+    def counted(*args, **kwargs):
+        calls.append((args, kwargs))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(artifact, "compute_domain", counted)
+    return calls

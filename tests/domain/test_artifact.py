@@ -9,7 +9,7 @@ import logging
 import numpy as np
 import pytest
 
-from cdpr_stability.domain import COMPUTE_CALLS, MarginIndex, StabilityDomain, load_or_compute
+from cdpr_stability.domain import MarginIndex, StabilityDomain, load_or_compute
 from cdpr_stability.domain.artifact import _INDEX_KEY
 from cdpr_stability.domain.margin import IndexStateError, _digest
 from test_margin import brute, hard_points
@@ -44,14 +44,14 @@ def _same_answers(a, b, Q) -> bool:
 
 @pytest.mark.parametrize("kind", ["pid", "pd"])
 def test_cache_hit_restores_the_index_identical_to_a_fresh_build_and_exact(params, domains, kind, tmp_path,
-                                                                         monkeypatch, caplog):
+                                                                         monkeypatch, caplog, computations):
     fresh = domains[kind]
     _cached(domains, kind, tmp_path)
-    n0 = COMPUTE_CALLS["n"]
+    n0 = len(computations)
     _no_cell_build(monkeypatch)
     with caplog.at_level(logging.INFO, logger=LOGGER):
         loaded = load_or_compute(params, kind, CASES[kind], cache_dir=tmp_path)
-    assert COMPUTE_CALLS["n"] == n0 and loaded.index_origin == "loaded" and not caplog.records
+    assert len(computations) == n0 and loaded.index_origin == "loaded" and not caplog.records
     assert loaded.domain_id == fresh.domain_id
     # the restored structure is the fresh one, array for array
     for name, array in fresh.index.state().items():
@@ -71,16 +71,16 @@ def test_cache_hit_restores_the_index_identical_to_a_fresh_build_and_exact(param
 
 
 def test_old_format_entry_keeps_its_domain_rebuilds_the_index_logs_and_is_upgraded(params, domains, tmp_path,
-                                                                                  caplog):
+                                                                                  caplog, computations):
     path = _cached(domains, "pid", tmp_path)
     with np.load(path) as z:
         index_keys = [k for k in z.files if k.startswith(_INDEX_KEY)]
     assert index_keys
     _rewrite(path, drop=index_keys)   # what an entry written before the index was persisted holds
-    n0 = COMPUTE_CALLS["n"]
+    n0 = len(computations)
     with caplog.at_level(logging.INFO, logger=LOGGER):
         dom = load_or_compute(params, "pid", 0.5, cache_dir=tmp_path)
-    assert COMPUTE_CALLS["n"] == n0                       # the domain itself is still read from the file
+    assert len(computations) == n0                       # the domain itself is still read from the file
     assert dom.index_origin.startswith("rebuilt") and "older cache format" in dom.index_origin
     warnings = [r for r in caplog.records if r.levelno == logging.WARNING]
     assert len(warnings) == 1 and "no margin index" in warnings[0].getMessage()
@@ -95,7 +95,7 @@ def test_old_format_entry_keeps_its_domain_rebuilds_the_index_logs_and_is_upgrad
 
 
 @pytest.mark.parametrize("damage", ["tampered", "other polyline", "other format", "inconsistent", "wrong but sealed"])
-def test_unusable_stored_index_is_rebuilt_with_a_clear_message(params, domains, tmp_path, damage, caplog):
+def test_unusable_stored_index_is_rebuilt_with_a_clear_message(params, domains, tmp_path, damage, caplog, computations):
     path = _cached(domains, "pd", tmp_path)
     with np.load(path) as z:
         state = {k[len(_INDEX_KEY):]: z[k] for k in z.files if k.startswith(_INDEX_KEY)}
@@ -117,10 +117,10 @@ def test_unusable_stored_index_is_rebuilt_with_a_clear_message(params, domains, 
         arrays = {k: state[k] for k in ("lcnt", "bp_r", "bp_leaf", "bin_off")} | {"cand": cand}
         new = {"cand": cand, "digest": np.array(_digest(arrays))}
     _rewrite(path, **{_INDEX_KEY + k: v for k, v in new.items()})
-    n0 = COMPUTE_CALLS["n"]
+    n0 = len(computations)
     with caplog.at_level(logging.WARNING, logger=LOGGER):
         dom = load_or_compute(params, "pd", 0.8, cache_dir=tmp_path)
-    assert COMPUTE_CALLS["n"] == n0 and dom.index_origin.startswith("rebuilt")
+    assert len(computations) == n0 and dom.index_origin.startswith("rebuilt")
     (record,) = caplog.records
     assert expected in record.getMessage() and "rebuilt the margin index" in record.getMessage()
     Q = np.vstack([domains["pd"].vertices * 1.001, np.random.default_rng(13).uniform(-0.3, 0.3, (2000, 2))])
@@ -147,7 +147,7 @@ def test_from_state_refuses_what_it_cannot_trust(domains):
 
 
 @pytest.mark.parametrize("damage", ["truncated", "garbage", "other domain"])
-def test_unreadable_entry_is_recomputed_with_a_clear_message(params, domains, tmp_path, damage, caplog):
+def test_unreadable_entry_is_recomputed_with_a_clear_message(params, domains, tmp_path, damage, caplog, computations):
     path = _cached(domains, "pid", tmp_path)
     if damage == "truncated":
         path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
@@ -155,10 +155,10 @@ def test_unreadable_entry_is_recomputed_with_a_clear_message(params, domains, tm
         path.write_bytes(b"not an npz file")
     else:
         domains["pd"].save(path)
-    n0 = COMPUTE_CALLS["n"]
+    n0 = len(computations)
     with caplog.at_level(logging.WARNING, logger=LOGGER):
         dom = load_or_compute(params, "pid", 0.5, cache_dir=tmp_path)
-    assert COMPUTE_CALLS["n"] == n0 + 1 and dom.domain_id == domains["pid"].domain_id
+    assert len(computations) == n0 + 1 and dom.domain_id == domains["pid"].domain_id
     (record,) = caplog.records
     expected = "holds domain" if damage == "other domain" else "unreadable"
     assert "failed verification" in record.getMessage() and expected in record.getMessage()

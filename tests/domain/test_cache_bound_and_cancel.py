@@ -8,7 +8,7 @@ import os
 
 import pytest
 
-from cdpr_stability.domain import (COMPUTE_CALLS, DomainComputationCancelled, compute_domain,
+from cdpr_stability.domain import (DomainComputationCancelled, compute_domain,
                                    evict_least_recently_used, load_or_compute)
 import cdpr_stability.domain.artifact as artifact
 
@@ -50,18 +50,18 @@ def test_evict_keeps_the_most_recent_entries_and_never_other_files(tmp_path):
     assert not any(p.exists() for p in old) and all(p.exists() for p in others)
 
 
-def test_load_or_compute_bounds_the_cache_and_a_hit_refreshes_its_entry(params, domains, tmp_path):
+def test_load_or_compute_bounds_the_cache_and_a_hit_refreshes_its_entry(params, domains, tmp_path, computations):
     pid = domains["pid"]
     pid_path = pid.save(tmp_path / f"{pid.domain_id}.npz")
     os.utime(pid_path, (500_000, 500_000))                 # the oldest entry of all...
     fakes = _fake_entries(tmp_path, 3)
-    n0 = COMPUTE_CALLS["n"]
+    n0 = len(computations)
     hit = load_or_compute(params, "pid", 0.5, cache_dir=tmp_path, max_entries=3)
-    assert COMPUTE_CALLS["n"] == n0 and hit.origin.startswith("loaded from the cache, verified")
+    assert len(computations) == n0 and hit.origin.startswith("loaded from the cache, verified")
     assert pid_path.stat().st_mtime > fakes[-1].stat().st_mtime    # ...until this hit refreshed it
     # a store (the PD is not cached) evicts the least recently used down to max_entries
     pd = load_or_compute(params, "pd", 0.8, cache_dir=tmp_path, max_entries=3)
-    assert COMPUTE_CALLS["n"] == n0 + 1 and pd.origin == "computed (no cache entry)"
+    assert len(computations) == n0 + 1 and pd.origin == "computed (no cache entry)"
     pd_path = tmp_path / f"{pd.domain_id}.npz"
     left = sorted(p.name for p in tmp_path.glob("*.npz"))
     assert left == sorted([pid_path.name, pd_path.name, fakes[-1].name])

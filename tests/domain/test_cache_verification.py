@@ -15,7 +15,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from cdpr_stability.domain import (COMPUTE_CALLS, CacheVerificationError, MarginIndex, StabilityDomain,
+from cdpr_stability.domain import (CacheVerificationError, MarginIndex, StabilityDomain,
                                    canonical_inputs, compute_domain, load_or_compute)
 from cdpr_stability.domain.artifact import DEFAULT_SETTINGS
 from cdpr_stability.domain.kinds import BoundaryKind
@@ -119,7 +119,7 @@ DAMAGES = ["scaled x1.5", "scaled x0.9", "kinds changed pid", "kinds changed pd"
 
 @pytest.mark.parametrize("case", DAMAGES)
 def test_damaged_entry_is_refused_logged_recomputed_and_overwritten(params, domains, tmp_path, case, caplog,
-                                                                    monkeypatch):
+                                                                    monkeypatch, computations):
     kind = "pd" if case.endswith(" pd") else "pid"
     fresh = domains[kind]
     path = _entry(fresh, tmp_path)
@@ -131,7 +131,7 @@ def test_damaged_entry_is_refused_logged_recomputed_and_overwritten(params, doma
         built_on.append(float(np.max(np.hypot(*np.asarray(vertices).T))))
         original_init(self, vertices, kinds, *args, **kwargs)
     monkeypatch.setattr(MarginIndex, "__init__", spy)
-    n0 = COMPUTE_CALLS["n"]
+    n0 = len(computations)
     with caplog.at_level(logging.WARNING, logger=LOGGER):
         dom = load_or_compute(params, kind, CASES[kind], cache_dir=tmp_path)
     (record,) = [r for r in caplog.records if r.levelno >= logging.WARNING]
@@ -139,7 +139,7 @@ def test_damaged_entry_is_refused_logged_recomputed_and_overwritten(params, doma
     expected = (expected,) if isinstance(expected, str) else expected
     assert "failed verification" in message and any(e in message for e in expected) and str(path) in message, message
     assert "recomputing the domain" in message
-    assert COMPUTE_CALLS["n"] == n0 + 1 and dom.origin.startswith("recomputed: cache entry")
+    assert len(computations) == n0 + 1 and dom.origin.startswith("recomputed: cache entry")
     assert any(e in dom.origin for e in expected)
     for name in ("theta", "r", "kinds", "stable_kinds", "r_tension_ray", "r_workspace_ray"):
         assert np.array_equal(getattr(dom, name), getattr(fresh, name)), name
@@ -153,7 +153,7 @@ def test_damaged_entry_is_refused_logged_recomputed_and_overwritten(params, doma
     caplog.clear()
     with caplog.at_level(logging.WARNING, logger=LOGGER):
         again = load_or_compute(params, kind, CASES[kind], cache_dir=tmp_path)
-    assert not caplog.records and COMPUTE_CALLS["n"] == n0 + 1
+    assert not caplog.records and len(computations) == n0 + 1
     assert again.origin.startswith("loaded from the cache, verified")
 
 

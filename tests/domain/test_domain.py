@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from matplotlib.path import Path as MplPath
 
-from cdpr_stability.domain import (COMPUTE_CALLS, BoundaryKind, StabilityDomain, certify_interior, domain_hash,
+from cdpr_stability.domain import (BoundaryKind, StabilityDomain, certify_interior, domain_hash,
                                    canonical_inputs, load_or_compute, polyline_radial)
 from cdpr_stability.model import ClosedLoop
 
@@ -89,7 +89,7 @@ def test_certifier_finds_built_pocket(params, domains):
     assert np.max(np.linalg.norm(cert.pockets - PocketLoop.centre, axis=1)) < 3 * PocketLoop.radius_pocket
 
 
-def test_artifact_roundtrip_cache_and_hash(params, domains, tmp_path):
+def test_artifact_roundtrip_cache_and_hash(params, domains, tmp_path, computations):
     d = domains["pd"]
     p = d.save(tmp_path / "d.npz")
     d2 = StabilityDomain.load(p)
@@ -97,11 +97,11 @@ def test_artifact_roundtrip_cache_and_hash(params, domains, tmp_path):
     assert np.array_equal(d2.kinds, d.kinds) and d2.special_points == d.special_points
     assert d2.certification.to_dict() == d.certification.to_dict()
     assert d2.parameters_flat() == d.parameters_flat()
-    n0 = COMPUTE_CALLS["n"]
+    n0 = len(computations)
     a = load_or_compute(params, "pd", 0.8, cache_dir=tmp_path / "cache")
-    assert COMPUTE_CALLS["n"] == n0 + 1
+    assert len(computations) == n0 + 1
     b = load_or_compute(params, "pd", 0.8, cache_dir=tmp_path / "cache")
-    assert COMPUTE_CALLS["n"] == n0 + 1 and b.domain_id == a.domain_id == d.domain_id
+    assert len(computations) == n0 + 1 and b.domain_id == a.domain_id == d.domain_id
     base = canonical_inputs(params, "pd", 0.8, 0.0, {})
     ids = {domain_hash(base)}
     for name, val in (("m", 1.1), ("inertia", 6e-5), ("radius", 0.06), ("b", 0.8), ("xi", 0.6), ("c_moy", 0.06)):

@@ -49,3 +49,20 @@ def test_executable_is_installed_and_starts(name, ros_env):
     result = subprocess.run([str(executable), "--help"], env=ros_env, capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip(), "--help printed nothing"
+
+
+def test_the_version_has_one_home():
+    """package.xml holds the version; the package, the installed distribution and the installed manifest
+    report it, and no other file of the package spells it."""
+    import re
+    from importlib.metadata import version
+
+    import cdpr_stability
+
+    manifest = re.search(r"<version>(.*?)</version>", (ROOT / "package.xml").read_text()).group(1)
+    installed = re.search(r"<version>(.*?)</version>",
+                          (Path(get_package_share_directory("cdpr_stability")) / "package.xml").read_text()).group(1)
+    assert cdpr_stability.__version__ == manifest == version("cdpr_stability") == installed
+    spelled = [str(p.relative_to(ROOT)) for p in [ROOT / "setup.py", *(ROOT / "cdpr_stability").rglob("*.py")]
+               if f'"{manifest}"' in p.read_text() or f"'{manifest}'" in p.read_text()]
+    assert not spelled, spelled

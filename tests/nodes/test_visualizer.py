@@ -263,7 +263,7 @@ def test_live_markers_follow_the_plant_and_show_the_reference_and_the_last_rejec
 def test_the_shipped_params_file_suits_the_visualizer_and_a_bad_rate_is_refused(ros_env):
     import subprocess
 
-    from cdpr_stability.suite.launcher import find_config
+    from cdpr_stability.cli.launcher import find_config
 
     base = [sys.executable, "-m", "cdpr_stability.nodes.visualizer", "--check-parameters", "--ros-args",
             "-r", "__ns:=/cdpr", "--params-file", str(find_config("params.yaml"))]
@@ -274,7 +274,7 @@ def test_the_shipped_params_file_suits_the_visualizer_and_a_bad_rate_is_refused(
 
 
 def test_up_starts_the_visualizer_only_when_asked(tmp_path):
-    from cdpr_stability.suite.launcher import UpOptions, up_commands
+    from cdpr_stability.cli.launcher import UpOptions, up_commands
 
     assert "visualizer" not in [name for name, _, _ in up_commands(UpOptions(), tmp_path)]
     commands = {name: argv for name, argv, _ in up_commands(UpOptions(visualizer=True), tmp_path)}

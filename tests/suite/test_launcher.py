@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 
-from cdpr_stability.suite.launcher import Supervisor, UpOptions, find_config, node_command, ros_value, up_commands
+from cdpr_stability.cli.launcher import Supervisor, UpOptions, find_config, node_command, ros_value, up_commands
 
 IGNORE_SIGINT = "import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); print('up', flush=True); time.sleep(60)"
 

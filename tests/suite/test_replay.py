@@ -10,12 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from cdpr_stability_msgs.msg import PlantConfiguration, PlantState
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from cdpr_stability.bag import BagReader
+from cdpr_stability.nodes.topics import LATCHED
 
 ROOT = Path(__file__).resolve().parents[2]
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def node(module: str, *parameters: str) -> list[str]:

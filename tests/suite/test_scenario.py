@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from cdpr_stability.suite.launcher import find_config
+from cdpr_stability.cli.launcher import find_config
 from cdpr_stability.suite.scenario import ScenarioError, load_scenario, loads_scenario, parse_scenario
 
 
