@@ -158,7 +158,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        "{termination, r_end [m]} (the engine's run)}]"))
     _angle_option(ray)
     ray.add_argument("--rmax", type=_positive, default=0.6, metavar="M", help="largest r to continue to [m] (default 0.6)")
-    _export_option(ray, "the branches (r, state, n_unstable per point)")
+    _export_option(ray, "each ray's branch (Branch.to_csv / to_npz: r, state, eigenvalues, stability, special "
+                        "points; one file per ray, FILE_phi<deg>.csv, when there are several)")
     ray.set_defaults(handler=_guard(run_ray))
 
     dom = _add(
@@ -199,7 +200,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        "trivial one, closest to 1, included)}]}]"))
     _angle_option(cyc)
     cyc.add_argument("--points", type=_count, default=40, metavar="N", help="cycles per ray (default 40)")
-    _export_option(cyc, "the cycle families (r, period, amplitude, stability per cycle)")
+    _export_option(cyc, "each family's limit-cycle branch (Branch.to_csv / to_npz: r, period, Floquet "
+                        "multipliers, stability; one file per ray, FILE_phi<deg>.csv, when there are several)")
     cyc.set_defaults(handler=_guard(run_cycles))
 
     sur = _add(
@@ -431,7 +433,7 @@ def _ray_result(cl, deg: float, rmax: float) -> tuple[dict, dict]:
            "continuation": {"termination": engine_term, "r_end": float(r_all[-1])}}
     plot = {"angle_deg": deg, "r": r_all, "state": br.x, "branch_xy": br.x[:, :2], "stable": nun == 0,
             "special_points": sps, "inside": np.arange(len(r_all)) < k_ws, "r_workspace": r_ws,
-            "n_unstable": nun, "max_real": np.max(np.real(br.eigenvalues), axis=1)}
+            "n_unstable": nun, "branch": br, "max_real": np.max(np.real(br.eigenvalues), axis=1)}
     return ray, plot
 
 
@@ -473,8 +475,8 @@ def run_ray(args) -> int:
     if args.export:
         from .export import export_rays
 
-        export_rays(args.export, plot_rays)
-        lines.append(f"export: {args.export}")
+        written = export_rays(args.export, plot_rays)
+        lines.append("export: " + ", ".join(map(str, written)))
     if args.plot:
         from .plots import plot_rays as _plot
 
@@ -600,8 +602,8 @@ def run_cycles(args) -> int:
     if args.export:
         from .export import export_cycles
 
-        export_cycles(args.export, families)
-        lines.append(f"export: {args.export}")
+        written = export_cycles(args.export, families)
+        lines.append("export: " + ", ".join(map(str, written)))
     if args.plot:
         from .plots import plot_cycles
 

@@ -1,8 +1,9 @@
 """``--export FILE.csv|.npz``: the numbers behind a command's figure, for another tool (MATLAB, pandas).
 
 CSV: one table with a header line (a ``#`` comment line first says what it is); NPZ: arrays by name.
-Rays and cycle families are continuation branches: one row per point, a column ``ray`` / ``family``
-telling them apart (CSV) or one set of arrays per ray, prefixed ``phi<deg>_`` (NPZ).
+Rays and cycle families are continuation branches, written by the engine's own exporter
+(``Branch.to_csv`` / ``Branch.to_npz``), one file per ray (``<stem>_phi<deg>.csv`` when there are several);
+the domain's boundaries and the surface's isolines are tables (NPZ: arrays by name, prefixed per level).
 """
 
 from __future__ import annotations
@@ -50,30 +51,33 @@ def _tag(deg: float) -> str:
     return "phi" + f"{deg:g}".replace("-", "m").replace(".", "p")
 
 
-def export_rays(path, rays: list[dict]) -> Path:
-    """``rays``: the ray command's plot data (angle_deg, r, state, n_unstable, inside)."""
-    parts = []
-    for ray in rays:
-        X = np.asarray(ray["state"])
-        cols = {"angle_deg": np.full(len(X), float(ray["angle_deg"])), "r": np.asarray(ray["r"])}
-        cols.update({f"x{k}": X[:, k] for k in range(X.shape[1])})
-        cols.update(n_unstable=np.asarray(ray["n_unstable"]), inside_workspace=np.asarray(ray["inside"]))
-        parts.append((_tag(ray["angle_deg"]), cols))
-    return _per_ray(path, parts, "ray branches: r [m], state x0..xn (x0, x1: position [m]), n_unstable, "
-                                 "inside_workspace")
+def branch_paths(path, angles: list[float]) -> list[Path]:
+    """One file per branch: ``path`` itself for one ray, else ``<stem>_phi<deg><suffix>`` per ray."""
+    path = Path(path)
+    if len(angles) == 1:
+        return [path]
+    return [path.with_name(f"{path.stem}_{_tag(a)}{path.suffix}") for a in angles]
 
 
-def export_cycles(path, families: list) -> Path:
-    parts = []
-    for fam in families:
-        n = len(fam.cycles)
-        deg = math.degrees(fam.phi)
-        parts.append((_tag(deg), {
-            "angle_deg": np.full(n, deg), "r": np.array([c.r for c in fam.cycles]),
-            "period": np.array([c.period for c in fam.cycles]),
-            "position_amplitude": np.array([c.position_amplitude for c in fam.cycles]),
-            "stable": np.array([c.stable for c in fam.cycles])}))
-    return _per_ray(path, parts, "limit cycles: r [m], period [s], position_amplitude [m], stable")
+def _branch_export(path, branches: list[tuple[float, object]]) -> list[Path]:
+    """Each continuation branch with its own exporter (Branch.to_csv / to_npz: every point's parameters,
+    state, eigenvalues or Floquet multipliers, stability, special points; read back by
+    ``continuation.read_export``)."""
+    out = []
+    for p, (_deg, br) in zip(branch_paths(path, [d for d, _ in branches]), branches):
+        (br.to_npz if p.suffix.lower() == ".npz" else br.to_csv)(p)
+        out.append(p)
+    return out
+
+
+def export_rays(path, rays: list[dict]) -> list[Path]:
+    """``rays``: the ray command's plot data (``angle_deg``, ``branch``: the engine's equilibrium branch in r)."""
+    return _branch_export(path, [(ray["angle_deg"], ray["branch"]) for ray in rays])
+
+
+def export_cycles(path, families: list) -> list[Path]:
+    """The limit-cycle branch of each family (its ``eigenvalues`` are the Floquet multipliers)."""
+    return _branch_export(path, [(math.degrees(fam.phi), fam.branch) for fam in families])
 
 
 def export_domain(path, dom) -> Path:

@@ -145,26 +145,51 @@ def _mark_points(ax, points: list[tuple[str, float, float]], seen: set) -> None:
         seen.add(label)
 
 
+def _drawn_ticklabels(ax) -> list:
+    """The tick labels matplotlib draws: visible, at a tick inside the view (the locator also places
+    ticks beyond it, whose labels are not drawn)."""
+    out = []
+    axes = [(ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())]
+    if hasattr(ax, "get_zlim"):
+        axes.append((ax.zaxis, ax.get_zlim()))
+    for axis, (lo, hi) in axes:
+        lo, hi = min(lo, hi), max(lo, hi)
+        eps = 1e-9 * max(abs(hi - lo), 1e-300)
+        for tick in axis.get_major_ticks():
+            if lo - eps <= tick.get_loc() <= hi + eps:
+                out += [lab for lab in (tick.label1, tick.label2) if lab.get_visible()]
+    return out
+
+
 def text_overlaps(fig) -> list[tuple[str, str]]:
-    """Pairs of visible, non-empty texts of ``fig`` whose rendered boxes intersect (titles, labels, tick
-    labels, annotations, legend entries), each pair checked within the same axes or between the figure's
-    and an axes' own texts."""
+    """Pairs of drawn, non-empty texts of ``fig`` whose rendered boxes intersect: titles, axis labels, tick
+    labels, annotations, legend entries, within each axes, within the figure's own texts and between the
+    two (an annotation whose point is outside the view is not drawn, so not counted)."""
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
+
+    def drawn(t) -> bool:
+        if not (t.get_visible() and t.get_text().strip()):
+            return False
+        check = getattr(t, "_check_xy", None)
+        return check(renderer) if check else True
+
     groups = []
     for ax in fig.axes:
-        texts = [t for t in ax.texts if t.get_visible() and t.get_text().strip()]
-        texts += [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label]
-        texts += [t for t in ax.get_xticklabels() + ax.get_yticklabels() if t.get_visible()]
+        texts = list(ax.texts) + [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label]
+        if hasattr(ax, "zaxis"):
+            texts.append(ax.zaxis.label)
+        texts += _drawn_ticklabels(ax)
         leg = ax.get_legend()
         if leg is not None:
             texts += leg.get_texts()
-        groups.append([t for t in texts if t.get_visible() and t.get_text().strip()])
-    figure_texts = [t for t in fig.texts if t.get_visible() and t.get_text().strip()]
+        groups.append([t for t in texts if drawn(t)])
+    figure_texts = {id(t): t for t in fig.texts}
     if getattr(fig, "_suptitle", None) is not None:
-        figure_texts.append(fig._suptitle)
+        figure_texts[id(fig._suptitle)] = fig._suptitle
     for leg in fig.legends:
-        figure_texts += leg.get_texts()
+        figure_texts.update({id(t): t for t in leg.get_texts()})
+    figure_texts = [t for t in figure_texts.values() if drawn(t)]
     pairs = []
 
     def check(a_list, b_list, same):
@@ -373,9 +398,9 @@ def figure_surface(levels: list[dict], winders, curves: list[dict] | None = None
         # floor contours at exactly the sweep's ω0 values, coloured like the surface and the colour bar
         for lv, x_, y_ in zip(good, Xs, Ys):
             c.plot(x_, y_, np.full_like(x_, lo), color=cmap(norm(lv["omega0"])), lw=0.9)
-    c.set_xlabel("x_r [m]", labelpad=8)
-    c.set_ylabel("y_r [m]", labelpad=8)
-    c.set_zlabel("ω0 [rad/s]", labelpad=8)
+    c.set_xlabel("x_r [m]", labelpad=12)
+    c.set_ylabel("y_r [m]", labelpad=14)
+    c.set_zlabel("ω0 [rad/s]", labelpad=10)
     c.set_title("(c) stability boundary surface ω0(x_r, y_r)", fontsize=10)
     c.tick_params(labelsize=7)
     for n, cur in enumerate(curves or []):
