@@ -36,14 +36,22 @@ normal-form computation of located special points.  The driver does
 * **re-discretisation**: a system with ``remaps = True`` may switch to a new discretisation of the
   curve after a point is accepted (:meth:`CurveSystem.remap`, e.g. an adapted collocation mesh); the
   driver maps the point, the start point, the extrapolation history and the tangent onto it;
-* **user functions** (``settings.user_functions``, MatCont's Userfunctions / AUTO's UZR): every
-  ``g(x, p)`` is evaluated at each accepted point; a sign change is located like a test function's
-  and reported as a ``UZ`` point with ``data['function']`` (``'UZ'`` in ``stop_at`` ends the run there);
-* **special points**: a sign change of test function ``psi_k`` between two accepted points is
-  located by Brent's method on ``s -> psi_k(z(s))``, where ``z(s)`` is the curve point on the
-  hyperplane ``d.(z - z_A - s d) = 0`` (``d`` the unit chord), corrected by Newton to ~1e-12, with
-  its tangent oriented along ``d``.  The system then confirms the point (e.g. rejects neutral
-  saddles for H) and computes its data.
+* **events** (:mod:`.events`, one protocol, :class:`~.events.SignChangeEvent`): the system's test
+  functions, the **user functions** (``settings.user_functions``, MatCont's Userfunctions / AUTO's
+  UZR: every ``g(x, p)`` evaluated at each accepted point, a zero reported as a ``UZ`` point with
+  ``data['function']``; ``'UZ'`` in ``stop_at`` ends the run there) and the parameter bounds.  A
+  sign change of ``psi`` between two accepted points is located by Brent's method on
+  ``s -> psi(z(s))``, where ``z(s)`` is the curve point on the hyperplane ``d.(z - z_A - s d) = 0``
+  (``d`` the unit chord), corrected by Newton to ~1e-12, with its tangent oriented along ``d``.  For
+  a test function the system then confirms the point (e.g. rejects neutral saddles for H) and
+  computes its data.
+
+**Structure.**  A run is :meth:`CurveTracer.start` (the :class:`StepState` at the start point, like
+BifurcationKit's ``ContState``) followed by :meth:`CurveTracer.step` (BifurcationKit's ``iterate``)
+until a step ends the run: each step goes from one accepted point to the next -- predict and correct
+(:meth:`~CurveTracer._correct`), the events' crossings (:meth:`~CurveTracer._crossings`), the closed
+curve (:meth:`~CurveTracer._closed_at`), the new point accepted (:meth:`~CurveTracer._accept`) -- and
+returns a :class:`StepOutcome` (its points, or why the run ends).
 """
 
 from __future__ import annotations
@@ -57,8 +65,9 @@ from typing import Callable, Iterator
 import numpy as np
 from scipy.optimize import brentq
 
-from .corrector import hyperplane_newton, moore_penrose
-from .errors import LocationError, ProblemDefinitionError, StepSizeTooSmallError, TimeLimitError
+from .corrector import Correction, hyperplane_newton, moore_penrose
+from .errors import LocationError, StepSizeTooSmallError, TimeLimitError
+from .events import Crossing, ParameterBoundEvent, SignChangeEvent, BifurcationTestEvent, UserFunctionEvent
 from .linalg import norm
 from .predictor import Extrapolator, tangent, tangent_det
 from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason
@@ -144,10 +153,10 @@ class CurveSystem(ABC):
         ``z``; ``False`` lets the locator evaluate it with a :meth:`partial_jacobian`.  Default True."""
         return True
 
-    def accept(self, z: np.ndarray, J: np.ndarray, t: np.ndarray, an: Analysis) -> None:
+    def accept(self, z: np.ndarray, J: np.ndarray, t: np.ndarray, analysis: Analysis) -> None:
         """Hook after a point is accepted (update borders / orientation references)."""
 
-    def confirm(self, kind: str, z: np.ndarray, J: np.ndarray, t: np.ndarray, an: Analysis
+    def confirm(self, kind: str, z: np.ndarray, J: np.ndarray, t: np.ndarray, analysis: Analysis
                 ) -> tuple[bool, dict, np.ndarray | None]:
         """Is the located zero of ``psi_kind`` a genuine special point?  Returns ``(ok, data, z_refined)``."""
         return True, {}, None
@@ -160,9 +169,67 @@ class CurveSystem(ABC):
         return None
 
 
+@dataclass(slots=True, eq=False)
+class StepState:
+    """Where a run stands between two accepted points (BifurcationKit's ``ContState``): what
+    :meth:`CurveTracer.step` reads and updates.  Arrays are the tracer's own (read-only outside)."""
+
+    z: np.ndarray                   # the last accepted point
+    tangent: np.ndarray             # unit tangent there, oriented along the direction of travel
+    jacobian: np.ndarray            # F_z there
+    analysis: Analysis              # eigenvalues and test functions there
+    event_values: list[float]       # each watched event function (CurveTracer.events) there
+    step_size: float                # arclength step h of the next prediction
+    first: BranchPoint              # the start point (appended again when the curve closes)
+    z_start: np.ndarray             # start point and tangent (closed-curve test)
+    t_start: np.ndarray
+    history: Extrapolator | None    # the last accepted points, for the extrapolation predictor
+    chord_start: bool               # the next corrector starts with the last point's Jacobian
+    deadline: float | None          # time.monotonic() after which the run ends (settings.max_time_s)
+    arclength: float = 0.0          # sum of the chords from the start point
+    n_regular: int = 1              # accepted points (the start point included)
+    longest_chord: float = 0.0
+    left_start: bool = False        # the run has left the start point's neighbourhood
+    start_distance_bound: float = 0.0   # a lower bound of |z - z_start| (the exact distance now and then)
+    extrapolate: bool = False       # predict by extrapolation (switched on by a tangent step needing > 1 iteration)
+
+
+@dataclass(slots=True, eq=False)
+class StepOutcome:
+    """What one :meth:`CurveTracer.step` produced: ``accepted``, the new accepted point (``None`` when
+    the run ended in the step), after the special points ``points`` located in the step (in order of
+    arclength; the last one may be the run's end point), each with ``(kind, data, message)`` of its
+    special point (``kind`` None: no special point, e.g. the closing point).  ``termination`` is set
+    when the run ends with them; ``error`` (with ``termination``) when it ends without a new point
+    (:meth:`CurveTracer._end_early`)."""
+
+    accepted: BranchPoint | None = None
+    points: list[tuple[BranchPoint, str | None, dict | None, str]] = ()
+    termination: TerminationReason | None = None
+    message: str = ""
+    closed: bool = False
+    error: Exception | None = None
+
+
+@dataclass(slots=True, eq=False)
+class _Corrected:
+    """A converged step: the corrector's result, the tangent and ``det([J; t^T])`` at its point,
+    the chord ``dz`` from the last accepted point and its length, and whether it was extrapolated."""
+
+    correction: Correction
+    tangent: np.ndarray
+    det: float
+    chord: np.ndarray
+    length: float
+    extrapolated: bool
+
+
 class CurveTracer:
     """Iterable continuation run; ``for pt in tracer`` yields :class:`BranchPoint` as they are computed
-    (located special points included, with ``pt.label`` set); ``tracer.branch`` collects them."""
+    (located special points included, with ``pt.label`` set); ``tracer.branch`` collects them.
+
+    The run is :meth:`start` followed by :meth:`step` until a step ends it (or ``max_points``); each
+    step goes from one accepted point (a :class:`StepState`) to the next and can be driven alone."""
 
     def __init__(self, system: CurveSystem, z0: np.ndarray, t0: np.ndarray, settings: ContinuationSettings,
                  branch_kind: str = "EQ") -> None:
@@ -172,10 +239,22 @@ class CurveTracer:
         self.settings = settings
         self.branch = Branch(kind=branch_kind, free=tuple(system.free), param_names=tuple(system.param_names))
         self._done = False
-        for name, g in settings.user_functions.items():
-            if not isinstance(name, str) or not callable(g):
-                raise ProblemDefinitionError(f"settings.user_functions maps names to callables g(x, p) -> float; "
-                                             f"got {name!r}: {g!r}")
+        # the sign-change events of every step, in the order their crossings are located: the
+        # system's test functions, the user functions, the parameter bounds
+        self.events: list[SignChangeEvent] = [BifurcationTestEvent(system, kind) for kind in system.test_kinds
+                                              if settings.detects(kind)]
+        self.events += [UserFunctionEvent(system, name, g) for name, g in settings.user_functions.items()]
+        self.events += [ParameterBoundEvent(system, k, bound) for k, name in enumerate(system.free)
+                        for bound in settings.bounds.get(name, (-np.inf, np.inf)) if np.isfinite(bound)]
+        self._stop_kinds = frozenset(settings.stop_at)
+        # a corrected point farther than 2 h + this from the last one jumped to another branch
+        self._jump_slack = 10 * settings.var_tol
+        # per-run constants of the step, bound once (a step reads them a few dozen times)
+        self._corrector = (system.residual_jacobian, system.residual)
+        self._tolerances = (settings.fun_tol, settings.var_tol, settings.max_corr_iters, settings.max_newton_iters)
+        self._posterior = bool(system.posterior_convergence)
+        self._chord_start = bool(system.chord_start)
+        self._step_growth = (settings.easy_iters, settings.step_increase, settings.max_step)
 
     def __iter__(self) -> Iterator[BranchPoint]:
         if self._done:
@@ -189,13 +268,14 @@ class CurveTracer:
         return self.branch
 
     # ---------------------------------------------------------------- helpers
-    def _point(self, z, an: Analysis, s: float, label: str | None = None, extra: dict | None = None) -> BranchPoint:
+    def _point(self, z, analysis: Analysis, s: float, label: str | None = None, extra: dict | None = None
+               ) -> BranchPoint:
         x, p = self.system.split(z)
-        data = dict(an.data)
+        data = dict(analysis.data)
         if extra:
             data.update(extra)
         # x is a view of z (which the system may keep); p and the eigenvalues are the point's own
-        return BranchPoint(x.copy(), p, an.eigenvalues, an.n_unstable, float(s), label, data)
+        return BranchPoint(x.copy(), p, analysis.eigenvalues, analysis.n_unstable, float(s), label, data)
 
     def _add(self, pt: BranchPoint, kind: str | None = None, data: dict | None = None, message: str = "") -> BranchPoint:
         self.branch.points.append(pt)
@@ -205,41 +285,30 @@ class CurveTracer:
                                                            data=dict(data or {}), message=message))
         return pt
 
-    def _user_value(self, name: str, z: np.ndarray) -> float:
-        """``g(x, p)`` of user function ``name`` at the curve point ``z`` (NaN: undefined there, no
-        detection); a function that raises or returns no number is a :class:`ProblemDefinitionError`."""
-        x, p = self.system.split(z)
-        try:
-            return float(self.settings.user_functions[name](x.copy(), p))
-        except Exception as exc:
-            raise ProblemDefinitionError(f"user function {name!r} failed at x = {np.array2string(x, precision=8)}, "
-                                         f"p = {np.array2string(p, precision=8)}: {exc!r}") from exc
-
     def _chord_point(self, zA, d, s, near=None, full=True):
         """Curve point on the hyperplane ``d.(z - zA) = s``.  ``near = (s_n, z_n, J_n, t_n)``: a corrected
         point nearby, used as warm start (``z_n + (s - s_n)/(d.t_n) t_n``) and chord Jacobian; with
         ``full=False`` only the cheap rows of the returned Jacobian are exact (see
         :meth:`CurveSystem.partial_jacobian`)."""
-        sys = self.system
-        st = self.settings
-        kw = {}
+        system = self.system
+        warm = {}
         if near is not None:
             s_n, z_n, J_n, t_n = near
             dt = float(d @ t_n)
             if abs(dt) > 0.1:
-                kw = dict(z_start=z_n + ((s - s_n) / dt) * t_n, J0=J_n, partial=sys.partial_jacobian,
-                          final_full=full)
-        corr = hyperplane_newton(sys.residual_jacobian, zA + s * d, d, tol=1e-13, max_iters=12,
-                                 accept_tol=max(1e-9, 1e-3 * st.fun_tol), **kw)
-        if not corr.ok:
-            raise LocationError(f"cannot correct the curve point at chord parameter {s:.3e}: {corr.reason}")
-        t = tangent(corr.J, d if near is None else near[3])
+                warm = dict(z_start=z_n + ((s - s_n) / dt) * t_n, J0=J_n, partial=system.partial_jacobian,
+                            final_full=full)
+        correction = hyperplane_newton(system.residual_jacobian, zA + s * d, d, tol=1e-13, max_iters=12,
+                                       accept_tol=max(1e-9, 1e-3 * self.settings.fun_tol), **warm)
+        if not correction.ok:
+            raise LocationError(f"cannot correct the curve point at chord parameter {s:.3e}: {correction.reason}")
+        t = tangent(correction.J, d if near is None else near[3])
         if t @ d < 0.0:
             # between two nearby curve points the tangent runs along the chord; the neighbour's
             # tangent is no reliable reference next to a branch point, where it is an arbitrary vector
             # of the 2-d null space (and would flip the sign of the orientation-dependent tests)
             t = -t
-        return corr.z, corr.J, t, corr.reason != "partial"
+        return correction.z, correction.J, t, correction.reason != "partial"
 
     def _locate(self, g: Callable, zA, zB, gA: float, gB: float, ends=None, full: bool = True):
         """Zero of ``g(z, J, t)`` between the accepted points ``zA`` and ``zB``; returns (s, z, J, t).
@@ -308,236 +377,284 @@ class CurveTracer:
         self.branch.message = str(err)
         self.branch.points[-1].label = "EP"
 
-    def _run(self) -> Iterator[BranchPoint]:
-        sys, st = self.system, self.settings
-        br = self.branch
+    def start(self) -> StepState:
+        """The state at the start point ``z0``: its Jacobian, tangent (oriented along ``t0``),
+        analysis and event values; the point itself is ``state.first`` (label EP)."""
+        system, settings = self.system, self.settings
         z = self.z0
-        F, J = sys.residual_jacobian(z)
+        _, J = system.residual_jacobian(z)
         t, det_t = tangent_det(J, self.t0)
-        an = sys.analyse_step(z, J, t, det_t)
-        sys.accept(z, J, t, an)
-        first = self._add(self._point(z, an, 0.0, label="EP"))
-        yield first
-        z_start, t_start = z.copy(), t.copy()
-        h = st.init_step
-        arclen = 0.0
-        max_chord = 0.0
-        left_start = False
-        n_regular = 1
-        # per-run constants, hoisted out of the step loop
-        bounds = [(k, bnd) for k, nm in enumerate(sys.free) for bnd in st.bounds.get(nm, (-np.inf, np.inf))
-                  if np.isfinite(bnd)]
-        kinds = [kind for kind in sys.test_kinds if st.detects(kind)]
-        stop_kinds = frozenset(st.stop_at)
-        detect_closed = st.detect_closed
-        d_lb = 0.0                  # lower bound of the distance to the start point (closed-curve test)
-        deadline = time.monotonic() + st.max_time_s if st.max_time_s is not None else None
-        fun_tol, var_tol, max_corr, max_newton = st.fun_tol, st.var_tol, st.max_corr_iters, st.max_newton_iters
-        min_cos, easy_iters, grow, max_step = st.min_tangent_cos, st.easy_iters, st.step_increase, st.max_step
-        closed_tol, max_points = st.closed_tol, st.max_points
-        jump_slack = 10 * var_tol
-        resjac, res = sys.residual_jacobian, sys.residual
-        order = int(sys.predictor_order)
+        analysis = system.analyse_step(z, J, t, det_t)
+        system.accept(z, J, t, analysis)
+        first = self._point(z, analysis, 0.0, label="EP")
+        order = int(system.predictor_order)
         history = Extrapolator(order, z.size) if order > 1 else None
         if history is not None:
             history.push(z, 0.0)
-        extrapolate = False         # switched on by the first tangent step needing > 1 iteration
-        allow_chord = bool(sys.chord_start)
-        chord_start = allow_chord   # off for the retry of a step whose chord-started correction failed
-        posterior = bool(sys.posterior_convergence)
-        remaps = bool(sys.remaps)
-        user_names = list(st.user_functions)
-        user_vals = [self._user_value(nm, z) for nm in user_names]
+        deadline = time.monotonic() + settings.max_time_s if settings.max_time_s is not None else None
+        return StepState(z=z, tangent=t, jacobian=J, analysis=analysis,
+                         event_values=[event.value(z, analysis) for event in self.events],
+                         step_size=settings.init_step, first=first, z_start=z.copy(), t_start=t.copy(),
+                         history=history, chord_start=self._chord_start, deadline=deadline)
+
+    def step(self, state: StepState) -> StepOutcome:
+        """One continuation step from ``state`` (BifurcationKit's ``iterate``): predict, correct
+        (retrying with smaller steps), locate the crossings of the events between the two points,
+        test for a closed curve, and accept the new point -- ``state`` then describes it -- unless
+        the run ends in this step (a terminal or ``stop_at`` crossing, a closed curve, a failure)."""
+        system = self.system
+        corrected = self._correct(state)
+        if isinstance(corrected, StepOutcome):
+            return corrected
+        correction = corrected.correction
+        # where the Jacobian was evaluated (the analysis differences against it): less than var_tol
+        # from the point
+        z_evaluated = correction.z_eval if correction.z_eval is not None else correction.z
+        analysis_new = system.analyse_step(z_evaluated, correction.J, corrected.tangent, corrected.det)
+        values_new = []
+        crossed = []
+        for event, value in zip(self.events, state.event_values):
+            value_new = event.value(correction.z, analysis_new)
+            values_new.append(value_new)
+            # (psi_a psi_b <= 0 is necessary for every event's crossing: the cheap test first)
+            if value * value_new <= 0.0 and event.crossed(value, value_new):
+                crossed.append((event, value, value_new))
+        crossings, terminal = self._crossings(state, corrected, crossed) if crossed else ((), None)
+        s_closed = self._closed_at(state, corrected)
+        if terminal is None and s_closed is None and not crossings:
+            return StepOutcome(self._accept(state, corrected, z_evaluated, analysis_new, values_new))
+        return self._ending_or_crossed(state, corrected, z_evaluated, analysis_new, values_new, crossings, terminal,
+                                       s_closed)
+
+    def _ending_or_crossed(self, state: StepState, corrected: _Corrected, z_evaluated: np.ndarray,
+                           analysis_new: Analysis, values_new: list[float], crossings: list[Crossing],
+                           terminal: Crossing | None, s_closed: float | None) -> StepOutcome:
+        """The outcome of a step with crossings or an end: the crossings before the first end (a
+        terminal crossing or the closed curve), each a special point, the run ending at the first of a
+        ``stop_at`` kind; then the terminal crossing's EP, the closing point, or the accepted point."""
+        outcome = StepOutcome(points=[])
+        s_end = min(terminal.s if terminal is not None else math.inf, s_closed if s_closed is not None else math.inf)
+        for crossing in crossings:
+            if crossing.s >= s_end:
+                continue
+            point = self._point(crossing.z, crossing.analysis, state.arclength + crossing.s, label=crossing.kind,
+                                extra=crossing.data)
+            outcome.points.append((point, crossing.kind, crossing.data, crossing.message))
+            if crossing.kind in self._stop_kinds:
+                outcome.termination = TerminationReason.SPECIAL_POINT
+                outcome.message = f"stopped at the first {crossing.kind} point (settings.stop_at)"
+                return outcome
+        if terminal is not None and terminal.s <= (s_closed if s_closed is not None else math.inf):
+            analysis = self.system.analyse(terminal.z, terminal.J, terminal.t)
+            point = self._point(terminal.z, analysis, state.arclength + terminal.s, label=terminal.kind)
+            outcome.points.append((point, terminal.kind, terminal.data, terminal.message))
+            outcome.termination = TerminationReason.BOUNDARY
+            outcome.message = f"parameter {terminal.data['bound']} reached its bound {terminal.data['value']:g}"
+            return outcome
+        if s_closed is not None:
+            first = state.first
+            point = BranchPoint(x=first.x.copy(), p=first.p.copy(), eigenvalues=first.eigenvalues.copy(),
+                                n_unstable=first.n_unstable, s=state.arclength + s_closed, label="EP",
+                                data=dict(first.data))
+            outcome.points.append((point, None, None, ""))
+            outcome.termination = TerminationReason.CLOSED
+            outcome.closed = True
+            outcome.message = (f"closed curve: returned to the start point after arclength "
+                               f"{state.arclength + s_closed:.6g}")
+            return outcome
+        outcome.accepted = self._accept(state, corrected, z_evaluated, analysis_new, values_new)
+        return outcome
+
+    def _correct(self, state: StepState) -> _Corrected | StepOutcome:
+        """Prediction and correction from ``state``: the extrapolated or tangent prediction at step
+        ``h``, corrected (Moore-Penrose); a failed correction, a tangent turned by more than
+        ``arccos(min_tangent_cos)`` or a point that jumped farther than ``2 h`` is retried -- first
+        with the tangent and fresh Newton when the extrapolation / chord start was used, else at
+        ``h * step_decrease``.  Returns the converged step, or the outcome ending the run (time limit,
+        step too small); ``state.step_size``, ``extrapolate`` and ``chord_start`` follow the retries."""
+        system, settings = self.system, self.settings
+        z, t, history = state.z, state.tangent, state.history
+        residual_jacobian, residual = self._corrector
+        fun_tol, var_tol, max_corr, max_newton = self._tolerances
+        tries = 0
+        reason = ""
+        while True:
+            if state.deadline is not None and time.monotonic() > state.deadline:
+                x, p = system.split(z)
+                err = TimeLimitError(settings.max_time_s, x=x, p=p, free_value=system.free_values(z),
+                                     steps=state.n_regular)
+                return StepOutcome(termination=TerminationReason.TIME_LIMIT, error=err)
+            h = state.step_size
+            extrapolated = state.extrapolate and tries == 0 and history.ready
+            z_predicted = history(state.arclength + h) if extrapolated else z + h * t
+            J_chord = state.jacobian if state.chord_start else None
+            correction = moore_penrose(residual_jacobian, residual, z_predicted, t, fun_tol, var_tol, max_corr,
+                                       max_newton, J_chord, self._posterior)
+            if correction.ok:
+                t_new, det_t = correction.v, correction.det     # the corrector's tangent and det([J; t^T])
+                if t_new is None:
+                    t_new, det_t = tangent_det(correction.J, t)
+                chord = correction.z - z
+                length = norm(chord)
+                cos_turn = t_new.dot(t)
+                if cos_turn < settings.min_tangent_cos:
+                    reason = f"tangent turned by {np.degrees(np.arccos(np.clip(cos_turn, -1, 1))):.1f} deg"
+                elif length > 2.0 * h + self._jump_slack:
+                    reason = f"corrected point jumped {length:.2e} for step {h:.2e}"
+                else:
+                    return _Corrected(correction, t_new, det_t, chord, length, extrapolated)
+            else:
+                reason = correction.reason
+            if extrapolated or J_chord is not None:
+                # the extrapolation / chord start failed: tangent and fresh Newton at the same step
+                state.extrapolate = state.extrapolate and not extrapolated
+                state.chord_start = False
+                continue
+            tries += 1
+            state.step_size = h = h * settings.step_decrease
+            if h < settings.min_step or tries > settings.max_retries:
+                x, p = system.split(z)
+                err = StepSizeTooSmallError(x=x, p=p, step=h, free_value=system.free_values(z),
+                                            reason=f"{reason} (after {tries} attempts)")
+                return StepOutcome(termination=TerminationReason.STEP_TOO_SMALL, error=err)
+
+    def _crossings(self, state: StepState, corrected: _Corrected, crossed: list[tuple[SignChangeEvent, float, float]]
+                   ) -> tuple[list[Crossing], Crossing | None]:
+        """The located crossings in ``(z, z_new]`` of the ``crossed`` events (with their values at both
+        ends): the non-terminal ones sorted by chord parameter (ties in event order), and the first
+        terminal one (``None`` if none)."""
+        z, z_new = state.z, corrected.correction.z
+        ends = ((state.jacobian, state.tangent), (corrected.correction.J, corrected.tangent))
+        crossings: list[Crossing] = []
+        terminal = None
+        for event, value, value_new in crossed:
+            try:
+                s, zs, Js, ts = self._locate(event.value_on_curve, z, z_new, value, value_new, ends=ends,
+                                             full=event.full_jacobian)
+            except (LocationError, ValueError, RuntimeError) as err:
+                crossing = event.location_failed(err, Crossing(corrected.length, event.kind, z_new, ends[1][0],
+                                                               ends[1][1]))
+            else:
+                crossing = event.located(s, zs, Js, ts)
+            if crossing is None:
+                continue
+            if not crossing.terminal:
+                crossings.append(crossing)
+            elif terminal is None or crossing.s < terminal.s:
+                terminal = crossing
+        crossings.sort(key=lambda c: c.s)
+        return crossings, terminal
+
+    def _closed_at(self, state: StepState, corrected: _Corrected) -> float | None:
+        """Chord parameter where the step's chord ``[z, z_new]`` passes within ``closed_tol`` of the
+        start point, having left its neighbourhood, with the start tangent's orientation (``None``:
+        it does not).  Keeps ``state.start_distance_bound`` a lower bound of ``|z_new - z_start|``."""
+        closed_tol = self.settings.closed_tol
+        length = corrected.length
+        tol = closed_tol if closed_tol is not None else 0.25 * length + self._jump_slack
+        # |z_new - z_start|, or a lower bound of it by the triangle inequality while that keeps the
+        # start point out of reach: an exact distance every few steps only
+        distance = state.start_distance_bound - length
+        left = state.left_start
+        if not left or distance <= max(length + tol, 3.0 * max(state.longest_chord, length)):
+            distance = norm(corrected.correction.z - state.z_start)
+        state.start_distance_bound = distance
+        if not (left and self.settings.detect_closed):
+            return None
+        # the chord lies within its length of z_new: only then can it pass within tol of z_start
+        if distance <= length + tol and state.t_start @ corrected.tangent > 0:
+            z, chord, z_start = state.z, corrected.chord, state.z_start
+            tau = min(max(float((z_start - z) @ chord) / float(chord @ chord), 0.0), 1.0)
+            if norm(z + tau * chord - z_start) < tol:
+                return tau * length
+        return None
+
+    def _accept(self, state: StepState, corrected: _Corrected, z_evaluated: np.ndarray, analysis_new: Analysis,
+                values_new: list[float]) -> BranchPoint:
+        """Make the step's point the state's accepted point (the system's :meth:`~CurveSystem.accept`,
+        then a :meth:`~CurveSystem.remap` if it changes the discretisation) and set up the next step:
+        predictor, chord start, step growth by ``step_increase`` after an easy correction."""
+        system = self.system
+        correction = corrected.correction
+        z_new, J_new, t_new, iterations = correction.z, correction.J, corrected.tangent, correction.iterations
+        length = corrected.length
+        arclength = state.arclength = state.arclength + length
+        # a prediction already within var_tol / 4 of the curve: the next one is likely as good, and
+        # then the posterior test accepts it outright (one evaluation) -- a chord start would
+        # spend a residual and a solve on a correction it does not need
+        state.chord_start = self._chord_start and not (
+            self._posterior and correction.first_correction < 0.25 * self.settings.var_tol)
+        history = state.history
+        if history is not None:
+            history.push(z_new, arclength)
+            if corrected.extrapolated:
+                state.extrapolate = iterations <= 2     # worse than a tangent step typically is
+            elif iterations > 1:
+                state.extrapolate = True
+        point = self._point(z_new, analysis_new, arclength)
+        state.n_regular += 1
+        system.accept(z_evaluated, J_new, t_new, analysis_new)
+        state.z, state.tangent, state.jacobian, state.analysis = z_new, t_new, J_new, analysis_new
+        state.event_values = values_new
+        if system.remaps:
+            mapping = system.remap(z_new)
+            if mapping is not None:
+                self._follow_remap(state, mapping)
+        if length > state.longest_chord:
+            state.longest_chord = length
+        if not state.left_start:
+            state.left_start = state.start_distance_bound > 3.0 * state.longest_chord
+        easy_iters, grow, max_step = self._step_growth
+        if iterations <= easy_iters:
+            state.step_size = min(state.step_size * grow, max_step)
+        return point
+
+    def _follow_remap(self, state: StepState, mapping: Callable[[np.ndarray], np.ndarray]) -> None:
+        """A new discretisation of the same curve (e.g. an adapted collocation mesh): the point, the
+        start point, the extrapolation history and the tangent follow it; Jacobian, analysis and the
+        event values that depend on the discretisation are recomputed there."""
+        system = self.system
+        z = state.z = mapping(state.z)
+        state.z_start, state.t_start = mapping(state.z_start), mapping(state.t_start)
+        state.t_start /= norm(state.t_start)
+        if state.history is not None:
+            state.history.transform(mapping)
+        _, J = system.residual_jacobian(z)
+        t = tangent(J, mapping(state.tangent))
+        state.jacobian, state.tangent = J, t
+        analysis = state.analysis = system.analyse(z, J, t)
+        state.event_values = [event.value(z, analysis) if event.reevaluated_after_remap else value
+                              for event, value in zip(self.events, state.event_values)]
+        state.start_distance_bound = 0.0
+
+    def _run(self) -> Iterator[BranchPoint]:
+        branch, settings = self.branch, self.settings
+        state = self.start()
+        yield self._add(state.first)
         try:
-            while n_regular < max_points:
-                # ------------------------------------------------ one step
-                tries = 0
-                reason = ""
-                while True:
-                    if deadline is not None and time.monotonic() > deadline:
-                        x, p = sys.split(z)
-                        err = TimeLimitError(st.max_time_s, x=x, p=p, free_value=sys.free_values(z), steps=n_regular)
-                        self._end_early(err, TerminationReason.TIME_LIMIT, n_regular)
+            while state.n_regular < settings.max_points:
+                outcome = self.step(state)
+                if outcome.points or outcome.termination is not None:
+                    if outcome.error is not None:
+                        self._end_early(outcome.error, outcome.termination, state.n_regular)
                         return
-                    poly = extrapolate and tries == 0 and history.ready
-                    zp = history(arclen + h) if poly else z + h * t
-                    J0 = J if chord_start else None
-                    corr = moore_penrose(resjac, res, zp, t, fun_tol, var_tol, max_corr, max_newton, J0, posterior)
-                    if corr.ok:
-                        tn, det_t = corr.v, corr.det        # the corrector's tangent and det([J; t^T])
-                        if tn is None:
-                            tn, det_t = tangent_det(corr.J, t)
-                        dzc = corr.z - z
-                        L = norm(dzc)
-                        cos_t = tn.dot(t)
-                        if cos_t < min_cos:
-                            reason = f"tangent turned by {np.degrees(np.arccos(np.clip(cos_t, -1, 1))):.1f} deg"
-                        elif L > 2.0 * h + jump_slack:
-                            reason = f"corrected point jumped {L:.2e} for step {h:.2e}"
-                        else:
-                            break
-                    else:
-                        reason = corr.reason
-                    if poly or J0 is not None:
-                        # the extrapolation / chord start failed: tangent and fresh Newton at the same step
-                        extrapolate = extrapolate and not poly
-                        chord_start = False
-                        continue
-                    tries += 1
-                    h *= st.step_decrease
-                    if h < st.min_step or tries > st.max_retries:
-                        x, p = sys.split(z)
-                        err = StepSizeTooSmallError(x=x, p=p, step=h, free_value=sys.free_values(z),
-                                                    reason=f"{reason} (after {tries} attempts)")
-                        self._end_early(err, TerminationReason.STEP_TOO_SMALL, n_regular)
+                    last = len(outcome.points) - 1
+                    for i, (point, kind, data, message) in enumerate(outcome.points):
+                        self._add(point, kind, data, message)
+                        if i == last and outcome.termination is not None:
+                            # the run ends with this point (a caller stopping at it still sees STOPPED)
+                            branch.termination, branch.message = outcome.termination, outcome.message
+                            branch.closed = branch.closed or outcome.closed
+                        yield point
+                    if outcome.termination is not None:
                         return
-                zB, JB = corr.z, corr.J
-                zE = corr.z_eval if corr.z_eval is not None else zB     # where JB was evaluated
-                anB = sys.analyse_step(zE, JB, tn, det_t)
-                # ------------------------------------- special points in (z, zB]
-                events = []
-                testsA, testsB = an.tests, anB.tests
-                for kind in kinds:
-                    gA, gB = testsA.get(kind, math.nan), testsB.get(kind, math.nan)
-                    if not gA * gB < 0.0:       # no sign change, or an undefined value (NaN)
-                        continue
-                    if not (math.isfinite(gA) and math.isfinite(gB)):
-                        continue
-                    try:
-                        s_star, zs, Js, ts = self._locate(
-                            lambda zz, JJ, tt, kind=kind: sys.test_value(kind, zz, JJ, tt), z, zB, gA, gB,
-                            ends=((J, t), (JB, tn)), full=sys.test_needs_full_jacobian(kind))
-                    except (LocationError, ValueError, RuntimeError):
-                        continue
-                    ans = sys.analyse_special(zs, Js, ts)
-                    ok, data, zref = sys.confirm(kind, zs, Js, ts, ans)
-                    if not ok:
-                        continue
-                    if zref is not None:
-                        _, Js = sys.residual_jacobian(zref)
-                        zs, ts = zref, tangent(Js, ts)
-                        ans = sys.analyse_special(zs, Js, ts)
-                    events.append((s_star, kind, zs, ans, data))
-                # ------------------------------- user functions (UZ) in (z, zB]
-                if user_names:
-                    user_valsB = [self._user_value(nm, zB) for nm in user_names]
-                    for name, gA, gB in zip(user_names, user_vals, user_valsB):
-                        if not (gA * gB < 0.0 and math.isfinite(gA) and math.isfinite(gB)):
-                            continue
-                        try:
-                            s_star, zs, Js, ts = self._locate(lambda zz, JJ, tt, name=name: self._user_value(name, zz),
-                                                              z, zB, gA, gB, ends=((J, t), (JB, tn)), full=False)
-                        except ProblemDefinitionError:
-                            raise       # the user's function failed: not a location problem
-                        except (LocationError, ValueError, RuntimeError):
-                            continue
-                        events.append((s_star, "UZ", zs, sys.analyse_special(zs, Js, ts), {"function": name}))
-                # ------------------------------------------------ bounds
-                stop_bound = None
-                if bounds:
-                    fvA, fvB = sys.free_values(z), sys.free_values(zB)
-                for k, bnd in bounds:
-                    if (fvA[k] - bnd) * (fvB[k] - bnd) <= 0 and fvB[k] != fvA[k]:
-                        try:
-                            s_b, zb, Jb, tb = self._locate(lambda zz, JJ, tt, k=k, bnd=bnd: sys.free_values(zz)[k] - bnd,
-                                                           z, zB, fvA[k] - bnd, fvB[k] - bnd,
-                                                           ends=((J, t), (JB, tn)), full=False)
-                        except (LocationError, ValueError, RuntimeError):
-                            s_b, zb, Jb, tb = L, zB, JB, tn
-                        if stop_bound is None or s_b < stop_bound[0]:
-                            stop_bound = (s_b, zb, Jb, tb, sys.free[k], bnd)
-                # ------------------------------------------- closed curve
-                stop_closed = None
-                # |zB - z_start|, or a lower bound of it by the triangle inequality (d_lb - L) while
-                # that keeps the start point out of reach: an exact distance every few steps only
-                d_lb -= L
-                tol = closed_tol if closed_tol is not None else 0.25 * L + jump_slack
-                if not left_start or d_lb <= max(L + tol, 3.0 * max(max_chord, L)):
-                    back = zB - z_start
-                    d_lb = norm(back)
-                if detect_closed and left_start:
-                    # the chord [z, zB] lies within L of zB: only then can it pass within tol of z_start
-                    if d_lb <= L + tol and t_start @ tn > 0:
-                        seg = dzc
-                        tau = min(max(float((z_start - z) @ seg) / float(seg @ seg), 0.0), 1.0)
-                        gap = z + tau * seg - z_start
-                        if norm(gap) < tol:
-                            stop_closed = tau * L
-                if events:
-                    limit = min(stop_bound[0] if stop_bound else np.inf,
-                                stop_closed if stop_closed is not None else np.inf)
-                    events.sort(key=lambda e: e[0])
-                    for s_star, kind, zs, ans, data in events:
-                        if s_star >= limit:
-                            continue
-                        pt = self._add(self._point(zs, ans, arclen + s_star, label=kind, extra=data), kind, data)
-                        yield pt
-                        if kind in stop_kinds:
-                            br.termination = TerminationReason.SPECIAL_POINT
-                            br.message = f"stopped at the first {kind} point (settings.stop_at)"
-                            return
-                if stop_bound is not None and stop_bound[0] <= (stop_closed if stop_closed is not None else np.inf):
-                    s_b, zb, Jb, tb, name, bnd = stop_bound
-                    anb = sys.analyse(zb, Jb, tb)
-                    pt = self._add(self._point(zb, anb, arclen + s_b, label="EP"), "EP", {"bound": name, "value": bnd},
-                                   message=f"parameter {name} reached its bound {bnd}")
-                    br.termination = TerminationReason.BOUNDARY
-                    br.message = f"parameter {name} reached its bound {bnd:g}"
-                    yield pt
-                    return
-                if stop_closed is not None:
-                    pt = BranchPoint(x=first.x.copy(), p=first.p.copy(), eigenvalues=first.eigenvalues.copy(),
-                                     n_unstable=first.n_unstable, s=arclen + stop_closed, label="EP", data=dict(first.data))
-                    self._add(pt)
-                    br.termination = TerminationReason.CLOSED
-                    br.closed = True
-                    br.message = f"closed curve: returned to the start point after arclength {arclen + stop_closed:.6g}"
-                    yield pt
-                    return
-                arclen += L
-                # a prediction already within var_tol / 4 of the curve: the next one is likely as good, and
-                # then the posterior test accepts it outright (one evaluation) -- a chord start would
-                # spend a residual and a solve on a correction it does not need
-                chord_start = allow_chord and not (posterior and corr.first_correction < 0.25 * var_tol)
-                if history is not None:
-                    history.push(zB, arclen)
-                    if poly:
-                        extrapolate = corr.iterations <= 2     # worse than a tangent step typically is
-                    elif corr.iterations > 1:
-                        extrapolate = True
-                pt = self._add(self._point(zB, anB, arclen))
-                n_regular += 1
-                if user_names:
-                    user_vals = user_valsB
-                sys.accept(zE, JB, tn, anB)
-                z, t, J, an = zB, tn, JB, anB
-                if remaps:
-                    mapping = sys.remap(z)
-                    if mapping is not None:
-                        # a new discretisation of the same curve (e.g. an adapted collocation mesh): the
-                        # point, the start point, the extrapolation history and the tangent follow it
-                        z = mapping(z)
-                        z_start, t_start = mapping(z_start), mapping(t_start)
-                        t_start /= norm(t_start)
-                        if history is not None:
-                            history.transform(mapping)
-                        _, J = resjac(z)
-                        t = tangent(J, mapping(t))
-                        an = sys.analyse(z, J, t)
-                        d_lb = 0.0
-                if L > max_chord:
-                    max_chord = L
-                if not left_start:
-                    left_start = d_lb > 3.0 * max_chord
-                if corr.iterations <= easy_iters:
-                    h = min(h * grow, max_step)
-                yield pt
-            br.termination = TerminationReason.MAX_POINTS
-            br.message = f"maximum number of points ({st.max_points}) reached"
-            br.points[-1].label = "EP"
+                yield self._add(outcome.accepted)
+            branch.termination = TerminationReason.MAX_POINTS
+            branch.message = f"maximum number of points ({settings.max_points}) reached"
+            branch.points[-1].label = "EP"
         except GeneratorExit:
-            br.termination = TerminationReason.STOPPED
-            br.message = "stopped by the caller"
+            branch.termination = TerminationReason.STOPPED
+            branch.message = "stopped by the caller"
             raise
         finally:
             self._done = True

@@ -11,13 +11,36 @@ On an equilibrium curve ``z = (x, alpha)`` with unit tangent ``t``:
 
 The location itself is done by the generic driver (:mod:`.engine`, Brent's method along the chord
 with Newton correction onto the curve).
+
+**Events.**  Everything the driver watches for along a curve is a :class:`SignChangeEvent`: a scalar
+``psi(z)`` whose sign change between two accepted points ``z_A, z_B``,
+
+.. math::  \psi(z_A)\, \psi(z_B) < 0,
+
+marks a point to locate on the arc between them (the zero of ``s -> psi(z(s))`` on the chord
+``z(s)``, :meth:`~.engine.CurveTracer._locate`).  Three kinds:
+
+* :class:`BifurcationTestEvent`: a test function of the curve system (``LP``, ``H``, ``CP``, ...), the
+  located zero confirmed by the system (e.g. a neutral saddle is no Hopf point) with its data;
+* :class:`UserFunctionEvent`: a user function ``g(x, p)`` (``settings.user_functions``), a ``UZ`` point;
+* :class:`ParameterBoundEvent`: ``psi = a_k - bound`` of a free parameter, a *terminal* event: the
+  run ends with an ``EP`` on the bound, and no later event of the step is kept.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
+
+from .errors import ProblemDefinitionError
+from .predictor import tangent
+
+if TYPE_CHECKING:
+    from .engine import Analysis, CurveSystem
 
 # below this many eigenvalues the n(n-1)/2 pair products are cheaper as Python complex arithmetic
 # than as (fancy-indexed) numpy arrays
@@ -111,3 +134,158 @@ def remove_nearest(eig: np.ndarray, targets) -> np.ndarray:
         d[~keep] = np.inf
         keep[int(np.argmin(d))] = False
     return eig[keep]
+
+
+# ------------------------------------------------------------------------------------------- events
+_NAN = math.nan
+@dataclass(slots=True, eq=False)
+class Crossing:
+    """A located zero of an event function: at chord parameter ``s`` of the step, the curve point
+    ``z`` with its Jacobian ``J`` and tangent ``t``; ``kind`` the point's label, ``data`` its data,
+    ``analysis`` its analysis (``None``: to be computed by the driver when the point is kept)."""
+
+    s: float
+    kind: str
+    z: np.ndarray
+    J: np.ndarray
+    t: np.ndarray
+    analysis: "Analysis | None" = None
+    data: dict = field(default_factory=dict)
+    message: str = ""
+    terminal: bool = False
+
+
+class SignChangeEvent:
+    """A scalar function ``psi`` along the curve, watched for sign changes (module docstring).
+
+    The driver evaluates :meth:`value` at every accepted point, tests :meth:`crossed` on the values at
+    the two ends of each step and locates the zero with :meth:`value_on_curve`; then :meth:`located`
+    turns the located point into a :class:`Crossing` (or rejects it), and :meth:`location_failed`
+    decides what a failed location gives."""
+
+    kind: str = "?"
+    terminal = False             # a crossing ends the run (and cuts the step's later crossings)
+    full_jacobian = False        # value_on_curve needs every row of J exact (CurveSystem.test_needs_full_jacobian)
+    reevaluated_after_remap = True   # value recomputed when the curve's discretisation changes
+
+    def value(self, z: np.ndarray, analysis: "Analysis") -> float:
+        """``psi`` at an accepted point ``z`` with its analysis."""
+        raise NotImplementedError
+
+    def crossed(self, psi_a: float, psi_b: float) -> bool:
+        """``psi_a psi_b < 0`` with both finite (a NaN value means "undefined there": no detection).
+        An override may accept more, but only pairs with ``psi_a psi_b <= 0`` (the driver tests
+        that first)."""
+        return psi_a * psi_b < 0.0 and math.isfinite(psi_a) and math.isfinite(psi_b)
+
+    def value_on_curve(self, z: np.ndarray, J: np.ndarray, t: np.ndarray) -> float:
+        """Accurate ``psi`` at a curve point, while locating its zero."""
+        raise NotImplementedError
+
+    def located(self, s: float, z: np.ndarray, J: np.ndarray, t: np.ndarray) -> Crossing | None:
+        """The crossing at the located zero, or ``None`` if it is no point of this kind."""
+        raise NotImplementedError
+
+    def location_failed(self, err: Exception, end: Crossing) -> Crossing | None:
+        """What a failed location gives (``end``: the step's end point as a crossing): by default
+        nothing (the sign change is dropped)."""
+        return None
+
+
+class BifurcationTestEvent(SignChangeEvent):
+    """Test function ``kind`` of the curve system (``analysis.tests[kind]`` at accepted points,
+    :meth:`~.engine.CurveSystem.test_value` while locating); the located zero is analysed
+    accurately (:meth:`~.engine.CurveSystem.analyse_special`) and confirmed by the system, which
+    may move it (``z_refined``, e.g. a BP refined on its augmented system)."""
+
+    def __init__(self, system: "CurveSystem", kind: str) -> None:
+        self.system = system
+        self.kind = kind
+        self.full_jacobian = bool(system.test_needs_full_jacobian(kind))
+
+    def value(self, z, analysis):
+        return analysis.tests.get(self.kind, _NAN)
+
+    def value_on_curve(self, z, J, t):
+        return self.system.test_value(self.kind, z, J, t)
+
+    def located(self, s, z, J, t):
+        system = self.system
+        analysis = system.analyse_special(z, J, t)
+        ok, data, z_refined = system.confirm(self.kind, z, J, t, analysis)
+        if not ok:
+            return None
+        if z_refined is not None:
+            _, J = system.residual_jacobian(z_refined)
+            z, t = z_refined, tangent(J, t)
+            analysis = system.analyse_special(z, J, t)
+        return Crossing(s, self.kind, z, J, t, analysis, data)
+
+
+class UserFunctionEvent(SignChangeEvent):
+    """User function ``g(x, p)`` named ``name`` (``settings.user_functions``): a ``UZ`` point with
+    ``data['function'] = name``.  NaN means undefined there (no detection); a function that raises
+    or returns no number is a :class:`~.errors.ProblemDefinitionError`, never a location failure."""
+
+    kind = "UZ"
+    # the user's g is not called again when only the discretisation of the point changes
+    reevaluated_after_remap = False
+
+    def __init__(self, system: "CurveSystem", name: str, function: Callable) -> None:
+        if not isinstance(name, str) or not callable(function):
+            raise ProblemDefinitionError(f"settings.user_functions maps names to callables g(x, p) -> float; "
+                                         f"got {name!r}: {function!r}")
+        self.system = system
+        self.name = name
+        self.function = function
+
+    def value(self, z, analysis=None):
+        x, p = self.system.split(z)
+        try:
+            return float(self.function(x.copy(), p))
+        except Exception as exc:
+            raise ProblemDefinitionError(f"user function {self.name!r} failed at x = {np.array2string(x, precision=8)}, "
+                                         f"p = {np.array2string(p, precision=8)}: {exc!r}") from exc
+
+    def value_on_curve(self, z, J, t):
+        return self.value(z)
+
+    def located(self, s, z, J, t):
+        return Crossing(s, "UZ", z, J, t, self.system.analyse_special(z, J, t), {"function": self.name})
+
+    def location_failed(self, err, end):
+        if isinstance(err, ProblemDefinitionError):
+            raise err       # the user's function failed: not a location problem
+        return None
+
+
+class ParameterBoundEvent(SignChangeEvent):
+    """``psi = a_k - bound`` for free parameter ``k`` (``settings.bounds``): a terminal ``EP`` on the
+    bound.  A step that ends exactly on the bound counts (``psi_a psi_b <= 0``, ``psi_a != psi_b``), and a
+    failed location falls back to the step's end point."""
+
+    kind = "EP"
+    terminal = True
+
+    def __init__(self, system: "CurveSystem", index: int, bound: float) -> None:
+        self.system = system
+        self.index = index
+        self.bound = bound
+        self.name = system.free[index]
+
+    def value(self, z, analysis=None):
+        return self.system.free_values(z)[self.index] - self.bound
+
+    def crossed(self, psi_a, psi_b):
+        return psi_a * psi_b <= 0 and psi_b != psi_a
+
+    def value_on_curve(self, z, J, t):
+        return self.value(z)
+
+    def located(self, s, z, J, t):
+        name, bound = self.name, self.bound
+        return Crossing(s, "EP", z, J, t, None, {"bound": name, "value": bound},
+                        message=f"parameter {name} reached its bound {bound}", terminal=True)
+
+    def location_failed(self, err, end):
+        return self.located(end.s, end.z, end.J, end.t)
