@@ -210,12 +210,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Stability boundaries for --levels values of ω0 in [--omega0-min, --omega0-max] on --jobs "
                     "processes (progress on stderr), then the (ω0, r) continuation of the first instability along "
                     "fixed directions (--angle, progress on stderr) with the codim-2 points met, and the verdict "
-                    "on the paper's HH (PID) / CP (PD) at the centre at the lowest ω0. The sweep's codim-2 points "
-                    "are CP, BT, ZH and HH; GH points are not searched there (`domain --omega0 W` lists them). "
-                    "r* is the radius of the first instability along a direction.",
+                    "on the paper's HH (PID) / CP (PD) at the centre at the lowest ω0. The codim-2 points of each "
+                    "level are those `domain --omega0 W` lists (CP, BT, ZH, HH on the boundary; GH points of a "
+                    "Hopf boundary searched in a second pass). r* is the radius of the first instability along a "
+                    "direction.",
         epilog=_epilog("omega0_range [rad/s], levels: [{omega0 [rad/s], curve (fold|hopf), closed, star_shaped, "
-                       "area [m²], n_vertices, q_ref [[x_r, y_r] m], codim2 [{kind (CP|BT|ZH|HH), q_ref [m], "
-                       "position [m], data}], elapsed_s [s], error?}], timing {wall_s [s], cpu_s [s], workers, "
+                       "area [m²], n_vertices, q_ref [[x_r, y_r] m], codim2 [{kind (CP|BT|ZH|HH|GH), q_ref [m], "
+                       "position [m], data {phi_deg [deg], ...}}], elapsed_s [s], error?, gh_error?}], timing {wall_s [s], cpu_s [s], workers, "
                        "levels}, omega_curves: [{phi_deg [deg], curve_kind, start, omega0_range [rad/s], r_range "
                        "[m], omega0[] [rad/s], r[] [m], codim2 [{kind, omega0 [rad/s], r [m], q_ref [m], position "
                        "[m], data}], low_end, termination}], verdict {claim, confirmed, summary, met, low_end}"))
@@ -642,8 +643,66 @@ def _omega_curves(params, controller: str, angles: list[float], rng, jobs: int):
     return curves
 
 
+def _gh_of_level(task) -> list[dict] | str:
+    """The GH points of one level's Hopf boundary (a worker process): the domain's sweep traces its
+    boundaries without GH detection, ``domain`` with it; the same ω0 must show the same points in both."""
+    from cdpr_stability.domain import compute_stability_boundary
+    from cdpr_stability.model import CDPRParams, ClosedLoop
+
+    params_dict, kind, omega0 = task
+    try:
+        b = compute_stability_boundary(ClosedLoop(CDPRParams.from_dict(params_dict), kind, omega0), detect_gh=True)
+    except Exception as exc:      # reported with the level, the other levels go on
+        return f"{type(exc).__name__}: {exc}"
+    return [c.to_dict() for c in b.codim2 if c.kind == "GH"]
+
+
+def _add_gh(params, controller: str, levels: list[dict], jobs: int) -> None:
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    from .progress import Progress
+
+    hopf = [i for i, lv in enumerate(levels) if lv.get("curve") == "hopf"]
+    if not hopf:
+        return
+    bar = Progress(len(hopf), "surface: GH points on the Hopf boundaries")
+    tasks = {i: (params.to_dict(), controller, float(levels[i]["omega0"])) for i in hopf}
+    results = {}
+    if jobs <= 1 or len(hopf) == 1:
+        for done, i in enumerate(hopf, start=1):
+            results[i] = _gh_of_level(tasks[i])
+            bar(done)
+    else:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(hopf))) as ex:
+            futures = {ex.submit(_gh_of_level, tasks[i]): i for i in hopf}
+            for done, fut in enumerate(as_completed(futures), start=1):
+                results[futures[fut]] = fut.result()
+                bar(done)
+    bar.close()
+    for i, gh in results.items():
+        if isinstance(gh, str):
+            levels[i]["gh_error"] = gh
+        else:
+            levels[i]["codim2"] = list(levels[i]["codim2"]) + gh
+
+
+def _codim2_text(points: list[dict]) -> str:
+    from collections import Counter
+
+    counts = Counter(p["kind"] for p in points)
+    return ", ".join(f"{k} ×{n}" if n > 1 else k for k, n in counts.items()) or "none"
+
+
 def _codim2_json(points: list[dict]) -> list[dict]:
-    return [dict(p, data=_degrees(p.get("data", {}))) for p in points]
+    """Codim-2 points as the other commands give them: position (not the whole state), angles in degrees."""
+    out = []
+    for p in points:
+        d = {k: v for k, v in p.items() if k not in ("state", "index")}
+        if "state" in p and "position" not in p:
+            d["position"] = list(p["state"][:2])
+        d["data"] = _degrees(p.get("data", {}))
+        out.append(d)
+    return out
 
 
 def run_surface(args) -> int:
@@ -656,9 +715,9 @@ def run_surface(args) -> int:
     params, _ = _setup(args)
     lo = args.omega0_min if args.omega0_min is not None else PAPER_OMEGA0_RANGE[args.controller][0]
     hi = args.omega0_max if args.omega0_max is not None else PAPER_OMEGA0_RANGE[args.controller][1]
-    if not lo < hi and not (lo == hi and args.levels == 1):
-        print(f"cdpr-stability surface: error: need --omega0-min < --omega0-max, got {lo:g} and {hi:g} (see --help)",
-              file=sys.stderr)
+    if not lo < hi and not (lo == hi and args.levels == 1 and args.no_omega_continuation):
+        print(f"cdpr-stability surface: error: need --omega0-min < --omega0-max, got {lo:g} and {hi:g} (one level "
+              "at one ω0: --levels 1 --no-omega-continuation) (see --help)", file=sys.stderr)
         return EXIT_BAD_INPUT
     omegas = np.linspace(lo, hi, args.levels)
     bar = Progress(len(omegas), "surface: boundaries")
@@ -666,6 +725,7 @@ def run_surface(args) -> int:
                                     progress=lambda d, n, r: bar(d, f"ω0={r['omega0']:.3g} {r['elapsed_s']:.1f}s"))
     bar.close()
     timing = {k: v for k, v in sweep_mod.LAST_SWEEP.items() if k != "worker_pids"}
+    _add_gh(params, args.controller, levels, args.jobs)
     out = dict(_header(args, params, None), omega0_range=[lo, hi], timing=timing)
     out.pop("omega0")
     out["levels"] = []
@@ -676,15 +736,16 @@ def run_surface(args) -> int:
                      codim2=_codim2_json(lv["codim2"]))
         out["levels"].append(d)
     lines = [f"surface: {args.controller.upper()} ω0 ∈ [{lo:g}, {hi:g}] rad/s, {len(omegas)} levels, "
-             f"{timing['workers']} workers: {timing['wall_s']:.2f} s wall ({timing['cpu_s']:.2f} s compute); "
-             "codim-2 points of the sweep: CP, BT, ZH, HH (GH not searched: `domain --omega0 W` lists them)"]
+             f"{timing['workers']} workers: {timing['wall_s']:.2f} s wall ({timing['cpu_s']:.2f} s compute, GH search "
+             "not included)"]
     for lv in levels:
         if "error" in lv:
             lines.append(f"  ω0={lv['omega0']:.4f} rad/s: ERROR {lv['error']}")
         else:
-            cps = ",".join(c["kind"] for c in lv["codim2"]) or "none"
+            gh = f" (GH search failed: {lv['gh_error']})" if "gh_error" in lv else ""
             lines.append(f"  ω0={lv['omega0']:.4f} rad/s: {lv['curve']} boundary, area {lv['area']:.6f} m², "
-                         f"{len(lv['q_ref'])} vertices, codim-2 (CP/BT/ZH/HH): {cps} ({lv['elapsed_s']:.2f} s)")
+                         f"{len(lv['q_ref'])} vertices, codim-2: {_codim2_text(lv['codim2'])}{gh} "
+                         f"({lv['elapsed_s']:.2f} s)")
     curves_d = []
     if not args.no_omega_continuation:
         from cdpr_stability.domain.omega_continuation import paper_claim_verdict

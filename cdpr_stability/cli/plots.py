@@ -365,6 +365,7 @@ def figure_surface(levels: list[dict], winders, curves: list[dict] | None = None
     lo, hi = (float(ws.min()), float(ws.max())) if ws.size else (0.0, 1.0)
     norm = plt.Normalize(lo, hi if hi > lo else lo + 1e-9)
     cmap = cm.viridis
+    seen_points: set = set()           # a point kind named once, in (a)'s legend
     for ax, key in ((a, "q_ref"), (b, "q_eq")):
         clip = Polygon(winders, closed=True, transform=ax.transData, facecolor="none", edgecolor="none")
         ax.add_patch(clip)
@@ -374,6 +375,8 @@ def figure_surface(levels: list[dict], winders, curves: list[dict] | None = None
             pts.append(V)
             line, = ax.plot(*np.vstack([V, V[:1]]).T, "-", color=cmap(norm(lv["omega0"])), lw=1.1)
             line.set_clip_path(clip)              # an isoline beyond the workspace is not drawn
+        _mark_points(ax, [(cp["kind"], *(cp["q_ref"] if key == "q_ref" else cp["state"])[:2])
+                          for lv in good for cp in lv.get("codim2", [])], seen_points)
         _triangle(ax, winders)
         inside = [P[np.all(_edge_distances(P, winders) > 0, axis=1)] for P in pts]
         inside = [P for P in inside if len(P)]
@@ -403,6 +406,10 @@ def figure_surface(levels: list[dict], winders, curves: list[dict] | None = None
     c.set_zlabel("ω0 [rad/s]", labelpad=10)
     c.set_title("(c) stability boundary surface ω0(x_r, y_r)", fontsize=10)
     c.tick_params(labelsize=7)
+    from matplotlib.ticker import MaxNLocator
+
+    for axis in (c.xaxis, c.yaxis, c.zaxis):
+        axis.set_major_locator(MaxNLocator(5))
     for n, cur in enumerate(curves or []):
         colour = RAY_COLOURS[n % len(RAY_COLOURS)]
         d.plot(cur["omega0"], cur["r"], "-", color=colour, label=f"φ = {cur['phi_deg']:.0f}° ({cur['curve_kind']})")
@@ -411,6 +418,8 @@ def figure_surface(levels: list[dict], winders, curves: list[dict] | None = None
     d.set_xlabel("ω0 [rad/s]")
     d.set_ylabel("r* [m]: radius of the first instability along φ")
     d.set_title("(d) first instability in (ω0, r), continuation", fontsize=10)
+    if any(lv.get("codim2") for lv in good):
+        a.legend(fontsize=8, loc="upper right")
     d.grid(alpha=0.3)
     if curves:
         d.legend(fontsize=8)

@@ -47,6 +47,7 @@ def _one_line(proc, code: int) -> str:
     (["ray", "--mass", "-1"], "argument --mass: m: must be > 0"),
     (["simulate", "0", "0", "--damping-ratio", "0"], "argument --damping-ratio: xi: must be > 0"),
     (["surface", "--omega0-min", "0.5", "--omega0-max", "0.3"], "need --omega0-min < --omega0-max"),
+    (["surface", "--omega0-min", "0.5", "--omega0-max", "0.5", "--levels", "1"], "--no-omega-continuation"),
 ])
 def test_bad_input_is_one_line_with_the_help_hint_and_exit_2(argv, message):
     line = _one_line(run(*argv, timeout=60), 2)
@@ -78,7 +79,7 @@ def test_help_gives_units_and_the_table_i_values():
     assert "X_R reference x_r [m]" in sim and "Y_R reference y_r [m]" in sim and "start position at rest [m]" in sim
     assert "observed_min_tension [N]" in sim
     sur = " ".join(run("surface", "--help", timeout=30).stdout.split())
-    assert "lowest ω0 [rad/s]" in sur and "highest ω0 [rad/s]" in sur and "GH points are not searched" in sur
+    assert "lowest ω0 [rad/s]" in sur and "highest ω0 [rad/s]" in sur and "r* is the radius" in sur
 
 
 def test_a_heavy_platform_is_stable_until_its_equilibrium_leaves_the_triangle():
@@ -180,13 +181,25 @@ def test_json_kinds_are_names_and_angles_degrees(tmp_path):
     assert not any(k.endswith(".phi") for k in keys)
 
 
-def test_surface_reports_no_worker_pids_and_says_gh_is_not_searched():
+def test_surface_shows_the_codim2_points_domain_lists_and_no_worker_pids(tmp_path):
+    dom = run_json("domain", "--cache-dir", tmp_path)
+    gh_domain = sorted(sp["data"]["phi_deg"] for sp in dom["special_points"] if sp["kind"] == "GH")
+    assert len(gh_domain) == 6
     proc = run("surface", "--levels", 2, "--omega0-min", 0.45, "--omega0-max", 0.5, "--no-omega-continuation")
     assert proc.returncode == 0, proc.stderr
-    assert "GH not searched" in proc.stdout and "codim-2 (CP/BT/ZH/HH): none" in proc.stdout
+    assert "ω0=0.5000 rad/s: hopf boundary" in proc.stdout and "codim-2: GH ×6" in proc.stdout
+    assert "surface: GH points on the Hopf boundaries: 2/2 done" in proc.stderr
     out = run_json("surface", "--levels", 2, "--omega0-min", 0.45, "--omega0-max", 0.5, "--no-omega-continuation")
+    gh_surface = sorted(c["data"]["phi_deg"] for c in out["levels"][1]["codim2"] if c["kind"] == "GH")
+    assert gh_surface == pytest.approx(gh_domain, abs=1e-3)
     keys = [k for k, _ in _walk(out)]
     assert not any("worker" in k.rsplit(".", 1)[-1] and k.rsplit(".", 1)[-1] != "workers" for k in keys), keys
+
+
+def test_surface_gives_progress_for_the_omega_continuation():
+    proc = run("surface", "--levels", 2, "--omega0-min", 0.45, "--omega0-max", 0.5, "--angle", 0, "--angle", 90)
+    assert proc.returncode == 0, proc.stderr
+    assert "surface: (ω0, r) continuation: 2/2 done" in proc.stderr and "…" not in proc.stderr
 
 
 def _png_size(path: Path) -> tuple[int, int]:
