@@ -29,8 +29,10 @@ Neimark-Sacker (a complex pair on the unit circle: ``prod_{i<j} (mu_i mu_j - 1)`
 
 Starts: from a known periodic orbit (:func:`continue_limit_cycles_from_orbit`, MatCont's init_LC_LC),
 or (MatCont's init_H_LC) at a Hopf point ``(x0, alpha0)`` with ``f_x q = i omega q``, the guess
-``u(tau) = x0 + eps Re(q e^{2 pi i tau})``, ``T = 2 pi / omega``, corrected by minimum-norm Newton
-onto the cycle branch, which is then followed away from the equilibrium.
+``u(tau) = x0 + eps Re(q e^{2 pi i tau})``, ``T = 2 pi / omega``, corrected onto the cycle branch by
+Newton on the hyperplane through the guess normal to ``(Re(q e^{2 pi i tau}), 0, 0)`` (AUTO's start:
+the amplitude stays ~``eps``), which is then followed away from the equilibrium; a given orbit is
+corrected by minimum-norm Newton (the nearest branch point).
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .corrector import gauss_newton
+from .corrector import gauss_newton, hyperplane_newton
 from .engine import Analysis, CurveSystem, CurveTracer
 from .errors import NoConvergenceError, ProblemDefinitionError
 from .linalg import eigvals
@@ -179,17 +181,18 @@ class LimitCycleSystem(CurveSystem):
         p[self.i] = alpha
         Uc, dUc = self._at_collocation(U)
         n, shape = self.n, Uc.shape[:2]
-        Fc = np.empty(Uc.shape)
-        A = np.empty(shape + (n, n)) if jac else None
-        P = np.empty(shape + (n,)) if jac else None
-        for j in range(shape[0]):
-            for i in range(shape[1]):
-                if jac:
-                    f, Aji, Pji = self.problem.f_and_jacobians(Uc[j, i], p, (self.i,))
-                    A[j, i], P[j, i] = Aji, Pji[:, 0]
-                else:
-                    f = self.problem.rhs(Uc[j, i], p)
-                Fc[j, i] = f
+        A = P = None
+        if jac:
+            Fc, A, P = self.problem.f_and_jacobians_many(Uc.reshape(-1, n), p, (self.i,))
+            Fc = Fc.reshape(Uc.shape)
+            A = A.reshape(shape + (n, n))
+            P = P.reshape(shape + (n,))
+        else:
+            Fc = np.empty(Uc.shape)
+            rhs = self.problem.rhs
+            for j in range(shape[0]):
+                for i in range(shape[1]):
+                    Fc[j, i] = rhs(Uc[j, i], p)
         F = np.empty(self.N - 1)
         m = shape[0] * shape[1] * n
         F[:m] = (dUc - T * Fc).reshape(-1)
@@ -237,11 +240,12 @@ class LimitCycleSystem(CurveSystem):
         """``Y(1)`` of ``Y' = T f_x(u) Y``, ``Y(0) = I``, by the collocation blocks of ``J``: per interval
         ``B_j [Y_{j,0}; Y_{j,1..ncol}] = 0``, so ``Y_{j+1} = -(B_j^{(1..)})^{-1} B_j^{(0)} Y_j`` (last node)."""
         n = self.n
-        Y = np.eye(n)
-        for j in range(self.ntst):
-            Bj = J[self._block(j)]
-            sol = np.linalg.solve(Bj[:, n:], -Bj[:, :n] @ Y)
-            Y = sol[-n:]
+        # every interval's transfer matrix G_j at once (one batched solve), then their product
+        Bs = np.stack([J[self._block(j)] for j in range(self.ntst)])
+        G = np.linalg.solve(Bs[:, :, n:], -Bs[:, :, :n])[:, -n:, :]
+        Y = G[0]
+        for j in range(1, self.ntst):
+            Y = G[j] @ Y
         return Y
 
     def analyse(self, z, J, t):
@@ -356,7 +360,7 @@ def continue_limit_cycles(problem: ContinuationProblem, hopf_point, free: str | 
     x0, p0 = np.asarray(hopf_point.x, dtype=float), np.asarray(hopf_point.p, dtype=float)
     U, V = hopf_cycle_guess(problem, x0, p0, omega, amplitude, ntst * ncol + 1)
     return _trace(problem, free, p0, U, 2.0 * math.pi / omega, np.concatenate([V.reshape(-1), [0.0, 0.0]]),
-                  settings, ntst, ncol, adapt, f"no cycle of amplitude ~{amplitude:g} near the Hopf point")
+                  settings, ntst, ncol, adapt, f"no cycle of amplitude ~{amplitude:g} near the Hopf point", True)
 
 
 def continue_limit_cycles_from_orbit(problem: ContinuationProblem, orbit, period: float, p0,
@@ -382,17 +386,27 @@ def continue_limit_cycles_from_orbit(problem: ContinuationProblem, orbit, period
     p0 = np.asarray(p0, dtype=float)
     direction = np.zeros(U.size + 2)
     direction[-1] = -1.0 if st.backward else 1.0
-    return _trace(problem, free, p0, U, float(period), direction, st, ntst, ncol, adapt, "no cycle near the given orbit")
+    return _trace(problem, free, p0, U, float(period), direction, st, ntst, ncol, adapt, "no cycle near the given orbit",
+                  False)
 
 
-def _trace(problem, free, p0, U, T, direction, settings, ntst, ncol, adapt, failure: str) -> Branch:
-    """Correct the guess ``(U, T, p0[free])`` onto the cycle branch (minimum-norm Newton) and follow it,
-    starting along ``direction``."""
+def _trace(problem, free, p0, U, T, direction, settings, ntst, ncol, adapt, failure: str, at_hopf: bool) -> Branch:
+    """Correct the guess ``(U, T, p0[free])`` onto the cycle branch (``at_hopf``: Newton on the
+    hyperplane through it normal to ``direction``; else minimum-norm Newton, the branch point nearest
+    the given orbit) and follow it, starting along ``direction``."""
     st = settings or ContinuationSettings()
     i = problem.free_indices(free, 1)[0]
     sys = LimitCycleSystem(problem, i, p0, ntst, ncol, U, adapt)
     z_guess = np.concatenate([U.reshape(-1), [T, p0[i]]])
-    corr = gauss_newton(sys.residual_jacobian, z_guess, min(st.fun_tol, 1e-9), st.max_start_iters)
+    tol = min(st.fun_tol, 1e-9)
+    if at_hopf:
+        # Newton on the hyperplane through the guess normal to its direction (AUTO's start at a Hopf
+        # point: the amplitude stays ~eps): a square solve per iteration instead of the minimum-norm
+        # step's lstsq (Brusselator, ntst = 40: 30 ms instead of 200 ms CPU for the 3 iterations)
+        corr = hyperplane_newton(sys.residual_jacobian, z_guess, direction / np.linalg.norm(direction), tol=tol,
+                                 max_iters=st.max_start_iters, accept_tol=tol)
+    else:
+        corr = gauss_newton(sys.residual_jacobian, z_guess, tol, st.max_start_iters)
     if not corr.ok:
         raise NoConvergenceError("initial limit cycle", x=U[0], p=p0, residual=float(np.linalg.norm(corr.F))
                                  if corr.F is not None else math.nan, iterations=st.max_start_iters,

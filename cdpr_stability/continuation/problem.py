@@ -245,6 +245,40 @@ class ContinuationProblem:
             P = self._fd_p(x, p, idx)
         return f0, A, P
 
+    def f_and_jacobians_many(self, X: np.ndarray, p: np.ndarray, idx: Sequence[int]
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`f_and_jacobians` at every row of ``X`` (shape ``(m, n)``, one ``p``): ``(F (m, n),
+        A (m, n, n), P (m, n, len(idx)))``, e.g. at the collocation points of a limit cycle.  With the
+        user's ``f_and_jacobians`` the loop calls it directly and writes its answers into the result
+        arrays (the per-call checks and conversions of :meth:`_call_fjac` are the arrays' own
+        assignments here); otherwise one :meth:`f_and_jacobians` per row."""
+        X = np.asarray(X, dtype=float)
+        idx = [int(i) for i in idx]
+        m, n = X.shape[0], self.n
+        F = np.empty((m, n))
+        A = np.empty((m, n, n))
+        P = np.empty((m, n, len(idx)))
+        fj = self._fjac
+        if fj is None:
+            for k in range(m):
+                F[k], A[k], P[k] = self.f_and_jacobians(X[k], p, idx)
+            return F, A, P
+        self.n_evals += m
+        if self._fjac_free:
+            for k in range(m):
+                F[k], A[k], P[k] = fj(X[k], p, free=idx)
+        else:
+            one = idx[0] if len(idx) == 1 else None
+            for k in range(m):
+                f, a, pk = fj(X[k], p)
+                F[k] = f
+                A[k] = a
+                if one is not None and type(pk) is np.ndarray and pk.ndim == 2:
+                    P[k, :, 0] = pk[:, one]         # (basic indexing: a third of the fancy index's cost)
+                else:
+                    P[k] = np.asarray(pk, dtype=float).reshape(n, -1)[:, idx]
+        return F, A, P
+
     def f_and_extended_jacobian(self, x: np.ndarray, p: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
         """``(f, [f_x  f_p[:, i]])`` (shape (n,) and (n, n+1)) at one point: the residual and Jacobian of
         an equilibrium curve in parameter ``i``.  With analytic ``jac_x`` the blocks are written straight
