@@ -221,7 +221,7 @@ def main(argv=None) -> int:
         mk, pbk, sp = starts[kind]
         fn = cont.continue_hopf_curve if kind == "pid" else cont.continue_fold_curve
         s = cont.ContinuationSettings(max_points=4000, **kw)
-        return fn(pbk, sp, free=("x_r", "y_r"), settings=s)
+        return fn(pbk, sp, free=("x_r", "y_r"), settings=s, both_directions=True)
 
     labels = {"pid": "CDPR PID Hopf curve", "pd": "CDPR PD fold curve"}
     tight = dict(init_step=0.002, locate_tol=1e-12, fun_tol=1e-10, var_tol=1e-10)

@@ -72,7 +72,7 @@ def _codim2(m: models.Model, start_branch, start_point, kind: str, free=("x_r", 
     s = cont.ContinuationSettings(locate_tol=1e-12, fun_tol=1e-10, var_tol=1e-10, **settings)
     prob = _problem(cont, m, list(free))
     t0 = time.perf_counter()
-    branch = run(prob, start_point, free=tuple(free), settings=s)
+    branch = run(prob, start_point, free=tuple(free), settings=s, both_directions=True)
     return branch, time.perf_counter() - t0
 
 

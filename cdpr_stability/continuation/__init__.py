@@ -28,8 +28,8 @@ Worked example -- the Brusselator ``x' = a - (b+1) x + x^2 y``, ``y' = b x - x^2
     eq = continue_equilibrium(pb, free="b", settings=ContinuationSettings(max_points=200))
     hopf = eq.special("H")[0]          # b = 5 = 1 + a^2, omega = a = 2, l1 < 0 (supercritical)
     print(hopf.p, hopf.data["omega"], hopf.data["l1"])
-    # the Hopf curve b = 1 + a^2 in the (a, b) plane
-    hc = continue_hopf_curve(pb, hopf, free=("a", "b"),
+    # the Hopf curve b = 1 + a^2 in the (a, b) plane, both ways from a = 2 (drivers run one by default)
+    hc = continue_hopf_curve(pb, hopf, free=("a", "b"), both_directions=True,
                              settings=ContinuationSettings(max_points=100, bounds={"a": (0.2, 3.0)}))
     print(hc.param("a")[:5], hc.param("b")[:5])
 """

@@ -10,8 +10,9 @@ solve the **algebraic branching equation** (Kuznetsov Sect. 10.2.2, Keller)
 ``(a, b) = (1, 0)`` is a root (``c11 = 0``) so the other one is ``(a, b) ~ (-c22, 2 c12)``; in
 general both roots are computed and the one most transversal to ``phi1`` is taken.  The new branch
 starts from ``y* + h t2`` corrected on the hyperplane ``t2 . (y - y* - h t2) = 0`` and is continued
-in both directions (so it passes through the BP and covers both halves, e.g. ``x = +-sqrt(mu)`` for
-a pitchfork).
+away from the BP along ``t2`` by default (one direction, as every driver here); with
+``both_directions=True`` also from ``y* - h t2`` along ``-t2``, the two runs merged, so that it passes
+through the BP and covers both halves (e.g. ``x = +-sqrt(mu)`` for a pitchfork).
 """
 
 from __future__ import annotations
@@ -61,10 +62,11 @@ def branch_tangents(problem: ContinuationProblem, x: np.ndarray, p: np.ndarray, 
 
 def switch_branch(problem: ContinuationProblem, branch: Branch, bp: SpecialPoint | int,
                   settings: ContinuationSettings | None = None, amplitude: float | None = None,
-                  both_directions: bool = True) -> Branch:
+                  both_directions: bool = False) -> Branch:
     """Continue the other branch through the BP ``bp`` (a SpecialPoint of ``branch`` or its index in
-    ``branch.special_points``) of the equilibrium ``branch``."""
-    st = settings or ContinuationSettings()
+    ``branch.special_points``) of the equilibrium ``branch``: one direction by default (from
+    ``y* + h t2``, module docstring), both halves with ``both_directions=True``."""
+    settings = settings or ContinuationSettings()
     if isinstance(bp, int):
         bp = branch.special_points[bp]
     if bp.kind != PointKind.BP:
@@ -77,18 +79,18 @@ def switch_branch(problem: ContinuationProblem, branch: Branch, bp: SpecialPoint
     t_known /= np.linalg.norm(t_known)
     t2, _ = branch_tangents(problem, bp.x, bp.p, i, t_known)
     y0 = np.append(bp.x, bp.p[i])
-    sysf = EquilibriumSystem(problem, i, bp.p, st)
-    h = amplitude if amplitude is not None else max(10 * st.init_step, 1e-3)
+    start_system = EquilibriumSystem(problem, i, bp.p, settings)
+    h = amplitude if amplitude is not None else max(10 * settings.init_step, 1e-3)
     runs = []
     for sign in ((1.0, -1.0) if both_directions else (1.0,)):
         d = sign * t2
-        corr = hyperplane_newton(sysf.residual_jacobian, y0 + h * d, d, tol=1e-12, max_iters=15,
-                                 accept_tol=st.fun_tol)
-        if not corr.ok:
+        correction = hyperplane_newton(start_system.residual_jacobian, y0 + h * d, d, tol=1e-12, max_iters=15,
+                                       accept_tol=settings.fun_tol)
+        if not correction.ok:
             raise ContinuationError(f"branch switching: cannot correct the first point of the new branch "
-                                    f"at {problem.param_names[i]} = {y0[n] + h * d[n]:.6g}: {corr.reason}")
-        sys = EquilibriumSystem(problem, i, bp.p, st)
-        runs.append(CurveTracer(sys, corr.z, d, st, "EQ").run())
+                                    f"at {problem.param_names[i]} = {y0[n] + h * d[n]:.6g}: {correction.reason}")
+        system = EquilibriumSystem(problem, i, bp.p, settings)
+        runs.append(CurveTracer(system, correction.z, d, settings, "EQ").run())
     if len(runs) == 1:
         return runs[0]
     return merge_directions(runs[0], runs[1])

@@ -185,11 +185,11 @@ def correct_start(problem: ContinuationProblem, x0: np.ndarray, p0: np.ndarray, 
             fn = float(np.linalg.norm(f))
             if fn < tol:
                 return np.append(x, p[free_index])
-        sys = EquilibriumSystem(problem, free_index, p, settings)
+        system = EquilibriumSystem(problem, free_index, p, settings)
         z0 = np.append(np.asarray(x0, dtype=float), p[free_index])
-        corr = gauss_newton(sys.residual_jacobian, z0, tol, settings.max_start_iters)
-    if corr.ok:
-        return corr.z
+        correction = gauss_newton(system.residual_jacobian, z0, tol, settings.max_start_iters)
+    if correction.ok:
+        return correction.z
     raise NoConvergenceError("initial equilibrium", x=x, p=p, residual=fn, iterations=it,
                              detail=f"Newton at fixed parameters and with {problem.param_names[free_index]} free both failed")
 
@@ -203,16 +203,16 @@ def equilibrium_run(problem: ContinuationProblem, free: str | None = None,
     they are computed (special points included, ``pt.label`` set); ``run.branch`` holds the result.
     The start is corrected first (raises :class:`~.errors.NoConvergenceError` immediately).
     """
-    st = settings or ContinuationSettings()
+    settings = settings or ContinuationSettings()
     i = problem.free_indices(free, 1)[0]
     x0 = problem.x0 if x0 is None else np.asarray(x0, dtype=float)
     p0 = problem.p0 if p0 is None else np.asarray(p0, dtype=float)
-    z0 = correct_start(problem, x0, p0, i, st)
-    sys = EquilibriumSystem(problem, i, p0, st)
-    J = sys.residual_jacobian(z0)[1]
-    bwd = st.backward if backward is None else backward
-    t0 = initial_tangent(J, index=problem.n, sign=-1.0 if bwd else 1.0)
-    return CurveTracer(sys, z0, t0, st, "EQ")
+    z0 = correct_start(problem, x0, p0, i, settings)
+    system = EquilibriumSystem(problem, i, p0, settings)
+    J = system.residual_jacobian(z0)[1]
+    backward = settings.backward if backward is None else backward
+    t0 = initial_tangent(J, index=problem.n, sign=-1.0 if backward else 1.0)
+    return CurveTracer(system, z0, t0, settings, "EQ")
 
 
 def continue_equilibrium(problem: ContinuationProblem, free: str | None = None,
@@ -220,12 +220,13 @@ def continue_equilibrium(problem: ContinuationProblem, free: str | None = None,
                          p0: Sequence[float] | None = None, both_directions: bool = False) -> Branch:
     """Equilibrium curve in ``free`` as a :class:`~.results.Branch`.
 
-    ``both_directions=True`` runs backward too and merges (backward part reversed first) unless the
-    forward run closed the curve.
+    One direction by default (``free`` increasing at the start, decreasing with
+    ``settings.backward``; as MatCont); ``both_directions=True`` runs the other one too and merges
+    (backward part reversed first) unless the forward run closed the curve.
     """
-    st = settings or ContinuationSettings()
-    fwd = equilibrium_run(problem, free, st, x0, p0).run()
-    if not both_directions or fwd.closed:
-        return fwd
-    bwd = equilibrium_run(problem, free, st, x0, p0, backward=not st.backward).run()
-    return merge_directions(fwd, bwd)
+    settings = settings or ContinuationSettings()
+    forward = equilibrium_run(problem, free, settings, x0, p0).run()
+    if not both_directions or forward.closed:
+        return forward
+    backward = equilibrium_run(problem, free, settings, x0, p0, backward=not settings.backward).run()
+    return merge_directions(forward, backward)

@@ -168,7 +168,7 @@ def _run_engine(ec: EngineCurve, kind: str, x0, q0, st: ContinuationSettings):
     pb = ec.problem(x0, q0)
     start = (np.asarray(x0) / ec.s, ec.p_of(q0))
     fn = continue_hopf_curve if kind == "hopf" else continue_fold_curve
-    return fn(pb, start, free=ec.names, settings=st)
+    return fn(pb, start, free=ec.names, settings=st, both_directions=True)
 
 
 def _bp_ratio(cl: ClosedLoop, x, q) -> float:

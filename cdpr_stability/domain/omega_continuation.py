@@ -201,7 +201,7 @@ def continue_omega_ray(params: CDPRParams, kind: str, phi: float, *, omega0_rang
     if o.kind is BoundaryKind.HOPF:
         curve_kind = "hopf"
         st = _settings(lo, hi)
-        br = continue_hopf_curve(pb, (o.state, pb.p0), free=free, settings=st, omega=o.omega)
+        br = continue_hopf_curve(pb, (o.state, pb.p0), free=free, settings=st, omega=o.omega, both_directions=True)
 
         def systems(z):
             p = pb.p0.copy()
@@ -210,7 +210,7 @@ def continue_omega_ray(params: CDPRParams, kind: str, phi: float, *, omega0_rang
     else:
         curve_kind = "fold" if o.kind is BoundaryKind.FOLD else "branch_point"
         st = _settings(lo, hi, None if curve_kind == "fold" else frozenset({"BT", "ZH"}))
-        br = continue_fold_curve(pb, (o.state, pb.p0), free=free, settings=st)
+        br = continue_fold_curve(pb, (o.state, pb.p0), free=free, settings=st, both_directions=True)
 
         def systems(z):
             p = pb.p0.copy()

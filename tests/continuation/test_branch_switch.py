@@ -13,7 +13,8 @@ def test_pitchfork_bp_and_switch():
     br = continue_equilibrium(pb, settings=st)
     bps = br.special("BP")
     assert len(bps) == 1 and abs(bps[0].p[0]) < 1e-10
-    new = switch_branch(pb, br, bps[0], settings=st.copy(max_points=100, bounds={"mu": (-1, 0.8)}))
+    new = switch_branch(pb, br, bps[0], settings=st.copy(max_points=100, bounds={"mu": (-1, 0.8)}),
+                        both_directions=True)
     x, mu = new.x[:, 0], new.p[:, 0]
     assert np.allclose(x ** 2, mu, atol=1e-7)
     assert x.max() > 0.8 and x.min() < -0.8           # both halves x = +-sqrt(mu)
@@ -28,6 +29,6 @@ def test_transcritical_switch():
     st = ContinuationSettings(bounds={"mu": (-0.6, 0.6)})
     br = continue_equilibrium(pb, settings=st)
     bp = br.special("BP")[0]
-    new = switch_branch(pb, br, bp, settings=st)
+    new = switch_branch(pb, br, bp, settings=st, both_directions=True)
     assert np.allclose(new.x[:, 0], new.p[:, 0], atol=1e-8)
     assert new.p[:, 0].min() < -0.5 and new.p[:, 0].max() > 0.5

@@ -17,7 +17,8 @@ def test_cusp_fold_curve_and_cp():
     pb = ContinuationProblem(cusp, [1.0], [0.0, 1.0], ["b1", "b2"], free="b1")
     br = _eq(pb, "b1", -1, 1, backward=True)
     lp = br.special("LP")[0]
-    fc = continue_fold_curve(pb, lp, ("b1", "b2"), ContinuationSettings(max_points=200, bounds={"b2": (-0.5, 1.5)}))
+    fc = continue_fold_curve(pb, lp, ("b1", "b2"), ContinuationSettings(max_points=200, bounds={"b2": (-0.5, 1.5)}),
+                             both_directions=True)
     b1, b2 = fc.param("b1"), fc.param("b2")
     assert np.allclose(4 * b2 ** 3, 27 * b1 ** 2, atol=1e-9)
     cps = fc.special("CP")
@@ -35,13 +36,13 @@ def test_bogdanov_takens_fold_and_hopf_curves(s):
     lp, h = br.special("LP")[0], br.special("H")[0]
     assert lp.p[0] == pytest.approx(0.25, abs=1e-10) and abs(h.p[0]) < 1e-10
     st = ContinuationSettings(max_points=200, bounds={"b2": (-1.5, 1.5)})
-    fc = continue_fold_curve(pb, lp, ("b1", "b2"), st)
+    fc = continue_fold_curve(pb, lp, ("b1", "b2"), st, both_directions=True)
     assert np.allclose(fc.param("b1"), fc.param("b2") ** 2 / 4, atol=1e-9)
     bts = fc.special("BT")
     assert len(bts) == 1 and np.all(np.abs(bts[0].p) < 1e-8)
     # x' = y, y' = b1 + b2 x + x^2 + s x y is the normal form itself: (a, b) = (1, s)
     assert bts[0].data["a"] == pytest.approx(1.0, abs=1e-6) and bts[0].data["b"] == pytest.approx(s, abs=1e-6)
-    hc = continue_hopf_curve(pb, h, ("b1", "b2"), st.copy(bounds={"b2": (-1.5, 0.5)}))
+    hc = continue_hopf_curve(pb, h, ("b1", "b2"), st.copy(bounds={"b2": (-1.5, 0.5)}), both_directions=True)
     bt_h = hc.special("BT")
     assert len(bt_h) == 1 and np.all(np.abs(bt_h[0].p) < 1e-8)
     assert bt_h[0].data["a"] == pytest.approx(1.0, abs=1e-6) and bt_h[0].data["b"] == pytest.approx(s, abs=1e-6)
@@ -63,11 +64,13 @@ def hopf_plus_fold(u, p):
 def test_zero_hopf_on_hopf_and_fold_curves():
     pb = ContinuationProblem(hopf_plus_fold, [0, 0, 1.0], [-0.5, 1.0], ["m1", "m2"])
     h = _eq(pb, "m1", -1, 1).special("H")[0]
-    hc = continue_hopf_curve(pb, h, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m2": (-1, 1.5)}))
+    hc = continue_hopf_curve(pb, h, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m2": (-1, 1.5)}),
+                             both_directions=True)
     zh = hc.special("ZH")
     assert len(zh) == 1 and np.all(np.abs(zh[0].p) < 1e-8) and zh[0].data["omega"] == pytest.approx(1.0)
     lp = _eq(pb, "m2", -1, 2, backward=True).special("LP")[0]
-    fc = continue_fold_curve(pb, lp, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m1": (-1, 1)}))
+    fc = continue_fold_curve(pb, lp, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m1": (-1, 1)}),
+                             both_directions=True)
     zh = fc.special("ZH")
     assert len(zh) == 1 and np.all(np.abs(zh[0].p) < 1e-8) and zh[0].data["omega"] == pytest.approx(1.0)
     assert np.allclose(fc.param("m2"), 0, atol=1e-10)
@@ -79,15 +82,19 @@ def test_switching_at_a_zero_hopf_point():
     m1 = 0 (it exists for m2 >= 0 only: w^2 = m2, so it ends at the ZH on the other side)."""
     pb = ContinuationProblem(hopf_plus_fold, [0, 0, 1.0], [-0.5, 1.0], ["m1", "m2"])
     h = _eq(pb, "m1", -1, 1).special("H")[0]
-    zh_h = continue_hopf_curve(pb, h, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m2": (-1, 1.5)})
+    zh_h = continue_hopf_curve(pb, h, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m2": (-1, 1.5)}),
+                               both_directions=True
                                ).special("ZH")[0]
-    fc = continue_fold_curve(pb, zh_h, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m1": (-1, 1)}))
+    fc = continue_fold_curve(pb, zh_h, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m1": (-1, 1)}),
+                             both_directions=True)
     assert fc.param("m1").min() == pytest.approx(-1.0) and fc.param("m1").max() == pytest.approx(1.0)
     assert np.allclose(fc.param("m2"), 0, atol=1e-10)
     lp = _eq(pb, "m2", -1, 2, backward=True).special("LP")[0]
-    zh_f = continue_fold_curve(pb, lp, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m1": (-1, 1)})
+    zh_f = continue_fold_curve(pb, lp, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m1": (-1, 1)}),
+                               both_directions=True
                                ).special("ZH")[0]
-    hc = continue_hopf_curve(pb, zh_f, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m2": (-1, 1.5)}))
+    hc = continue_hopf_curve(pb, zh_f, ("m1", "m2"), ContinuationSettings(max_points=200, bounds={"m2": (-1, 1.5)}),
+                             both_directions=True)
     assert hc.param("m2").max() == pytest.approx(1.5) and hc.param("m2").min() > -1e-8
     assert np.allclose(hc.param("m1"), 0, atol=1e-10)
     assert all(pt.data["omega"] == pytest.approx(1.0) for pt in hc if pt.data["kappa"] > 0)
@@ -105,7 +112,8 @@ def two_oscillators(u, p):
 def test_double_hopf():
     pb = ContinuationProblem(two_oscillators, [0, 0, 0, 0], [-0.5, -1.0], ["m1", "m2"])
     h = _eq(pb, "m1", -1, 1).special("H")[0]
-    hc = continue_hopf_curve(pb, h, ("m1", "m2"), ContinuationSettings(max_points=100, bounds={"m2": (-1.5, 1)}))
+    hc = continue_hopf_curve(pb, h, ("m1", "m2"), ContinuationSettings(max_points=100, bounds={"m2": (-1.5, 1)}),
+                             both_directions=True)
     hh = hc.special("HH")
     assert len(hh) == 1 and np.all(np.abs(hh[0].p) < 1e-8)
     assert {round(hh[0].data["omega1"], 8), round(hh[0].data["omega2"], 8)} == {1.0, 2.0}
@@ -124,7 +132,8 @@ def test_generalised_hopf():
     pb = ContinuationProblem(bautin, [0, 0], [-0.5, -1.0], ["b1", "b2"])
     h = _eq(pb, "b1", -1, 1).special("H")[0]
     assert h.data["l1"] == pytest.approx(-2.0, rel=1e-5)     # l1 = 2 b2 (normalisation <q,q> = 1)
-    hc = continue_hopf_curve(pb, h, ("b1", "b2"), ContinuationSettings(max_points=100, bounds={"b2": (-1.5, 1)}))
+    hc = continue_hopf_curve(pb, h, ("b1", "b2"), ContinuationSettings(max_points=100, bounds={"b2": (-1.5, 1)}),
+                             both_directions=True)
     gh = hc.special("GH")
     assert len(gh) == 1 and np.all(np.abs(gh[0].p) < 1e-8)
     l1 = np.array([pt.data["l1"] for pt in hc])
@@ -136,7 +145,7 @@ def test_closed_fold_curve():
     f = lambda u, p: np.array([u[0] ** 2 + p[0] ** 2 + p[1] ** 2 - 1])  # noqa: E731
     pb = ContinuationProblem(f, [1.0], [0.0, 0.0], ["b1", "b2"])
     lp = _eq(pb, "b1", -2, 2).special("LP")[0]
-    fc = continue_fold_curve(pb, lp, ("b1", "b2"), ContinuationSettings(max_points=2000))
+    fc = continue_fold_curve(pb, lp, ("b1", "b2"), ContinuationSettings(max_points=2000), both_directions=True)
     assert fc.closed and fc.termination == TerminationReason.CLOSED
     assert np.allclose(fc.param("b1") ** 2 + fc.param("b2") ** 2, 1, atol=1e-8)
     assert np.allclose(fc.points[0].p, fc.points[-1].p)
@@ -153,7 +162,7 @@ def test_closed_hopf_curve():
         return np.array([mu * x - y - x * r2, x + mu * y - y * r2])
     pb = ContinuationProblem(f, [0, 0], [0.0, 0.0], ["b1", "b2"])
     h = _eq(pb, "b1", -2, 2).special("H")[0]
-    hc = continue_hopf_curve(pb, h, ("b1", "b2"), ContinuationSettings(max_points=2000))
+    hc = continue_hopf_curve(pb, h, ("b1", "b2"), ContinuationSettings(max_points=2000), both_directions=True)
     assert hc.closed and hc.termination == TerminationReason.CLOSED
     assert np.allclose(hc.param("b1") ** 2 + 4 * hc.param("b2") ** 2, 1, atol=1e-8)
     assert not hc.special_points or all(sp.kind.value == "EP" for sp in hc.special_points)
@@ -163,7 +172,8 @@ def test_brusselator_hopf_curve():
     a = 2.0
     pb = ContinuationProblem(brusselator, [a, 1 / a], [a, 1.0], ["a", "b"])
     h = _eq(pb, "b", 0, 8).special("H")[0]
-    hc = continue_hopf_curve(pb, h, ("a", "b"), ContinuationSettings(max_points=200, bounds={"a": (0.2, 3)}))
+    hc = continue_hopf_curve(pb, h, ("a", "b"), ContinuationSettings(max_points=200, bounds={"a": (0.2, 3)}),
+                             both_directions=True)
     assert np.allclose(hc.param("b"), 1 + hc.param("a") ** 2, atol=1e-9)
     assert np.allclose([pt.data["omega"] for pt in hc], hc.param("a"), atol=1e-8)
     assert hc.param("a").min() == pytest.approx(0.2) and hc.param("a").max() == pytest.approx(3.0)
@@ -175,7 +185,8 @@ def test_branch_point_of_fold_curve():
     f = lambda u, p: np.array([u[0] ** 2 - p[0] ** 2 + p[1] ** 2])  # noqa: E731
     pb = ContinuationProblem(f, [1.0], [1.0, 0.5], ["b1", "b2"])
     lp = _eq(pb, "b1", -2, 2, backward=True).special("LP")[0]
-    fc = continue_fold_curve(pb, lp, ("b1", "b2"), ContinuationSettings(max_points=200, bounds={"b1": (-1, 1)}))
+    fc = continue_fold_curve(pb, lp, ("b1", "b2"), ContinuationSettings(max_points=200, bounds={"b1": (-1, 1)}),
+                             both_directions=True)
     bps = fc.special("BP")
     assert len(bps) == 1 and np.all(np.abs(bps[0].p) < 1e-8)
     assert np.allclose(fc.param("b1"), fc.param("b2"), atol=1e-9)    # went straight through the BP
@@ -189,8 +200,8 @@ def test_hopf_curve_started_at_a_bogdanov_takens_point(s):
     pb = ContinuationProblem(bt_nf(s), [-0.5, 0.0], [-0.75, -1.0], ["b1", "b2"], free="b1")
     lp = _eq(pb, "b1", -1, 1).special("LP")[0]
     st = ContinuationSettings(max_points=200, bounds={"b2": (-1.0, 1.0)}, fun_tol=1e-10, var_tol=1e-10)
-    bt = continue_fold_curve(pb, lp, ("b1", "b2"), st).special("BT")[0]
-    hc = continue_hopf_curve(pb, bt, ("b1", "b2"), st)
+    bt = continue_fold_curve(pb, lp, ("b1", "b2"), st, both_directions=True).special("BT")[0]
+    hc = continue_hopf_curve(pb, bt, ("b1", "b2"), st, both_directions=True)
     b1, b2 = hc.param("b1"), hc.param("b2")
     kappa = np.array([pt.data["kappa"] for pt in hc])
     assert b2.min() < -0.9 and b2.max() > 0.9                  # both parts, to the bounds
@@ -207,8 +218,9 @@ def test_fold_curve_started_at_the_bogdanov_takens_point_of_a_hopf_curve(s):
     pb = ContinuationProblem(bt_nf(s), [-0.5, 0.0], [-0.75, -1.0], ["b1", "b2"], free="b1")
     h = _eq(pb, "b1", -1, 1).special("H")[0]
     st = ContinuationSettings(max_points=200, bounds={"b2": (-1.5, 1.5)}, fun_tol=1e-10, var_tol=1e-10)
-    bt = continue_hopf_curve(pb, h, ("b1", "b2"), st.copy(bounds={"b2": (-1.5, 0.5)})).special("BT")[0]
-    fc = continue_fold_curve(pb, bt, ("b1", "b2"), st)
+    bt = continue_hopf_curve(pb, h, ("b1", "b2"), st.copy(bounds={"b2": (-1.5, 0.5)}),
+                             both_directions=True).special("BT")[0]
+    fc = continue_fold_curve(pb, bt, ("b1", "b2"), st, both_directions=True)
     b1, b2 = fc.param("b1"), fc.param("b2")
     assert b2.min() == pytest.approx(-1.5) and b2.max() == pytest.approx(1.5)
     assert np.allclose(b1, b2 ** 2 / 4, atol=1e-10)

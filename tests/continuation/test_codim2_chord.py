@@ -104,7 +104,7 @@ def test_lyapunov_from_derivatives_on_the_hopf_normal_form(s, omega):
 def test_chord_and_exact_rows_trace_the_same_hopf_curve():
     pb = ContinuationProblem(bautin3, [0, 0, 0], [0.0, 0.3], ["b1", "b2"], jac_x=bautin3_jac)
     st = ContinuationSettings(max_points=60, bounds={"b2": (-0.5, 0.5)}, fun_tol=1e-10, var_tol=1e-10)
-    hc = continue_hopf_curve(pb, (np.zeros(3), np.array([0.0, 0.3])), ("b1", "b2"), st)
+    hc = continue_hopf_curve(pb, (np.zeros(3), np.array([0.0, 0.3])), ("b1", "b2"), st, both_directions=True)
     assert np.allclose(hc.param("b1"), 0.0, atol=1e-10)       # the Hopf curve is b1 = 0 (omega = 1)
     assert np.allclose([pt.data["omega"] for pt in hc], 1.0, atol=1e-9)
     gh = hc.special("GH")
@@ -121,7 +121,7 @@ def test_fold_curve_chord_matches_the_analytic_cusp_curve():
     x0 = np.array([np.sqrt(1 / 3)])
     p0 = np.array([-(x0[0] - x0[0] ** 3), 1.0])
     st = ContinuationSettings(max_points=400, max_step=0.02, bounds={"b2": (-0.5, 1.5)}, fun_tol=1e-10, var_tol=1e-10)
-    fc = continue_fold_curve(pb, (x0, p0), ("b1", "b2"), st)
+    fc = continue_fold_curve(pb, (x0, p0), ("b1", "b2"), st, both_directions=True)
     b1, b2 = fc.param("b1"), fc.param("b2")
     assert np.allclose(4 * b2 ** 3, 27 * b1 ** 2, atol=1e-10)
     cps = fc.special("CP")

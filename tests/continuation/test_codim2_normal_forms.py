@@ -260,7 +260,8 @@ def test_end_to_end_cp(model, x0, c_exact):
     pb = ContinuationProblem(model, x0, [-(1.0 + c_exact), 1.0], ["b1", "b2"], free="b1")
     br = _eq(pb, "b1", -1.0 - abs(c_exact), 2.0 + abs(c_exact), backward=True)
     lp = br.special("LP")[0]
-    fc = continue_fold_curve(pb, lp, ("b1", "b2"), ContinuationSettings(max_points=200, bounds={"b2": (-0.5, 1.5)}))
+    fc = continue_fold_curve(pb, lp, ("b1", "b2"), ContinuationSettings(max_points=200, bounds={"b2": (-0.5, 1.5)}),
+                             both_directions=True)
     cps = fc.special("CP")
     assert len(cps) == 1 and np.all(np.abs(cps[0].p) < 1e-8) and np.all(np.abs(cps[0].x) < 1e-8)
     r = cusp_coefficient(pb, cps[0].x, cps[0].p)
@@ -275,8 +276,8 @@ def test_end_to_end_bt_fold_and_hopf(s):
     br = _eq(pb, "b1", -1, 1)
     lp, h = br.special("LP")[0], br.special("H")[0]
     st = ContinuationSettings(max_points=200, bounds={"b2": (-1.5, 1.5)})
-    fc = continue_fold_curve(pb, lp, ("b1", "b2"), st)
-    hc = continue_hopf_curve(pb, h, ("b1", "b2"), st.copy(bounds={"b2": (-1.5, 0.5)}))
+    fc = continue_fold_curve(pb, lp, ("b1", "b2"), st, both_directions=True)
+    hc = continue_hopf_curve(pb, h, ("b1", "b2"), st.copy(bounds={"b2": (-1.5, 0.5)}), both_directions=True)
     bts = fc.special("BT") + hc.special("BT")
     assert len(bts) == 2
     for bt in bts:
@@ -297,7 +298,8 @@ def test_end_to_end_bt_embedded(b):
     br = _eq(pb, "b1", -1, 1)
     lp = br.special("LP")[0]
     assert lp.p[0] == pytest.approx(b2 ** 2 / (4 * (a + k)), abs=1e-8)     # fold at x = -b2 / (2 (a + k))
-    fc = continue_fold_curve(pb, lp, ("b1", "b2"), ContinuationSettings(max_points=300, bounds={"b2": (-1.5, 1.5)}))
+    fc = continue_fold_curve(pb, lp, ("b1", "b2"), ContinuationSettings(max_points=300, bounds={"b2": (-1.5, 1.5)}),
+                             both_directions=True)
     bts = fc.special("BT")
     assert len(bts) == 1 and np.all(np.abs(bts[0].p) < 1e-8) and np.all(np.abs(bts[0].x) < 1e-8)
     r = bogdanov_takens_coefficients(pb, bts[0].x, bts[0].p)

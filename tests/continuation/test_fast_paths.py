@@ -61,7 +61,7 @@ def test_gh_points_located_with_the_warm_started_chord_locator():
     # l1 = 2 b2 + (2 <p, B(q, h11)> + <p, B(qbar, h20)>)/2 with the w-couplings: 2 (0.3/4) + 0.3/8 = 3/16,
     # so l1 = 2 b2 + 3/32 and GH is at b2 = -3/64
     st = ContinuationSettings(max_points=200, bounds={"b2": (-0.5, 0.5)})
-    hc = continue_hopf_curve(pb, (np.zeros(3), np.array([0.0, 0.3])), ("b1", "b2"), st)
+    hc = continue_hopf_curve(pb, (np.zeros(3), np.array([0.0, 0.3])), ("b1", "b2"), st, both_directions=True)
     gh = hc.special("GH")
     assert len(gh) == 1
     assert gh[0].p[1] == pytest.approx(-3 / 64, abs=1e-9) and abs(gh[0].p[0]) < 1e-12

@@ -59,7 +59,7 @@ def test_uz_on_a_hopf_curve():
     pb = ContinuationProblem(brusselator, [a, 1 / a], [a, 1.0], ["a", "b"])
     h = continue_equilibrium(pb, free="b", settings=ContinuationSettings(bounds={"b": (0, 8)})).special("H")[0]
     st = ContinuationSettings(max_points=200, bounds={"a": (0.2, 3)}, user_functions={"a25": lambda x, p: p[0] - 2.5})
-    hc = continue_hopf_curve(pb, h, ("a", "b"), st)
+    hc = continue_hopf_curve(pb, h, ("a", "b"), st, both_directions=True)
     (uz,) = hc.special("UZ")
     assert uz.p[0] == pytest.approx(2.5, abs=1e-10) and uz.p[1] == pytest.approx(1 + 2.5 ** 2, abs=1e-9)
     assert uz.x == pytest.approx([2.5, 7.25 / 2.5], abs=1e-9)      # the equilibrium (a, b/a)
@@ -74,7 +74,7 @@ def test_uz_on_a_fold_curve_and_round_trip(tmp_path):
                               both_directions=True)
     lp = max(eq.special("LP"), key=lambda sp: sp.x[0])          # the fold at x = 1
     st = ContinuationSettings(max_points=400, bounds={"b2": (-1, 4)}, user_functions={"x_half": lambda x, p: x[0] - 0.5})
-    fc = continue_fold_curve(pb, lp, ("b1", "b2"), st)
+    fc = continue_fold_curve(pb, lp, ("b1", "b2"), st, both_directions=True)
     (uz,) = fc.special("UZ")
     assert uz.x[0] == pytest.approx(0.5, abs=1e-10)
     assert uz.p == pytest.approx([-0.25, 0.75], abs=1e-9)

@@ -12,8 +12,9 @@ r"""Two-parameter continuation of fold (LP) and Hopf (H) curves by minimally aug
 * :mod:`.spectrum` (ZH / HH test functions over a spectrum), :mod:`.hopf_vectors` (2x2 algebra of
   the Hopf bases), :mod:`.drivers` (start correction and the run(s) of the tracer).
 
-Both curves are continued in both directions from the start point by default and merged (the
-backward run is skipped when the forward one closed the curve).  Closed curves are detected by the engine.
+Both drivers continue one direction by default (as MatCont does; ``settings.backward`` picks which);
+``both_directions=True`` runs the other one too and merges them (the backward run is skipped when the
+forward one closed the curve).  Closed curves are detected by the engine.
 """
 
 from .fold import FoldCurveSystem, continue_fold_curve

@@ -1,43 +1,58 @@
 """The driver shared by :func:`~.fold.continue_fold_curve` and :func:`~.hopf.continue_hopf_curve`:
 the start point, its correction onto the curve ``F(z) = 0`` (Gauss-Newton) and the run(s) of the
 curve tracer from it, oriented by the sign of the tangent component ``orient_index``
-(``t[orient_index] > 0`` forward, ``< 0`` with ``settings.backward``)."""
+(``t[orient_index] > 0`` forward, ``< 0`` with ``settings.backward``): one direction by default (as
+MatCont), both with ``both_directions=True``."""
 
 from __future__ import annotations
+
+from typing import Callable, Sequence
 
 import numpy as np
 
 from ..corrector import gauss_newton
-from ..engine import CurveTracer, merge_directions
+from ..engine import CurveSystem, CurveTracer, merge_directions
 from ..errors import NoConvergenceError
 from ..predictor import initial_tangent
-from ..results import BranchPoint, SpecialPoint
+from ..problem import ContinuationProblem
+from ..results import Branch, BranchPoint, SpecialPoint
+from ..settings import ContinuationSettings
 
 
-def start_of(problem, point, free):
+def start_of(problem: ContinuationProblem, point, free: Sequence[str]
+             ) -> tuple[np.ndarray, np.ndarray, SpecialPoint | BranchPoint | None]:
+    """``(x, p, point)`` of a start ``point`` given as a ``SpecialPoint`` / ``BranchPoint``, or
+    ``(x, p, None)`` of an ``(x, p)`` pair."""
     if isinstance(point, (SpecialPoint, BranchPoint)):
         return np.asarray(point.x, float), np.asarray(point.p, float), point
     x, p = point
     return np.asarray(x, float), np.asarray(p, float), None
 
 
-def run_directions(make_system, z0, settings, kind, both_directions, orient_index):
-    st = settings
+def run_directions(make_system: Callable[..., CurveSystem], z0: np.ndarray, settings: ContinuationSettings,
+                   kind: str, both_directions: bool, orient_index: int) -> Branch:
+    """The curve through ``z0`` traced by :class:`~.engine.CurveTracer` in one direction
+    (``t[orient_index] > 0``, or ``< 0`` with ``settings.backward``), and with ``both_directions``
+    in the other one too, the two runs merged (:func:`~.engine.merge_directions`; the second run is
+    skipped when the first closed the curve).  Each run starts from ``z0`` corrected by Gauss-Newton
+    on ``F(z) = 0`` with a fresh system ``make_system()`` (its borders from ``z0``), then a system
+    ``make_system(z)`` built at the corrected point ``z``."""
     runs = []
-    for bwd in ((st.backward, not st.backward) if both_directions else (st.backward,)):
-        sys = make_system()
-        corr = gauss_newton(sys.residual_jacobian, z0, max(1e-10, 1e-2 * st.fun_tol), st.max_start_iters)
-        if not corr.ok:
-            x, p = sys.split(z0)
-            F = sys.residual(z0)
+    for backward in ((settings.backward, not settings.backward) if both_directions else (settings.backward,)):
+        system = make_system()
+        correction = gauss_newton(system.residual_jacobian, z0, max(1e-10, 1e-2 * settings.fun_tol),
+                                  settings.max_start_iters)
+        if not correction.ok:
+            x, p = system.split(z0)
+            F = system.residual(z0)
             raise NoConvergenceError(f"initial point of the {kind} curve", x=x, p=p, residual=float(np.linalg.norm(F)),
-                                     iterations=st.max_start_iters, detail=corr.reason)
-        z = corr.z
-        sys = make_system(z)
-        J = sys.residual_jacobian(z)[1]
-        t0 = initial_tangent(J, index=orient_index, sign=-1.0 if bwd else 1.0)
-        br = CurveTracer(sys, z, t0, st, kind).run()
-        runs.append(br)
-        if br.closed:
+                                     iterations=settings.max_start_iters, detail=correction.reason)
+        z = correction.z
+        system = make_system(z)
+        J = system.residual_jacobian(z)[1]
+        t0 = initial_tangent(J, index=orient_index, sign=-1.0 if backward else 1.0)
+        branch = CurveTracer(system, z, t0, settings, kind).run()
+        runs.append(branch)
+        if branch.closed:
             break
     return runs[0] if len(runs) == 1 else merge_directions(runs[0], runs[1])

@@ -219,9 +219,13 @@ class FoldCurveSystem(MinimallyAugmentedSystem):
 
 
 def continue_fold_curve(problem: ContinuationProblem, point, free: Sequence[str],
-                        settings: ContinuationSettings | None = None, both_directions: bool = True) -> Branch:
+                        settings: ContinuationSettings | None = None, both_directions: bool = False) -> Branch:
     """Fold (LP) curve in the two parameters ``free`` from ``point`` (an LP ``SpecialPoint``, a
-    ``BranchPoint`` or an ``(x, p)`` pair near a fold).  Detects CP, BT, ZH (and BP of the curve)."""
+    ``BranchPoint`` or an ``(x, p)`` pair near a fold).  Detects CP, BT, ZH (and BP of the curve).
+
+    One direction by default (the first free parameter increasing at the start, decreasing with
+    ``settings.backward``; as MatCont); ``both_directions=True`` runs the other one too and merges
+    the two (:func:`~.drivers.run_directions`)."""
     st = settings or ContinuationSettings()
     idx = problem.free_indices(free, 2)
     x0, p0, _ = start_of(problem, point, free)

@@ -400,7 +400,7 @@ class HopfCurveSystem(MinimallyAugmentedSystem):
 
 
 def continue_hopf_curve(problem: ContinuationProblem, point, free: Sequence[str],
-                        settings: ContinuationSettings | None = None, both_directions: bool = True,
+                        settings: ContinuationSettings | None = None, both_directions: bool = False,
                         omega: float | None = None) -> Branch:
     """Hopf curve in the two parameters ``free`` from ``point`` (an H ``SpecialPoint``, a
     ``BranchPoint`` or an ``(x, p)`` pair near a Hopf point; ``omega`` defaults to the point's
@@ -411,8 +411,12 @@ def continue_hopf_curve(problem: ContinuationProblem, point, free: Sequence[str]
     Branch switching at a Bogdanov-Takens point (MatCont's BT -> Hopf): ``point`` may be a BT point
     (e.g. located on a fold curve) or a neutral saddle; ``kappa`` then starts from the eigenvalue
     pair with the smallest sum, ``kappa_0 = Re(l_i l_j)`` (``omega^2`` for ``+-i omega``, ``-l^2``
-    for ``+-l``, 0 at BT), and the curve is continued through it both ways (Hopf part ``kappa > 0``,
-    neutral-saddle part ``kappa < 0``)."""
+    for ``+-l``, 0 at BT); with ``both_directions=True`` the curve is continued through it both ways
+    (Hopf part ``kappa > 0``, neutral-saddle part ``kappa < 0``).
+
+    One direction by default (the first free parameter increasing at the start, decreasing with
+    ``settings.backward``; as MatCont); ``both_directions=True`` runs the other one too and merges
+    the two (:func:`~.drivers.run_directions`)."""
     st = settings or ContinuationSettings()
     idx = problem.free_indices(free, 2)
     x0, p0, sp = start_of(problem, point, free)
