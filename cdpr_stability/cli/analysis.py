@@ -218,7 +218,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        "area [m²], n_vertices, q_ref [[x_r, y_r] m], codim2 [{kind (CP|BT|ZH|HH|GH), q_ref [m], "
                        "position [m], data {phi_deg [deg], ...}}], elapsed_s [s], error?, gh_error?}], timing {wall_s [s], cpu_s [s], workers, "
                        "levels}, omega_curves: [{phi_deg [deg], curve_kind, start, omega0_range [rad/s], r_range "
-                       "[m], omega0[] [rad/s], r[] [m], codim2 [{kind, omega0 [rad/s], r [m], q_ref [m], position "
+                       "[m], n_points, omega0[] [rad/s], r[] [m], elapsed_s [s], codim2 [{kind, omega0 [rad/s], r [m], q_ref [m], position "
                        "[m], data}], low_end, termination}], verdict {claim, confirmed, summary, met, low_end}"))
     sur.add_argument("--omega0-min", type=_positive, metavar="RAD_S",
                      help="lowest ω0 [rad/s] (default: the paper's, PID 0.2, PD 0.1)")
@@ -755,6 +755,7 @@ def run_surface(args) -> int:
         curves_d = [c.to_dict() for c in curves]
         for c in curves_d:
             c["codim2"] = _codim2_json(c["codim2"])
+            c.pop("phi", None)                     # radians; phi_deg is the direction
         verdict = paper_claim_verdict(curves)
         out["omega_curves"] = curves_d
         out["verdict"] = verdict

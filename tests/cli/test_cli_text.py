@@ -214,3 +214,39 @@ def test_dpi_sets_the_png_resolution(tmp_path):
     assert run("ray", "--angle", 0, "--plot", large, "--dpi", 100).returncode == 0
     (w1, h1), (w2, h2) = _png_size(small), _png_size(large)
     assert w2 / w1 == pytest.approx(2, rel=0.05) and h2 / h1 == pytest.approx(2, rel=0.05)
+
+
+def _help_text(command: str) -> str:
+    return " ".join(run(command, "--help", timeout=30).stdout.split())
+
+
+@pytest.mark.parametrize("argv", [
+    ["ray", "--angle", "0"],
+    ["cycles", "--angle", "0", "--points", "3"],
+    ["margin", "0.05", "0"],
+    ["simulate", "0.14", "0", "--controller", "pd", "--duration", "40"],
+    ["surface", "--levels", "2", "--omega0-min", "0.45", "--omega0-max", "0.5", "--angle", "0"],
+    ["domain"],
+])
+def test_every_json_key_is_documented_in_the_help(argv, tmp_path):
+    if argv[0] in ("margin", "domain"):
+        argv = argv + ["--cache-dir", str(tmp_path)]
+    out = run_json(*argv)
+    doc = _help_text(argv[0])
+    # the keys of the result and of its records; the free-form dicts below them (info timings, a special
+    # point's data, the verdict's evidence, a level's codim-2 data) are described as a whole
+    free = {"info", "data", "params", "certification", "verdict", "timing", "kind_counts", "low_end", "start"}
+    missing = set()
+    for key, value in _walk(out):
+        parts = key.strip(".").replace("[]", "").split(".")
+        if any(p in free for p in parts[:-1]):
+            continue
+        if not re_word(parts[-1], doc):
+            missing.add(key)
+    assert not missing, missing
+
+
+def re_word(key: str, text: str) -> bool:
+    import re
+
+    return re.search(rf"(?<![\w]){re.escape(key)}(?![\w])", text) is not None
