@@ -10,12 +10,12 @@ from builtin_interfaces.msg import Time
 from cdpr_stability_msgs.msg import DomainDescription, PlantState, ReferenceVerdict
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests" / "nodes"))
 from ros_helpers import node_command, set_parameter  # noqa: E402,F401  (one home for both)
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+from cdpr_stability.nodes.topics import LATCHED  # noqa: E402
+
 PLANT_ARGS = ("time_scale:=10.0", "rate_hz:=50.0")
 
 

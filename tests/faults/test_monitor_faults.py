@@ -14,7 +14,8 @@ NOT_READY = ReferenceVerdict.REASON_DOMAIN_NOT_READY
 
 
 def start_monitor_and_flood(ros_processes, link: Link, cache_dir, name: str, timeout: float = 60.0):
-    """Start a monitor and publish an inside request every 10 ms from that moment until its domain arrives.
+    """Start a monitor and publish an inside request every 10 ms from that moment until 0.3 s after its domain
+    arrives.
 
     Returns (process, seconds from start to the latched domain, verdicts received meanwhile and just after).
     """
@@ -29,6 +30,11 @@ def start_monitor_and_flood(ros_processes, link: Link, cache_dir, name: str, tim
         link.test_node.executor.spin_once(timeout_sec=0.01)
     elapsed = time.monotonic() - started
     assert link.domains, monitor.log_path.read_text()[-3000:]
+    # the flood goes on for 0.3 s once the domain is out: those requests must be accepted
+    until = time.monotonic() + 0.3
+    while time.monotonic() < until:
+        link.requests.publish(link.message(0.02, 0.0))
+        link.test_node.executor.spin_once(timeout_sec=0.01)
     link.spin_until(lambda: False, 0.3)  # verdicts still in flight
     return monitor, elapsed, link.verdicts[first:]
 
