@@ -129,6 +129,12 @@ def _export_option(parser: argparse.ArgumentParser, what: str) -> None:
 
 
 def _add(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
+    import textwrap
+
+    # the raw formatter keeps the text as given: wrapped here for a terminal, words and "codim-2" unbroken
+    for key in ("description", "epilog"):
+        if key in kwargs:
+            kwargs[key] = textwrap.fill(kwargs[key], width=100, break_on_hyphens=False, break_long_words=False)
     p = subparsers.add_parser(name, **kwargs)
     p.__class__ = OneLineParser
     return p

@@ -523,9 +523,13 @@ def figure_cycles(families: list, title: str = ""):
     for n, fam in enumerate(families):
         colour = RAY_COLOURS[n % len(RAY_COLOURS)]
         deg = math.degrees(fam.phi)
+        # relative to the Hopf point's equilibrium (the first, smallest cycle's centre): the families of
+        # different rays are centimetres wide but decimetres apart, so on one absolute scale they vanish
+        centre = np.asarray(fam.branch.points[0].data["profile"])[:, 0:2].mean(axis=0)
         for pt in fam.branch.points[:: max(1, len(fam.branch) // 8)]:
             U = np.asarray(pt.data["profile"])
-            ax.plot(U[:, 0], U[:, 1], "-" if pt.n_unstable == 0 else "--", lw=0.9, color=colour)
+            ax.plot(U[:, 0] - centre[0], U[:, 1] - centre[1], "-" if pt.n_unstable == 0 else "--", lw=0.9,
+                    color=colour)
         dr = np.array([c.r - fam.r_hopf for c in fam.cycles])
         amp = np.array([c.position_amplitude for c in fam.cycles])
         ax2.plot(dr, amp, "-" if fam.criticality == "supercritical" else "--", color=colour)
@@ -534,9 +538,9 @@ def figure_cycles(families: list, title: str = ""):
     ax.plot([], [], "k-", label="stable cycle")
     ax.plot([], [], "k--", label="unstable cycle")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title("orbits in the (x, y) plane", fontsize=10)
+    ax.set_xlabel("x − x_H [m]")
+    ax.set_ylabel("y − y_H [m]")
+    ax.set_title("orbits in the position plane, around the Hopf point's equilibrium (x_H, y_H)", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax2.axvline(0.0, color="0.5", lw=0.8)
@@ -571,7 +575,7 @@ def figure_margin(dom, winders, q, near, margin: float, reason: str, title: str 
     ax.set_xlabel("reference x_r [m]")
     ax.set_ylabel("reference y_r [m]")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    _legend_below(ax, 2)
     ax.set_title(f"{title}\nmargin {margin:+.4f} m ({reason})" if title else f"margin {margin:+.4f} m ({reason})",
                  fontsize=10)
     fig.tight_layout()
