@@ -100,8 +100,12 @@ def n_unstable(eig: np.ndarray) -> int:
         ev = eig.tolist()
         if not ev:
             return 0
-        thr = 1e-11 * (1.0 + max(abs(lam) for lam in ev))
-        return sum(1 for lam in ev if lam.real > thr)
+        thr = 1e-11 * (1.0 + max([abs(lam) for lam in ev]))
+        count = 0
+        for lam in ev:
+            if lam.real > thr:
+                count += 1
+        return count
     scale = 1.0 + float(np.max(np.abs(eig)))
     return int(np.count_nonzero(eig.real > 1e-11 * scale))
 
@@ -113,11 +117,14 @@ def stability_and_pair_sum(eig: np.ndarray) -> tuple[int, float]:
     if n > _SCALAR_N:
         return n_unstable(eig), pair_sum_test(eig)
     ev = eig.tolist()
-    mag = [abs(lam) for lam in ev]
     if not ev:
         return 0, 1.0
+    mag = [abs(lam) for lam in ev]
     thr = 1e-11 * (1.0 + max(mag))
-    n_un = sum(1 for lam in ev if lam.real > thr)
+    n_un = 0
+    for lam in ev:          # (a plain loop: a generator in sum() costs more than the count here)
+        if lam.real > thr:
+            n_un += 1
     prod = 1.0
     for a in range(n - 1):
         la, ma = ev[a], 1.0 + mag[a]
