@@ -415,7 +415,8 @@ def _ray_result(cl, deg: float, rmax: float) -> tuple[dict, dict]:
                 d[key] = float(sp.data[key])
         sps.append(d)
     r_ws, k_ws = _workspace_exit(r_all, br.x[:, 0:2], cl.winders)
-    first = {"kind": "none", "r": None}
+    first = {"kind": "none", "r": None, "q_ref": None, "position": None, "omega": None, "l1": None,
+             "inside_workspace": None}
     if rb.first_loss is not None:
         sp = rb.first_loss
         first = {"kind": KIND_NAMES_SP[sp.kind.value], "r": rb.first_loss_r,
@@ -536,7 +537,8 @@ def run_domain(args) -> int:
              f"  certification: {cert['samples']} samples, min decay rate {cert['min_decay_rate']:.4g} 1/s, "
              f"{'certified' if cert['certified'] else 'NOT certified: %d pockets' % len(cert['pockets'])}"]
     for s in sps:
-        lines.append(f"  {s['kind']:>2} at q_r={_fmt_xy(s['q_ref'])}, equilibrium {_fmt_xy(s['position'])}"
+        where = f" (φ = {s['data']['phi_deg']:.2f}°)" if "phi_deg" in s["data"] else ""
+        lines.append(f"  {s['kind']:>2} at q_r={_fmt_xy(s['q_ref'])} m{where}, equilibrium {_fmt_xy(s['position'])} m"
                      + ("  (branch point on its ray)" if s["data"].get("branch_point") else ""))
     gh = [math.radians(s["data"]["phi_deg"]) for s in sps if s["kind"] == "GH"]
     out["hopf_arcs"] = _hopf_arcs(params, args.controller, omega0, gh) if out["boundary_curve"] == "hopf" else []

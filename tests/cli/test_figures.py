@@ -208,3 +208,11 @@ def test_domain_and_surface_export_tables(tmp_path):
         assert {"w0p4_x_r", "w0p5_y"} <= set(z.files)
     proc = _cli("ray", "--export", tmp_path / "x.txt")
     assert proc.returncode == 2 and ".csv or .npz" in proc.stderr
+
+
+def test_a_figure_can_be_svg(tmp_path):
+    svg = tmp_path / "rays.svg"
+    proc = _cli("ray", "--angle", 0, "--plot", svg)
+    assert proc.returncode == 0, proc.stderr
+    text = svg.read_text()
+    assert text.startswith("<?xml") and "<svg" in text
