@@ -449,7 +449,7 @@ TERMINATION_WORDS = {"left_workspace": "the equilibrium leaves the winder triang
                      "rmax": "--rmax reached", "fold": "fold", "hopf": "Hopf", "branch_point": "branch point"}
 
 
-def run_ray(args) -> int:
+def run_ray(args: argparse.Namespace) -> int:
     from cdpr_stability.model import ClosedLoop
 
     params, omega0 = _setup(args)
@@ -516,7 +516,7 @@ def _kind_name(k: int) -> str:
     return BoundaryKind(int(k)).name.lower()
 
 
-def run_domain(args) -> int:
+def run_domain(args: argparse.Namespace) -> int:
     import numpy as np
 
     params, omega0 = _setup(args)
@@ -573,7 +573,7 @@ def _shown(n: int) -> list[int]:
     return idx
 
 
-def run_cycles(args) -> int:
+def run_cycles(args: argparse.Namespace) -> int:
     from cdpr_stability.domain.cycles import NoHopfOnRayError, ray_cycles
     from cdpr_stability.model import ClosedLoop
 
@@ -713,7 +713,7 @@ def _codim2_json(points: list[dict]) -> list[dict]:
     return out
 
 
-def run_surface(args) -> int:
+def run_surface(args: argparse.Namespace) -> int:
     import numpy as np
 
     from cdpr_stability.domain import sweep as sweep_mod
@@ -790,7 +790,7 @@ def run_surface(args) -> int:
 
 
 # -------------------------------------------------------------------------------- margin
-def run_margin(args) -> int:
+def run_margin(args: argparse.Namespace) -> int:
     import numpy as np
 
     params, omega0 = _setup(args)
@@ -819,7 +819,7 @@ EVENT_WORDS = {"winder_reached": "reached winder A{n}", "left_workspace": "cross
                "cable_slack": "cable {n} below the minimum tension", "cable_taut": "cable {n} back above the minimum tension"}
 
 
-def run_simulate(args) -> int:
+def run_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from cdpr_stability.model import ClosedLoop, simulate

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 
-def _write(path, columns: dict[str, np.ndarray], comment: str) -> Path:
+def _write(path: str | Path, columns: dict[str, np.ndarray], comment: str) -> Path:
     path = Path(path)
     if path.suffix.lower() == ".npz":
         np.savez_compressed(path, **{k: np.asarray(v) for k, v in columns.items()})
@@ -41,7 +41,7 @@ def _concat(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]} if parts else {}
 
 
-def _per_ray(path, parts: list[tuple[str, dict[str, np.ndarray]]], comment: str) -> Path:
+def _per_ray(path: str | Path, parts: list[tuple[str, dict[str, np.ndarray]]], comment: str) -> Path:
     if Path(path).suffix.lower() == ".npz":
         return _write(path, {f"{tag}_{k}": v for tag, cols in parts for k, v in cols.items()}, comment)
     return _write(path, _concat([cols for _tag, cols in parts]), comment)
@@ -51,7 +51,7 @@ def _tag(deg: float) -> str:
     return "phi" + f"{deg:g}".replace("-", "m").replace(".", "p")
 
 
-def branch_paths(path, angles: list[float]) -> list[Path]:
+def branch_paths(path: str | Path, angles: list[float]) -> list[Path]:
     """One file per branch: ``path`` itself for one ray, else ``<stem>_phi<deg><suffix>`` per ray."""
     path = Path(path)
     if len(angles) == 1:
@@ -59,7 +59,7 @@ def branch_paths(path, angles: list[float]) -> list[Path]:
     return [path.with_name(f"{path.stem}_{_tag(a)}{path.suffix}") for a in angles]
 
 
-def _branch_export(path, branches: list[tuple[float, object]]) -> list[Path]:
+def _branch_export(path: str | Path, branches: list[tuple[float, object]]) -> list[Path]:
     """Each continuation branch with its own exporter (Branch.to_csv / to_npz: every point's parameters,
     state, eigenvalues or Floquet multipliers, stability, special points; read back by
     ``continuation.read_export``)."""
@@ -70,17 +70,17 @@ def _branch_export(path, branches: list[tuple[float, object]]) -> list[Path]:
     return out
 
 
-def export_rays(path, rays: list[dict]) -> list[Path]:
+def export_rays(path: str | Path, rays: list[dict]) -> list[Path]:
     """``rays``: the ray command's plot data (``angle_deg``, ``branch``: the engine's equilibrium branch in r)."""
     return _branch_export(path, [(ray["angle_deg"], ray["branch"]) for ray in rays])
 
 
-def export_cycles(path, families: list) -> list[Path]:
+def export_cycles(path: str | Path, families: list) -> list[Path]:
     """The limit-cycle branch of each family (its ``eigenvalues`` are the Floquet multipliers)."""
     return _branch_export(path, [(math.degrees(fam.phi), fam.branch) for fam in families])
 
 
-def export_domain(path, dom) -> Path:
+def export_domain(path: str | Path, dom) -> Path:
     from cdpr_stability.domain import BoundaryKind
 
     V, K = np.asarray(dom.vertices), np.asarray(dom.kinds, dtype=int)
@@ -93,7 +93,7 @@ def export_domain(path, dom) -> Path:
                   "usable-domain boundary vertices: x_r, y_r [m], kind")
 
 
-def export_levels(path, levels: list[dict]) -> Path:
+def export_levels(path: str | Path, levels: list[dict]) -> Path:
     parts = []
     for lv in levels:
         if "error" in lv:

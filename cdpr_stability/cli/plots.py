@@ -21,10 +21,17 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
 from cdpr_stability.domain.kinds import KIND_NAMES
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from cdpr_stability.domain import StabilityDomain
+    from cdpr_stability.model.simulate import SimulationResult
 
 KIND_COLOURS = {0: "0.5", 1: "tab:blue", 2: "tab:red", 3: "tab:purple", 4: "tab:orange", 5: "tab:green"}
 POINT_MARKERS = {"LP": "s", "H": "o", "BP": "D", "CP": "^", "BT": "v", "ZH": "P", "HH": "X", "GH": "*", "EP": "."}
@@ -209,7 +216,7 @@ def text_overlaps(fig) -> list[tuple[str, str]]:
 
 
 # ------------------------------------------------------------------------------------ ray
-def figure_rays(rays: list[dict], winders, title: str = ""):
+def figure_rays(rays: list[dict], winders: np.ndarray, title: str = "") -> "Figure":
     """``rays``: dicts with ``angle_deg``, ``r``, ``branch_xy`` (N, 2), ``stable`` (N,), ``inside`` (N,)
     (the equilibrium inside the winder triangle), ``max_real`` (N,) (largest Re λ), ``special_points``
     (kind, r, position)."""
@@ -277,12 +284,13 @@ def figure_rays(rays: list[dict], winders, title: str = ""):
     return fig
 
 
-def plot_rays(path, rays: list[dict], winders, title: str = "", *, dpi: int = 150) -> Path:
+def plot_rays(path: str | Path, rays: list[dict], winders, title: str = "", *, dpi: int = 150) -> Path:
     return _save(figure_rays(rays, winders, title), path, dpi)
 
 
 # --------------------------------------------------------------------------------- domain
-def figure_domain(dom, winders, title: str = "", hopf_arcs=()):
+def figure_domain(dom: "StabilityDomain", winders: np.ndarray, title: str = "",
+                  hopf_arcs: Sequence[dict] = ()) -> "Figure":
     plt = _pyplot()
     winders = np.asarray(winders)
     fig = plt.figure(figsize=(13.5, 5.8))
@@ -341,12 +349,13 @@ def figure_domain(dom, winders, title: str = "", hopf_arcs=()):
     return fig
 
 
-def plot_domain(path, dom, winders, title: str = "", *, hopf_arcs=(), dpi: int = 150) -> Path:
+def plot_domain(path: str | Path, dom, winders, title: str = "", *, hopf_arcs=(), dpi: int = 150) -> Path:
     return _save(figure_domain(dom, winders, title, hopf_arcs), path, dpi)
 
 
 # -------------------------------------------------------------------------------- surface
-def figure_surface(levels: list[dict], winders, curves: list[dict] | None = None, title: str = ""):
+def figure_surface(levels: list[dict], winders: np.ndarray, curves: list[dict] | None = None,
+                   title: str = "") -> "Figure":
     """``levels``: sweep results (omega0, q_ref, q_eq); ``curves``: OmegaCurve.to_dict() results."""
     from matplotlib import cm
     from matplotlib.patches import Polygon
@@ -437,7 +446,7 @@ def _edge_distances(P, winders):
     return edge_distances(np.asarray(P), winders)
 
 
-def plot_surface(path, levels: list[dict], winders, curves: list[dict] | None = None, title: str = "", *,
+def plot_surface(path: str | Path, levels: list[dict], winders, curves: list[dict] | None = None, title: str = "", *,
                  dpi: int = 150) -> Path:
     return _save(figure_surface(levels, winders, curves, title), path, dpi)
 
@@ -447,8 +456,9 @@ def _legend_below(ax, ncol: int = 3) -> None:
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, frameon=False)
 
 
-def figure_simulation(res, winders, title: str = "", *, equilibrium=None, min_tension: float = 0.0,
-                      boundary=None, stable_image=None):
+def figure_simulation(res: "SimulationResult", winders: np.ndarray, title: str = "", *,
+                      equilibrium: Any = None, min_tension: float = 0.0, boundary: Any = None,
+                      stable_image: Any = None) -> "Figure":
     """``boundary``: (vertices, kinds) of the usable domain (reference plane); ``stable_image``: the
     stability boundary's image in the equilibrium-position plane, where the trajectory is (for the PD
     the two differ: the equilibrium is not at the reference)."""
@@ -506,14 +516,14 @@ def figure_simulation(res, winders, title: str = "", *, equilibrium=None, min_te
     return fig
 
 
-def plot_simulation(path, res, winders, title: str = "", *, equilibrium=None, min_tension: float = 0.0,
+def plot_simulation(path: str | Path, res, winders, title: str = "", *, equilibrium=None, min_tension: float = 0.0,
                     boundary=None, stable_image=None, dpi: int = 150) -> Path:
     return _save(figure_simulation(res, winders, title, equilibrium=equilibrium, min_tension=min_tension,
                                    boundary=boundary, stable_image=stable_image), path, dpi)
 
 
 # --------------------------------------------------------------------------------- cycles
-def figure_cycles(families: list, title: str = ""):
+def figure_cycles(families: list, title: str = "") -> "Figure":
     """``families``: :class:`~cdpr_stability.domain.cycles.RayCycles`; left a few orbits of each family
     (zoomed on them: they are centimetres wide), right the position amplitude against r − r_H."""
     from matplotlib.ticker import MaxNLocator
@@ -557,12 +567,13 @@ def figure_cycles(families: list, title: str = ""):
     return fig
 
 
-def plot_cycles(path, families: list, title: str = "", *, dpi: int = 150) -> Path:
+def plot_cycles(path: str | Path, families: list, title: str = "", *, dpi: int = 150) -> Path:
     return _save(figure_cycles(families, title), path, dpi)
 
 
 # --------------------------------------------------------------------------------- margin
-def figure_margin(dom, winders, q, near, margin: float, reason: str, title: str = ""):
+def figure_margin(dom: "StabilityDomain", winders: np.ndarray, q: np.ndarray, near: np.ndarray, margin: float,
+                  reason: str, title: str = "") -> "Figure":
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 6.4))
     _coloured_polyline(ax, dom.vertices, dom.kinds)
@@ -582,5 +593,5 @@ def figure_margin(dom, winders, q, near, margin: float, reason: str, title: str 
     return fig
 
 
-def plot_margin(path, dom, winders, q, near, margin: float, reason: str, title: str = "", *, dpi: int = 150) -> Path:
+def plot_margin(path: str | Path, dom, winders, q, near, margin: float, reason: str, title: str = "", *, dpi: int = 150) -> Path:
     return _save(figure_margin(dom, winders, q, near, margin, reason, title), path, dpi)

@@ -11,6 +11,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from cdpr_stability.model import ClosedLoop
+    from cdpr_stability.model.simulate import SimulationResult
 
 #: deviation from the equilibrium [m] under which the response counts as settled
 SETTLE_TOL = 1e-6
@@ -52,7 +59,7 @@ class Equilibrium:
         return None if self.state is None else complex(self.eigenvalues[0])
 
 
-def connected_equilibrium(cl, q_ref, steps: int = 60) -> Equilibrium:
+def connected_equilibrium(cl: "ClosedLoop", q_ref: "np.ndarray", steps: int = 60) -> Equilibrium:
     """Newton along the segment 0 → q_r from the centre's equilibrium, refusing a jump to another branch
     (a large step or a residual above 1e-10: beyond a fold the connected branch does not exist).  A
     branch point is passed (the branch goes on, unstable), so det ∂f/∂x is not required to keep its sign."""
@@ -122,7 +129,7 @@ def _oscillates(P: np.ndarray) -> bool:
     return int(np.count_nonzero(signs[1:] != signs[:-1])) >= 4
 
 
-def classify(res, eq: Equilibrium) -> Verdict:
+def classify(res: "SimulationResult", eq: Equilibrium) -> Verdict:
     """The outcome of a simulation ``res`` (model.SimulationResult) given the connected equilibrium."""
     import numpy as np
 
