@@ -384,8 +384,11 @@ def figure_surface(levels: list[dict], winders: np.ndarray, curves: list[dict] |
             pts.append(V)
             line, = ax.plot(*np.vstack([V, V[:1]]).T, "-", color=cmap(norm(lv["omega0"])), lw=1.1)
             line.set_clip_path(clip)              # an isoline beyond the workspace is not drawn
-        _mark_points(ax, [(cp["kind"], *(cp["q_ref"] if key == "q_ref" else cp["state"])[:2])
-                          for lv in good for cp in lv.get("codim2", [])], seen_points)
+        marks = [(cp["kind"], *(cp["q_ref"] if key == "q_ref" else cp["state"])[:2])
+                 for lv in good for cp in lv.get("codim2", [])]
+        # clipped like the isolines: a cusp of an isoline beyond the triangle is not drawn either
+        _mark_points(ax, [m for m in marks if np.all(_edge_distances(np.array([m[1:]]), winders) > 0)],
+                     seen_points)
         _triangle(ax, winders)
         inside = [P[np.all(_edge_distances(P, winders) > 0, axis=1)] for P in pts]
         inside = [P for P in inside if len(P)]

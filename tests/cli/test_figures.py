@@ -216,3 +216,17 @@ def test_a_figure_can_be_svg(tmp_path):
     assert proc.returncode == 0, proc.stderr
     text = svg.read_text()
     assert text.startswith("<?xml") and "<svg" in text
+
+
+def test_surface_isolines_and_their_cusps_are_clipped_to_the_triangle():
+    from cdpr_stability.domain import sweep
+
+    levels = sweep.sweep_omega0(PARAMS, "pd", [0.55, 1.0], max_workers=1)
+    # at ω0 = 1 the PD cusps lie beyond the winder triangle
+    assert any(np.any(edge_distances(np.asarray(c["q_ref"])[None], WINDERS) <= 0) for c in levels[1]["codim2"])
+    fig = plots.figure_surface(levels, WINDERS, [], "PD")
+    for ax in fig.axes[:2]:
+        marks = [ln for ln in ax.lines if ln.get_marker() == plots.POINT_MARKERS["CP"]]
+        assert marks
+        for ln in marks:
+            assert np.all(edge_distances(np.column_stack(ln.get_data()), WINDERS) > 0)
