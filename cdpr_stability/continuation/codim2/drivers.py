@@ -29,6 +29,18 @@ def start_of(problem: ContinuationProblem, point, free: Sequence[str]
     return np.asarray(x, float), np.asarray(p, float), None
 
 
+def system_factory(problem: ContinuationProblem, idx: Sequence[int], p0: np.ndarray, z0: np.ndarray,
+                   build: Callable[[np.ndarray, np.ndarray], CurveSystem]) -> Callable[..., CurveSystem]:
+    """``make(z=None)``: the curve system ``build(p, z)`` at the curve point ``z`` (default ``z0``),
+    ``p`` the parameters ``p0`` with the two free ones ``idx`` taken from ``z = (x, a1, a2, ...)``."""
+    def make(z: np.ndarray | None = None) -> CurveSystem:
+        zz = z0 if z is None else z
+        pp = p0.copy()
+        pp[idx] = zz[problem.n: problem.n + 2]
+        return build(pp, zz)
+    return make
+
+
 def run_directions(make_system: Callable[..., CurveSystem], z0: np.ndarray, settings: ContinuationSettings,
                    kind: str, both_directions: bool, orient_index: int) -> Branch:
     """The curve through ``z0`` traced by :class:`~.engine.CurveTracer` in one direction

@@ -38,7 +38,7 @@ from ..problem import ContinuationProblem
 from ..results import Branch
 from ..settings import ContinuationSettings
 from .base import BORDER_DRIFT, MinimallyAugmentedSystem, retangent
-from .drivers import run_directions, start_of
+from .drivers import run_directions, start_of, system_factory
 from .spectrum import pair_sum_array, spectrum_tests
 
 _EPS = np.finfo(float).eps
@@ -223,18 +223,12 @@ def continue_fold_curve(problem: ContinuationProblem, point, free: Sequence[str]
     """Fold (LP) curve in the two parameters ``free`` from ``point`` (an LP ``SpecialPoint``, a
     ``BranchPoint`` or an ``(x, p)`` pair near a fold).  Detects CP, BT, ZH (and BP of the curve).
 
-    One direction by default (the first free parameter increasing at the start, decreasing with
-    ``settings.backward``; as MatCont); ``both_directions=True`` runs the other one too and merges
-    the two (:func:`~.drivers.run_directions`)."""
-    st = settings or ContinuationSettings()
+    One direction by default, as MatCont (the first free parameter increasing at the start, or
+    decreasing with ``settings.backward``); ``both_directions=True``: both, merged
+    (:func:`~.drivers.run_directions`)."""
+    settings = settings or ContinuationSettings()
     idx = problem.free_indices(free, 2)
     x0, p0, _ = start_of(problem, point, free)
     z0 = np.concatenate([x0, p0[idx]])
-
-    def make(z=None):
-        zz = z0 if z is None else z
-        pp = p0.copy()
-        pp[idx] = zz[problem.n: problem.n + 2]
-        return FoldCurveSystem(problem, idx, pp, st, zz[: problem.n])
-
-    return run_directions(make, z0, st, "LP", both_directions, problem.n)
+    make = system_factory(problem, idx, p0, z0, lambda p, z: FoldCurveSystem(problem, idx, p, settings, z[: problem.n]))
+    return run_directions(make, z0, settings, "LP", both_directions, problem.n)

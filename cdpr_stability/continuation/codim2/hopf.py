@@ -43,7 +43,7 @@ from ..problem import ContinuationProblem
 from ..results import Branch
 from ..settings import ContinuationSettings
 from .base import BORDER_DRIFT, MinimallyAugmentedSystem, retangent
-from .drivers import run_directions, start_of
+from .drivers import run_directions, start_of, system_factory
 from .hopf_vectors import hopf_transforms, inv2, qr2
 from .spectrum import pair_sum_array, spectrum_tests
 
@@ -414,10 +414,9 @@ def continue_hopf_curve(problem: ContinuationProblem, point, free: Sequence[str]
     for ``+-l``, 0 at BT); with ``both_directions=True`` the curve is continued through it both ways
     (Hopf part ``kappa > 0``, neutral-saddle part ``kappa < 0``).
 
-    One direction by default (the first free parameter increasing at the start, decreasing with
-    ``settings.backward``; as MatCont); ``both_directions=True`` runs the other one too and merges
-    the two (:func:`~.drivers.run_directions`)."""
-    st = settings or ContinuationSettings()
+    Directions as :func:`~.fold.continue_fold_curve`: one by default, both with
+    ``both_directions=True`` (:func:`~.drivers.run_directions`)."""
+    settings = settings or ContinuationSettings()
     idx = problem.free_indices(free, 2)
     x0, p0, sp = start_of(problem, point, free)
     if omega is None and sp is not None and "omega" in sp.data and np.isfinite(sp.data["omega"]):
@@ -431,11 +430,6 @@ def continue_hopf_curve(problem: ContinuationProblem, point, free: Sequence[str]
         i, j = closest_pair(ev)
         kappa0 = float((ev[i] * ev[j]).real)
     z0 = np.concatenate([x0, p0[idx], [kappa0]])
-
-    def make(z=None):
-        zz = z0 if z is None else z
-        pp = p0.copy()
-        pp[idx] = zz[problem.n: problem.n + 2]
-        return HopfCurveSystem(problem, idx, pp, st, zz[: problem.n], float(zz[-1]))
-
-    return run_directions(make, z0, st, "H", both_directions, problem.n)
+    make = system_factory(problem, idx, p0, z0,
+                          lambda p, z: HopfCurveSystem(problem, idx, p, settings, z[: problem.n], float(z[-1])))
+    return run_directions(make, z0, settings, "H", both_directions, problem.n)
