@@ -466,9 +466,10 @@ class CurveTracer:
         return outcome
 
     def _correct(self, state: StepState) -> _Corrected | StepOutcome:
-        """Prediction and correction from ``state``: the extrapolated or tangent prediction at step
-        ``h``, corrected (Moore-Penrose); a failed correction, a tangent turned by more than
-        ``arccos(min_tangent_cos)`` or a point that jumped farther than ``2 h`` is retried -- first
+        """Prediction and correction from ``state``: the prediction at step ``h``, ``z_pred = z + h t``
+        or the extrapolation polynomial at ``s + h`` (:class:`~.predictor.Extrapolator`), corrected
+        (Moore-Penrose); a failed correction, a turned tangent (``t_new . t < min_tangent_cos``) or a
+        point that jumped (``|z_new - z| > 2 h + 10 var_tol``) is retried -- first
         with the tangent and fresh Newton when the extrapolation / chord start was used, else at
         ``h * step_decrease``.  Returns the converged step, or the outcome ending the run (time limit,
         step too small); ``state.step_size``, ``extrapolate`` and ``chord_start`` follow the retries."""
@@ -546,9 +547,11 @@ class CurveTracer:
         return crossings, terminal
 
     def _closed_at(self, state: StepState, corrected: _Corrected) -> float | None:
-        """Chord parameter where the step's chord ``[z, z_new]`` passes within ``closed_tol`` of the
-        start point, having left its neighbourhood, with the start tangent's orientation (``None``:
-        it does not).  Keeps ``state.start_distance_bound`` a lower bound of ``|z_new - z_start|``."""
+        """Chord parameter ``tau L`` where the step's chord ``z + tau c`` (``c = z_new - z``, ``L = |c|``,
+        ``tau = clip((z_start - z).c / |c|^2, 0, 1)``) passes within ``closed_tol`` of the start point,
+        ``|z + tau c - z_start| < closed_tol``, once the run has left the start's neighbourhood and with
+        ``t_start . t_new > 0`` (``None``: it does not).  Keeps ``state.start_distance_bound`` a lower
+        bound of ``|z_new - z_start|`` (``d_new >= d_old - L``, exact every few steps)."""
         closed_tol = self.settings.closed_tol
         length = corrected.length
         tol = closed_tol if closed_tol is not None else 0.25 * length + self._jump_slack
@@ -573,7 +576,9 @@ class CurveTracer:
                 values_new: list[float]) -> BranchPoint:
         """Make the step's point the state's accepted point (the system's :meth:`~CurveSystem.accept`,
         then a :meth:`~CurveSystem.remap` if it changes the discretisation) and set up the next step:
-        predictor, chord start, step growth by ``step_increase`` after an easy correction."""
+        ``s <- s + L`` (chord length), the extrapolation history and predictor choice, the chord start,
+        and ``h <- min(h step_increase, max_step)`` after a correction of at most ``easy_iters``
+        iterations."""
         system = self.system
         correction = corrected.correction
         z_new, J_new, t_new, iterations = correction.z, correction.J, corrected.tangent, correction.iterations
