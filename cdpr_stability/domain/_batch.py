@@ -30,13 +30,13 @@ def batch_jacobian(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> np.ndarray:
 
 def newton_jacobian(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """∂f/∂x at each row for Newton steps and branch (det-sign) tests: the model's analytic formulas
-    batched (``cl.equations.jacobians``, ~4-7x cheaper than the complex step) for an exact
+    batched (``cl.equations.jacobian_state``, ~4-7x cheaper than the complex step) for an exact
     :class:`ClosedLoop`; the complex step through ``cl.rhs`` (:func:`batch_jacobian`)
     for a subclass whose ``rhs`` may differ.  Only the iteration uses it: the roots are those of
     ``cl.rhs``, and the certification's eigenvalues keep the complex step."""
     cls = type(cl)
     if cls.rhs is ClosedLoop.rhs and cls.jacobians is ClosedLoop.jacobians:
-        return cl.equations.jacobians(X, Q)[0]
+        return cl.equations.jacobian_state(X, Q)
     return batch_jacobian(cl, X, Q)
 
 

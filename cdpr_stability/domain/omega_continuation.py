@@ -24,6 +24,7 @@ coefficient -- zero at CP) and the power-law r ≈ c ω0^k of the curve's approa
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
@@ -177,6 +178,62 @@ def _settings(lo: float, hi: float, detect=None):
                                 bounds={"omega0": (lo, hi), "r": (1e-9, 2.0)})
 
 
+#: How many times a line of pitchforks stopped short of the ω0 bound is resumed (:func:`_resume_on_mirror_line`).
+MIRROR_RESUMES = 4
+
+
+class _MergedBranch:
+    """The points of several engine runs of one curve, as the ``param`` / ``x`` / ``p`` / ``eigenvalues`` /
+    ``special_points`` / ``termination`` of one branch (the first run's other attributes)."""
+
+    def __init__(self, runs: list) -> None:
+        self.runs = runs
+        self.x = np.vstack([r.x for r in runs])
+        self.p = np.vstack([r.p for r in runs])
+        self.eigenvalues = np.vstack([r.eigenvalues for r in runs])
+        self.special_points = [sp for r in runs for sp in r.special_points]
+        self.termination = runs[-1].termination
+        self.message = "; resumed on the mirror line: ".join(r.message for r in runs)
+
+    def param(self, name: str) -> np.ndarray:
+        return np.concatenate([r.param(name) for r in self.runs])
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+    def __getattr__(self, name: str):
+        return getattr(self.runs[0], name)
+
+
+def _resume_on_mirror_line(br, pb, phi: float, free, hi: float, st):
+    """A line of symmetric pitchforks (PD, a ray toward an edge midpoint) continued to the ω0 bound.
+
+    On the mirror line through φ the critical eigenvector is antisymmetric and the fold test function is
+    even across the line, so the engine's fold system has no component across it: its corrector drifts
+    off the line by rounding (~1e-6 per step, growing) until the steps shrink below the minimum, short of
+    the bound at an ω0 that depends on the last bits of the model.  The run is then resumed from its last
+    point projected back onto the line (x ← (x + mirror(x))/2), up to :data:`MIRROR_RESUMES` times, with
+    the lower ω0 bound moved to that point (only the rest of the range is traced)."""
+    from ..continuation import continue_fold_curve
+    from .symmetry import apply_blocks, mirror
+
+    runs = [br]
+    for _ in range(MIRROR_RESUMES):
+        W = runs[-1].param("omega0")
+        k = int(np.argmax(W))
+        if runs[-1].termination is None or runs[-1].termination.value != "step_too_small" or W[k] >= hi - 1e-9:
+            break
+        x = np.asarray(runs[-1].x[k], dtype=float)
+        x = 0.5 * (x + apply_blocks(x, mirror(phi)))
+        bounds = dict(st.bounds, omega0=(float(W[k]) - 1e-9, hi))
+        more = continue_fold_curve(pb, (x, np.asarray(runs[-1].p[k], dtype=float)), free=free,
+                                   settings=dataclasses.replace(st, bounds=bounds))
+        if len(more) < 2 or float(np.max(more.param("omega0"))) <= W[k] + 1e-9:
+            break
+        runs.append(more)
+    return br if len(runs) == 1 else _MergedBranch(runs)
+
+
 def continue_omega_ray(params: CDPRParams, kind: str, phi: float, *, omega0_range: Sequence[float] | None = None,
                        omega0_start: float | None = None) -> OmegaCurve:
     """Continue the first instability on the ray φ in (ω0, r) over ``omega0_range`` (default: the paper's)
@@ -211,6 +268,8 @@ def continue_omega_ray(params: CDPRParams, kind: str, phi: float, *, omega0_rang
         curve_kind = "fold" if o.kind is BoundaryKind.FOLD else "branch_point"
         st = _settings(lo, hi, None if curve_kind == "fold" else frozenset({"BT", "ZH"}))
         br = continue_fold_curve(pb, (o.state, pb.p0), free=free, settings=st, both_directions=True)
+        if curve_kind == "branch_point":
+            br = _resume_on_mirror_line(br, pb, phi, free, hi, st)
 
         def systems(z):
             p = pb.p0.copy()

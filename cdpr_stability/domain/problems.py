@@ -7,7 +7,7 @@
   Cartesian p = (a, b), q_r = ρ0 (a, b); states scaled by their sensitivity to q_r at the centre, so that
   the engine's arclength is ≈ |Δq_r|/ρ0 whatever the size of the domain.  f, ∂f/∂x, ∂f/∂q_r from one
   scalar pass of the closed loop (:meth:`ClosedLoop.fjac_floats`).
-* :func:`ray_problem` -- a ray q_r = r (cos φ, sin φ) with the design parameters free as well, p = (r, φ,
+* :class:`RayProblem` (:func:`ray_problem`) -- a ray q_r = r (cos φ, sin φ) with the design parameters free as well, p = (r, φ,
   ω0, m, I, R, b, ξ, C_moy), for the rays' equilibrium branches, the (ω0, r) curves and the limit cycles
   (:mod:`.rays`, :mod:`.omega_continuation`, :mod:`.cycles`): the model's parametrised form
   (:class:`~cdpr_stability.model.CDPRVectorField`, built for the closed loop's parameters) through the
@@ -136,43 +136,58 @@ def curve_system(ec: "EngineCurve", curve_kind: str, cl: ClosedLoop, x0: np.ndar
     return FoldCurveSystem(pb, [0, 1], p0, ContinuationSettings(), x0 / ec.s), np.concatenate([x0 / ec.s, p0])
 
 
-def ray_problem(cl: ClosedLoop, phi: float, r0: float = 0.0, x0: np.ndarray | None = None) -> ContinuationProblem:
-    """Continuation problem f(x, p) with p = (r, φ, ω0, m, I, R, b, ξ, C_moy) and q_r = r(cos φ, sin φ).
+class RayProblem:
+    """A ray q_r = r (cos φ, sin φ) as a continuation problem, p = (r, φ, ω0, m, I, R, b, ξ, C_moy).
 
     f(x, p) = F(x, (r cos φ, r sin φ, p[2:])) with F the closed loop's parametrised form
     (:class:`~cdpr_stability.model.CDPRVectorField` for ``cl``'s kind and parameters; complex-step safe in
     x and p).  Chain rule for ∂f/∂p: ∂f/∂r = F_q e(φ), ∂f/∂φ = F_q r e(φ)^⊥ (F_q = ∂F/∂q_r, analytic);
     the design parameters' columns are F's (complex step through the synthesis).
     """
-    vf = vector_field(cl.kind, cl.params)
 
-    def full(p):
+    names = RAY_PARAM_NAMES
+
+    def __init__(self, cl: ClosedLoop, phi: float) -> None:
+        self.cl, self.phi = cl, float(phi)
+        self.field = vector_field(cl.kind, cl.params)
+
+    @staticmethod
+    def _full(p) -> np.ndarray:
+        """F's parameter vector (x_r, y_r, ω0, ...) for p = (r, φ, ω0, ...)."""
         r, ph = p[0], p[1]
         return np.concatenate([[r * np.cos(ph), r * np.sin(ph)], p[2:]])
 
-    def f(x, p):
-        return vf.f(x, full(np.asarray(p)))
+    def f(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return self.field.f(x, self._full(np.asarray(p)))
 
-    def jac_x(x, p):
-        return vf.jac_x(x, full(p))
+    def jac_x(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return self.field.jac_x(x, self._full(p))
 
-    def jac_p(x, p):
-        jp = vf.jac_p(x, full(p))
+    def jac_p(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        jp = self.field.jac_p(x, self._full(p))
         return np.column_stack([jp[:, 0:2] @ polar_reference(p[0], p[1])[1], jp[:, 2:]])
 
-    def f_and_jacobians(x, p, free=None):
-        # (f, f_x, f_p[:, free]) from one model pass (vf.f_and_jacobians): only the requested
-        # physical columns are complex-stepped, (r, φ) by the chain rule above
+    def f_and_jacobians(self, x: np.ndarray, p: np.ndarray, free=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(f, f_x, f_p[:, free]) from one model pass (``CDPRVectorField.f_and_jacobians``): only the
+        requested design columns are complex-stepped, (r, φ) by the chain rule."""
         ks = range(len(RAY_PARAM_NAMES)) if free is None else [int(k) for k in free]
         phys = [k for k in ks if k >= 2]
-        fv, A, Pq = vf.f_and_jacobians(x, full(p), [0, 1, *phys])
+        fv, A, Pq = self.field.f_and_jacobians(x, self._full(p), [0, 1, *phys])
         dq = Pq[:, 0:2] @ polar_reference(float(p[0]), float(p[1]))[1]
         out = np.empty((fv.size, len(ks)))
         for c, k in enumerate(ks):
             out[:, c] = dq[:, k] if k < 2 else Pq[:, 2 + phys.index(k)]
         return fv, A, out
 
-    p0 = np.array([r0, phi, cl.omega0, *cl.params.physical_tuple()])
-    x0 = np.zeros(cl.n_states) if x0 is None else x0
-    return ContinuationProblem(f, x0=x0, p0=p0, param_names=RAY_PARAM_NAMES, free="r", jac_x=jac_x, jac_p=jac_p,
-                               f_and_jacobians=f_and_jacobians, name=f"cdpr-{cl.kind.value}-ray")
+    def problem(self, r0: float = 0.0, x0: np.ndarray | None = None) -> ContinuationProblem:
+        """The engine's problem, started at (x0, r0) (default: the centre at rest, r = 0), r free."""
+        p0 = np.array([r0, self.phi, self.cl.omega0, *self.cl.params.physical_tuple()])
+        x0 = np.zeros(self.cl.n_states) if x0 is None else x0
+        return ContinuationProblem(self.f, x0=x0, p0=p0, param_names=RAY_PARAM_NAMES, free="r", jac_x=self.jac_x,
+                                   jac_p=self.jac_p, f_and_jacobians=self.f_and_jacobians,
+                                   name=f"cdpr-{self.cl.kind.value}-ray")
+
+
+def ray_problem(cl: ClosedLoop, phi: float, r0: float = 0.0, x0: np.ndarray | None = None) -> ContinuationProblem:
+    """:class:`RayProblem` (cl, φ) as the engine's problem, started at (x0, r0)."""
+    return RayProblem(cl, phi).problem(r0, x0)

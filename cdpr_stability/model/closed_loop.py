@@ -126,22 +126,22 @@ class ClosedLoop:
         return tension_feasible(self.winding_torques(state, q_ref), gamma_min)
 
     def equilibrium_guess(self, q_ref: np.ndarray) -> np.ndarray:
-        """PID: the exact equilibrium (q = q_r, q̇ = 0, I solving J(q_r)ᵀ Γ = 0).
+        """PID: the exact equilibrium (q = q_r, q̇ = 0, I solving q̈ = 0).
         PD: (q_r, 0), only a starting point for :meth:`solve_equilibrium` (the PD has a static error).
+
+        At q = q_r, q̇ = 0 the acceleration a is affine in I (Γ is, and M does not depend on I):
+        a(I) = a(0) + (∂a/∂I) I, so I = −(∂a/∂I)⁻¹ a(0), both from the model's equations at I = 0.
         """
         q_ref = np.asarray(q_ref, dtype=float)
         x = np.zeros(self.n_states)
         x[0:2] = q_ref
         if self.kind is ControllerKind.PID:
-            g = self.design.gains
-            diff = q_ref[None, :] - self._winders
-            J = diff / (np.sqrt(np.sum(diff * diff, axis=-1)) * self.params.radius)[:, None]
-            # q̈ = 0  <=>  Jᵀ (Γ_c + (Kp + Kr) q_r + Ki I) = 0, a 2×2 linear system in I.
-            rhs = -J.T @ (g.gamma_c + (g.Kp + g.Kr) @ q_ref)
+            f = self.equations.rhs(x, q_ref)
+            A, _B = self.equations.jacobians(x, q_ref)
             try:
-                x[4:6] = np.linalg.solve(J.T @ g.Ki, rhs)
+                x[4:6] = np.linalg.solve(A[2:4, 4:6], -f[2:4])
             except np.linalg.LinAlgError as exc:
-                raise EquilibriumNotFoundError(f"no PID equilibrium at q_ref={q_ref}: Jᵀ Ki singular") from exc
+                raise EquilibriumNotFoundError(f"no PID equilibrium at q_ref={q_ref}: ∂q̈/∂I singular") from exc
         return x
 
     def solve_equilibrium(self, q_ref: np.ndarray, guess: np.ndarray | None = None, *, tol: float = 1e-12,

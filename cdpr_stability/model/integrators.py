@@ -23,6 +23,12 @@ class IntegratorStatus(str, enum.Enum):
     NON_FINITE = "non_finite"
 
 
+# the members as module constants: the checks of every step compare with them (an Enum attribute lookup
+# costs as much as a multiply-add of the field)
+_OK, _NON_FINITE = IntegratorStatus.OK, IntegratorStatus.NON_FINITE
+_WINDER_REACHED, _LEFT_WORKSPACE = IntegratorStatus.WINDER_REACHED, IntegratorStatus.LEFT_WORKSPACE
+
+
 class FixedStepIntegrator:
     """Classic RK4 on the closed loop:  x_{n+1} = x_n + dt/6 (k1 + 2k2 + 2k3 + k4).
 
@@ -87,16 +93,18 @@ class FixedStepIntegrator:
 
     def _check(self, s: tuple) -> IntegratorStatus:
         if not all(map(isfinite, s)):
-            return IntegratorStatus.NON_FINITE
+            return _NON_FINITE
         x, y = s[0], s[1]
         r2 = self.winder_radius * self.winder_radius
         for ax, ay in self._winders:
-            if (x - ax) * (x - ax) + (y - ay) * (y - ay) < r2:
-                return IntegratorStatus.WINDER_REACHED
+            dx, dy = x - ax, y - ay
+            if dx * dx + dy * dy < r2:
+                return _WINDER_REACHED
+        margin = self.workspace_margin
         for nx, ny, offset in self._edges:
-            if nx * x + ny * y - offset < self.workspace_margin:
-                return IntegratorStatus.LEFT_WORKSPACE
-        return IntegratorStatus.OK
+            if nx * x + ny * y - offset < margin:
+                return _LEFT_WORKSPACE
+        return _OK
 
     def _rk4(self, s: tuple, h: float) -> tuple:
         """x_{n+1} = x_n + h/6 (k1 + 2k2 + 2k3 + k4), on a 6-tuple of floats."""
@@ -114,15 +122,15 @@ class FixedStepIntegrator:
 
     def step(self, dt: float) -> IntegratorStatus:
         """Advance the state by one RK4 step of ``dt`` [s]; returns the status."""
-        if self.status is not IntegratorStatus.OK:
+        if self.status is not _OK:
             return self.status
         try:
             candidate = self._rk4(self._s, dt)
         except (ZeroDivisionError, OverflowError):  # a cable length of exactly 0, or a blow-up
-            self.status = IntegratorStatus.NON_FINITE
+            self.status = _NON_FINITE
             return self.status
         status = self._check(candidate)
-        if status is IntegratorStatus.NON_FINITE:
+        if status is _NON_FINITE:
             self.status = status
             return status
         self._s = candidate

@@ -44,24 +44,27 @@ def test_scalar_functions_equal_reference(kind):
 
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
-def test_scalar_and_array_forms_agree_bit_for_bit(kind):
-    """The two forms generated from the one program perform the same operations in the same order."""
+def test_scalar_and_array_forms_agree(kind):
+    """The two forms generated from the one program perform the same operations in the same order, but for
+    the control law's sums, one matrix product in the array form: they agree to rounding."""
     cl = ClosedLoop(PARAMS, kind, 0.6)
     eq = _equations(cl)
     pts = list(_samples(cl, np.random.default_rng(4), 30))
     X, Q = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
     F, (A, B) = eq.rhs(X, Q), eq.jacobians(X, Q)
+    np.testing.assert_array_equal(eq.jacobian_state(X, Q), A)
     for i, (x, q) in enumerate(pts):
         f, J = eq.fjac_floats(x.tolist(), q[0], q[1])
-        np.testing.assert_array_equal(eq.rhs_floats(x.tolist(), q[0], q[1]), F[i])
-        np.testing.assert_array_equal(f, F[i])
-        np.testing.assert_array_equal(J, np.hstack([A[i], B[i]]))
+        np.testing.assert_array_equal(eq.rhs_floats(x.tolist(), q[0], q[1]), f)
+        np.testing.assert_allclose(f, F[i], rtol=0, atol=1e-14 * (1 + np.max(np.abs(F[i]))))
+        np.testing.assert_allclose(J, np.hstack([A[i], B[i]]), rtol=0, atol=1e-14 * (1 + np.max(np.abs(J))))
     # the plant's field (reference bound, 6-slot state) is the same program
     field = eq.plant_field((0.01, -0.02))
     for x in X[:5]:
         padded = np.concatenate([x, np.zeros(6 - x.size)])
-        got = field(*padded.tolist())[: x.size]
-        np.testing.assert_array_equal(got, eq.rhs(x, np.array([0.01, -0.02])))
+        got = field(*padded.tolist())
+        np.testing.assert_array_equal(got[: x.size], eq.rhs_floats(x.tolist(), 0.01, -0.02))
+        assert got[x.size:] == (0.0,) * (6 - x.size)
 
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
@@ -155,16 +158,11 @@ def test_scalar_newton_equals_generic_newton(kind, omega0):
 
 def _rhs_vector_form(state, q_ref, g, m, inertia, radius, b, winders, unilateral=False):
     """The closed-loop rhs in its vector form (the reference for the component-wise rhs_raw)."""
-    from cdpr_stability.model.plant import _solve_mass
-
     state, q_ref = np.asarray(state), np.asarray(q_ref)
     q, v = state[..., 0:2], state[..., 2:4]
-    def lin(K, z):                     # K z per cable, (..., 3), as K[:, 0] z0 + K[:, 1] z1 (no BLAS reordering)
-        return z[..., 0, None] * K[:, 0] + z[..., 1, None] * K[:, 1]
-
-    gam = (g.gamma_c + lin(g.Kr, q_ref)) + lin(g.Kp, q) + lin(g.Kd, v)
-    if g.Ki is not None:
-        gam = gam + lin(g.Ki, state[..., 4:6])
+    # the control law as the matrix products it is: Γ = (Γ_c + Kr q_r) + [Kp Kd (Ki)] x
+    K = np.vstack([g.Kp.T, g.Kd.T] + ([g.Ki.T] if g.Ki is not None else []))
+    gam = (g.gamma_c + q_ref @ np.ascontiguousarray(g.Kr.T)) + state @ K
     if unilateral:
         gam = np.maximum(gam, 0.0)
     diff = q[..., None, :] - winders
@@ -172,9 +170,13 @@ def _rhs_vector_form(state, q_ref, g, m, inertia, radius, b, winders, unilateral
     u = diff / d[..., None]
     uv = np.sum(u * v[..., None, :], axis=-1)
     c = (np.sum(v * v, axis=-1)[..., None] - uv * uv) / (radius * d)
-    J = u / radius
-    h = -np.sum(J * (inertia * c + gam)[..., None], axis=-2) - b * v
-    parts = [v, _solve_mass(m, inertia, J, h)] + ([q - q_ref] if g.Ki is not None else [])
+    # h = −Jᵀ(I c + Γ) − b q̇ and M = m I₂ + I JᵀJ, with J = [u_kᵀ/R]
+    h = -np.sum(u * ((inertia * c + gam) / radius)[..., None], axis=-2) - b * v
+    M = m * np.eye(2) + (inertia / (radius * radius)) * np.sum(u[..., :, :, None] * u[..., :, None, :], axis=-3)
+    det = M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 0, 1]
+    adj_h = np.stack([M[..., 1, 1] * h[..., 0] - M[..., 0, 1] * h[..., 1],
+                      M[..., 0, 0] * h[..., 1] - M[..., 0, 1] * h[..., 0]], axis=-1)
+    parts = [v, adj_h / det[..., None]] + ([q - q_ref] if g.Ki is not None else [])
     return np.concatenate(parts, axis=-1)
 
 

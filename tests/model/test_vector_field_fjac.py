@@ -79,15 +79,27 @@ def test_other_argument_types():
 
 @pytest.mark.parametrize("kind", list(ControllerKind))
 def test_ray_problem_combined_callback(kind):
-    from cdpr_stability.domain import ray_problem
+    from cdpr_stability.domain.problems import RayProblem
+
+    class Counted(RayProblem):
+        calls = 0
+
+        def f_and_jacobians(self, x, p, free=None):
+            Counted.calls += 1
+            return super().f_and_jacobians(x, p, free)
 
     cl = ClosedLoop(vector_field(kind).base_params, kind, 0.6)
-    pb = ray_problem(cl, 0.7, r0=0.05)
-    assert pb._fjac is not None
+    rp = Counted(cl, 0.7)
+    pb = rp.problem(r0=0.05)
     x = np.linspace(-0.05, 0.05, cl.n_states)
     p = pb.p0.copy()
     for idx in ([0], [1], [0, 1], [2, 0], list(range(9))):
-        f, A, P = pb.f_and_jacobians(x, p, idx)
+        f, A, P = rp.f_and_jacobians(x, p, idx)
         np.testing.assert_allclose(f, pb.f(x, p), rtol=1e-13, atol=1e-15)
-        np.testing.assert_allclose(A, pb._jac_x(x, p), rtol=1e-13, atol=1e-15)
-        np.testing.assert_allclose(P, np.asarray(pb._jac_p(x, p))[:, idx], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(A, rp.jac_x(x, p), rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(P, np.asarray(rp.jac_p(x, p))[:, idx], rtol=1e-12, atol=1e-15)
+        # the engine's problem is given the combined callback: one call of it serves its values unchanged
+        before = Counted.calls
+        for got, want in zip(pb.f_and_jacobians(x, p, idx), (f, A, P)):
+            np.testing.assert_array_equal(got, want)
+        assert Counted.calls == before + 1
