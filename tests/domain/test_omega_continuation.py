@@ -49,6 +49,10 @@ def test_pd_fold_and_branch_point_curves():
     fold = continue_omega_ray(P, "pd", 0.0)
     bp = continue_omega_ray(P, "pd", math.pi / 2)
     assert fold.curve_kind == "fold" and bp.curve_kind == "branch_point"
+    # both over the whole range (the line of pitchforks resumed on the mirror line where the engine stopped)
+    for cur in (fold, bp):
+        assert cur.omega0[0] == pytest.approx(0.1) and cur.omega0[-1] == pytest.approx(1.0)
+    np.testing.assert_allclose(bp.states[:, 0], 0.0, atol=1e-3)      # on the +y ray's mirror line
     for cur, phi in ((fold, 0.0), (bp, math.pi / 2)):
         for w in (0.15, 0.9):
             o = ray_oracle(ClosedLoop(P, "pd", w), phi, tol=1e-12)
