@@ -18,9 +18,13 @@ Its analytic Jacobians, with P_k = I₂ − u_k u_kᵀ (∂u_k/∂q = P_k/d_k):
 These formulas exist exactly once, as the straight-line program :data:`PROGRAM` below (one statement a
 line, Python syntax; a name ending in ``_k`` is a per-cable quantity, ``SUM(e_k)`` the sum over the
 cables in cable order, ``LIN(c_k * x + …)`` a linear combination of consecutive inputs with per-cable
-constants: the control law).  A change of the model is an edit of :data:`PROGRAM` (and of this docstring).
+constants: the control law).  A change of the model is an edit of :data:`PROGRAM` (and of this docstring):
+its f statements, and the Jacobian statements derived from them by hand right below, which
+tests/model/test_closed_loop.py checks against complex steps of f.
 Every evaluation path is Python source generated from it on first use (:func:`generated_source` shows
-it), in one of two forms:
+it): generated rather than written out, because the fast paths must stay unrolled for speed and
+hand-unrolled copies next to a reference, held together by tests, meant one change of the model in four
+places.  Two forms:
 
 * **scalar** (one real state as Python floats): every per-cable statement unrolled for the cables
   (``d_0, d_1, d_2``), the gains, winders and constants bound as closure variables.  Numpy's per-call
