@@ -15,6 +15,8 @@ import math
 import sys
 from pathlib import Path
 
+from cdpr_stability.cli.arguments import EXIT_BAD_INPUT, finite, nonnegative, positive
+
 STUDY_OMEGA0 = {"pid": 0.5, "pd": 0.8}
 PAPER_OMEGA0_RANGE = {"pid": (0.2, 0.65), "pd": (0.1, 1.0)}
 #: (option, CDPRParams field, help text with unit, Table I value as printed in --help)
@@ -28,40 +30,6 @@ FIELD_OPTION = {name: "--" + flag.replace("_", "-") for flag, name, _t, _v in PH
 FIELD_OPTION["omega0"] = "--omega0"
 COMMON_JSON_KEYS = ("controller (pd|pid), omega0 [rad/s], params {m [kg], inertia [kg m²], radius [m], b [N s/m], "
                     "xi [-], c_moy [N m], winders [[x, y] m]}, min_tension [N] (the requested minimum)")
-EXIT_BAD_INPUT = 2
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """An argument error is one line and a pointer to --help, not the whole usage block."""
-
-    def error(self, message: str):  # type: ignore[override]
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
-
-
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return v
-
-
-def _positive(text: str) -> float:
-    v = _finite(text)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return v
-
-
-def _nonneg(text: str) -> float:
-    v = _finite(text)
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return v
-
-
 def _plot_file(text: str) -> str:
     if not text.lower().endswith((".png", ".svg")):
         raise argparse.ArgumentTypeError(f"plot file must end in .png or .svg, got {text!r}")
@@ -100,12 +68,12 @@ def _common() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(add_help=False)
     g = p.add_argument_group("model")
     g.add_argument("--controller", choices=("pd", "pid"), default="pid", help="controller (default pid)")
-    g.add_argument("--omega0", type=_positive, metavar="RAD_S",
+    g.add_argument("--omega0", type=positive, metavar="RAD_S",
                    help="natural frequency ω0 [rad/s] (default: PID 0.5, PD 0.8)")
     for flag, _name, text, value in PHYSICAL:
-        g.add_argument("--" + flag.replace("_", "-"), dest=flag, type=_finite, metavar="V",
+        g.add_argument("--" + flag.replace("_", "-"), dest=flag, type=finite, metavar="V",
                        help=f"{text} (default: Table I, {value})")
-    g.add_argument("--min-tension", type=_nonneg, default=0.0, metavar="N",
+    g.add_argument("--min-tension", type=nonnegative, default=0.0, metavar="N",
                    help="minimum cable tension for the usable domain [N] (default 0)")
     o = p.add_argument_group("output")
     o.add_argument("--json", action="store_true", help="print the result as JSON on stdout (keys below)")
@@ -119,7 +87,7 @@ def _epilog(keys: str) -> str:
 
 
 def _angle_option(parser: argparse.ArgumentParser, default: str = "0 and 90") -> None:
-    parser.add_argument("--angle", type=_finite, action="append", metavar="DEG",
+    parser.add_argument("--angle", type=finite, action="append", metavar="DEG",
                         help=f"direction φ of the ray q_r = r (cos φ, sin φ) [deg] (repeatable; default {default})")
 
 
@@ -135,9 +103,7 @@ def _add(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
     for key in ("description", "epilog"):
         if key in kwargs:
             kwargs[key] = textwrap.fill(kwargs[key], width=100, break_on_hyphens=False, break_long_words=False)
-    p = subparsers.add_parser(name, **kwargs)
-    p.__class__ = OneLineParser
-    return p
+    return subparsers.add_parser(name, **kwargs)
 
 
 SPECIAL_KEYS = ("{kind (LP|H|BP|EP), r [m], q_ref [m], position [m], n_unstable_after, omega [rad/s], l1, a}")
@@ -163,7 +129,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        "<engine reason>), r_end [m] (where the stable part in the workspace ends), continuation "
                        "{termination, r_end [m]} (the engine's run)}]"))
     _angle_option(ray)
-    ray.add_argument("--rmax", type=_positive, default=0.6, metavar="M", help="largest r to continue to [m] (default 0.6)")
+    ray.add_argument("--rmax", type=positive, default=0.6, metavar="M", help="largest r to continue to [m] (default 0.6)")
     _export_option(ray, "each ray's branch (Branch.to_csv / to_npz: r, state, eigenvalues, stability, special "
                         "points; one file per ray, FILE_phi<deg>.csv, when there are several)")
     ray.set_defaults(handler=_guard(run_ray))
@@ -226,9 +192,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        "levels}, omega_curves: [{phi_deg [deg], curve_kind, start, omega0_range [rad/s], r_range "
                        "[m], n_points, omega0[] [rad/s], r[] [m], elapsed_s [s], codim2 [{kind, omega0 [rad/s], r [m], q_ref [m], position "
                        "[m], data}], low_end, termination}], verdict {claim, confirmed, summary, met, low_end}"))
-    sur.add_argument("--omega0-min", type=_positive, metavar="RAD_S",
+    sur.add_argument("--omega0-min", type=positive, metavar="RAD_S",
                      help="lowest ω0 [rad/s] (default: the paper's, PID 0.2, PD 0.1)")
-    sur.add_argument("--omega0-max", type=_positive, metavar="RAD_S",
+    sur.add_argument("--omega0-max", type=positive, metavar="RAD_S",
                      help="highest ω0 [rad/s] (default: the paper's, PID 0.65, PD 1.0)")
     sur.add_argument("--levels", type=_count, default=10, metavar="N", help="number of ω0 levels (default 10)")
     sur.add_argument("--jobs", type=_count, default=2, metavar="N", help="worker processes (default 2)")
@@ -243,8 +209,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Signed distance of q_r = (X_R, Y_R) to the usable-domain boundary (+ inside), the "
                     "classification reason and the nearest boundary point and kind.",
         epilog=_epilog("q_ref [m], margin [m] (+ inside), inside, reason, nearest_kind, nearest_point [m], domain_id"))
-    mar.add_argument("x_r", type=_finite, metavar="X_R", help="reference x_r [m]")
-    mar.add_argument("y_r", type=_finite, metavar="Y_R", help="reference y_r [m]")
+    mar.add_argument("x_r", type=finite, metavar="X_R", help="reference x_r [m]")
+    mar.add_argument("y_r", type=finite, metavar="Y_R", help="reference y_r [m]")
     mar.add_argument("--cache-dir", metavar="DIR", help="domain cache directory (default ~/.cache/cdpr_stability)")
     mar.set_defaults(handler=_guard(run_margin))
 
@@ -268,11 +234,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        "settle_time_estimate [s] (to 1e-6 m; stable equilibrium only), events [{kind "
                        "(winder_reached|left_workspace|cable_slack|cable_taut), time [s], index (winder / edge / "
                        "cable, 0-based)}]"))
-    sim.add_argument("x_r", type=_finite, metavar="X_R", help="reference x_r [m]")
-    sim.add_argument("y_r", type=_finite, metavar="Y_R", help="reference y_r [m]")
-    sim.add_argument("--duration", type=_positive, metavar="S",
+    sim.add_argument("x_r", type=finite, metavar="X_R", help="reference x_r [m]")
+    sim.add_argument("y_r", type=finite, metavar="Y_R", help="reference y_r [m]")
+    sim.add_argument("--duration", type=positive, metavar="S",
                      help="simulated time [s] (default: from the slowest mode of the equilibrium, 20 s to 3000 s)")
-    sim.add_argument("--from", dest="start", type=_finite, nargs=2, metavar=("X", "Y"), default=(0.0, 0.0),
+    sim.add_argument("--from", dest="start", type=finite, nargs=2, metavar=("X", "Y"), default=(0.0, 0.0),
                      help="start position at rest [m] (default 0 0)")
     sim.set_defaults(handler=_guard(run_simulate))
 

@@ -13,16 +13,16 @@ import sys
 from collections.abc import Sequence
 
 from cdpr_stability import __version__
+from cdpr_stability.cli.arguments import EXIT_BAD_INPUT, OneLineParser
 
 COMMAND_MODULES = ("cdpr_stability.cli.suite", "cdpr_stability.cli.analysis")
-EXIT_BAD_INPUT = 2
 # stdout closed by the reader (``cdpr-stability domain --json | head -c 10``): the shell's status of a
 # process killed by SIGPIPE (128 + 13), without the BrokenPipeError traceback
 EXIT_BROKEN_PIPE = 141
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="cdpr-stability",
         description="Stability domain of a 3-cable planar CDPR under PD/PID control, and its ROS 2 monitor.",
     )

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 # one parser of positive numbers for every command (a finite number > 0, else a one-line refusal)
-from cdpr_stability.cli.analysis import _positive as _positive_float
+from cdpr_stability.cli.arguments import nonnegative, positive
 
 DEMO_RUNS = (("pid", 0.5), ("pd", 0.8))
 
@@ -36,14 +36,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     up.add_argument("--params", type=Path, help="ROS params YAML (default: the shipped config/params.yaml)")
     up.add_argument("--scenario", type=Path, help="scenario YAML to play (e.g. config/demo_scenario.yaml)")
     up.add_argument("--controller", choices=("pd", "pid"), help="plant controller (default from --params)")
-    up.add_argument("--omega0", type=_positive_float, help="controller natural frequency [rad/s]")
+    up.add_argument("--omega0", type=positive, help="controller natural frequency [rad/s]")
     up.add_argument("--bag-dir", type=Path, help="bag directory to record (default bags/<timestamp>)")
     up.add_argument("--no-record", action="store_true", help="do not start the recorder")
     up.add_argument("--no-monitor", action="store_true", help="do not start the monitor")
     up.add_argument("--viz", action="store_true", help="also start the visualizer (RViz / Foxglove markers)")
     up.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random one per run)")
-    up.add_argument("--duration", type=float, default=0.0, help="stop after S wall seconds (0: no limit)")
-    up.add_argument("--time-scale", type=_positive_float, help="simulated seconds per wall-clock second")
+    up.add_argument("--duration", type=nonnegative, default=0.0, help="stop after S wall seconds [s] (0: no limit)")
+    up.add_argument("--time-scale", type=positive, help="simulated seconds per wall-clock second")
     up.add_argument("--summary", type=Path, help="scenario summary JSON (default <log dir>/summary.json)")
     up.add_argument("--log-dir", type=Path, help="node logs (default: a new temporary directory)")
     up.add_argument("-v", "--verbose", action="store_true", help="also print every node's output")
@@ -55,15 +55,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "--out, a PNG per run, then a summary table.")
     demo.add_argument("--out", type=Path, default=Path("bags"), help="output folder (default bags/)")
     demo.add_argument("--scenario", type=Path, help="scenario YAML (default: the shipped demo_scenario.yaml)")
-    demo.add_argument("--time-scale", type=_positive_float, default=5.0, help="simulated s per wall s (default 5)")
+    demo.add_argument("--time-scale", type=positive, default=5.0, help="simulated s per wall s (default 5)")
     demo.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random one per run)")
     demo.add_argument("--params", type=Path, help="ROS params YAML (default: the shipped config/params.yaml)")
     demo.add_argument("-v", "--verbose", action="store_true", help="also print every node's output")
     demo.set_defaults(handler=run_demo)
 
-    replay = subparsers.add_parser("replay", help="republish a bag with its original timing and QoS")
+    replay = subparsers.add_parser(
+        "replay", help="republish a bag with its original timing and QoS",
+        description="Republish the messages of a bag (a rosbag2 MCAP directory or .mcap file) on the ROS graph, with their recorded timing (scaled by --rate) and each topic's recorded QoS (latched topics stay latched). Only message types known here are replayed; the bag is read with bounded memory and a corrupt file is a one-line error.")
     replay.add_argument("bag", type=Path, help="bag directory (or .mcap file)")
-    replay.add_argument("--rate", type=_positive_float, default=1.0, help="playback speed (default 1)")
+    replay.add_argument("--rate", type=positive, default=1.0, help="playback speed (default 1)")
     replay.add_argument("--topics", nargs="+", help="topics to replay (default: all)")
     replay.add_argument("--domain-id", type=_domain_id, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random one per run)")
     replay.set_defaults(handler=run_replay)

@@ -55,6 +55,24 @@ def test_bad_input_is_one_line_with_the_help_hint_and_exit_2(argv, message):
     assert message in line
 
 
+@pytest.mark.parametrize("argv, prog, message", [
+    (["nosuch"], "cdpr-stability", "invalid choice: 'nosuch'"),
+    (["up", "--duration", "x"], "cdpr-stability up", "argument --duration: not a number: 'x'"),
+    (["up", "--duration", "-1"], "cdpr-stability up", "must be >= 0"),
+    (["replay", "--rate", "0", "bag"], "cdpr-stability replay", "argument --rate: must be > 0"),
+    (["demo", "--domain-id", "500"], "cdpr-stability demo", "--domain-id"),
+])
+def test_top_level_and_suite_errors_are_one_line_too(argv, prog, message):
+    line = _one_line(run(*argv, timeout=60), 2)
+    assert line.startswith(f"{prog}: error: ") and line.endswith("(see --help)")
+    assert message in line
+
+
+def test_replay_describes_itself():
+    text = run("replay", "--help", timeout=60).stdout
+    assert "Republish the messages of a bag" in text and "QoS" in text
+
+
 def test_a_plot_into_a_missing_folder_is_refused_and_nothing_is_created(tmp_path):
     target = tmp_path / "missing" / "deeper" / "x.png"
     line = _one_line(run("ray", "--angle", 0, "--plot", target, timeout=60), 2)
