@@ -157,7 +157,7 @@ def test_scalar_newton_equals_generic_newton(kind, omega0):
 
 
 def _rhs_vector_form(state, q_ref, g, m, inertia, radius, b, winders, unilateral=False):
-    """The closed-loop rhs in its vector form (the reference for the component-wise rhs_raw)."""
+    """The closed-loop rhs in its vector form (the reference for the generated, component-wise array form)."""
     state, q_ref = np.asarray(state), np.asarray(q_ref)
     q, v = state[..., 0:2], state[..., 2:4]
     # the control law as the matrix products it is: Γ = (Γ_c + Kr q_r) + [Kp Kd (Ki)] x

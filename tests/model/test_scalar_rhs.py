@@ -8,7 +8,7 @@ from cdpr_stability.model import CDPRParams, ClosedLoop
 
 @pytest.mark.parametrize("kind, omega0", [("pd", 0.8), ("pid", 0.5), ("pid", 2.0)])
 @pytest.mark.parametrize("unilateral", [False, True])
-def test_scalar_field_matches_closed_loop(kind, omega0, unilateral):
+def test_plant_field_matches_closed_loop(kind, omega0, unilateral):
     closed_loop = ClosedLoop(CDPRParams(), kind, omega0)
     rng = np.random.default_rng(3)
     for _ in range(50):
