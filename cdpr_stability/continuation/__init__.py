@@ -38,18 +38,19 @@ from .errors import (ContinuationError, LocationError, NoConvergenceError, Probl
                      SingularSystemError, StepSizeTooSmallError, TimeLimitError)
 from .settings import ContinuationSettings
 from .problem import ContinuationProblem
-from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason
+from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason, read_export
 from .engine import Analysis, CurveSystem, CurveTracer, merge_directions
 from .equilibrium import EquilibriumSystem, continue_equilibrium, equilibrium_run
 from .normal_forms import first_lyapunov, fold_coefficient
 from .normal_forms_codim2 import bogdanov_takens_coefficients, cusp_coefficient
+from .normal_forms_gh import second_lyapunov
 
 __all__ = [
     "ContinuationError", "LocationError", "NoConvergenceError", "ProblemDefinitionError", "SingularSystemError",
     "StepSizeTooSmallError", "TimeLimitError", "ContinuationSettings", "ContinuationProblem", "Branch", "BranchPoint", "PointKind",
     "SpecialPoint", "TerminationReason", "Analysis", "CurveSystem", "CurveTracer", "merge_directions",
     "EquilibriumSystem", "continue_equilibrium", "equilibrium_run", "first_lyapunov", "fold_coefficient",
-    "cusp_coefficient", "bogdanov_takens_coefficients",
+    "cusp_coefficient", "bogdanov_takens_coefficients", "second_lyapunov", "read_export",
 ]
 
 from .branch_switch import branch_tangents, switch_branch  # noqa: E402

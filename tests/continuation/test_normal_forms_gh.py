@@ -153,3 +153,15 @@ def test_the_gh_points_of_a_hopf_curve_carry_l2():
     gh = hc.special("GH")
     assert len(gh) == 1 and gh[0].p[1] == pytest.approx(0.0, abs=1e-8)
     assert gh[0].data["l2"] == pytest.approx(4 * c2.real, rel=1e-7)
+
+
+def test_l2_is_computed_only_when_normal_forms_are_asked_for():
+    omega, c2 = 1.4, -0.6 + 0.2j
+
+    def f(u, p):
+        return bautin_field(omega, p[1] + 0.4j, c2)[0](u, p)
+    pb = ContinuationProblem(f, [0.0, 0.0], [0.0, -0.5], ["beta", "b2"])
+    st = ContinuationSettings(max_points=80, bounds={"b2": (-1.0, 1.0)}, fun_tol=1e-10, var_tol=1e-10,
+                              compute_normal_forms=False)
+    gh = continue_hopf_curve(pb, (np.zeros(2), np.array([0.0, -0.5])), ("beta", "b2"), st).special("GH")
+    assert len(gh) == 1 and np.isnan(gh[0].data["l2"])

@@ -23,7 +23,8 @@ Cost per point: central differences along ``Re q, Im q`` (4 Jacobians; ``q, p`` 
 ``V, W``) give all four rows of ``G`` (``V`` and ``A V`` lie in ``span(Re q, Im q)``) and the cheap
 ``l1`` (:mod:`.base`); located points use the accurate ``l1``.  Data of located points (with
 ``settings.compute_normal_forms``): BT the coefficients ``a, b`` (:mod:`~.normal_forms_codim2`);
-ZH ``omega``; HH ``omega1, omega2``; GH ``omega, l1``.
+ZH ``omega``; HH ``omega1, omega2``; GH ``omega, l1`` and ``l2`` (the second Lyapunov coefficient on
+MatCont's ``nf_GH`` scale, :func:`~.normal_forms_gh.second_lyapunov`; NaN without ``compute_normal_forms``).
 """
 
 from __future__ import annotations
@@ -391,10 +392,12 @@ class HopfCurveSystem(MinimallyAugmentedSystem):
         if kind == "GH":
             from ..normal_forms_gh import second_lyapunov   # MatCont's nf_GH: l2 at every GH point
             x, p = self.split(z)
-            try:
-                l2 = second_lyapunov(self.problem, x, p, omega)["l2"]
-            except (np.linalg.LinAlgError, ValueError):
-                l2 = float("nan")
+            l2 = float("nan")
+            if self.settings.compute_normal_forms:   # ~90 evaluations of f per GH point: asked for, as BT's a, b
+                try:
+                    l2 = second_lyapunov(self.problem, x, p, omega)["l2"]
+                except (np.linalg.LinAlgError, ValueError):
+                    pass
             return True, {"omega": omega, "l1": an.data.get("l1"), "l2": l2}, None
         return True, {}, None
 
