@@ -261,6 +261,7 @@ def load_run_data(bag_dir: Path, title: str = ""):
             elif kind == "PlantConfiguration" and leaf == "configuration":
                 msg = deserialize_message(message.data, classes[message.topic])
                 data.winders = np.array([(p.x, p.y) for p in msg.winders], dtype=float)
+                data.controller = msg.controller
     data.t_state = np.array(t_state, dtype=float)
     data.sim_time = np.array(sim_time, dtype=float)
     data.position = np.array(position, dtype=float).reshape(-1, 2)

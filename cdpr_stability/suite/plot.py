@@ -38,16 +38,29 @@ class RunData:
     accepted: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     safety_margin: float | None = None
     winders: np.ndarray | None = None
+    controller: str = ""  # "pd" or "pid", from the plant's configuration
 
 
 def plot_run(data: RunData, path: str | Path) -> Path:
+    """Draw the run (:func:`run_figure`) into ``path`` (PNG or SVG by its suffix)."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = run_figure(data)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def run_figure(data: RunData):
+    """The run's figure: the reference plane with the domain, references and the platform's path (one
+    pair of axes, said so), the margin of the reference in force and the cable tensions over time."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig = plt.figure(figsize=(13, 6.5), layout="constrained")
     grid = fig.add_gridspec(2, 2, width_ratios=[1.1, 1.0])
     ax_xy = fig.add_subplot(grid[:, 0])
@@ -67,12 +80,12 @@ def plot_run(data: RunData, path: str | Path) -> Path:
             label, colour = KIND_NAMES.get(int(kind), str(kind)), KIND_COLOURS.get(int(kind), "k")
             mask = kinds == kind
             ax_xy.scatter(vertices[mask, 0], vertices[mask, 1], s=6, color=colour, zorder=2,
-                          label=f"boundary: {label}" if kind not in seen_kinds else None)
+                          label=f"domain boundary (q_r plane): {label}" if kind not in seen_kinds else None)
             seen_kinds.add(int(kind))
     if not data.boundaries:
         ax_xy.text(0.5, 0.97, "no domain recorded", transform=ax_xy.transAxes, ha="center", va="top", color="0.4")
     if len(data.position):
-        ax_xy.plot(data.position[:, 0], data.position[:, 1], color="tab:green", lw=1.5, label="platform q", zorder=3)
+        ax_xy.plot(data.position[:, 0], data.position[:, 1], color="tab:green", lw=1.5, label="platform position q", zorder=3)
         ax_xy.plot(*data.position[-1], "o", color="tab:green", ms=5, zorder=4)
     if len(data.reference):
         ax_xy.plot(data.reference[:, 0], data.reference[:, 1], color="k", lw=1.0, ls="--",
@@ -88,9 +101,14 @@ def plot_run(data: RunData, path: str | Path) -> Path:
     ax_xy.set_aspect("equal", adjustable="datalim")
     ax_xy.set_xlabel("x [m]")
     ax_xy.set_ylabel("y [m]")
-    ax_xy.set_title("trajectory and references over the usable domain")
+    # The domain lives in the reference plane (q_r), the trajectory in the position plane (q): one pair of
+    # axes for both, said so; under a PD the equilibrium of q_r is not q_r itself (no integral action).
+    ax_xy.set_title("reference plane (usable domain, q_r) and platform position q, same axes [m]", fontsize=10)
+    if data.controller == "pd":
+        ax_xy.text(0.5, 0.99, "PD: the platform settles at the equilibrium of q_r, not at q_r (no integral action)",
+                   transform=ax_xy.transAxes, ha="center", va="top", fontsize=7, color="0.3")
     ax_xy.grid(True, alpha=0.3)
-    ax_xy.legend(loc="lower left", fontsize=7, framealpha=0.85)
+    ax_xy.legend(loc="upper right", fontsize=7, framealpha=0.85)
 
     # -- time axis: the plant's simulated time when known (wall time of other topics mapped onto it)
     simulated = len(data.sim_time) == len(data.t_state) and len(data.t_state) > 1
@@ -121,9 +139,7 @@ def plot_run(data: RunData, path: str | Path) -> Path:
 
     if data.title:
         fig.suptitle(data.title)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def format_table(rows: list[dict]) -> str:
