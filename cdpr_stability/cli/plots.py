@@ -275,7 +275,18 @@ def figure_rays(rays: list[dict], winders: np.ndarray, title: str = "") -> "Figu
     cx.set_title("(c) stability along the rays", fontsize=10)
     for axis in (bx, cx):
         axis.grid(alpha=0.3)
-    handles, labels = ax.get_legend_handles_labels()
+    return _figure_legend_below(fig, (ax,), title)
+
+
+def _figure_legend_below(fig, axes, title: str):
+    """One legend for the panels ``axes`` (each label once, in order of appearance), below them, and the
+    title; the figure, laid out."""
+    handles, labels = [], []
+    for axis in axes:
+        for handle, label in zip(*axis.get_legend_handles_labels()):
+            if label not in labels:
+                handles.append(handle)
+                labels.append(label)
     fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), fontsize=8, frameon=False,
                bbox_to_anchor=(0.5, -0.02))
     if title:
@@ -335,18 +346,7 @@ def figure_domain(dom: "StabilityDomain", winders: np.ndarray, title: str = "",
     c.set_xlabel("x_r [m]")
     c.set_ylabel("y_r [m]")
     c.set_title("(c) in the winder triangle", fontsize=10)
-    handles, labels = a.get_legend_handles_labels()
-    hb, lb = b.get_legend_handles_labels()
-    for h, lab in zip(hb, lb):
-        if lab not in labels:
-            handles.append(h)
-            labels.append(lab)
-    fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), fontsize=8, frameon=False,
-               bbox_to_anchor=(0.5, -0.02))
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
-    return fig
+    return _figure_legend_below(fig, (a, b), title)
 
 
 def plot_domain(path: str | Path, dom, winders, title: str = "", *, hopf_arcs=(), dpi: int = 150) -> Path:

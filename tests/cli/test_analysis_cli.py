@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -11,20 +9,9 @@ from pathlib import Path
 import pytest
 
 from cdpr_stability.rosenv import child_environment
+from cli_helpers import REPO, run, run_json
 
-REPO = Path(__file__).resolve().parents[2]
 COMMON = {"controller", "omega0", "params", "min_tension"}
-
-
-def run(*argv, timeout=120):
-    return subprocess.run([sys.executable, "-m", "cdpr_stability.cli.main", *map(str, argv)], cwd=REPO,
-                          env=child_environment(0), capture_output=True, text=True, timeout=timeout)
-
-
-def run_json(*argv, timeout=120) -> dict:
-    proc = run(*argv, "--json", timeout=timeout)
-    assert proc.returncode == 0, proc.stderr
-    return json.loads(proc.stdout)
 
 
 @pytest.fixture(scope="module")

@@ -3,29 +3,13 @@ ray's stable branch really ends, the simulate verdict from the model, JSON keys 
 
 from __future__ import annotations
 
-import json
 import math
 import struct
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from cdpr_stability.rosenv import child_environment
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-def run(*argv, timeout=180):
-    return subprocess.run([sys.executable, "-m", "cdpr_stability.cli.main", *map(str, argv)], cwd=REPO,
-                          env=child_environment(0), capture_output=True, text=True, timeout=timeout)
-
-
-def run_json(*argv, timeout=180) -> dict:
-    proc = run(*argv, "--json", timeout=timeout)
-    assert proc.returncode == 0, proc.stderr
-    return json.loads(proc.stdout)
+from cli_helpers import run, run_json
 
 
 def _one_line(proc, code: int) -> str:
