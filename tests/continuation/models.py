@@ -26,6 +26,17 @@ def brusselator(u, p):
     return np.array([a - (b + 1) * x + x * x * y, b * x - x * x * y])
 
 
+def brusselator_jac_x(u, p):
+    x, y = u
+    _a, b = p
+    return np.array([[-(b + 1) + 2 * x * y, x * x], [b - 2 * x * y, -x * x]])
+
+
+def brusselator_jac_p(u, p):
+    x, _y = u
+    return np.array([[1.0, -x], [0.0, x]])
+
+
 def lorenz(u, p):
     x, y, z = u
     s, r, b = p

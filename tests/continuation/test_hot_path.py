@@ -14,7 +14,7 @@ from cdpr_stability.continuation.equilibrium import EquilibriumSystem
 from cdpr_stability.continuation.events import n_unstable, pair_sum_test, stability_and_pair_sum
 from cdpr_stability.continuation.predictor import Extrapolator, tangent_det
 
-from models import brusselator, lorenz
+from models import brusselator, brusselator_jac_p, brusselator_jac_x, lorenz
 
 
 def _circle():
@@ -134,18 +134,9 @@ def test_eigenvalue_tests_agree_with_the_definitions(n):
 
 
 def _bru_jacs():
-    def jx(u, p):
-        x, y = u
-        a, b = p
-        return np.array([[-(b + 1) + 2 * x * y, x * x], [b - 2 * x * y, -x * x]])
-
-    def jp(u, p):
-        x, y = u
-        return np.array([[1.0, -x], [0.0, x]])
-
     def jp_free(u, p, free):
-        return jp(u, p)[:, free]
-    return jx, jp, jp_free
+        return brusselator_jac_p(u, p)[:, free]
+    return brusselator_jac_x, brusselator_jac_p, jp_free
 
 
 @pytest.mark.parametrize("variant", ["analytic", "analytic_free", "jac_x_only", "complex_step", "fd"])

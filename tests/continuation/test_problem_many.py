@@ -6,17 +6,8 @@ import pytest
 
 from cdpr_stability.continuation import ContinuationProblem
 from models import brusselator
-
-
-def bru_jx(u, p):
-    x, y = u
-    a, b = p
-    return np.array([[-(b + 1) + 2 * x * y, x * x], [b - 2 * x * y, -x * x]])
-
-
-def bru_jp(u, p):
-    x, y = u
-    return np.array([[1.0, -x], [0.0, x]])
+from models import brusselator_jac_p as bru_jp
+from models import brusselator_jac_x as bru_jx
 
 
 def fjac(u, p):
