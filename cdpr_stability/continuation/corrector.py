@@ -17,6 +17,15 @@ point the exact unit tangent and the branch-point determinant come from a third 
 **Hyperplane corrector** (used to locate special points): Newton on
 ``F(z) = 0, d^T (z - z_pred) = 0`` for a fixed direction ``d``, so that a scalar ``s`` along a chord
 parametrises the curve between two computed points.
+
+**Structured Jacobians.** A Jacobian that is not a plain ``numpy.ndarray`` (e.g. the limit cycles'
+:class:`~.collocation.CollocationJacobian`) provides ``dot(v)``, ``sum()``, ``np.asarray(J)`` and
+``bordered(c)``, the factorisation of ``[J; c^T]`` with ``solve(R)`` and ``det()``: every corrector
+here (and :func:`tangent` / :func:`tangent_det`) then solves its bordered systems through it -- the
+same equations, solved by the structure (condensation) instead of a dense LU; the minimum-norm step
+of :func:`gauss_newton` is then the bordered solve ``[J; t^T] dz = (F, 0)`` with ``t`` the null
+vector of ``J`` (``dz`` orthogonal to ``t``, in the row space of ``J``: the minimum-norm solution
+of ``J dz = F``), not a least-squares solve.
 """
 
 from __future__ import annotations
@@ -27,7 +36,8 @@ from typing import Callable
 
 import numpy as np
 
-from .linalg import lu_det, norm, solve, solve_lu
+from . import predictor
+from .linalg import lu_det, norm, solve, solve_lu, unit_last
 
 ResJac = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 Res = Callable[[np.ndarray], np.ndarray]
@@ -83,6 +93,9 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
 
     ``Correction.first_correction`` is ``|dz|`` of the first iteration: the prediction's distance to
     the curve (a caller decides from it whether a chord start is worth it next time)."""
+    if J0 is not None and type(J0) is not np.ndarray:
+        return _moore_penrose_structured(resjac, res, z, v, fun_tol, var_tol, max_iters, max_newton_iters, J0,
+                                         posterior)
     z = z.copy()
     N = z.size
     A = np.empty((N, N))        # bordered matrix [F_z; v^T], refreshed in place
@@ -113,6 +126,9 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
         fresh = J is None or it - it0 < max_newton_iters
         if fresh:
             F, J = resjac(z)
+            if type(J) is not np.ndarray:       # a structured Jacobian: its own bordered solves
+                return _moore_penrose_structured(resjac, res, z, v, fun_tol, var_tol, max_iters, max_newton_iters,
+                                                 None, posterior, (F, J), it, dz_norm, prev, first)
         else:
             F = res(z)
         fn = norm(F)
@@ -168,6 +184,93 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
                       reason=f"no convergence in {max_iters} corrector iterations (|F| = {fn:.2e}, |dz| = {dz_norm:.2e})")
 
 
+def _moore_penrose_structured(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_tol: float,
+                              var_tol: float, max_iters: int, max_newton_iters: int, J0=None, posterior: bool = False,
+                              evaluated=None, it_start: int = 0, dz_norm: float = math.inf, prev: float = math.inf,
+                              first: float = math.inf) -> Correction:
+    """:func:`moore_penrose` for a structured Jacobian (module docstring): the same iteration, each
+    bordered matrix ``[F_z; v^T]`` factorised by ``J.bordered(v)``. ``evaluated = (F, J)``: the
+    residual and Jacobian at ``z`` of iteration ``it_start``, already computed by the caller (with the
+    iteration state ``dz_norm``, ``prev``, ``first`` so far)."""
+    z = z.copy()
+    N = z.size
+    J = None
+    fn = math.inf
+    it0 = it_start
+    if J0 is not None:          # the chord iteration: J0 v = 0, so only the point is corrected
+        F = res(z)
+        fn = norm(F)
+        if not math.isfinite(fn):
+            return Correction(False, z, iterations=0, reason="non-finite residual or Jacobian")
+        rhs = np.zeros(N)
+        rhs[:-1] = F
+        try:
+            dz = J0.bordered(v).solve(rhs)
+        except np.linalg.LinAlgError:
+            return Correction(False, z, iterations=0, reason="singular corrector matrix")
+        z -= dz
+        dz_norm = prev = first = norm(dz)
+        if not math.isfinite(dz_norm):
+            return Correction(False, z, iterations=0, reason="non-finite residual or Jacobian")
+        it0 = 1
+    R = np.zeros((N, 3))        # right-hand sides [F, 0, F_z v; 0, 1, 0]
+    R[-1, 1] = 1.0
+    for it in range(it0, max_iters + 1):
+        fresh = J is None or it - it0 < max_newton_iters
+        if evaluated is not None:
+            (F, J), evaluated = evaluated, None
+        elif fresh:
+            F, J = resjac(z)
+        else:
+            F = res(z)
+        fn = norm(F)
+        if not math.isfinite(fn):
+            return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
+        converged = it > 0 and dz_norm < var_tol and fn < fun_tol
+        if converged and not fresh:
+            F, J = resjac(z)    # the accepted point's own Jacobian
+        if it == max_iters and not converged:
+            break
+        R[:-1, 0] = F
+        final = converged or (posterior and fresh and fn < fun_tol)
+        try:
+            if not final:
+                R[:-1, 2] = J.dot(v)
+            factors = J.bordered(v)
+            sol = factors.solve(R[:, :2] if final else R)
+        except np.linalg.LinAlgError:
+            if converged and math.isfinite(J.sum()):
+                return Correction(True, z, F, J, None, it, first_correction=first)   # the caller's tangent fallback
+            return Correction(False, z, iterations=it, reason="singular corrector matrix")
+        if converged:
+            return _accepted(z, sol[:, 0], F, J, sol[:, 1], factors, it, first)
+        dz = sol[:, 0]
+        if final:
+            dzp = norm(dz)
+            if first == math.inf:
+                first = dzp
+            if dzp < var_tol:
+                return _accepted(z, dz, F, J, sol[:, 1], factors, it + 1, first)
+            R[:-1, 2] = J.dot(v)
+            dv = factors.solve(R[:, 2])     # (not accepted after all: the tangent update, same factors)
+        else:
+            dv = sol[:, 2]
+        v = v - dv
+        nv = norm(v)
+        v /= nv
+        z -= dz
+        dz_norm = norm(dz)
+        if first == math.inf:
+            first = dz_norm
+        if not math.isfinite(dz_norm + nv):     # a non-finite Jacobian poisons the solution
+            return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
+        if it >= 2 and dz_norm > 2.0 * prev:
+            return Correction(False, z, iterations=it + 1, reason=f"corrector diverging (|dz| = {dz_norm:.2e})")
+        prev = dz_norm
+    return Correction(False, z, iterations=max_iters,
+                      reason=f"no convergence in {max_iters} corrector iterations (|F| = {fn:.2e}, |dz| = {dz_norm:.2e})")
+
+
 def _accepted(z_eval: np.ndarray, dz: np.ndarray, F: np.ndarray, J: np.ndarray, t_raw: np.ndarray, factors,
               it: int, first: float) -> Correction:
     """The successful :class:`Correction` at the iterate ``z_eval`` (where ``F``, ``J`` were evaluated)
@@ -180,7 +283,8 @@ def _accepted(z_eval: np.ndarray, dz: np.ndarray, F: np.ndarray, J: np.ndarray, 
         if not math.isfinite(J.sum()):
             return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
         return Correction(True, z, F, J, None, it, first_correction=first, z_eval=z_eval)   # tangent fallback
-    return Correction(True, z, F, J, t_raw / nt, it, "", float(lu_det(factors)) * nt, first, z_eval)
+    d = lu_det(factors) if type(factors) is tuple else factors.det()
+    return Correction(True, z, F, J, t_raw / nt, it, "", float(d) * nt, first, z_eval)
 
 
 def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: float = 1e-12,
@@ -219,13 +323,20 @@ def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: fl
             break
         if best is None or fn < best[0]:
             best = (fn, z.copy(), F, J, chord)
-        A[:-1] = J
         rhs[:-1] = F
         rhs[-1] = d @ (z - z_pred)
-        try:
-            dz = solve(A, rhs)
-        except np.linalg.LinAlgError:
-            dz = np.linalg.lstsq(A, rhs, rcond=None)[0]
+        if type(J) is np.ndarray:
+            A[:-1] = J
+            try:
+                dz = solve(A, rhs)
+            except np.linalg.LinAlgError:
+                dz = np.linalg.lstsq(A, rhs, rcond=None)[0]
+        else:
+            try:
+                dz = J.bordered(d).solve(rhs)
+            except np.linalg.LinAlgError:
+                A[:-1] = np.asarray(J)
+                dz = np.linalg.lstsq(A, rhs, rcond=None)[0]
         z = z - dz
         dn = norm(dz)
         if dn < tol * (1.0 + norm(z)):
@@ -246,15 +357,23 @@ def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: fl
 
 
 def gauss_newton(resjac: ResJac, z: np.ndarray, tol: float, max_iters: int) -> Correction:
-    """Minimum-norm Newton (``dz = lstsq(F_z, F)``) for an under-determined start point correction."""
+    """Minimum-norm Newton for an under-determined start point correction: ``dz = lstsq(F_z, F)`` for a
+    dense Jacobian; for a structured one (module docstring) the bordered solve ``[F_z; t^T] dz = (F, 0)``
+    with ``t`` its null vector (``[F_z; t_ref^T] t = e_N``, ``t_ref`` the previous iteration's ``t``,
+    first the last unit vector), the same minimum-norm step without a least-squares solve."""
     z = z.copy()
     fn = np.inf
+    t_ref = None
     for it in range(max_iters):
         F, J = resjac(z)
-        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(J))):
+        if not (np.all(np.isfinite(F)) and math.isfinite(J.sum())):
             return Correction(False, z, iterations=it, reason="non-finite residual")
         fn = float(np.linalg.norm(F))
-        dz = np.linalg.lstsq(J, F, rcond=None)[0]
+        dz = None
+        if type(J) is not np.ndarray:
+            dz, t_ref = _minimum_norm_step(J, F, t_ref)
+        if dz is None:
+            dz = np.linalg.lstsq(np.asarray(J), F, rcond=None)[0]
         z = z - dz
         if fn < tol and np.linalg.norm(dz) < tol * (1 + np.linalg.norm(z)):
             F, J = resjac(z)
@@ -264,3 +383,44 @@ def gauss_newton(resjac: ResJac, z: np.ndarray, tol: float, max_iters: int) -> C
     if fn < tol:
         return Correction(True, z, F, J, None, max_iters)
     return Correction(False, z, F, J, None, max_iters, reason=f"|F| = {fn:.2e}")
+
+
+def _minimum_norm_step(J, F: np.ndarray, t_ref: np.ndarray | None) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(dz, t)``: the minimum-norm solution of ``J dz = F`` by two bordered solves of a structured
+    ``J`` (:func:`gauss_newton`), and the unit null vector ``t``; ``(None, t_ref)`` when a bordered
+    matrix is singular (the caller then uses least squares)."""
+    N = J.shape[1]
+    ref = unit_last(N) if t_ref is None else t_ref
+    try:
+        t = J.bordered(ref).solve(unit_last(N))
+        nt = norm(t)
+        if not (math.isfinite(nt) and nt > 0.0):
+            return None, t_ref
+        t = t / nt
+        rhs = np.zeros(N)
+        rhs[:-1] = F
+        dz = J.bordered(t).solve(rhs)
+    except np.linalg.LinAlgError:
+        return None, t_ref
+    return (dz, t) if math.isfinite(norm(dz)) else (None, t_ref)
+
+
+def tangent_det(J, t_ref: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`~.predictor.tangent_det` (the unit null vector of ``J`` along ``t_ref`` and
+    ``det([J; t^T])``), by ``J.bordered`` for a structured Jacobian (module docstring)."""
+    if type(J) is np.ndarray:
+        return predictor.tangent_det(J, t_ref)
+    try:
+        factors = J.bordered(t_ref)
+        t = factors.solve(unit_last(J.shape[1]))
+        nt = norm(t)
+        if math.isfinite(nt) and nt > 0.0:
+            return t / nt, float(factors.det()) * nt
+    except np.linalg.LinAlgError:
+        pass
+    return predictor.tangent_det(np.asarray(J), t_ref)
+
+
+def tangent(J, t_ref: np.ndarray) -> np.ndarray:
+    """Unit null vector of ``J`` oriented along ``t_ref`` (:func:`tangent_det`)."""
+    return tangent_det(J, t_ref)[0]

@@ -65,11 +65,11 @@ from typing import Callable, Iterator
 import numpy as np
 from scipy.optimize import brentq
 
-from .corrector import Correction, hyperplane_newton, moore_penrose
+from .corrector import Correction, hyperplane_newton, moore_penrose, tangent, tangent_det
 from .errors import LocationError, StepSizeTooSmallError, TimeLimitError
 from .events import Crossing, ParameterBoundEvent, SignChangeEvent, BifurcationTestEvent, UserFunctionEvent
 from .linalg import norm
-from .predictor import Extrapolator, tangent, tangent_det
+from .predictor import Extrapolator
 from .results import Branch, BranchPoint, PointKind, SpecialPoint, TerminationReason
 from .settings import ContinuationSettings
 

@@ -42,11 +42,11 @@ from typing import Sequence
 
 import numpy as np
 
-from .corrector import gauss_newton, hyperplane_newton
+from .collocation import CollocationJacobian
+from .corrector import gauss_newton, hyperplane_newton, tangent
 from .engine import Analysis, CurveSystem, CurveTracer
 from .errors import NoConvergenceError, ProblemDefinitionError
 from .linalg import eigvals
-from .predictor import tangent
 from .problem import ContinuationProblem
 from .results import Branch
 from .settings import ContinuationSettings
@@ -204,20 +204,15 @@ class LimitCycleSystem(CurveSystem):
         return self._evaluate(z, False)[0]
 
     def residual_jacobian(self, z):
+        """``(F, F_z)``, ``F_z`` in block form (:class:`~.collocation.CollocationJacobian`: the corrector's
+        bordered solves condense it interval by interval)."""
         F, U, T, Fc, A, P = self._evaluate(z, True)
-        n, ncol, ntst, M = self.n, self.ncol, self.ntst, self.M
-        J = np.zeros((self.N - 1, self.N))
-        for j, block in enumerate(self.interval_blocks(A, T)):
-            J[self._block(j)] = block
-        m = ntst * ncol * n
-        J[:m, -2] = -Fc.reshape(-1)
-        J[:m, -1] = -T * P.reshape(-1)
-        J[m: m + n, :n] = np.eye(n)
-        J[m: m + n, (M - 1) * n: M * n] = -np.eye(n)
+        ntst = self.ntst
         # phase row: d/dU_{j,k} sum_i w_i h <L_k(c_i) U_{j,k}, u_old'(c_ji)>
-        row = np.zeros((M, n))
+        row = np.zeros((self.M, self.n))
         np.add.at(row, self.nodes, np.einsum("ik,jin->jkn", self.L, self._phase))
-        J[-1, : M * n] = row.reshape(-1)
+        J = CollocationJacobian(self.interval_blocks(A, T), -Fc.reshape(ntst, -1), -T * P.reshape(ntst, -1), row,
+                                self.n, ntst, self.ncol)
         return F, J
 
     def _block(self, j: int) -> tuple[slice, slice]:
@@ -236,17 +231,24 @@ class LimitCycleSystem(CurveSystem):
         return B.reshape(self.ntst, ncol * n, (ncol + 1) * n)
 
     # ----------------------------------------------------------- analysis
-    def monodromy(self, J: np.ndarray) -> np.ndarray:
+    def monodromy(self, J) -> np.ndarray:
         """``Y(1)`` of ``Y' = T f_x(u) Y``, ``Y(0) = I``, by the collocation blocks of ``J``: per interval
-        ``B_j [Y_{j,0}; Y_{j,1..ncol}] = 0``, so ``Y_{j+1} = -(B_j^{(1..)})^{-1} B_j^{(0)} Y_j`` (last node)."""
+        ``B_j [Y_{j,0}; Y_{j,1..ncol}] = 0``, so ``Y_{j+1} = G_j Y_j``, ``G_j = -(B_j^{(1..)})^{-1} B_j^{(0)}``
+        (its last node rows), which the condensation of ``J`` has computed already."""
         n = self.n
-        # every interval's transfer matrix G_j at once (one batched solve), then their product
-        Bs = np.stack([J[self._block(j)] for j in range(self.ntst)])
-        G = np.linalg.solve(Bs[:, :, n:], -Bs[:, :, :n])[:, -n:, :]
-        Y = G[0]
-        for j in range(1, self.ntst):
-            Y = G[j] @ Y
-        return Y
+        if isinstance(J, CollocationJacobian):
+            G = J.transfer_matrices()
+        else:
+            Bs = np.stack([np.asarray(J)[self._block(j)] for j in range(self.ntst)])
+            G = np.linalg.solve(Bs[:, :, n:], -Bs[:, :, :n])[:, -n:, :]
+        # the product G_{ntst-1} ... G_0, pairwise (log2(ntst) batched products instead of ntst small ones)
+        while G.shape[0] > 1:
+            if G.shape[0] % 2:
+                last = G[-1:]
+                G = np.concatenate([np.matmul(G[1:-1:2], G[0:-1:2]), last])
+            else:
+                G = np.matmul(G[1::2], G[0::2])
+        return G[0]
 
     def analyse(self, z, J, t):
         U, T, _ = self.unpack(z)
