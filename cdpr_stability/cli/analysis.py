@@ -47,7 +47,7 @@ def _export_file(text: str) -> str:
     return text
 
 
-def _count(text: str) -> int:
+def count(text: str) -> int:
     try:
         v = int(text)
     except ValueError:
@@ -58,13 +58,13 @@ def _count(text: str) -> int:
 
 
 def _dpi(text: str) -> int:
-    v = _count(text)
+    v = count(text)
     if not 30 <= v <= 1200:
         raise argparse.ArgumentTypeError(f"must be in [30, 1200], got {text!r}")
     return v
 
 
-def _common() -> argparse.ArgumentParser:
+def model_options() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(add_help=False)
     g = p.add_argument_group("model")
     g.add_argument("--controller", choices=("pd", "pid"), default="pid", help="controller (default pid)")
@@ -82,7 +82,7 @@ def _common() -> argparse.ArgumentParser:
     return p
 
 
-def _epilog(keys: str) -> str:
+def json_epilog(keys: str) -> str:
     return f"JSON keys (--json): {COMMON_JSON_KEYS}; {keys}"
 
 
@@ -91,12 +91,12 @@ def _angle_option(parser: argparse.ArgumentParser, default: str = "0 and 90") ->
                         help=f"direction φ of the ray q_r = r (cos φ, sin φ) [deg] (repeatable; default {default})")
 
 
-def _export_option(parser: argparse.ArgumentParser, what: str) -> None:
+def export_option(parser: argparse.ArgumentParser, what: str) -> None:
     parser.add_argument("--export", type=_export_file, metavar="FILE",
                         help=f"write {what} as .csv (one table) or .npz (arrays by name)")
 
 
-def _add(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
+def add_command(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
     import textwrap
 
     # the raw formatter keeps the text as given: wrapped here for a terminal, words and "codim-2" unbroken
@@ -110,10 +110,10 @@ SPECIAL_KEYS = ("{kind (LP|H|BP|EP), r [m], q_ref [m], position [m], n_unstable_
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    common = _common()
+    common = model_options()
     fmt = argparse.RawDescriptionHelpFormatter
 
-    ray = _add(
+    ray = add_command(
         subparsers, "ray", parents=[common], formatter_class=fmt,
         help="continuation from the centre along rays: first loss of stability and special points",
         description="One-parameter continuation (engine) of the centre equilibrium in r, q_r = r(cos φ, sin φ), "
@@ -122,7 +122,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "loss of stability, where the equilibrium leaves the winder triangle, or at --rmax. --plot: the "
                     "branches in the equilibrium-position plane (paper Figs. 4a/5a) and the bifurcation diagram "
                     "(r against the distance of the equilibrium from the centre).",
-        epilog=_epilog("rays: [{angle_deg [deg], first_instability: {kind (fold|hopf|branch_point|none), r [m], "
+        epilog=json_epilog("rays: [{angle_deg [deg], first_instability: {kind (fold|hopf|branch_point|none), r [m], "
                        "q_ref [m], position [m], omega [rad/s], l1, inside_workspace}, oracle: {kind, r [m]}, "
                        f"special_points: [{SPECIAL_KEYS}], r_workspace [m] (where the equilibrium leaves the winder "
                        "triangle; null: not on the branch), termination (fold|hopf|branch_point|left_workspace|rmax|"
@@ -130,11 +130,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        "{termination, r_end [m]} (the engine's run)}]"))
     _angle_option(ray)
     ray.add_argument("--rmax", type=positive, default=0.6, metavar="M", help="largest r to continue to [m] (default 0.6)")
-    _export_option(ray, "each ray's branch (Branch.to_csv / to_npz: r, state, eigenvalues, stability, special "
+    export_option(ray, "each ray's branch (Branch.to_csv / to_npz: r, state, eigenvalues, stability, special "
                         "points; one file per ray, FILE_phi<deg>.csv, when there are several)")
-    ray.set_defaults(handler=_guard(run_ray))
+    ray.set_defaults(handler=guarded(run_ray))
 
-    dom = _add(
+    dom = add_command(
         subparsers, "domain", parents=[common], formatter_class=fmt,
         help="usable-domain boundary, stable boundary, special points, areas, certification, Hopf criticality",
         description="The usable domain U = stable ∩ tension-feasible ∩ workspace (load_or_compute, cached). "
@@ -144,7 +144,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "--plot: the boundary in the reference plane coloured by vertex kind (zoomed on the domain, "
                     "the winder triangle as an inset) and the stability boundary's image in the "
                     "equilibrium-position plane.",
-        epilog=_epilog("domain_id, area [m²], stable_area [m²], boundary_curve (fold|hopf), kind_counts {kind: "
+        epilog=json_epilog("domain_id, area [m²], stable_area [m²], boundary_curve (fold|hopf), kind_counts {kind: "
                        "vertices}, special_points [{kind, q_ref [m], position [m], data {omega [rad/s], l1, "
                        "phi_deg [deg], r [m], ...}}], certification {samples, min_decay_rate [1/s], certified, "
                        "pockets}, radial_extent {r_min [m], r_max [m]}, info (timings [s]), usable_boundary [[x_r "
@@ -152,10 +152,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        "to_deg, mid_deg [deg], r_mid [m], l1, criticality (supercritical|subcritical|undetermined)}] "
                        "(a Hopf boundary cut at its GH points; [] for a fold boundary)"))
     dom.add_argument("--cache-dir", metavar="DIR", help="domain cache directory (default ~/.cache/cdpr_stability)")
-    _export_option(dom, "the usable and stable boundaries (x_r, y_r, kind; equilibrium x, y)")
-    dom.set_defaults(handler=_guard(run_domain))
+    export_option(dom, "the usable and stable boundaries (x_r, y_r, kind; equilibrium x, y)")
+    dom.set_defaults(handler=guarded(run_domain))
 
-    cyc = _add(
+    cyc = add_command(
         subparsers, "cycles", parents=[common], formatter_class=fmt,
         help="the oscillations born where a ray crosses a Hopf boundary (limit cycles in r)",
         description="For each --angle, the first Hopf point on the ray and the family of limit cycles born "
@@ -166,17 +166,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "9 cycles per ray (--json lists all). A PD boundary has no Hopf point (folds and branch "
                     "points only): no cycles are born on it. --plot: the orbits in the (x, y) plane and their "
                     "position amplitude against r − r_H.",
-        epilog=_epilog("rays: [{angle_deg [deg], r_hopf [m], omega [rad/s], period_at_onset [s], l1, criticality "
+        epilog=json_epilog("rays: [{angle_deg [deg], r_hopf [m], omega [rad/s], period_at_onset [s], l1, criticality "
                        "(supercritical|subcritical|undetermined), cycles: [{r [m], period [s], position_amplitude [m], "
                        "stable, state0 (state on the orbit at t = 0), floquet_multipliers [[re, im]...] (the "
                        "trivial one, closest to 1, included)}]}]"))
     _angle_option(cyc)
-    cyc.add_argument("--points", type=_count, default=40, metavar="N", help="cycles per ray (default 40)")
-    _export_option(cyc, "each family's limit-cycle branch (Branch.to_csv / to_npz: r, period, Floquet "
+    cyc.add_argument("--points", type=count, default=40, metavar="N", help="cycles per ray (default 40)")
+    export_option(cyc, "each family's limit-cycle branch (Branch.to_csv / to_npz: r, period, Floquet "
                         "multipliers, stability; one file per ray, FILE_phi<deg>.csv, when there are several)")
-    cyc.set_defaults(handler=_guard(run_cycles))
+    cyc.set_defaults(handler=guarded(run_cycles))
 
-    sur = _add(
+    sur = add_command(
         subparsers, "surface", parents=[common], formatter_class=fmt,
         help="ω0 sweep of the stability boundary (isolines, 3-D surface) and the (ω0, r) continuation",
         description="Stability boundaries for --levels values of ω0 in [--omega0-min, --omega0-max] on --jobs "
@@ -186,7 +186,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "level are those `domain --omega0 W` lists (CP, BT, ZH, HH on the boundary; GH points of a "
                     "Hopf boundary searched in a second pass). r* is the radius of the first instability along a "
                     "direction.",
-        epilog=_epilog("omega0_range [rad/s], levels: [{omega0 [rad/s], curve (fold|hopf), closed, star_shaped, "
+        epilog=json_epilog("omega0_range [rad/s], levels: [{omega0 [rad/s], curve (fold|hopf), closed, star_shaped, "
                        "area [m²], n_vertices, q_ref [[x_r, y_r] m], codim2 [{kind (CP|BT|ZH|HH|GH), q_ref [m], "
                        "position [m], data {phi_deg [deg], ...}}], elapsed_s [s], error?, gh_error?}], timing {wall_s [s], cpu_s [s], workers, "
                        "levels}, omega_curves: [{phi_deg [deg], curve_kind, start, omega0_range [rad/s], r_range "
@@ -196,27 +196,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="lowest ω0 [rad/s] (default: the paper's, PID 0.2, PD 0.1)")
     sur.add_argument("--omega0-max", type=positive, metavar="RAD_S",
                      help="highest ω0 [rad/s] (default: the paper's, PID 0.65, PD 1.0)")
-    sur.add_argument("--levels", type=_count, default=10, metavar="N", help="number of ω0 levels (default 10)")
-    sur.add_argument("--jobs", type=_count, default=2, metavar="N", help="worker processes (default 2)")
+    sur.add_argument("--levels", type=count, default=10, metavar="N", help="number of ω0 levels (default 10)")
+    sur.add_argument("--jobs", type=count, default=2, metavar="N", help="worker processes (default 2)")
     _angle_option(sur, "0, 30, 90; for the (ω0, r) continuation")
     sur.add_argument("--no-omega-continuation", action="store_true", help="skip the (ω0, r) continuation")
-    _export_option(sur, "the isolines (omega0, x_r, y_r, x, y per vertex)")
-    sur.set_defaults(handler=_guard(run_surface))
+    export_option(sur, "the isolines (omega0, x_r, y_r, x, y per vertex)")
+    sur.set_defaults(handler=guarded(run_surface))
 
-    mar = _add(
+    mar = add_command(
         subparsers, "margin", parents=[common], formatter_class=fmt,
         help="signed margin of a reference to the usable-domain boundary",
         description="Signed distance of q_r = (X_R, Y_R) to the usable-domain boundary (+ inside), the "
                     "classification reason and the nearest boundary point and kind.",
-        epilog=_epilog("q_ref [m], margin [m] (+ inside), inside, reason, nearest_kind, nearest_point [m], domain_id"))
+        epilog=json_epilog("q_ref [m], margin [m] (+ inside), inside, reason, nearest_kind, nearest_point [m], domain_id"))
     mar.add_argument("x_r", type=finite, metavar="X_R", help="reference x_r [m]")
     mar.add_argument("y_r", type=finite, metavar="Y_R", help="reference y_r [m]")
     mar.add_argument("--cache-dir", metavar="DIR", help="domain cache directory (default ~/.cache/cdpr_stability)")
-    mar.set_defaults(handler=_guard(run_margin))
+    mar.set_defaults(handler=guarded(run_margin))
 
     from .response import WORDS
 
-    sim = _add(
+    sim = add_command(
         subparsers, "simulate", parents=[common], formatter_class=fmt,
         help="time response to a reference step (confirms a boundary from inside / outside)",
         description="Integrates the closed loop (model.simulate, DOP853) from rest at --from (default the "
@@ -226,7 +226,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "window by window. Without --duration, the duration follows the slowest mode (e^12 of decay "
                     "or growth and 20 of its periods, 20 s to 3000 s). Events (winder reached, workspace left, a "
                     "cable's tension crossing --min-tension) are listed.",
-        epilog=_epilog(f"q_ref [m], start [m], duration [s], outcome ({'|'.join(WORDS)}), termination, final_time "
+        epilog=json_epilog(f"q_ref [m], start [m], duration [s], outcome ({'|'.join(WORDS)}), termination, final_time "
                        "[s], final_position [m], equilibrium_position [m] (null: none connected to the centre), "
                        "equilibrium_stable, slowest_eigenvalue [re, im] [1/s], observed_min_tension [N], "
                        "amplitude_early, amplitude_late [m] (envelope of the deviation from the equilibrium: first "
@@ -240,11 +240,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="simulated time [s] (default: from the slowest mode of the equilibrium, 20 s to 3000 s)")
     sim.add_argument("--from", dest="start", type=finite, nargs=2, metavar=("X", "Y"), default=(0.0, 0.0),
                      help="start position at rest [m] (default 0 0)")
-    sim.set_defaults(handler=_guard(run_simulate))
+    sim.set_defaults(handler=guarded(run_simulate))
 
 
 # ------------------------------------------------------------------------------ plumbing
-def _guard(handler):
+def guarded(handler):
     """A parameter the model refuses → one line, exit 2 (bad input, like an argument); typed model /
     continuation errors → their message on stderr, exit 1."""
 
@@ -266,7 +266,7 @@ def _guard(handler):
     return run
 
 
-def _setup(args):
+def model_from_args(args):
     from cdpr_stability.model import CDPRParams, validate_omega0
 
     overrides = {name: getattr(args, flag) for flag, name, _t, _v in PHYSICAL if getattr(args, flag) is not None}
@@ -275,12 +275,12 @@ def _setup(args):
     return params, omega0
 
 
-def _header(args, params, omega0) -> dict:
+def json_header(args, params, omega0) -> dict:
     return {"controller": args.controller, "omega0": omega0, "params": params.to_dict(),
             "min_tension": args.min_tension}
 
 
-def _emit(args, result: dict, lines: list[str]) -> None:
+def emit(args, result: dict, lines: list[str]) -> None:
     if args.json:
         json.dump(_jsonable(result), sys.stdout, indent=1)
         sys.stdout.write("\n")
@@ -418,9 +418,9 @@ TERMINATION_WORDS = {"left_workspace": "the equilibrium leaves the winder triang
 def run_ray(args: argparse.Namespace) -> int:
     from cdpr_stability.model import ClosedLoop
 
-    params, omega0 = _setup(args)
+    params, omega0 = model_from_args(args)
     cl = ClosedLoop(params, args.controller, omega0)
-    out = _header(args, params, omega0)
+    out = json_header(args, params, omega0)
     out["rays"] = []
     lines = [f"ray: {_title(args, omega0)}, r ≤ {args.rmax:g} m"]
     plot_rays = []
@@ -457,7 +457,7 @@ def run_ray(args: argparse.Namespace) -> int:
         _plot(args.plot, plot_rays, cl.winders, f"{_title(args, omega0)}: equilibrium branches along rays",
               dpi=args.dpi)
         _saved(args, lines)
-    _emit(args, out, lines)
+    emit(args, out, lines)
     return 0
 
 
@@ -485,13 +485,13 @@ def _kind_name(k: int) -> str:
 def run_domain(args: argparse.Namespace) -> int:
     import numpy as np
 
-    params, omega0 = _setup(args)
+    params, omega0 = model_from_args(args)
     dom = _domain(args, params, omega0)
     counts = {_kind_name(k): int(n) for k, n in zip(*np.unique(dom.kinds, return_counts=True))}
     cert = dom.certification.to_dict()
     sps = [{"kind": s["kind"], "q_ref": s["q_ref"], "position": s["state"][:2], "data": _degrees(s.get("data", {}))}
            for s in dom.special_points]
-    out = dict(_header(args, params, omega0), domain_id=dom.domain_id, area=dom.area, stable_area=dom.stable_area,
+    out = dict(json_header(args, params, omega0), domain_id=dom.domain_id, area=dom.area, stable_area=dom.stable_area,
                boundary_curve=dom.info.get("boundary_curve"), kind_counts=counts, special_points=sps,
                certification=cert, radial_extent={"r_min": float(dom.r.min()), "r_max": float(dom.r.max())},
                info=dom.info,
@@ -522,7 +522,7 @@ def run_domain(args: argparse.Namespace) -> int:
         plot_domain(args.plot, dom, params.winders_array, _title(args, omega0), hopf_arcs=out["hopf_arcs"],
                     dpi=args.dpi)
         _saved(args, lines)
-    _emit(args, out, lines)
+    emit(args, out, lines)
     return 0
 
 
@@ -543,9 +543,9 @@ def run_cycles(args: argparse.Namespace) -> int:
     from cdpr_stability.domain.cycles import NoHopfOnRayError, ray_cycles
     from cdpr_stability.model import ClosedLoop
 
-    params, omega0 = _setup(args)
+    params, omega0 = model_from_args(args)
     cl = ClosedLoop(params, args.controller, omega0)
-    out = dict(_header(args, params, omega0), rays=[])
+    out = dict(json_header(args, params, omega0), rays=[])
     lines = [f"cycles: {_title(args, omega0)}"]
     families = []
     for deg in args.angle or [0.0, 90.0]:
@@ -585,7 +585,7 @@ def run_cycles(args: argparse.Namespace) -> int:
         plot_cycles(args.plot, families, f"{_title(args, omega0)}: limit cycles born at the Hopf points",
                     dpi=args.dpi)
         _saved(args, lines)
-    _emit(args, out, lines)
+    emit(args, out, lines)
     return 0
 
 
@@ -686,7 +686,7 @@ def run_surface(args: argparse.Namespace) -> int:
 
     from .progress import Progress
 
-    params, _ = _setup(args)
+    params, _ = model_from_args(args)
     lo = args.omega0_min if args.omega0_min is not None else PAPER_OMEGA0_RANGE[args.controller][0]
     hi = args.omega0_max if args.omega0_max is not None else PAPER_OMEGA0_RANGE[args.controller][1]
     if not lo < hi and not (lo == hi and args.levels == 1 and args.no_omega_continuation):
@@ -700,7 +700,7 @@ def run_surface(args: argparse.Namespace) -> int:
     bar.close()
     timing = {k: v for k, v in sweep_mod.LAST_SWEEP.items() if k != "worker_pids"}
     _add_gh(params, args.controller, levels, args.jobs)
-    out = dict(_header(args, params, None), omega0_range=[lo, hi], timing=timing)
+    out = dict(json_header(args, params, None), omega0_range=[lo, hi], timing=timing)
     out.pop("omega0")
     out["levels"] = []
     for lv in levels:
@@ -751,7 +751,7 @@ def run_surface(args: argparse.Namespace) -> int:
         plot_surface(args.plot, levels, params.winders_array, curves_d,
                      f"{args.controller.upper()}: stability boundary over ω0", dpi=args.dpi)
         _saved(args, lines)
-    _emit(args, out, lines)
+    emit(args, out, lines)
     return 0
 
 
@@ -759,12 +759,12 @@ def run_surface(args: argparse.Namespace) -> int:
 def run_margin(args: argparse.Namespace) -> int:
     import numpy as np
 
-    params, omega0 = _setup(args)
+    params, omega0 = model_from_args(args)
     dom = _domain(args, params, omega0)
     q = np.array([args.x_r, args.y_r])
     d, kinds, near = dom.margin(q[None])
     inside, reason = dom.classify(q)
-    out = dict(_header(args, params, omega0), q_ref=q.tolist(), margin=float(d[0]), inside=bool(inside),
+    out = dict(json_header(args, params, omega0), q_ref=q.tolist(), margin=float(d[0]), inside=bool(inside),
                reason=reason, nearest_kind=_kind_name(kinds[0]), nearest_point=near[0].tolist(),
                domain_id=dom.domain_id)
     lines = [f"margin: q_r={_fmt_xy(q)} m {_title(args, omega0)}: margin {_fmt_m(d[0], '+')} m, "
@@ -776,7 +776,7 @@ def run_margin(args: argparse.Namespace) -> int:
         plot_margin(args.plot, dom, params.winders_array, q, near[0], float(d[0]), reason,
                     _title(args, omega0), dpi=args.dpi)
         _saved(args, lines)
-    _emit(args, out, lines)
+    emit(args, out, lines)
     return 0
 
 
@@ -792,7 +792,7 @@ def run_simulate(args: argparse.Namespace) -> int:
 
     from .response import auto_duration, classify, connected_equilibrium, model_reason
 
-    params, omega0 = _setup(args)
+    params, omega0 = model_from_args(args)
     cl = ClosedLoop(params, args.controller, omega0)
     q = np.array([args.x_r, args.y_r])
     eq = connected_equilibrium(cl, q)
@@ -806,7 +806,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     min_t = float(np.min(res.tensions)) if res.tensions.size else float("nan")
     events = [{"kind": e.kind.value, "time": e.time, "index": e.index} for e in res.events]
     eq_pos = eq.state[0:2].tolist() if eq.state is not None else None
-    out = dict(_header(args, params, omega0), q_ref=q.tolist(), start=list(args.start), duration=duration,
+    out = dict(json_header(args, params, omega0), q_ref=q.tolist(), start=list(args.start), duration=duration,
                outcome=v.outcome, termination=res.termination.value, final_time=float(t[-1]),
                final_position=X[-1, 0:2].tolist(), equilibrium_position=eq_pos, equilibrium_stable=eq.stable,
                slowest_eigenvalue=eq.slowest, observed_min_tension=min_t, amplitude_early=v.amplitude_early,
@@ -837,5 +837,5 @@ def run_simulate(args: argparse.Namespace) -> int:
                         stable_image=dom.stable_q_eq,
                         dpi=args.dpi)
         _saved(args, lines)
-    _emit(args, out, lines)
+    emit(args, out, lines)
     return 0

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from cdpr_stability import __version__
 from cdpr_stability.cli.arguments import EXIT_BAD_INPUT, OneLineParser
 
-COMMAND_MODULES = ("cdpr_stability.cli.suite", "cdpr_stability.cli.analysis")
+COMMAND_MODULES = ("cdpr_stability.cli.suite", "cdpr_stability.cli.analysis", "cdpr_stability.cli.design")
 # stdout closed by the reader (``cdpr-stability domain --json | head -c 10``): the shell's status of a
 # process killed by SIGPIPE (128 + 13), without the BrokenPipeError traceback
 EXIT_BROKEN_PIPE = 141

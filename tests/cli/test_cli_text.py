@@ -229,6 +229,7 @@ def _help_text(command: str) -> str:
     ["simulate", "0.14", "0", "--controller", "pd", "--duration", "40"],
     ["surface", "--levels", "2", "--omega0-min", "0.45", "--omega0-max", "0.5", "--angle", "0"],
     ["domain"],
+    ["continue", "0.1", "0", "--second", "m", "--range", "0.1", "2"],
 ])
 def test_every_json_key_is_documented_in_the_help(argv, tmp_path):
     if argv[0] in ("margin", "domain"):
