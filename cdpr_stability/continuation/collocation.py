@@ -21,7 +21,8 @@ columns of its interior and right nodes) and columns ``c^T_j``, ``c^alpha_j``,
 transfer matrix (the monodromy matrix is ``G_{ntst-1} ... G_0``). Substituting the interior values
 ``u^I_j`` into the full rows (phase, border: ``r.z = sum_E r_E z_E + sum_j r^I_j . u^I_j``) leaves
 the **reduced system** on the mesh points, ``T`` and ``alpha``: ``(ntst + 1) n + 2`` equations, a
-dense LU (84 x 84 for ``n = 2``, ``ntst = 40``, instead of the 324 x 324 of the whole matrix);
+dense LU (84 x 84 for ``n = 2``, ``ntst = 40``, instead of the 324 x 324 of the whole matrix,
+~0.05 ms instead of ~1.1 ms here);
 the interior values follow by back-substitution. Exact elimination, no approximation: the solution
 is that of ``K x = R``.
 
@@ -64,6 +65,28 @@ def _layout(n: int, ntst: int, ncol: int) -> tuple[np.ndarray, np.ndarray, int]:
     for a in (nodes, interior):
         a.flags.writeable = False
     return nodes, interior, parity % 2
+
+
+@functools.lru_cache(maxsize=32)
+def _reduced_layout(n: int, ntst: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(template, where)`` of the reduced matrix (size ``Nr = (ntst + 1) n + 2``): its constant
+    entries (the identity of ``u_{j+1}`` in the mesh-point rows, the periodicity rows) and the flat
+    positions ``(ntst, n, n + 2)`` of the entries ``W^R_j`` (columns ``u_j``, ``T``, ``alpha``)."""
+    Nr = (ntst + 1) * n + 2
+    K = np.zeros((Nr, Nr))
+    rows = np.arange(ntst * n)
+    K[rows, rows + n] = 1.0
+    m = ntst * n
+    K[m + np.arange(n), np.arange(n)] = 1.0
+    K[m + np.arange(n), ntst * n + np.arange(n)] = -1.0
+    r = (np.arange(ntst)[:, None] * n + np.arange(n)[None, :])[:, :, None]        # (ntst, n, 1)
+    cols = np.empty((ntst, 1, n + 2), dtype=np.intp)
+    cols[:, 0, :n] = np.arange(ntst)[:, None] * n + np.arange(n)[None, :]
+    cols[:, 0, n], cols[:, 0, n + 1] = Nr - 2, Nr - 1
+    where = r * Nr + cols
+    K.flags.writeable = False
+    where.flags.writeable = False
+    return K, where
 
 
 class CollocationJacobian:
@@ -121,7 +144,7 @@ class CollocationJacobian:
         local = U[nodes].reshape(ntst, -1)
         out = np.empty(self.N - 1)
         m = self.blocks.shape[0] * self.blocks.shape[1]
-        out[:m] = (np.einsum("jrc,jc->jr", self.blocks, local) + self.col_T * v[-2]
+        out[:m] = (np.matmul(self.blocks, local[:, :, None])[:, :, 0] + self.col_T * v[-2]
                    + self.col_alpha * v[-1]).reshape(-1)
         out[m: m + n] = U[0] - U[-1]
         out[-1] = float(np.sum(self.phase * U))
@@ -138,14 +161,11 @@ class CollocationJacobian:
         """``(W, S_inv)`` of the module docstring, shapes ``(ntst, ncol n, n + 2)`` and ``(ntst, ncol n,
         ncol n)``; :class:`numpy.linalg.LinAlgError` if an interval's ``S_j`` is singular."""
         if self._cond is None:
-            n, w = self.n, self.ncol * self.n
-            rhs = np.empty((self.ntst, w, n + 2 + w))
-            rhs[:, :, :n] = self.blocks[:, :, :n]
-            rhs[:, :, n] = self.col_T
-            rhs[:, :, n + 1] = self.col_alpha
-            rhs[:, :, n + 2:] = np.eye(w)
-            X = np.linalg.solve(self.blocks[:, :, n:], rhs)
-            self._cond = (X[:, :, : n + 2], X[:, :, n + 2:])
+            n = self.n
+            # S_j^{-1} is kept: the right-hand sides of every later solve are transformed by it
+            S_inv = np.linalg.inv(self.blocks[:, :, n:])
+            ext = np.concatenate([self.blocks[:, :, :n], self.col_T[:, :, None], self.col_alpha[:, :, None]], axis=2)
+            self._cond = (np.matmul(S_inv, ext), S_inv)
         return self._cond
 
     def transfer_matrices(self) -> np.ndarray:
@@ -154,19 +174,22 @@ class CollocationJacobian:
         W = self.condensation()[0]
         return -W[:, -self.n:, : self.n]
 
-    def _condensed_row(self, r: np.ndarray) -> np.ndarray:
-        """A full row ``r`` (length ``N``) with the interior unknowns substituted: its reduced row on
-        ``(mesh points, T, alpha)`` (the constant part goes with the right-hand side, :meth:`_condense_rhs`)."""
+    def _interior_part(self, r: np.ndarray) -> np.ndarray:
+        """The entries of a full row ``r`` (length ``N``) on each interval's interior unknowns,
+        ``(ntst, (ncol - 1) n)``."""
+        interior = _layout(self.n, self.ntst, self.ncol)[1]
+        return r[:-2].reshape(self.M, self.n)[interior].reshape(self.ntst, -1)
+
+    def _condensed_row(self, r: np.ndarray, rI: np.ndarray) -> np.ndarray:
+        """A full row ``r`` (length ``N``, interior part ``rI``) with the interior unknowns substituted:
+        its reduced row on ``(mesh points, T, alpha)`` (its constant part goes with the right-hand side)."""
         n, ntst, ncol = self.n, self.ntst, self.ncol
-        _, interior, _ = _layout(n, ntst, ncol)
         W = self.condensation()[0]
-        Ur = r[:-2].reshape(self.M, n)
-        rI = Ur[interior].reshape(ntst, -1)                              # (ntst, (ncol - 1) n)
-        C = np.einsum("jr,jrc->jc", rI, W[:, : (ncol - 1) * n, :])       # (ntst, n + 2)
+        C = np.matmul(rI[:, None, :], W[:, : (ncol - 1) * n, :])[:, 0, :]     # (ntst, n + 2)
         out = np.empty((ntst + 1) * n + 2)
-        nodes_part = Ur[::ncol].copy()
+        nodes_part = out[:-2].reshape(ntst + 1, n)
+        nodes_part[:] = r[:-2].reshape(self.M, n)[::ncol]
         nodes_part[:-1] -= C[:, :n]
-        out[:-2] = nodes_part.reshape(-1)
         out[-2] = r[-2] - C[:, n].sum()
         out[-1] = r[-1] - C[:, n + 1].sum()
         return out
@@ -176,58 +199,35 @@ class CollocationJacobian:
         if self._red is not None:
             return self._red
         n, ntst = self.n, self.ntst
-        Nr = (ntst + 1) * n + 2
+        template, where = _reduced_layout(n, ntst)
+        K = template.copy()
         W = self.condensation()[0]
-        K = np.zeros((Nr, Nr))
-        WR = W[:, -n:, :]                                               # (ntst, n, n + 2)
-        j = np.arange(ntst)
-        rows = (j[:, None] * n + np.arange(n)[None, :])                 # (ntst, n)
-        # u_{j+1} + WR[:, :, :n] u_j + WR[:, :, n] dT + WR[:, :, n + 1] dalpha
-        K[rows[:, :, None], rows[:, None, :]] = WR[:, :, :n]
-        K[rows[:, :, None], (rows + n)[:, None, :]] += np.eye(n)
-        K[: ntst * n, -2] = WR[:, :, n].reshape(-1)
-        K[: ntst * n, -1] = WR[:, :, n + 1].reshape(-1)
-        m = ntst * n
-        K[m: m + n, :n] = np.eye(n)
-        K[m: m + n, ntst * n: (ntst + 1) * n] -= np.eye(n)
+        # u_{j+1} + W^R_j (u_j, dT, dalpha) = y^R_j
+        K.flat[where] = W[:, -n:, :]
         phase_full = np.zeros(self.N)
         phase_full[:-2] = self.phase.reshape(-1)
-        K[m + n] = self._condensed_row(phase_full)
+        self._phase_I = self._interior_part(phase_full)
+        K[ntst * n + n] = self._condensed_row(phase_full, self._phase_I)
         self._red = K
         return K
 
     def bordered(self, c: np.ndarray) -> "CondensedBordered":
-        """The factorisation of ``[J; c^T]`` (``N x N``) for :meth:`CondensedBordered.solve`."""
+        """The factorisation of ``[J; c^T]`` (``N x N``) for :meth:`CondensedBordered.solve`;
+        :class:`numpy.linalg.LinAlgError` if it is singular."""
+        c = np.asarray(c, dtype=float)
         K = self._reduced_base().copy()
-        K[-1] = self._condensed_row(np.asarray(c, dtype=float))
-        return CondensedBordered(self, np.asarray(c, dtype=float), K)
+        cI = self._interior_part(c)
+        K[-1] = self._condensed_row(c, cI)
+        return CondensedBordered(self, np.vstack([self._phase_I.reshape(-1), cI.reshape(-1)]), K)
 
 
 class CondensedBordered:
-    """``[J; c^T]`` for a :class:`CollocationJacobian` ``J``, solved by condensation (module docstring)."""
+    """``[J; c^T]`` for a :class:`CollocationJacobian` ``J``, solved by condensation (module docstring):
+    ``full_I`` the interior parts of its two full rows (phase, border), ``K`` the reduced matrix."""
 
-    def __init__(self, J: CollocationJacobian, c: np.ndarray, K: np.ndarray) -> None:
-        self.J, self.c, self.K = J, c, K
+    def __init__(self, J: CollocationJacobian, full_I: np.ndarray, K: np.ndarray) -> None:
+        self.J, self.full_I, self.K = J, full_I, K
         self._lu = None
-
-    def _rhs(self, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(reduced right-hand sides, y)`` for right-hand sides ``R`` of shape ``(N, k)``."""
-        J = self.J
-        n, ntst, ncol = J.n, J.ntst, J.ncol
-        _, interior, _ = _layout(n, ntst, ncol)
-        W, S_inv = J.condensation()
-        k = R.shape[1]
-        w = ncol * n
-        m = ntst * w
-        Y = np.matmul(S_inv, R[:m].reshape(ntst, w, k))                 # (ntst, w, k)
-        out = np.empty(((ntst + 1) * n + 2, k))
-        out[: ntst * n] = Y[:, -n:, :].reshape(-1, k)
-        out[ntst * n: (ntst + 1) * n] = R[m: m + n]
-        YI = Y[:, : (ncol - 1) * n, :]
-        for row, full in ((-2, J.phase.reshape(-1)), (-1, self.c[:-2])):
-            rI = full.reshape(J.M, n)[interior].reshape(ntst, -1)
-            out[row] = R[row] - np.einsum("jr,jrk->k", rI, YI)
-        return out, Y
 
     def solve(self, R: np.ndarray) -> np.ndarray:
         """``X`` with ``[J; c^T] X = R`` (``R`` of shape ``(N,)`` or ``(N, k)``)."""
@@ -236,22 +236,32 @@ class CondensedBordered:
         R2 = R[:, None] if vec else R
         J = self.J
         n, ntst, ncol = J.n, J.ntst, J.ncol
-        nodes, interior, _ = _layout(n, ntst, ncol)
-        rr, Y = self._rhs(R2)
+        interior = _layout(n, ntst, ncol)[1]
+        W, S_inv = J.condensation()
+        k = R2.shape[1]
+        w = ncol * n
+        m = ntst * w
+        r = (ncol - 1) * n
+        Y = np.matmul(S_inv, R2[:m].reshape(ntst, w, k))               # y_j = S_j^{-1} r_j
+        rr = np.empty(((ntst + 1) * n + 2, k))
+        rr[: ntst * n] = Y[:, -n:, :].reshape(-1, k)
+        rr[ntst * n: (ntst + 1) * n] = R2[m: m + n]
+        YI = Y[:, :r, :]
+        rr[-2:] = R2[-2:] - self.full_I @ YI.reshape(-1, k)
+        # ?gesv on every solve, not ?getrf once and ?getrs: OpenBLAS threads ?getrs at any size, which
+        # costs milliseconds on a loaded machine instead of microseconds
         lu, piv, xE, info = _dgesv(self.K, rr)
         if info > 0:
             raise LinAlgError("Singular matrix")
         self._lu = (lu, piv)
-        k = R2.shape[1]
         X = np.empty((J.N, k))
         mesh = xE[:-2].reshape(ntst + 1, n, k)
-        W = J.condensation()[0]
         # interior values: y_j - W_j (u_j, dT, dalpha)
         ext = np.empty((ntst, n + 2, k))
         ext[:, :n] = mesh[:-1]
         ext[:, n] = xE[-2]
         ext[:, n + 1] = xE[-1]
-        inner = Y[:, : (ncol - 1) * n, :] - np.matmul(W[:, : (ncol - 1) * n, :], ext)
+        inner = YI - np.matmul(W[:, :r, :], ext)
         XU = X[:-2].reshape(J.M, n, k)
         XU[::ncol] = mesh
         XU[interior] = inner.reshape(ntst, ncol - 1, n, k)
@@ -259,19 +269,17 @@ class CondensedBordered:
         return X[:, 0] if vec else X
 
     def det(self) -> float:
-        """``det [J; c^T]`` (module docstring); may overflow to +-inf for fine meshes."""
+        """``det [J; c^T]`` (module docstring); +-inf where it overflows (fine meshes)."""
         J = self.J
         if self._lu is None:
             self.solve(np.zeros(J.N))
         lu, piv = self._lu
-        swaps = int(np.count_nonzero(piv != np.arange(piv.size)))
-        sign_red, logdet_red = (-1.0) ** swaps, 0.0
         d = np.diagonal(lu)
-        sign_red *= float(np.prod(np.sign(d)))
-        logdet_red = float(np.sum(np.log(np.abs(d))))
+        swaps = int(np.count_nonzero(piv != np.arange(piv.size)))
         s, ld = np.linalg.slogdet(J.blocks[:, :, J.n:])
-        sign = sign_red * float(np.prod(s)) * (-1.0) ** _layout(J.n, J.ntst, J.ncol)[2]
-        total = logdet_red + float(ld.sum())
+        sign = (-1.0) ** (swaps + _layout(J.n, J.ntst, J.ncol)[2]) * float(np.prod(np.sign(d))) * float(np.prod(s))
+        with np.errstate(divide="ignore"):
+            total = float(np.sum(np.log(np.abs(d)))) + float(ld.sum())
         return sign * math.exp(total) if total < 709.0 else sign * math.inf
 
 

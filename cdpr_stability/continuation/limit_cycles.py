@@ -91,6 +91,9 @@ class LimitCycleSystem(CurveSystem):
         self.free = (problem.param_names[self.i],)
         self.param_names = problem.param_names
         self.L, self.D, self.w = collocation_matrices(ncol)
+        self._LD = np.vstack([self.L, self.D])         # values and derivatives at c_i in one product
+        # L[i, k] delta_ab laid out as the blocks' (i, a, k, b) axes, for interval_blocks
+        self._L_ak = self.L[None, :, None, :, None]
         self.set_mesh(np.linspace(0.0, 1.0, ntst + 1))
         self.adapt = int(adapt)
         self._since_adapt = 0
@@ -114,14 +117,17 @@ class LimitCycleSystem(CurveSystem):
 
     def _at_collocation(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``u(c_ji)`` and ``u'(c_ji)`` (per unit tau), shape (ntst, ncol, n)."""
-        blocks = U[self.nodes]                                  # (ntst, ncol + 1, n)
-        return (np.einsum("ik,jkn->jin", self.L, blocks),
-                np.einsum("ik,jkn->jin", self.D, blocks) / self.h[:, None, None])
+        both = np.matmul(self._LD, U[self.nodes])               # (ntst, 2 ncol, n)
+        return both[:, : self.ncol], both[:, self.ncol:] / self.h[:, None, None]
 
     def set_reference(self, U_old: np.ndarray) -> None:
         """The phase condition's reference cycle (its derivative at the collocation points, weighted)."""
         _, dU = self._at_collocation(np.asarray(U_old, dtype=float).reshape(self.M, self.n))
         self._phase = (self.w[None, :, None] * self.h[:, None, None]) * dU     # (ntst, ncol, n)
+        # the phase row of the Jacobian: d/dU_{j,k} sum_i w_i h <L_k(c_i) U_{j,k}, u_old'(c_ji)>
+        row = np.zeros((self.M, self.n))
+        np.add.at(row, self.nodes, np.einsum("ik,jin->jkn", self.L, self._phase))
+        self._phase_row = row
 
     def set_mesh(self, boundaries: np.ndarray) -> None:
         """Interval boundaries ``0 = tau_0 < ... < tau_ntst = 1``; ``h_j`` their widths, ``node_times``
@@ -131,6 +137,10 @@ class LimitCycleSystem(CurveSystem):
         self.h = np.diff(b)
         self.node_times = np.append(interval_points(b, self.ncol), 1.0)
         self._quad = (self.h[:, None] * self.w[None, :]).reshape(-1)    # Gauss weights per collocation point
+        n, ncol = self.n, self.ncol
+        # the constant part of interval_blocks: D[i, k]/h_j delta_ab on the (i, a, k, b) axes
+        self._D_over_h = ((self.D[None, :, :] / self.h[:, None, None])[:, :, None, :, None]
+                          * np.eye(n)[None, None, :, None, :])
         # 8 samples per interval (the nodes among them): the amplitude is a maximum over the polynomial
         self._samples = piecewise_interpolation(b, self.ncol, interval_points(b, 8))
 
@@ -208,11 +218,8 @@ class LimitCycleSystem(CurveSystem):
         bordered solves condense it interval by interval)."""
         F, U, T, Fc, A, P = self._evaluate(z, True)
         ntst = self.ntst
-        # phase row: d/dU_{j,k} sum_i w_i h <L_k(c_i) U_{j,k}, u_old'(c_ji)>
-        row = np.zeros((self.M, self.n))
-        np.add.at(row, self.nodes, np.einsum("ik,jin->jkn", self.L, self._phase))
-        J = CollocationJacobian(self.interval_blocks(A, T), -Fc.reshape(ntst, -1), -T * P.reshape(ntst, -1), row,
-                                self.n, ntst, self.ncol)
+        J = CollocationJacobian(self.interval_blocks(A, T), -Fc.reshape(ntst, -1), -T * P.reshape(ntst, -1),
+                                self._phase_row, self.n, ntst, self.ncol)
         return F, J
 
     def _block(self, j: int) -> tuple[slice, slice]:
@@ -225,9 +232,7 @@ class LimitCycleSystem(CurveSystem):
         """Jacobian of the collocation equations of each interval with respect to its node values:
         ``B_j[(i, a), (k, b)] = D[i, k]/h delta_ab - T L[i, k] f_x(u(c_ji))[a, b]``."""
         n, ncol = self.n, self.ncol
-        eye = np.eye(n)
-        B = (self.D[None, :, :] / self.h[:, None, None])[:, :, None, :, None] * eye[None, None, :, None, :] \
-            - T * np.einsum("ik,jiab->jiakb", self.L, A)
+        B = self._D_over_h - T * (self._L_ak * A[:, :, :, None, :])
         return B.reshape(self.ntst, ncol * n, (ncol + 1) * n)
 
     # ----------------------------------------------------------- analysis
