@@ -28,6 +28,7 @@ PHYSICAL = (("mass", "m", "platform mass m [kg]", "1"),
             ("mean_torque", "c_moy", "mean winding torque C_moy [N m]", "0.05"))
 FIELD_OPTION = {name: "--" + flag.replace("_", "-") for flag, name, _t, _v in PHYSICAL}
 FIELD_OPTION["omega0"] = "--omega0"
+FIELD_OPTION["winders"] = "--params (winders)"
 COMMON_JSON_KEYS = ("controller (pd|pid), omega0 [rad/s], params {m [kg], inertia [kg m²], radius [m], b [N s/m], "
                     "xi [-], c_moy [N m], winders [[x, y] m]}, min_tension [N] (the requested minimum)")
 def _plot_file(text: str) -> str:
@@ -67,7 +68,10 @@ def _dpi(text: str) -> int:
 def model_options() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(add_help=False)
     g = p.add_argument_group("model")
-    g.add_argument("--controller", choices=("pd", "pid"), default="pid", help="controller (default pid)")
+    g.add_argument("--params", metavar="FILE",
+                   help="ROS params file (as `up --params`): controller, ω0, Table I values and winders from its "
+                        "plant section; the options below override it")
+    g.add_argument("--controller", choices=("pd", "pid"), help="controller (default: --params, else pid)")
     g.add_argument("--omega0", type=positive, metavar="RAD_S",
                    help="natural frequency ω0 [rad/s] (default: PID 0.5, PD 0.8)")
     for flag, _name, text, value in PHYSICAL:
@@ -251,9 +255,13 @@ def guarded(handler):
     def run(args: argparse.Namespace) -> int:
         from cdpr_stability.continuation import ContinuationError
         from cdpr_stability.model import ModelError, ModelParameterError
+        from cdpr_stability.rosenv import InputError
 
         try:
             return handler(args)
+        except InputError as error:            # --params FILE: a file from outside, one line
+            print(f"cdpr-stability {args.command}: error: argument --params: {error} (see --help)", file=sys.stderr)
+            return EXIT_BAD_INPUT
         except ModelParameterError as error:
             option = FIELD_OPTION.get(error.field)
             where = f"argument {option}: " if option else ""
@@ -267,11 +275,27 @@ def guarded(handler):
 
 
 def model_from_args(args):
+    """(CDPRParams, ω0) of the command: each value from its option, else from ``--params FILE``'s plant
+    section, else Table I (ω0: the study's, PID 0.5, PD 0.8); ``args.controller`` is resolved the same way."""
+    from cdpr_stability.cli.params_file import plant_values
     from cdpr_stability.model import CDPRParams, validate_omega0
 
-    overrides = {name: getattr(args, flag) for flag, name, _t, _v in PHYSICAL if getattr(args, flag) is not None}
+    from_file = plant_values(args.params) if args.params else {}
+    args.controller = args.controller or from_file.get("controller", "pid")
+    overrides = {name: getattr(args, flag) if getattr(args, flag) is not None else from_file.get(flag)
+                 for flag, name, _t, _v in PHYSICAL}
+    overrides = {name: value for name, value in overrides.items() if value is not None}
+    if "winders" in from_file:
+        overrides["winders"] = from_file["winders"]
     params = CDPRParams().replace(**overrides) if overrides else CDPRParams()
-    omega0 = validate_omega0(args.omega0 if args.omega0 is not None else STUDY_OMEGA0[args.controller])
+    omega0 = validate_omega0(args.omega0 if args.omega0 is not None
+                             else from_file.get("omega0", STUDY_OMEGA0[args.controller]))
+    if args.params:   # what the file and the options resolved to, printed before the result (emit)
+        winders = ", ".join(f"({x:g}, {y:g})" for x, y in params.winders)
+        args.resolved_model = (f"model ({args.params}, options override): {args.controller.upper()} ω0 = {omega0:g} "
+                               f"rad/s, m = {params.m:g} kg, I = {params.inertia:g} kg m², R = {params.radius:g} m, "
+                               f"b = {params.b:g} N s/m, ξ = {params.xi:g}, C_moy = {params.c_moy:g} N m, winders "
+                               f"{winders} m")
     return params, omega0
 
 
@@ -281,6 +305,8 @@ def json_header(args, params, omega0) -> dict:
 
 
 def emit(args, result: dict, lines: list[str]) -> None:
+    if getattr(args, "resolved_model", None):
+        lines = [args.resolved_model, *lines]
     if args.json:
         json.dump(_jsonable(result), sys.stdout, indent=1)
         sys.stdout.write("\n")
