@@ -189,9 +189,16 @@ def _moore_penrose_structured(resjac: ResJac, res: Res, z: np.ndarray, v: np.nda
                               evaluated=None, it_start: int = 0, dz_norm: float = math.inf, prev: float = math.inf,
                               first: float = math.inf) -> Correction:
     """:func:`moore_penrose` for a structured Jacobian (module docstring): the same iteration, each
-    bordered matrix ``[F_z; v^T]`` factorised by ``J.bordered(v)``. ``evaluated = (F, J)``: the
-    residual and Jacobian at ``z`` of iteration ``it_start``, already computed by the caller (with the
-    iteration state ``dz_norm``, ``prev``, ``first`` so far)."""
+    bordered matrix ``[F_z; v^T]`` factorised by ``J.bordered(v)``, and the Jacobian refreshed only
+    where it pays (an evaluation of ``F_z`` costs several residuals here, its condensation is kept):
+    after a fresh iteration the next ones are chord iterations with that Jacobian while they contract,
+    ``rho = |dz_k| / |dz_{k-1}| <= 1/4``; it is refreshed when they do not, after ``max_newton_iters``
+    chord iterations in a row, and at the iterate whose remaining distance to the curve, estimated as
+    ``rho |dz_k|`` (linear convergence of the chord), is below ``var_tol`` -- where the posterior
+    test then needs it (so the accepted iterate has its own Jacobian, as in :func:`moore_penrose`).
+    Convergence is tested as there. ``evaluated = (F, J)``: the residual and Jacobian at ``z`` of
+    iteration ``it_start``, already computed by the caller (with the iteration state ``dz_norm``,
+    ``prev``, ``first`` so far)."""
     z = z.copy()
     N = z.size
     J = None
@@ -215,8 +222,10 @@ def _moore_penrose_structured(resjac: ResJac, res: Res, z: np.ndarray, v: np.nda
         it0 = 1
     R = np.zeros((N, 3))        # right-hand sides [F, 0, F_z v; 0, 1, 0]
     R[-1, 1] = 1.0
+    refresh = True
+    chords = 0
     for it in range(it0, max_iters + 1):
-        fresh = J is None or it - it0 < max_newton_iters
+        fresh = J is None or refresh
         if evaluated is not None:
             (F, J), evaluated = evaluated, None
         elif fresh:
@@ -229,6 +238,7 @@ def _moore_penrose_structured(resjac: ResJac, res: Res, z: np.ndarray, v: np.nda
         converged = it > 0 and dz_norm < var_tol and fn < fun_tol
         if converged and not fresh:
             F, J = resjac(z)    # the accepted point's own Jacobian
+            fresh = True
         if it == max_iters and not converged:
             break
         R[:-1, 0] = F
@@ -266,6 +276,15 @@ def _moore_penrose_structured(resjac: ResJac, res: Res, z: np.ndarray, v: np.nda
             return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
         if it >= 2 and dz_norm > 2.0 * prev:
             return Correction(False, z, iterations=it + 1, reason=f"corrector diverging (|dz| = {dz_norm:.2e})")
+        if fresh:
+            # Newton's step: the next error is ~|dz|^2-small, a chord iteration goes on from here
+            # unless this step is below var_tol already (its successor is then the final iterate)
+            chords = 0
+            refresh = dz_norm < var_tol
+        else:
+            chords += 1
+            rho = dz_norm / prev if prev > 0.0 else 1.0
+            refresh = rho > 0.25 or rho * dz_norm < var_tol or chords >= max_newton_iters
         prev = dz_norm
     return Correction(False, z, iterations=max_iters,
                       reason=f"no convergence in {max_iters} corrector iterations (|F| = {fn:.2e}, |dz| = {dz_norm:.2e})")

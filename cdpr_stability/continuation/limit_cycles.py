@@ -198,11 +198,8 @@ class LimitCycleSystem(CurveSystem):
             A = A.reshape(shape + (n, n))
             P = P.reshape(shape + (n,))
         else:
-            Fc = np.empty(Uc.shape)
             rhs = self.problem.rhs
-            for j in range(shape[0]):
-                for i in range(shape[1]):
-                    Fc[j, i] = rhs(Uc[j, i], p)
+            Fc = np.array([rhs(x, p) for x in Uc.reshape(-1, n)]).reshape(Uc.shape)
         F = np.empty(self.N - 1)
         m = shape[0] * shape[1] * n
         F[:m] = (dUc - T * Fc).reshape(-1)

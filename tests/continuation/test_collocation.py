@@ -78,3 +78,37 @@ def test_minimum_norm_newton_step_is_the_least_squares_one():
 
     gauss_newton(resjac, z, 1e-300, 1)
     assert calls[-1] == pytest.approx(expected, rel=1e-10, abs=1e-12)
+
+
+def test_structured_corrector_matches_the_dense_one_with_fewer_jacobians():
+    """Moore-Penrose from the same prediction off a Brusselator cycle: the block-Jacobian corrector
+    (condensed solves, chord iterations) ends at the dense corrector's point, with fewer Jacobians."""
+    from cdpr_stability.continuation import ContinuationSettings, continue_equilibrium, continue_limit_cycles
+    from cdpr_stability.continuation.corrector import moore_penrose
+
+    pb = ContinuationProblem(lambda u, p: brusselator(u, [p[1], p[0]]), [1.0, 1.5], [1.5, 1.0], ["b", "a"], free="b")
+    h = continue_equilibrium(pb, settings=ContinuationSettings(bounds={"b": (0.5, 3.0)})).special("H")[0]
+    lc = continue_limit_cycles(pb, h, settings=ContinuationSettings(max_points=8, max_step=0.3), ntst=20, adapt=0)
+    pt = lc.points[-1]
+    U = np.asarray(pt.data["profile"])
+    sys_ = LimitCycleSystem(pb, 0, np.asarray(pt.p), 20, 4, U, adapt=0)
+    z = np.concatenate([U.reshape(-1), [pt.data["period"], pt.p[0]]])
+    _, J = sys_.residual_jacobian(z)
+    t = tangent_det(J, np.eye(z.size)[-1])[0]
+    z_pred = z + 0.2 * t + 1e-3 * np.random.default_rng(2).standard_normal(z.size)
+    counts = {"block": 0, "dense": 0}
+
+    def resjac(kind):
+        def f(zz):
+            counts[kind] += 1
+            F, JJ = sys_.residual_jacobian(zz)
+            return F, (JJ if kind == "block" else np.asarray(JJ))
+        return f
+
+    runs = {kind: moore_penrose(resjac(kind), sys_.residual, z_pred, t, 1e-10, 1e-10, 10, 3, posterior=True)
+            for kind in counts}
+    assert runs["block"].ok and runs["dense"].ok
+    assert np.linalg.norm(runs["block"].z - runs["dense"].z) < 1e-9
+    assert np.linalg.norm(sys_.residual(runs["block"].z)) < 1e-10
+    assert abs(runs["block"].v @ runs["dense"].v) == pytest.approx(1.0, abs=1e-10)
+    assert counts["block"] < counts["dense"]
