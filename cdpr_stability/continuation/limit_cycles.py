@@ -92,6 +92,9 @@ class LimitCycleSystem(CurveSystem):
         self.param_names = problem.param_names
         self.L, self.D, self.w = collocation_matrices(ncol)
         self._LD = np.vstack([self.L, self.D])         # values and derivatives at c_i in one product
+        # 8 samples per interval at the fractions k/8 (the nodes among them), the same local basis on
+        # every interval: the amplitude is a maximum over the polynomial
+        self._samples = piecewise_interpolation(np.array([0.0, 1.0]), ncol, np.arange(8) / 8.0)
         # L[i, k] delta_ab laid out as the blocks' (i, a, k, b) axes, for interval_blocks
         self._L_ak = self.L[None, :, None, :, None]
         self.set_mesh(np.linspace(0.0, 1.0, ntst + 1))
@@ -141,8 +144,6 @@ class LimitCycleSystem(CurveSystem):
         # the constant part of interval_blocks: D[i, k]/h_j delta_ab on the (i, a, k, b) axes
         self._D_over_h = ((self.D[None, :, :] / self.h[:, None, None])[:, :, None, :, None]
                           * np.eye(n)[None, None, :, None, :])
-        # 8 samples per interval (the nodes among them): the amplitude is a maximum over the polynomial
-        self._samples = piecewise_interpolation(b, self.ncol, interval_points(b, 8))
 
     def adapted_mesh(self, U: np.ndarray) -> np.ndarray:
         """Boundaries that equidistribute ``|u^(ncol)|^(1/ncol)`` (MatCont's newmeshcycle): on interval
@@ -210,6 +211,12 @@ class LimitCycleSystem(CurveSystem):
     def residual(self, z):
         return self._evaluate(z, False)[0]
 
+    def partial_jacobian(self, z, J):
+        """``(F(z), J)``: the locator's Newton-chord steps keep a nearby point's Jacobian whole -- its
+        periodicity and phase rows do not depend on ``z`` (exact), the collocation blocks are the
+        expensive part (the model's Jacobian at every collocation point)."""
+        return self.residual(z), J
+
     def residual_jacobian(self, z):
         """``(F, F_z)``, ``F_z`` in block form (:class:`~.collocation.CollocationJacobian`: the corrector's
         bordered solves condense it interval by interval)."""
@@ -258,8 +265,9 @@ class LimitCycleSystem(CurveSystem):
         trivial, others = split_trivial(mult)
         n_un = int(np.count_nonzero(np.abs(others) > 1.0 + 1e-9))
         Uc, _ = self._at_collocation(U)
-        mean = np.einsum("q,qn->n", self._quad, Uc.reshape(-1, self.n))
-        amp = float(np.max(np.linalg.norm(self._samples @ U - mean, axis=1)))
+        mean = self._quad @ Uc.reshape(-1, self.n)
+        samples = np.matmul(self._samples, U[self.nodes]).reshape(-1, self.n)
+        amp = float(np.max(np.linalg.norm(samples - mean, axis=1)))
         data = {"period": T, "amplitude": amp, "trivial_multiplier_error": float(abs(mult[trivial] - 1.0)),
                 "profile": U.copy(), "mesh": self.node_times.copy(), "ncol": self.ncol}
         return Analysis(mult, n_un, {"LPC": float(t[-1]), **cycle_tests(others)}, data)
