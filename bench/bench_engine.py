@@ -27,9 +27,11 @@ where a 300-point run is wanted. No assertion on times anywhere (this is a repor
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import pathlib
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -83,6 +85,22 @@ def _dsmax_of(auto: dict, kind: str) -> str:
     """The DSMAX of AUTO's fastest closed-curve run."""
     bestrun = auto[f"{kind}curvebest"]
     return next(f"{ds:g}" for ds in AUTO_DSMAX if auto[f"{kind}curve{ds:g}"] is bestrun)
+
+
+def _children_cpu() -> float:
+    """User + system CPU seconds of the finished child processes (AUTO's executable) so far."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def best_cpu(fn, repeat):
+    """``(result, best wall s, best CPU s)`` of ``repeat`` calls (CPU: this process's ``process_time``)."""
+    out, wall, cpu = None, math.inf, math.inf
+    for _ in range(repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        out = fn()
+        wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+    return out, wall, cpu
 
 
 def best(fn, repeat):
@@ -145,6 +163,7 @@ def main(argv=None) -> int:
 
     rows = []   # (section, what, ours_s, ours_pts, key of the AUTO / bifpy run compared with, or None)
     auto = {}
+    auto_cpu = {}   # (d): CPU seconds of AUTO's executable, best of the repeats
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="bench_engine_"))
     ams = []
     if not args.no_auto:
@@ -164,8 +183,13 @@ def main(argv=None) -> int:
                                                                           RL1=1e9))
                                 for i in range(args.repeat)), key=lambda r: r.wall_s)
             bru.run("bru")      # the HB the cycles restart from
-            auto["brulc"] = min((auto_run_text(bru, f"brulc_{i}", _auto_text("bru.2"), restart_from="bru")
-                                 for i in range(args.repeat)), key=lambda r: r.wall_s)
+            # (d): also the executable's CPU time (user + sys of the child process), best of the repeats
+            lc_runs = []
+            for i in range(args.repeat):
+                c0 = _children_cpu()
+                lc_runs.append(auto_run_text(bru, f"brulc_{i}", _auto_text("bru.2"), restart_from="bru"))
+                auto_cpu["brulc"] = min(auto_cpu.get("brulc", math.inf), _children_cpu() - c0)
+            auto["brulc"] = min(lc_runs, key=lambda r: r.wall_s)
             for kind in ("pid", "pd"):
                 name = f"cdpr_{kind}"
                 cd.run(name)
@@ -248,8 +272,18 @@ def main(argv=None) -> int:
     st_lc = cont.ContinuationSettings(max_points=300, max_step=0.3, init_step=0.01, fun_tol=1e-10, var_tol=1e-10,
                                       bounds={"b": (0.0, 3.05)},
                                       user_functions={"b2.5": lambda x, p: p[0] - 2.5, "b3": lambda x, p: p[0] - 3.0})
-    lc, t = best(lambda: cont.continue_limit_cycles(pb, hb, free="b", settings=st_lc, ntst=40, ncol=4), args.repeat)
+    lc, t, lc_cpu = best_cpu(lambda: cont.continue_limit_cycles(pb, hb, free="b", settings=st_lc, ntst=40, ncol=4),
+                             args.repeat)
     rows.append(("(d) limit cycles", "Brusselator cycles from H to b = 3.05, NTST 40", t, len(lc), "brulc"))
+    # the same run at AUTO's step limit: DSMAX = 0.1 bounds AUTO's arclength, in which the cycle counts
+    # by its L2 norm over the period, ~ |U| / sqrt(M) for our Euclidean norm of the M node values
+    ms_auto = 0.1 * math.sqrt(40 * 4 + 1)
+    lc_a, t_a, lc_a_cpu = best_cpu(lambda: cont.continue_limit_cycles(
+        pb, hb, free="b", settings=st_lc.copy(max_step=ms_auto), ntst=40, ncol=4), args.repeat)
+    rows.append(("(d) limit cycles", f"the same, max_step {ms_auto:.2f} (AUTO's DSMAX in its norm)", t_a, len(lc_a),
+                 "brulc"))
+    lc_uz = [(lc.points[sp.index].p[0], lc.points[sp.index].data["period"]) for sp in lc.special_points
+             if sp.kind.value == "UZ"]
 
     native = {}     # AUTO-07p's own executable, Fortran model: key -> (wall s, points, note)
     for key, r in auto.items():
@@ -272,6 +306,16 @@ def main(argv=None) -> int:
             print(f"(a) {what}: fixed cost (a 2-point run) ours {1e3 * t2:.2f} ms, {name} {1e3 * r2[0]:.2f} ms; "
                   f"per further point ours {1e6 * ours_pt:.1f} us, {name} {1e6 * ref_pt:.1f} us, "
                   f"ratio {ours_pt / ref_pt:.2f}")
+    cpu_auto = auto_cpu.get("brulc")
+    line = (f"(d) CPU time, best of {args.repeat}: ours {1e3 * lc_cpu:.1f} ms ({1e3 * lc_cpu / len(lc):.3f} ms/pt; at "
+            f"max_step {ms_auto:.2f}: {1e3 * lc_a_cpu:.1f} ms, {len(lc_a)} pts)")
+    if cpu_auto is not None and "brulc" in auto:
+        na = auto["brulc"].n_points
+        line += (f", AUTO's executable {1e3 * cpu_auto:.1f} ms ({1e3 * cpu_auto / na:.3f} ms/pt): ratio "
+                 f"{lc_cpu / cpu_auto:.2f}, per point {(lc_cpu / len(lc)) / (cpu_auto / na):.2f}; at max_step "
+                 f"{ms_auto:.2f}: {lc_a_cpu / cpu_auto:.2f}, per point {(lc_a_cpu / len(lc_a)) / (cpu_auto / na):.2f}")
+    print(line)
+    print("(d) periods at the UZ points (b, T): " + ", ".join(f"({b:.12g}, {T:.15g})" for b, T in lc_uz))
     for am in ams:
         am.cleanup()
     shutil.rmtree(tmp, ignore_errors=True)

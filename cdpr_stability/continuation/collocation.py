@@ -177,8 +177,8 @@ class CollocationJacobian:
     def _interior_part(self, r: np.ndarray) -> np.ndarray:
         """The entries of a full row ``r`` (length ``N``) on each interval's interior unknowns,
         ``(ntst, (ncol - 1) n)``."""
-        interior = _layout(self.n, self.ntst, self.ncol)[1]
-        return r[:-2].reshape(self.M, self.n)[interior].reshape(self.ntst, -1)
+        # node j ncol + k of interval j is row (j, k) of the first M - 1 nodes seen as (ntst, ncol, n)
+        return r[: -2 - self.n].reshape(self.ntst, self.ncol, self.n)[:, 1:].reshape(self.ntst, -1)
 
     def _condensed_row(self, r: np.ndarray, rI: np.ndarray) -> np.ndarray:
         """A full row ``r`` (length ``N``, interior part ``rI``) with the interior unknowns substituted:
@@ -236,7 +236,6 @@ class CondensedBordered:
         R2 = R[:, None] if vec else R
         J = self.J
         n, ntst, ncol = J.n, J.ntst, J.ncol
-        interior = _layout(n, ntst, ncol)[1]
         W, S_inv = J.condensation()
         k = R2.shape[1]
         w = ncol * n
@@ -262,9 +261,10 @@ class CondensedBordered:
         ext[:, n] = xE[-2]
         ext[:, n + 1] = xE[-1]
         inner = YI - np.matmul(W[:, :r, :], ext)
-        XU = X[:-2].reshape(J.M, n, k)
-        XU[::ncol] = mesh
-        XU[interior] = inner.reshape(ntst, ncol - 1, n, k)
+        XU = X[: -2 - n].reshape(ntst, ncol, n, k)      # the nodes of each interval but its last
+        XU[:, 0] = mesh[:-1]
+        XU[:, 1:] = inner.reshape(ntst, ncol - 1, n, k)
+        X[-2 - n: -2] = mesh[-1]
         X[-2:] = xE[-2:]
         return X[:, 0] if vec else X
 
