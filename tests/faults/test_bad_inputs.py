@@ -23,10 +23,25 @@ def node_argv(name: str, *ros_args: str) -> list[str]:
     return [sys.executable, "-m", f"cdpr_stability.nodes.{name}", "--ros-args", "-r", "__ns:=/cdpr", *ros_args]
 
 
+def _peak_rss_kib(pid: int, argv) -> int | None:
+    """VmHWM [KiB] of ``pid`` once it runs ``argv`` (its own memory after exec), None before or after."""
+    try:
+        if Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")[:len(argv)] != [os.fsencode(a) for a in argv]:
+            return None       # still the forked copy of this test process
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
 def run_measured(argv, env, *, timeout=60.0, address_space: int | None = None):
     """Run ``argv`` to its end; returns (returncode, stdout, stderr, max RSS [KiB], wall seconds).
 
-    The RSS is the child's own (``wait4``), ``address_space`` caps its virtual memory (RLIMIT_AS)."""
+    The RSS is the peak of the child's own memory after exec (VmHWM, read while it runs): ``wait4``'s
+    ru_maxrss also counts the copy of this test process the child was forked from, which grows with the
+    tests run before.  ``address_space`` caps the child's virtual memory (RLIMIT_AS)."""
     def limit():
         if address_space is not None:
             resource.setrlimit(resource.RLIMIT_AS, (address_space, address_space))
@@ -39,8 +54,10 @@ def run_measured(argv, env, *, timeout=60.0, address_space: int | None = None):
                for k, s in (("out", proc.stdout), ("err", proc.stderr))]
     for reader in readers:
         reader.start()
+    peak = 0
     while True:
-        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+        peak = max(peak, _peak_rss_kib(proc.pid, argv) or 0)
+        pid, status, _usage = os.wait4(proc.pid, os.WNOHANG)
         if pid:
             break
         if time.monotonic() - started > timeout:
@@ -51,8 +68,9 @@ def run_measured(argv, env, *, timeout=60.0, address_space: int | None = None):
     proc.returncode = os.waitstatus_to_exitcode(status)
     for reader in readers:
         reader.join(timeout=10)
+    assert peak > 0, f"{argv[2:4]}: its memory was never sampled"   # a measurement that cannot pass by default
     return (proc.returncode, outputs.get("out", b"").decode(errors="replace"),
-            outputs.get("err", b"").decode(errors="replace"), usage.ru_maxrss, time.monotonic() - started)
+            outputs.get("err", b"").decode(errors="replace"), peak, time.monotonic() - started)
 
 
 def one_line(stderr: str, *, logs: bool = False) -> str:
