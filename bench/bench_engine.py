@@ -17,7 +17,9 @@ Rows:
       and each at its fastest step limit (ours: the default max_step 0.1; AUTO: the fastest of
       DSMAX 0.005 / 0.02 / 0.05 / 0.1), plus ours at the MatCont default tolerances (1e-6);
   (c) cost growth: closed-curve time vs number of points (max_step varied);
-  (d) limit cycles: the Brusselator's periodic orbits from its Hopf point to b = 3.05 (c.bru.2).
+  (d) limit cycles: the Brusselator's periodic orbits from its Hopf point to b = 3.05 (c.bru.2), and
+      the same run at AUTO's step limit (max_step = DSMAX sqrt(M), M the number of mesh nodes: AUTO
+      measures the cycle by its L2 norm over the period); below the tables both tools' CPU times.
 Columns: time (best of --repeat), points, ms/point, and the ratio ours/AUTO of the whole run and
 per point, AUTO timed in the same run (executable wall time, process start included; the one-off
 gfortran compile is not). AUTO's constants are those of bench/auto/ with NMX / STOP / RL changed

@@ -17,9 +17,16 @@ moved to equidistribute ``|u^(ncol)|^(1/ncol)`` and the cycle is interpolated on
 carries its state over (:meth:`~.engine.CurveSystem.remap`). Each point's data hold its ``mesh`` (the
 node times) with its ``profile``.
 
+**Linear algebra**: the Jacobian is kept in block form (:class:`~.collocation.CollocationJacobian`, one
+``ncol n x (ncol + 1) n`` block per interval plus the ``T``, ``alpha`` columns and the phase row); the
+correctors' bordered systems are solved by condensing each interval's interior unknowns (AUTO's and
+MatCont's elimination, all intervals in one batched product), leaving a ``(ntst + 1) n + 2`` system on
+the mesh points, ``T`` and ``alpha`` (:mod:`.collocation`); the Moore-Penrose corrector reuses a
+Jacobian for chord iterations while they contract (:mod:`.corrector`).
+
 Per point: the **Floquet multipliers**, eigenvalues of the monodromy matrix ``Y(1)``, ``Y' = T f_x(u) Y``,
-``Y(0) = I``, solved by the same collocation interval by interval (``Y_{j+1} = G_j Y_j``, ``G_j`` from
-the interval's Jacobian block); the trivial multiplier (closest to 1) is left out of the stability count
+``Y(0) = I``, solved by the same collocation interval by interval (``Y_{j+1} = G_j Y_j``, ``G_j`` the
+interval's transfer matrix from the condensation); the trivial multiplier (closest to 1) is left out of the stability count
 (``n_unstable`` = multipliers with ``|mu| > 1``). Data: ``period`` T, ``amplitude``
 ``max_tau |u(tau) - mean(u)|``, and the cycle itself (``profile``, the ``M x n`` node values; ``BranchPoint.x``
 is ``u(0)``). Detected and located (MatCont's test functions): **LPC**, the fold of cycles (the alpha-component
