@@ -83,11 +83,15 @@ def check_design_point(params: CDPRParams, kind: ControllerKind | str, omega0: f
             f"{worst.imag:+.3g}j has Re >= 0 ({closed_loop.kind.value}, {name('omega0', 'omega0')} {omega0:g} rad/s, "
             f"{name('xi', 'xi')} {params.xi:g})", equilibrium=x, eigenvalues=eigenvalues)
     tensions = closed_loop.cable_tensions(x, q_ref)
-    k = int(np.argmin(tensions))
-    if not tensions[k] > 0.0:
+    slack = [k for k in range(len(tensions)) if not tensions[k] > 0.0]
+    if slack:
+        # every slack cable is named: equal tensions (the paper's triangle) differ only by round-off
+        which = (f"cable {slack[0] + 1} tension" if len(slack) == 1 else
+                 f"cables {', '.join(str(k + 1) for k in slack)} tensions")
+        values = ", ".join(f"{tensions[k]:.3g}" for k in slack)
         return DesignPointCheck(
-            f"cable {k + 1} tension at the centre {tensions[k]:.3g} N ({name('c_moy', 'c_moy')} {params.c_moy:g} N m "
-            f"gives no positive pretension: the centre tensions have the sign of {name('c_moy', 'c_moy')})",
+            f"{which} at the centre {values} N ({name('c_moy', 'c_moy')} {params.c_moy:g} N m gives no positive "
+            f"pretension: the centre tensions have the sign of {name('c_moy', 'c_moy')})",
             equilibrium=x, eigenvalues=eigenvalues, tensions=tensions)
     return DesignPointCheck("", equilibrium=x, eigenvalues=eigenvalues, tensions=tensions)
 

@@ -4,8 +4,12 @@ Subscribes ``reference`` (geometry_msgs/PointStamped, the reference in force, la
 monitor) and ``domain`` (DomainDescription, latched by the monitor); publishes ``state`` (PlantState)
 and ``pose`` (PoseStamped) at ``rate_hz``, and ``configuration`` (PlantConfiguration, transient
 local). Service ``reset`` (std_srvs/Trigger) puts the platform back at the centre at rest. Model
-parameters can be changed at run time; invalid values are refused with the model's reason and the
-running model is kept.
+parameters can be changed at run time. A configuration runs only if its design point is usable
+(:func:`~cdpr_stability.model.design_point.check_design_point`: at q_r = 0 the loop builds, the centre is
+an equilibrium, asymptotically stable, and every cable tension is > 0), so that the monitor can serve it:
+otherwise a change is refused with the reason (one log line, the running configuration kept, nothing
+republished) and a start-up configuration is exit 2 with one line. The declared ranges exclude what can
+never pass (C_moy <= 0: no pretension, see the descriptor texts).
 
 Defence in depth (:mod:`cdpr_stability.gate.plant_guard`): a reference is followed only if the
 ``monitor_node`` of the plant's namespace is the only publisher of ``reference`` and the reference
@@ -29,7 +33,8 @@ from std_srvs.srv import Trigger
 from cdpr_stability.gate.integrity import qualified_name
 from cdpr_stability.gate.plant_guard import GuardDomain, Judgement, PlantReferenceGuard, ReferenceStatus
 from cdpr_stability.model import ClosedLoop, ControllerKind, FixedStepIntegrator, IntegratorStatus, ModelError
-from cdpr_stability.model.parameters import CDPRParams
+from cdpr_stability.model.design_point import check_design_point
+from cdpr_stability.model.parameters import CDPRParams, validate_omega0
 from cdpr_stability.nodes.common import WORKSPACE_FRAME, run_node
 from cdpr_stability.nodes.conversions import configuration_message
 from cdpr_stability.nodes.descriptors import declare_float, declare_value
@@ -46,6 +51,38 @@ MODEL_PARAMETERS = {
     "mean_torque": "c_moy",
 }
 DYNAMIC_PARAMETERS = {"controller", "omega0", "unilateral_cables", *MODEL_PARAMETERS}
+# How the design-point check names the model's fields in a reason: by their ROS parameter names.
+CHECK_NAMES = {"omega0": "omega0", **{field: name for name, field in MODEL_PARAMETERS.items()}}
+
+#: C_moy's lowest accepted value [N m]: the physical bound is C_moy > 0 (see mean_torque's description);
+#: a ROS range is closed, so the bound is a small positive number.
+MIN_MEAN_TORQUE = 1e-6
+# ROS parameter -> [lowest, highest] accepted. A lower bound that is physical says why in DESCRIPTIONS;
+# the upper bounds only keep the numbers sane. The ranges are not narrowed where only the monitor's domain
+# computation struggles: every corner of the box passes the design-point check (tests/nodes/test_plant_design_point.py).
+RANGES = {
+    "omega0": (0.01, 20.0),
+    "mass": (1e-3, 1e3),
+    "inertia": (1e-9, 1.0),
+    "radius": (1e-3, 1.0),
+    "friction": (0.0, 1e3),
+    "damping_ratio": (1e-3, 10.0),
+    "mean_torque": (MIN_MEAN_TORQUE, 10.0),
+}
+DESCRIPTIONS = {
+    "omega0": "Desired closed-loop natural frequency ω0 [rad/s]; > 0: the poles placed at the centre are "
+              "−ξω0 ± jω0√(1−ξ²) (PID also −ξω0), stable only for ω0 > 0.",
+    "mass": "Platform mass m [kg]; > 0.",
+    "inertia": "Winder inertia I [kg m^2]; > 0.",
+    "radius": "Winder radius R [m]; > 0 (a tension is a torque / R).",
+    "friction": "Viscous friction b [N/(m/s)]; >= 0: a negative friction would feed energy in.",
+    "damping_ratio": "Desired damping ratio ξ [-]; > 0: with ξ <= 0 the poles placed at the centre are not in "
+                     "the left half-plane.",
+    "mean_torque": "Constant winding torque C_moy added to every cable [N m]; > 0: at the centre the torques are "
+                   "C_moy·1 projected onto the null space of J0ᵀ, a vector of positive entries when the origin is "
+                   "inside the winder triangle, so every centre tension has the sign of C_moy and C_moy <= 0 "
+                   "gives no pretension (cables would have to push).",
+}
 
 STATUS_CODES = {
     IntegratorStatus.OK: PlantState.STATUS_OK,
@@ -72,14 +109,9 @@ class PlantNode(Node):
         declare_value(self, "controller", "pid", ParameterType.PARAMETER_STRING,
                       "Controller designed at the centre: 'pd' (4 states) or 'pid' (6 states).",
                       constraints="one of: pd, pid")
-        declare_float(self, "omega0", 0.5, 0.01, 20.0, "Desired closed-loop natural frequency ω0 [rad/s].")
-        declare_float(self, "mass", defaults.m, 1e-3, 1e3, "Platform mass m [kg].")
-        declare_float(self, "inertia", defaults.inertia, 1e-9, 1.0, "Winder inertia I [kg m^2].")
-        declare_float(self, "radius", defaults.radius, 1e-3, 1.0, "Winder radius R [m].")
-        declare_float(self, "friction", defaults.b, 0.0, 1e3, "Viscous friction b [N/(m/s)].")
-        declare_float(self, "damping_ratio", defaults.xi, 1e-3, 10.0, "Desired damping ratio ξ [-].")
-        declare_float(self, "mean_torque", defaults.c_moy, -10.0, 10.0,
-                      "Constant winding torque C_moy added to every cable [N m].")
+        declare_float(self, "omega0", 0.5, *RANGES["omega0"], DESCRIPTIONS["omega0"])
+        for name, field in MODEL_PARAMETERS.items():
+            declare_float(self, name, getattr(defaults, field), *RANGES[name], DESCRIPTIONS[name])
         declare_value(self, "unilateral_cables", False, ParameterType.PARAMETER_BOOL,
                       "A slack cable carries zero tension instead of pushing.")
         declare_value(self, "winders", [float(c) for p in defaults.winders for c in p],
@@ -115,7 +147,11 @@ class PlantNode(Node):
         # A reference or a domain whose publisher is not identified yet is judged again at this rate.
         self.create_timer(0.1, self._judge_pending_messages)
 
-        self.integrator = self._build_integrator(self._current_values(), state=None)
+        self.integrator = self._build_integrator(self._current_values(), state=None)   # the model's own checks
+        refusal = check_design_point(self.params, self.controller, self.omega0, names=CHECK_NAMES).reason
+        if refusal:
+            # raised while the node is built: run_node makes it one line naming the origin, and exit 2
+            raise ValueError(f"parameter values: the design point (the centre) is unusable: {refusal}")
         self._reported_status = IntegratorStatus.OK
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -129,12 +165,16 @@ class PlantNode(Node):
         return {name: self.get_parameter(name).value for name in names}
 
     @staticmethod
-    def _closed_loop(values: dict) -> ClosedLoop:
-        """Validated model from parameter values (raises ModelError / ValueError with the reason)."""
+    def _model_params(values: dict) -> CDPRParams:
+        """Validated physical parameters from parameter values (raises ModelError with the reason)."""
         winders = list(values["winders"])
-        params = CDPRParams(**{field: values[name] for name, field in MODEL_PARAMETERS.items()},
-                            winders=tuple(zip(winders[0::2], winders[1::2])))
-        return ClosedLoop(params, ControllerKind(values["controller"]), values["omega0"])
+        return CDPRParams(**{field: values[name] for name, field in MODEL_PARAMETERS.items()},
+                          winders=tuple(zip(winders[0::2], winders[1::2])))
+
+    @classmethod
+    def _closed_loop(cls, values: dict) -> ClosedLoop:
+        """Validated model from parameter values (raises ModelError / ValueError with the reason)."""
+        return ClosedLoop(cls._model_params(values), ControllerKind(values["controller"]), values["omega0"])
 
     def _build_integrator(self, values: dict, state: np.ndarray | None) -> FixedStepIntegrator:
         closed_loop = self._closed_loop(values)
@@ -147,15 +187,32 @@ class PlantNode(Node):
         self.omega0 = float(values["omega0"])
         return integrator
 
+    @classmethod
+    def _refusal(cls, values: dict) -> str:
+        """'' if the configuration ``values`` may run, else why not (one line): the model must accept the
+        values, then the design point must be usable (:func:`~cdpr_stability.model.design_point.check_design_point`:
+        the loop builds, the centre is an equilibrium, asymptotically stable, every cable tension > 0)."""
+        try:
+            params = cls._model_params(values)
+            kind = ControllerKind(values["controller"])
+            omega0 = validate_omega0(values["omega0"])
+        except (ModelError, ValueError) as error:
+            return " ".join(str(error).split())
+        return check_design_point(params, kind, omega0, names=CHECK_NAMES).reason
+
     def _validate_parameters(self, parameters) -> SetParametersResult:
         values = self._current_values()
         for parameter in parameters:
             values[parameter.name] = parameter.value
-        try:
-            self._closed_loop(values)
-        except (ModelError, ValueError) as error:
-            return SetParametersResult(successful=False, reason=f"refused: {error}")
-        return SetParametersResult(successful=True)
+        refusal = self._refusal(values)
+        if not refusal:
+            return SetParametersResult(successful=True)
+        changes = ", ".join(f"{p.name} {p.value!r}" for p in parameters)
+        reason = f"refused {changes}: {refusal}"
+        # the previous configuration stays: nothing is rebuilt or republished (the post-set callback is not called)
+        self.get_logger().warning(f"{reason}; keeping {self.controller.value.upper()} ω0={self.omega0}, "
+                                  f"configuration {self.config_hash}")
+        return SetParametersResult(successful=False, reason=reason)
 
     def _apply_parameters(self, parameters) -> None:
         if not any(p.name in DYNAMIC_PARAMETERS for p in parameters):

@@ -32,14 +32,14 @@ def test_a_negative_mean_torque_gives_negative_tensions_and_is_refused(kind, c_m
     np.testing.assert_allclose(check.equilibrium, 0.0, atol=1e-10)
     assert np.max(check.eigenvalues.real) < 0.0
     np.testing.assert_allclose(check.tensions, c_moy / params.radius, rtol=1e-12)
-    assert check.reason.startswith("cable ") and "tension at the centre" in check.reason
+    assert check.reason.startswith("cables 1, 2, 3 tensions at the centre "), check.reason
     assert f"{c_moy / params.radius:.3g} N" in check.reason and f"c_moy {c_moy:g} N m" in check.reason
     assert "\n" not in check.reason
 
 
 def test_zero_mean_torque_is_no_pretension():
     check = check_design_point(CDPRParams(c_moy=0.0), "pid", 0.5)
-    assert not check.usable and "tension at the centre 0 N" in check.reason
+    assert not check.usable and "cables 1, 2, 3 tensions at the centre 0, 0, 0 N" in check.reason
     np.testing.assert_array_equal(check.tensions, 0.0)
 
 
