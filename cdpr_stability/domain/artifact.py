@@ -30,11 +30,13 @@ import numpy as np
 import cdpr_stability
 
 from ..model import CDPRParams, ClosedLoop, ControllerKind
-from .boundary import compute_stability_boundary
+from ..continuation import ProblemDefinitionError
+from .boundary import BoundaryError, compute_stability_boundary
 from .certify import Certification, certify_interior
 from .kinds import ray_direction
 from .margin import INSIDE, OUTSIDE_WORKSPACE, IndexStateError, MarginIndex, RejectionReasons, scan_rejection_radii
-from .usable import compute_usable, polygon_area
+from .symmetry import detect_symmetry
+from .usable import NonStarShapedDomainError, compute_usable, polygon_area
 from .verify import CacheVerificationError, check_identity, check_structure, read_npz_bounded, spot_check
 
 DEFAULT_SETTINGS: dict[str, Any] = {"n_theta": 720, "boundary_step": None, "dr": 0.01, "certify_rays": 180,
@@ -267,7 +269,16 @@ def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: floa
     gamma_min = min_tension * params.radius     # N -> N m
     t0 = time.perf_counter()
     closed_loop = ClosedLoop(params, kind, omega0)
-    boundary = compute_stability_boundary(closed_loop, step=settings["boundary_step"], detect_gh=settings["detect_gh"])
+    try:
+        boundary = compute_stability_boundary(closed_loop, step=settings["boundary_step"],
+                                              detect_gh=settings["detect_gh"])
+        if not boundary.star_shaped:
+            raise NonStarShapedDomainError("the stability boundary is not star-shaped about the centre")
+    except (BoundaryError, ProblemDefinitionError, NonStarShapedDomainError) as error:
+        # no closed stability curve inside the triangle (none before a tension / workspace limit, a curve
+        # leaving the triangle, a branch running into a winder): the domain from rays from the centre
+        return _compute_from_rays(params, kind, omega0, inputs, closed_loop, gamma_min, settings, t0, error,
+                                  cancelled)
     t1 = time.perf_counter()
     _check_cancelled(cancelled, "the usable domain")
     usable, _scan = compute_usable(closed_loop, boundary, n_theta=settings["n_theta"], gamma_min=gamma_min,
@@ -290,6 +301,38 @@ def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: floa
     return StabilityDomain(inputs, domain_hash(inputs), usable.theta, usable.r, usable.kinds, usable.r_stable,
                            usable.r_tension, usable.r_workspace, usable.stable_kinds, boundary.q_ref, boundary.q_eq,
                            boundary.kinds, r_tension_ray, r_workspace_ray, special_points, certification, info)
+
+
+def _compute_from_rays(params, kind, omega0, inputs, closed_loop, gamma_min, settings, t0, why, cancelled
+                       ) -> StabilityDomain:
+    """The ray-built usable domain (:mod:`.radial`): r*(θ) = the first loss of stability, tension or
+    workspace limit along each ray, its kind what binds; then the same rejection radii and interior
+    certification as the traced path.  ``info["boundary_curve"] = "rays"`` and ``info["rays_because"]``
+    say why the traced path was not used; there are no codim-2 points (none is traced)."""
+    from .certify import connected_equilibria
+    from .radial import compute_ray_domain
+
+    rd = compute_ray_domain(closed_loop, n_theta=settings["n_theta"], gamma_min=gamma_min, dr=settings["dr"])
+    t1 = time.perf_counter()
+    _check_cancelled(cancelled, "the rejection radii")
+    sym = detect_symmetry(closed_loop)
+    r_tension_ray, r_workspace_ray = scan_rejection_radii(closed_loop, rd.theta, gamma_min, dr=settings["dr"],
+                                                          symmetry=sym)
+    t2 = time.perf_counter()
+    _check_cancelled(cancelled, "the certification")
+    vertices = rd.r[:, None] * ray_direction(rd.theta)
+    certification = certify_interior(closed_loop, vertices, n_rays=settings["certify_rays"],
+                                     n_radial=settings["certify_radial"], grid_step=settings["certify_grid"])
+    t3 = time.perf_counter()
+    q_stable = rd.r_stable_cap[:, None] * ray_direction(rd.theta)
+    X, _ok = connected_equilibria(closed_loop, q_stable * (1 - 1e-9), n_steps=12)
+    info = {"boundary_curve": "rays", "rays_because": f"{type(why).__name__}: {why}", "boundary_closed": True,
+            "star_shaped": True, "n_boundary_vertices": int(len(rd.theta)), "time_boundary_s": t1 - t0,
+            "time_usable_s": 0.0, "time_reasons_s": t2 - t1, "time_certify_s": t3 - t2,
+            "time_total_s": t3 - t0, "boundary_traced": "rays", "engine_points": 0, "n_corners": 0}
+    return StabilityDomain(inputs, domain_hash(inputs), rd.theta, rd.r, rd.kinds, rd.r_stable, rd.r_tension,
+                           rd.r_workspace, rd.stable_kinds, q_stable, X[:, 0:2].copy(), rd.stable_kinds.copy(),
+                           r_tension_ray, r_workspace_ray, [], certification, info)
 
 
 def default_cache_dir() -> Path:

@@ -200,7 +200,7 @@ def compute_stability_boundary(cl: ClosedLoop, *, step: float | None = None, phi
         phi0 = 0.0 if phi_start is None else phi_start
     start = ray_oracle(cl, phi0, tol=1e-9)
     if start.kind is BoundaryKind.NONE:
-        raise BoundaryError(f"no loss of stability on the ray φ={phi0}")
+        raise BoundaryError(f"no loss of stability on the ray φ = {np.degrees(phi0):.2f}° up to r = {start.r:.4g} m")
     kind = "hopf" if start.kind is BoundaryKind.HOPF else "fold"
     if step is None:
         step = DEFAULT_STEP[kind]

@@ -42,6 +42,10 @@ class Certification:
                    bool(d["certified"]), dict(d.get("grid", {})))
 
 
+#: homotopy steps of the second try for the samples the fast pass could not follow
+RETRY_STEPS = 60
+
+
 def connected_equilibria(cl: ClosedLoop, Q: np.ndarray, n_steps: int = 10) -> tuple[np.ndarray, np.ndarray]:
     """x*(q) for each target q by homotopy q(s) = s q, s = 1/n … 1 from the centre (batched Newton,
     secant predictor)."""
@@ -111,6 +115,13 @@ def certify_interior(cl: ClosedLoop, boundary_vertices: np.ndarray, *, n_rays: i
     P = np.vstack([np.zeros((1, 2)), P1.reshape(-1, 2), G])
     X = np.vstack([np.zeros((1, n)), Xr.reshape(-1, n), Xg])
     ok = np.concatenate([[True], okr.reshape(-1), okg])
+    if not ok.all():
+        # where the equilibrium moves much faster than the reference (near a winder: dq/dq_r ≫ 1) the
+        # samples' steps above jump too far; those samples get a finer homotopy from the centre of
+        # their own (a sample that still fails stays a pocket)
+        bad = np.flatnonzero(~ok)
+        Xb, okb = connected_equilibria(cl, P[bad], n_steps=RETRY_STEPS)
+        X[bad], ok[bad] = Xb, okb
     max_re = np.empty(len(P))
     for s in range(0, len(P), chunk):
         ev = np.linalg.eigvals(batch_jacobian(cl, X[s:s + chunk], P[s:s + chunk]))

@@ -16,7 +16,8 @@ checked against the model of the REQUESTED configuration, not against what the f
    - inside: on the branch, max Re λ < 0, min_k Γ_k ≥ Γ_min, position strictly inside the triangle;
    - outside, by the vertex's kind: FOLD / BRANCH_POINT: the branch is lost, or its max-Re eigenvalue is
      real and > 0; HOPF: on the branch with a complex pair, Re > 0; TENSION: on the branch with
-     min_k Γ_k < Γ_min; WORKSPACE: on the branch with its position outside the triangle;
+     min_k Γ_k < Γ_min; WORKSPACE: on the branch with its position outside the triangle, or the
+     reference itself outside it (what :class:`.margin.RejectionReasons` refuses as outside_workspace);
 
    and at ``n_interior`` random interior points (a fraction 0.05-0.9 of r_U) stable and feasible.
 
@@ -43,7 +44,7 @@ import numpy as np
 from ..model import ClosedLoop
 from ..model.geometry import edge_distances
 from ._batch import batch_max_real, batch_newton, newton_jacobian
-from .certify import connected_equilibria
+from .certify import RETRY_STEPS, connected_equilibria
 from .kinds import BoundaryKind, ray_direction
 
 #: relative offset of the just-inside / just-outside points (see the module docstring)
@@ -189,6 +190,13 @@ def spot_check(cl: ClosedLoop, gamma_min: float, theta: np.ndarray, r: np.ndarra
     Q = np.vstack([Q_in, Q_int])
     X, on = _on_branch(cl, *connected_equilibria(cl, Q, n_steps=HOMOTOPY_STEPS), Q)
     ok = _feasible_stable(cl, gamma_min, X, Q, on)
+    if not ok.all():
+        # near a winder the equilibrium moves much faster than the reference (dq/dq_r ≫ 1) and the short
+        # homotopy jumps: a finer one from the centre decides before the entry is called wrong
+        b = np.flatnonzero(~ok)
+        Xb, onb = _on_branch(cl, *connected_equilibria(cl, Q[b], n_steps=RETRY_STEPS), Q[b])
+        X[b], on[b] = Xb, onb
+        ok[b] = _feasible_stable(cl, gamma_min, Xb, Q[b], onb)
     n = len(idx)
     bad = np.flatnonzero(~ok[:n] & (r[idx] > tiny))
     if bad.size:
@@ -264,7 +272,10 @@ def _violated(cl, gamma_min, kinds, X, Q, on, fold_near) -> np.ndarray:
     hopf = on & (re > 0.0) & (im > 1e-9)
     lost_at_fold = ~on & fold_near
     tension = (on & (np.min(cl.winding_torques(X, Q), axis=1) < gamma_min)) | lost_at_fold
-    workspace = (on & (np.min(edge_distances(X[:, :2], cl.winders), axis=1) <= 0.0)) | lost_at_fold
+    # the reference itself outside the triangle is refused as outside_workspace (the ray-built domain
+    # ends at the triangle where the PD's static error keeps the equilibrium inside)
+    workspace = ((on & (np.min(edge_distances(X[:, :2], cl.winders), axis=1) <= 0.0)) | lost_at_fold
+                 | (np.min(edge_distances(Q, cl.winders), axis=1) <= 0.0))
     by_kind = {BoundaryKind.FOLD: unstable_real, BoundaryKind.BRANCH_POINT: unstable_real, BoundaryKind.HOPF: hopf,
                BoundaryKind.TENSION: tension, BoundaryKind.WORKSPACE: workspace}
     out = np.zeros(len(kinds), dtype=bool)

@@ -1,0 +1,262 @@
+"""The usable domain from rays from the centre, for configurations whose stability boundary cannot be
+traced as one closed curve inside the winder triangle (no loss of stability before a tension or workspace
+limit, a Hopf / fold curve leaving the triangle or running into a winder, an equilibrium branch ending at
+a winder where the model is singular).
+
+For each direction φ the centre-connected equilibrium x(r) of f(x, r e(φ)) = 0 is marched outward (batched
+Newton from the previous point, same branch = same sign of det ∂f/∂x as at the centre) and
+
+    r*(φ) = inf{ r : max Re λ(∂f/∂x) ≥ 0,  or min_k Γ_k − Γ_min ≤ 0,  or min_j edge_j(q(r)) ≤ 0,
+                 or the branch is lost }
+
+is bracketed by the first failing march step (steps h = min(dr, max(r/4, R_FIRST·size)): geometric
+near the centre, so that a domain much smaller than dr is marched, not jumped over) and bisected (all
+rays together) to :data:`R_TOL` relative.
+The binding constraint at r* labels the vertex: TENSION, WORKSPACE (the equilibrium position on an edge,
+or the branch ending at a winder, where the model is singular: d_k → 0), HOPF (the crossing eigenvalue is
+complex), BRANCH_POINT (real, the branch goes on) or FOLD (real, the branch ends away from a winder).
+
+The polygon r*(φ) e(φ) is the part of U seen from the centre (star-shaped): each ray's segment [0, r*) is
+stable and feasible by construction, up to the march step (an unstable interval shorter than ``dr`` would
+be stepped over, as with :func:`.rays.ray_oracle`; the interior certification samples it again).  Between
+two directions with different kinds the switch angle is bisected in φ (:data:`KIND_REFINE` rounds), so a
+corner is resolved to 2π / (N · 2^rounds).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import ClosedLoop
+from ..model.geometry import edge_distances
+from ._batch import batch_max_real, batch_newton, newton_jacobian
+from .kinds import BoundaryKind, ray_direction
+from .margin import triangle_exit_radius
+from .symmetry import detect_symmetry
+
+#: relative bracket of r* after bisection
+R_TOL = 1e-9
+#: the march's first step, relative to the triangle's size
+R_FIRST = 1e-5
+#: bisection rounds in φ between two directions of different kinds
+KIND_REFINE = 6
+#: |Im λ| above which the crossing eigenvalue is complex (Hopf) [rad/s]
+IM_TOL = 1e-6
+
+
+@dataclass
+class RayDomain:
+    """Radial data of the ray-built usable domain (θ increasing in [−π, π))."""
+
+    theta: np.ndarray
+    r: np.ndarray             # r*(θ)
+    kinds: np.ndarray         # what binds at r*
+    r_stable: np.ndarray      # first loss of stability or end of the branch (inf: neither before r*)
+    r_tension: np.ndarray     # r* where TENSION binds, else inf
+    r_workspace: np.ndarray   # r* where WORKSPACE binds, else inf
+    stable_kinds: np.ndarray  # stability kind per direction (the nearest direction's where none binds)
+    r_stable_cap: np.ndarray  # first loss of stability or branch end, capped at the triangle (stable polygon)
+
+
+def _good(cl: ClosedLoop, X, Q, ok, gamma_min, sign0):
+    """(stable & feasible & on the branch, ok, re, im, min torque margin, min edge distance)."""
+    ok = ok.copy()
+    if ok.any():
+        ok[ok] &= np.sign(np.linalg.det(newton_jacobian(cl, X[ok], Q[ok]))) == sign0
+    re, im = np.full(len(Q), np.inf), np.zeros(len(Q))
+    if ok.any():
+        re[ok], im[ok] = batch_max_real(cl, X[ok], Q[ok])
+    t = np.min(cl.winding_torques(X, Q), axis=1) - gamma_min
+    w = np.min(edge_distances(X[:, 0:2], cl.winders), axis=1)
+    return ok & (re < 0) & (t > 0) & (w > 0), ok, re, im, t, w
+
+
+def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float = 0.004,
+               r_start: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(r_lo, r_hi, X_lo) per ray: the last good and first failing radius (bisected to :data:`R_TOL`;
+    r_hi = inf: good up to 1.001 × the triangle's exit radius) and the equilibrium at r_lo.
+
+    ``r_start``: the march starts at these radii, the equilibria reached from the centre by a homotopy
+    (:func:`.certify.connected_equilibria`) and kept only where they are good (else from r = 0): the
+    kind-switch bisection's rays start at 0.8 × the smaller neighbour's r*, known good by continuity."""
+    theta = np.asarray(theta, dtype=float)
+    N = theta.size
+    e = ray_direction(theta)
+    cap = 1.001 * triangle_exit_radius(cl.winders, theta)
+    n = cl.n_states
+    sign0 = np.sign(np.linalg.det(cl.jacobian_state(np.zeros(n), np.zeros(2))))
+    X = np.zeros((N, n))
+    r_lo = np.zeros(N)
+    if r_start is not None:
+        from .certify import connected_equilibria
+        Q0 = np.asarray(r_start, float)[:, None] * e
+        X0, ok0 = connected_equilibria(cl, Q0, n_steps=8)
+        g0, *_ = _good(cl, X0, Q0, ok0, gamma_min, sign0)
+        X[g0], r_lo[g0] = X0[g0], np.asarray(r_start, float)[g0]
+    r_hi = np.full(N, np.nan)
+    alive = np.ones(N, dtype=bool)
+    scale = float(np.max(cap))
+
+    def good_at(X0, X_from, rr, ee, max_step, max_iter):
+        Q = rr[:, None] * ee
+        Xn, ok = batch_newton(cl, X0, Q, max_step=max_step, max_iter=max_iter)
+        ok &= np.hypot(Xn[:, 0] - X_from[:, 0], Xn[:, 1] - X_from[:, 1]) < 20 * dr
+        g, *_ = _good(cl, Xn, Q, ok, gamma_min, sign0)
+        return g, Xn
+
+    V = np.zeros_like(X)                 # dx/dr from the last two march points (secant predictor)
+    while alive.any():
+        ii = np.flatnonzero(alive)
+        # steps grow geometrically from R_FIRST·size up to dr: a domain far smaller than dr (PD ω0 = 0.1:
+        # r* ~ 1e-3 m; C_moy = 10 N m: ~6e-4 m) is still marched in steps of a quarter of the radius
+        rr = np.minimum(r_lo[ii] + np.minimum(dr, np.maximum(0.25 * r_lo[ii], R_FIRST * scale)), cap[ii])
+        h = rr - r_lo[ii]
+        g, Xn = good_at(X[ii] + V[ii] * h[:, None], X[ii], rr, e[ii], 5 * dr, 15)
+        if not g.all():
+            # the predictor can overshoot where the branch turns fast (near a fold): retry from x(r_lo)
+            b = np.flatnonzero(~g)
+            g[b], Xn[b] = good_at(X[ii[b]], X[ii[b]], rr[b], e[ii[b]], 5 * dr, 15)
+        k = ii[g]
+        V[k] = (Xn[g] - X[k]) / h[g, None]
+        X[k], r_lo[k] = Xn[g], rr[g]
+        r_hi[ii[~g]] = rr[~g]
+        alive[ii[~g]] = False
+        reached = ii[g & (rr >= cap[ii])]
+        r_hi[reached] = np.inf
+        alive[reached] = False
+    m = np.isfinite(r_hi)
+    ii = np.flatnonzero(m)
+    while ii.size:
+        c = 0.5 * (r_lo[ii] + r_hi[ii])
+        # Newton from the last good point (never a predictor: beyond a fold it would pick the sibling)
+        g, Xn = good_at(X[ii], X[ii], c, e[ii], dr, 10)
+        X[ii[g]], r_lo[ii[g]] = Xn[g], c[g]
+        r_hi[ii[~g]] = c[~g]
+        ii = ii[(r_hi[ii] - r_lo[ii]) > R_TOL * np.maximum(r_lo[ii], R_FIRST * scale)]
+    return r_lo, r_hi, X
+
+
+def classify_ends(cl: ClosedLoop, theta: np.ndarray, r_lo: np.ndarray, r_hi: np.ndarray, X_lo: np.ndarray,
+                  gamma_min: float) -> tuple[np.ndarray, np.ndarray]:
+    """(kinds, lost): the binding constraint at each ray's end (module docstring), judged at r_hi by Newton
+    from X_lo, and whether the branch is lost there.  A ray that reached the triangle's exit without
+    failing (r_hi = inf) is WORKSPACE."""
+    N = len(theta)
+    e = ray_direction(theta)
+    n = cl.n_states
+    sign0 = np.sign(np.linalg.det(cl.jacobian_state(np.zeros(n), np.zeros(2))))
+    kinds = np.full(N, int(BoundaryKind.WORKSPACE), dtype=int)
+    lost_out = np.zeros(N, dtype=bool)
+    f = np.isfinite(r_hi)
+    if not f.any():
+        return kinds, lost_out
+    ii = np.flatnonzero(f)
+    Q = r_hi[ii, None] * e[ii]
+    Xh, conv = batch_newton(cl, X_lo[ii], Q, max_step=1e-3)
+    conv &= np.hypot(Xh[:, 0] - X_lo[ii, 0], Xh[:, 1] - X_lo[ii, 1]) < 1e-3
+    _, ok, re, im, t, w = _good(cl, Xh, Q, conv, gamma_min, sign0)
+    k = np.full(ii.size, int(BoundaryKind.FOLD))
+    # lost branch (det sign flipped or no root): a fold, unless it ends at a winder / on an edge
+    w_lo = np.min(edge_distances(X_lo[ii, 0:2], cl.winders), axis=1)
+    t_lo = np.min(cl.winding_torques(X_lo[ii], r_lo[ii, None] * e[ii]), axis=1) - gamma_min
+    size = float(np.max(np.hypot(*np.asarray(cl.winders, float).T)))
+    # the model is singular at a winder (d_k → 0: u_k = (q − A_k)/d_k): a branch that ends there, or on
+    # an edge, ends at the workspace's limit, not at a fold of the interior
+    d_min = np.min(np.hypot(X_lo[ii, None, 0] - cl.winders[None, :, 0], X_lo[ii, None, 1] - cl.winders[None, :, 1]),
+                   axis=1)
+    near_edge = (w_lo < 1e-6 * size) | (d_min < 1e-3 * size)
+    # on the branch at r_hi with nothing violated: the march's Newton failed there (near a winder it
+    # is slow to converge), so the branch counts as lost, like a det-sign flip
+    gone = ~(ok & ((re >= 0) | (t <= 0) | (w <= 0)))
+    k[gone & near_edge] = int(BoundaryKind.WORKSPACE)
+    # a real eigenvalue crossed but Newton without the det test stays on a nearby root: a branch point
+    lost = gone & ~near_edge
+    if lost.any():
+        re_lo, _ = batch_max_real(cl, X_lo[ii[lost]], r_lo[ii[lost], None] * e[ii[lost]])
+        bp = conv[lost] & (re_lo > -1e-6)
+        kk = np.where(bp, int(BoundaryKind.BRANCH_POINT), int(BoundaryKind.FOLD))
+        # a lost branch with the tension already at its limit: the tension binds (within the bracket)
+        kk = np.where(t_lo[lost] <= 1e-9 * max(abs(gamma_min), 1e-3), int(BoundaryKind.TENSION), kk)
+        k[lost] = kk
+    # on the branch: the constraint that is violated at r_hi (priority workspace > tension > stability)
+    on = ok
+    k[on & (re >= 0) & (im > IM_TOL)] = int(BoundaryKind.HOPF)
+    k[on & (re >= 0) & (im <= IM_TOL)] = int(BoundaryKind.BRANCH_POINT)
+    k[on & (t <= 0)] = int(BoundaryKind.TENSION)
+    k[on & (w <= 0)] = int(BoundaryKind.WORKSPACE)
+    kinds[ii] = k
+    lost_out[ii] = gone
+    return kinds, lost_out
+
+
+def _scan(cl, theta, gamma_min, dr, r_start=None):
+    r_lo, r_hi, X = march_rays(cl, theta, gamma_min, dr=dr, r_start=r_start)
+    kinds, lost = classify_ends(cl, theta, r_lo, r_hi, X, gamma_min)
+    exit_r = triangle_exit_radius(cl.winders, theta)
+    # the reference itself stays in the triangle (a reference outside it is refused as outside_workspace)
+    r = np.minimum(np.where(np.isfinite(r_hi), 0.5 * (r_lo + r_hi), exit_r), exit_r)
+    at_exit = r >= exit_r
+    return r, np.where(at_exit, int(BoundaryKind.WORKSPACE), kinds), lost & ~at_exit
+
+
+def compute_ray_domain(cl: ClosedLoop, *, n_theta: int = 720, gamma_min: float = 0.0, dr: float = 0.004,
+                       refine: int = KIND_REFINE, use_symmetry: bool = True) -> RayDomain:
+    """r*(θ) on a uniform grid (one D3 sector and its images when the closed loop is symmetric), with the
+    angles where the binding kind switches bisected ``refine`` times (module docstring)."""
+    sym = detect_symmetry(cl) if use_symmetry else None
+    if sym is not None:
+        lo, hi = sym.sector
+        theta = np.linspace(lo, hi, max(n_theta // 6, 8) + 1)
+    else:
+        theta = np.linspace(-np.pi, np.pi, n_theta, endpoint=False)
+    r, kinds, lost = _scan(cl, theta, gamma_min, dr)
+    for _ in range(refine):
+        if sym is None:
+            tn, kn = np.concatenate([theta, [theta[0] + 2 * np.pi]]), np.concatenate([kinds, kinds[:1]])
+            rn = np.concatenate([r, r[:1]])
+        else:
+            tn, kn, rn = theta, kinds, r
+        sw = np.flatnonzero(kn[:-1] != kn[1:])
+        if not sw.size:
+            break
+        tm = 0.5 * (tn[sw] + tn[sw + 1])
+        rm, km, lm = _scan(cl, tm, gamma_min, dr, r_start=0.8 * np.minimum(rn[sw], rn[sw + 1]))
+        if sym is None:
+            tm = (tm + np.pi) % (2 * np.pi) - np.pi
+        theta = np.concatenate([theta, tm])
+        r = np.concatenate([r, rm])
+        kinds = np.concatenate([kinds, km])
+        lost = np.concatenate([lost, lm])
+        o = np.argsort(theta, kind="stable")
+        theta, r, kinds, lost = theta[o], r[o], kinds[o], lost[o]
+    stab = np.isin(kinds, (BoundaryKind.FOLD, BoundaryKind.HOPF, BoundaryKind.BRANCH_POINT))
+    r_stable = np.where(stab, r, np.inf)
+    # a WORKSPACE end where the branch itself ends (at a winder): the stable branch ends there too, which
+    # is what the cache verification accepts just outside it (the branch is lost)
+    lost_branch = lost & ~stab
+    r_stable[lost_branch] = r[lost_branch]
+    # stability is known only up to r* on a ray bound by a tension / workspace limit: the stable polygon
+    # of this path is the part of S it has verified (a lower bound of S, not S)
+    r_cap = r.copy()
+    default = int(BoundaryKind.HOPF if cl.n_states == 6 else BoundaryKind.FOLD)
+    if stab.any():
+        ts, ks = theta[stab], kinds[stab]
+        d = np.abs((theta[:, None] - ts[None, :] + np.pi) % (2 * np.pi) - np.pi)
+        sk = ks[np.argmin(d, axis=1)]
+    else:
+        sk = np.full(len(theta), default)
+    sk = np.where(sk == BoundaryKind.BRANCH_POINT, default if default == BoundaryKind.HOPF else sk, sk)
+    sk = np.where(stab, kinds, sk)
+    r_t = np.where(kinds == BoundaryKind.TENSION, r, np.inf)
+    r_w = np.where(kinds == BoundaryKind.WORKSPACE, r, np.inf)
+    arrays = (r, kinds, r_stable, r_t, r_w, sk.astype(int), r_cap)
+    if sym is not None:
+        from .usable import _unfold
+        theta, *arrays = _unfold(sym, theta, *arrays)
+    d = np.diff(np.concatenate([theta, [theta[0] + 2 * np.pi]]))
+    keep = d > 1e-12
+    theta = theta[keep]
+    arrays = [a[keep] for a in arrays]
+    return RayDomain(theta, *arrays)
