@@ -1,0 +1,193 @@
+"""Issue 18: a usable domain for every configuration the plant accepts, checked against an independent
+classification written here (no domain code): the equilibrium continued from the centre along each ray
+by the model's scalar Newton (``ClosedLoop.solve_equilibrium``) with warm starts and step halving, its
+eigenvalues, its winding torques and the winder triangle (edge distances from the winders' coordinates).
+
+Properties, per configuration (a grid and seeded random draws: both controllers, ω0 ∈ [0.05, 20] rad/s,
+m ∈ [0.1, 10] kg, b, ξ, C_moy):
+
+* the domain computes (no error), its boundary is a closed simple polygon around the centre;
+* no false inside (the safety property): every grid point the domain calls inside is stable, tension
+  feasible and in the workspace by the independent check;
+* along rays whose end is a stability or tension limit the radius agrees with the independent r* to
+  2e-3 relative.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cdpr_stability.domain import BoundaryKind, compute_domain, polyline_radial
+from cdpr_stability.model import CDPRParams, ClosedLoop, EquilibriumNotFoundError
+
+
+# ----------------------------------------------------------------------------- independent classification
+def _edges(winders: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Signed distances of p to the three edges of the triangle, > 0 inside: for the edge (A_i, A_j)
+    opposite A_k, n·(p − A_i) with n the unit normal pointing to A_k."""
+    out = []
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        t = winders[j] - winders[i]
+        n = np.array([-t[1], t[0]]) / np.hypot(*t)
+        if n @ (winders[k] - winders[i]) < 0:
+            n = -n
+        out.append(float(n @ (p - winders[i])))
+    return np.array(out)
+
+
+class Independent:
+    """State of the centre-connected equilibrium along one ray, marched with warm starts."""
+
+    def __init__(self, cl: ClosedLoop, gamma_min: float = 0.0):
+        self.cl, self.gamma_min = cl, gamma_min
+        self.W = np.asarray(cl.winders, dtype=float)
+        self.sign0 = np.sign(np.linalg.det(cl.jacobian_state(np.zeros(cl.n_states), np.zeros(2))))
+
+    def _newton(self, q, x):
+        try:
+            xn = self.cl.solve_equilibrium(q, guess=x)
+        except EquilibriumNotFoundError:
+            return None
+        if not np.all(np.isfinite(xn)) or np.max(np.abs(self.cl.rhs(xn, q))) > 1e-11:
+            return None
+        if np.sign(np.linalg.det(self.cl.jacobian_state(xn, q))) != self.sign0:
+            return None
+        return xn
+
+    def good(self, x, q) -> bool:
+        ev = np.linalg.eigvals(self.cl.jacobian_state(x, q))
+        return bool(np.max(ev.real) < 0 and np.min(self.cl.winding_torques(x, q)) >= self.gamma_min
+                    and np.min(_edges(self.W, x[0:2])) > 0 and np.min(_edges(self.W, q)) >= 0)
+
+    def first_failure(self, phi: float, r_max: float, n: int = 200) -> float:
+        """r* on the ray φ: the first r where the connected equilibrium is lost, unstable, tension
+        infeasible or out of the triangle (bisected to 1e-9 relative); r_max if none before it."""
+        e = np.array([np.cos(phi), np.sin(phi)])
+        x, r = np.zeros(self.cl.n_states), 0.0
+        h0 = r_max / n
+        while r < r_max:
+            h = min(h0, max(0.25 * r, 1e-6 * r_max), r_max - r)
+            xn = None
+            for _ in range(10):                      # halve the step before the branch counts as lost
+                xn = self._newton((r + h) * e, x)
+                if xn is not None:
+                    break
+                h *= 0.5
+            if xn is None or not self.good(xn, (r + h) * e):
+                lo, hi = r, r + h
+                while hi - lo > 1e-9 * max(lo, 1e-12):
+                    c = 0.5 * (lo + hi)
+                    xc = self._newton(c * e, x)
+                    if xc is not None and self.good(xc, c * e):
+                        lo, x = c, xc
+                    else:
+                        hi = c
+                return 0.5 * (lo + hi)
+            r, x = r + h, xn
+        return r_max
+
+    def inside(self, q: np.ndarray, n: int = 40) -> bool:
+        """Whether the reference q is stable, feasible and in the workspace (continued from the centre)."""
+        r = float(np.hypot(*q))
+        if r == 0.0:
+            return True
+        phi = float(np.arctan2(q[1], q[0]))
+        return self.first_failure(phi, r, n=n) >= r * (1 - 1e-12)
+
+
+# ----------------------------------------------------------------------------- configurations
+def _configurations():
+    grid = [("pid", 1.0, {}), ("pid", 5.0, {}), ("pd", 1.2, {}), ("pd", 3.0, {}), ("pid", 0.05, {}),
+            ("pd", 20.0, {}), ("pid", 1.0, {"min_tension": 0.5}), ("pd", 3.0, {"min_tension": 0.3})]
+    rng = np.random.default_rng(18)
+    draws = []
+    for _ in range(5):
+        kind = "pid" if rng.random() < 0.5 else "pd"
+        w = float(np.exp(rng.uniform(np.log(0.05), np.log(20.0))))
+        over = {"m": float(np.exp(rng.uniform(np.log(0.1), np.log(10.0)))), "b": float(rng.uniform(0.0, 2.0)),
+                "xi": float(rng.uniform(0.3, 1.2)), "c_moy": float(np.exp(rng.uniform(np.log(0.01), np.log(0.5))))}
+        draws.append((kind, round(w, 4), {k: round(v, 4) for k, v in over.items()}))
+    return grid + draws
+
+
+CONFIGS = _configurations()
+
+
+def _simple_closed(V: np.ndarray) -> bool:
+    """No two non-adjacent edges of the closed polygon V intersect (sweep over pairs, vectorised)."""
+    A, B = V, np.roll(V, -1, axis=0)
+    N = len(V)
+
+    def cross(o, a, b):
+        return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (a[..., 1] - o[..., 1]) * (b[..., 0] - o[..., 0])
+
+    for i in range(N):
+        j = np.arange(i + 2, N) if i > 0 else np.arange(2, N - 1)
+        if not j.size:
+            continue
+        d1 = cross(A[i], B[i], A[j])
+        d2 = cross(A[i], B[i], B[j])
+        d3 = cross(A[j], B[j], A[i][None])
+        d4 = cross(A[j], B[j], B[i][None])
+        if np.any((d1 * d2 < 0) & (d3 * d4 < 0)):
+            return False
+    return True
+
+
+@pytest.fixture(scope="module", params=CONFIGS, ids=lambda c: f"{c[0]}-{c[1]}-" + "-".join(f"{k}{v}" for k, v in c[2].items()))
+def domain(request):
+    kind, w, over = request.param
+    over = dict(over)
+    t_min = over.pop("min_tension", 0.0)
+    params = CDPRParams(**over)
+    return compute_domain(params, kind, w, min_tension=t_min), ClosedLoop(params, kind, w), t_min * params.radius
+
+
+def test_the_domain_is_a_closed_simple_polygon_around_the_centre(domain):
+    dom, _cl, _g = domain
+    V = dom.vertices
+    assert len(V) >= 3 and np.all(np.isfinite(V)) and np.all(dom.r > 0)
+    assert np.all(np.diff(dom.theta) > 0) and dom.theta[-1] - dom.theta[0] < 2 * np.pi
+    assert dom.area > 0
+    assert dom.index.inside(np.zeros((1, 2)))[0]
+    assert _simple_closed(V)
+    assert dom.certification.certified
+
+
+def test_no_point_the_domain_calls_inside_is_unstable_infeasible_or_out_of_the_workspace(domain):
+    dom, cl, gamma_min = domain
+    ind = Independent(cl, gamma_min)
+    rng = np.random.default_rng(1)
+    # points just inside the boundary (the hardest for a false inside) and spread over the domain
+    th = rng.uniform(-np.pi, np.pi, 24)
+    rb = polyline_radial(dom.vertices, th)
+    frac = np.concatenate([rng.uniform(0.97, 0.999, 12), rng.uniform(0.05, 0.97, 12)])
+    P = (rb * frac)[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
+    inside = dom.index.inside(P)
+    assert inside.all()        # the polygon's own interior: the index agrees with the radial function
+    wrong = [tuple(np.round(p, 5)) for p in P if not ind.inside(p)]
+    assert not wrong, f"called inside but not stable / feasible / in the workspace: {wrong}"
+
+
+def test_the_radius_agrees_with_the_independent_classification_where_stability_or_tension_binds(domain):
+    dom, cl, gamma_min = domain
+    ind = Independent(cl, gamma_min)
+    k = dom.kinds
+    binding = np.isin(k, (BoundaryKind.FOLD, BoundaryKind.HOPF, BoundaryKind.TENSION))
+    # vertices away from any switch of the kind (a corner), a spread of them
+    same = (k == np.roll(k, 1)) & (k == np.roll(k, -1)) & (np.roll(k, 2) == k) & (np.roll(k, -2) == k)
+    idx = np.flatnonzero(binding & same)
+    if not idx.size:
+        # the whole boundary is the workspace: the domain is the triangle, as the independent march says
+        th = np.linspace(-np.pi, np.pi, 7)[:-1] + 0.1
+        r_dom = polyline_radial(dom.vertices, th)
+        for t, rd in zip(th, r_dom):
+            r_ind = ind.first_failure(float(t), 1.2 * float(rd))
+            assert abs(r_ind - rd) <= 2e-3 * rd, (np.degrees(t), r_ind, rd)
+        return
+    pick = idx[np.linspace(0, idx.size - 1, min(6, idx.size)).astype(int)]
+    for i in pick:
+        r_ind = ind.first_failure(float(dom.theta[i]), 1.5 * float(dom.r[i]))
+        assert abs(r_ind - dom.r[i]) <= 2e-3 * dom.r[i], (np.degrees(dom.theta[i]), BoundaryKind(k[i]).name,
+                                                          r_ind, dom.r[i])
