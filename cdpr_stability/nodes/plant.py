@@ -20,6 +20,7 @@ rate-limited log line names the offending publisher.
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 
@@ -153,6 +154,7 @@ class PlantNode(Node):
             # raised while the node is built: run_node makes it one line naming the origin, and exit 2
             raise ValueError(f"parameter values: the design point (the centre) is unusable: {refusal}")
         self._reported_status = IntegratorStatus.OK
+        self.add_pre_set_parameters_callback(self._log_out_of_range)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self._publish_configuration()
@@ -199,6 +201,26 @@ class PlantNode(Node):
         except (ModelError, ValueError) as error:
             return " ".join(str(error).split())
         return check_design_point(params, kind, omega0, names=CHECK_NAMES).reason
+
+    def _log_out_of_range(self, parameters: list) -> list:
+        """rclpy refuses a value outside its declared range before :meth:`_validate_parameters` is called, with
+        a reason that gives the range only: log the refusal with its physical reason (one line). Returns the
+        parameters unchanged (a pre-set callback may only edit the request)."""
+        refused = []
+        for parameter in parameters:
+            value, bounds = parameter.value, RANGES.get(parameter.name)
+            if bounds is None or isinstance(value, bool) or not isinstance(value, float):
+                continue
+            low, high = bounds
+            # rclpy's own test (Node._apply_floating_point_range): the bounds within PARAM_REL_TOL are inside
+            inside = (math.isclose(value, low, rel_tol=self.PARAM_REL_TOL)
+                      or math.isclose(value, high, rel_tol=self.PARAM_REL_TOL) or low < value < high)
+            if not inside:
+                why = DESCRIPTIONS[parameter.name].split("; ", 1)[-1].rstrip(".")   # the bound's reason
+                refused.append(f"{parameter.name} {value!r}: outside [{low:g}, {high:g}] ({why})")
+        if refused:
+            self.get_logger().warning(f"refused {'; '.join(refused)}; keeping configuration {self.config_hash}")
+        return parameters
 
     def _validate_parameters(self, parameters) -> SetParametersResult:
         values = self._current_values()

@@ -137,7 +137,11 @@ def test_a_refused_change_keeps_the_configuration_and_the_domain_an_accepted_one
     assert [d.domain_id for d in link.domains] == [domain.domain_id]         # the monitor kept its domain
     inside = link.request(link.message(0.03, 0.0))
     assert inside.accepted and inside.domain_id == domain.domain_id, inside.reason_text
-    assert "reconfigured" not in plant.log_path.read_text()
+    log = plant.log_path.read_text()
+    assert "reconfigured" not in log
+    # one log line per refused change, with the physical reason
+    refusals = [line for line in log.splitlines() if "refused mean_torque" in line]
+    assert len(refusals) == 2 and all("pretension" in line for line in refusals), log
 
     # accepted: a valid change of ω0 (PID domain ~0.5 s to compute) ends with a new domain ready
     result = set_parameter(test_node, "/cdpr/plant", "omega0", 0.6)
