@@ -35,6 +35,7 @@ from .boundary import BoundaryError, compute_stability_boundary
 from .certify import Certification, certify_interior
 from .kinds import ray_direction
 from .margin import INSIDE, OUTSIDE_WORKSPACE, IndexStateError, MarginIndex, RejectionReasons, scan_rejection_radii
+from .radial import compute_ray_domain, stability_reaches_workspace
 from .symmetry import detect_symmetry
 from .usable import NonStarShapedDomainError, compute_usable, polygon_area
 from .verify import CacheVerificationError, check_identity, check_structure, read_npz_bounded, spot_check
@@ -270,6 +271,9 @@ def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: floa
     t0 = time.perf_counter()
     closed_loop = ClosedLoop(params, kind, omega0)
     try:
+        reaches = stability_reaches_workspace(closed_loop)
+        if reaches is not None:
+            raise BoundaryError(reaches)
         boundary = compute_stability_boundary(closed_loop, step=settings["boundary_step"],
                                               detect_gh=settings["detect_gh"])
         if not boundary.star_shaped:
@@ -310,7 +314,6 @@ def _compute_from_rays(params, kind, omega0, inputs, closed_loop, gamma_min, set
     certification as the traced path.  ``info["boundary_curve"] = "rays"`` and ``info["rays_because"]``
     say why the traced path was not used; there are no codim-2 points (none is traced)."""
     from .certify import connected_equilibria
-    from .radial import compute_ray_domain
 
     rd = compute_ray_domain(closed_loop, n_theta=settings["n_theta"], gamma_min=gamma_min, dr=settings["dr"])
     t1 = time.perf_counter()

@@ -199,6 +199,10 @@ def compute_stability_boundary(cl: ClosedLoop, *, step: float | None = None, phi
     else:
         phi0 = 0.0 if phi_start is None else phi_start
     start = ray_oracle(cl, phi0, tol=1e-9)
+    if start.kind is BoundaryKind.WORKSPACE:
+        # the branch runs into a winder, where the model is singular: no fold / Hopf curve starts there
+        raise BoundaryError(f"the equilibrium branch on the ray φ = {np.degrees(phi0):.2f}° ends at a winder "
+                            f"(r = {start.r:.4g} m) before any loss of stability")
     if start.kind is BoundaryKind.NONE:
         raise BoundaryError(f"no loss of stability on the ray φ = {np.degrees(phi0):.2f}° up to r = {start.r:.4g} m")
     kind = "hopf" if start.kind is BoundaryKind.HOPF else "fold"

@@ -74,7 +74,8 @@ def _good(cl: ClosedLoop, X, Q, ok, gamma_min, sign0):
 
 
 def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float = 0.004,
-               r_start: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+               r_start: np.ndarray | None = None, rel_tol: float = R_TOL
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(r_lo, r_hi, X_lo) per ray: the last good and first failing radius (bisected to :data:`R_TOL`;
     r_hi = inf: good up to 1.001 × the triangle's exit radius) and the equilibrium at r_lo.
 
@@ -134,7 +135,7 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
         g, Xn = good_at(X[ii], X[ii], c, e[ii], dr, 10)
         X[ii[g]], r_lo[ii[g]] = Xn[g], c[g]
         r_hi[ii[~g]] = c[~g]
-        ii = ii[(r_hi[ii] - r_lo[ii]) > R_TOL * np.maximum(r_lo[ii], R_FIRST * scale)]
+        ii = ii[(r_hi[ii] - r_lo[ii]) > rel_tol * np.maximum(r_lo[ii], R_FIRST * scale)]
     return r_lo, r_hi, X
 
 
@@ -260,3 +261,25 @@ def compute_ray_domain(cl: ClosedLoop, *, n_theta: int = 720, gamma_min: float =
     theta = theta[keep]
     arrays = [a[keep] for a in arrays]
     return RayDomain(theta, *arrays)
+
+
+def stability_reaches_workspace(cl: ClosedLoop, n_rays: int = 18) -> str | None:
+    """A why-not (str) if on some of ``n_rays`` directions (one D3 sector's worth when symmetric) the
+    equilibrium stays stable up to the workspace's limit (the triangle's exit, a winder, an edge): then
+    the stability boundary is no closed curve inside the triangle and tracing it is futile (the engine
+    follows it outside, ~1 s); None if every ray loses stability first (tensions ignored here: the traced
+    path handles a tension floor itself)."""
+    sym = detect_symmetry(cl)
+    if sym is not None:
+        lo, hi = sym.sector
+        theta = np.linspace(lo, hi, max(n_rays // 6, 3) + 1)
+    else:
+        theta = np.linspace(-np.pi, np.pi, n_rays, endpoint=False)
+    r_lo, r_hi, X = march_rays(cl, theta, -np.inf, dr=0.05, rel_tol=1e-7)
+    kinds, _lost = classify_ends(cl, theta, r_lo, r_hi, X, -np.inf)
+    ws = np.flatnonzero(kinds == BoundaryKind.WORKSPACE)
+    if not ws.size:
+        return None
+    i = int(ws[0])
+    return (f"on the ray φ = {np.degrees(theta[i]):.2f}° the equilibrium stays stable up to the workspace's "
+            f"limit (r = {0.5 * (r_lo[i] + min(r_hi[i], 2 * r_lo[i] + 1)):.4g} m)")

@@ -34,7 +34,8 @@ class RayCrossing:
 
     ``r`` is bracketed in [r_stable, r_stable + tol]; ``state`` the (stable) equilibrium at r_stable;
     ``kind`` FOLD (branch ends), BRANCH_POINT (branch continues, a real eigenvalue crossed 0) or HOPF
-    (complex pair, ``omega`` its frequency); NONE if stable up to ``r_max``.
+    (complex pair, ``omega`` its frequency); WORKSPACE if the branch ends at a winder (the model is
+    singular there: no fold, the workspace's end); NONE if stable up to ``r_max``.
     """
 
     phi: float
@@ -70,6 +71,18 @@ def _step_to(cl: ClosedLoop, x_prev: np.ndarray, q: np.ndarray, jump: float) -> 
     if float(np.max(np.abs(cl.rhs(x, q)))) > ORACLE_RESIDUAL:
         return None
     return x
+
+
+#: an equilibrium closer than this to a winder, relative to the triangle's size, is at the winder
+WINDER_TOL = 1e-3
+
+
+def at_winder(cl: ClosedLoop, x: np.ndarray) -> bool:
+    """min_k |q − A_k| < WINDER_TOL · max_k |A_k|: the position q = x[0:2] is at a winder, where
+    u_k = (q − A_k)/d_k and J(q) are singular."""
+    W = np.asarray(cl.winders, dtype=float)
+    d = np.hypot(W[:, 0] - x[0], W[:, 1] - x[1])
+    return bool(np.min(d) < WINDER_TOL * float(np.max(np.hypot(W[:, 0], W[:, 1]))))
 
 
 def ray_oracle(cl: ClosedLoop, phi: float, *, r_max: float = 1.0, dr: float = 0.002, tol: float = 1e-10,
@@ -110,7 +123,10 @@ def ray_oracle(cl: ClosedLoop, phi: float, *, r_max: float = 1.0, dr: float = 0.
         else:
             r_lo, x_lo = r, xn
     mr, lam, ev = _max_real(cl, x_lo, r_lo * e)
-    if abs(lam.imag) > REAL_EIG_TOL:
+    if at_winder(cl, x_lo):
+        # the branch runs into a winder, where the model is singular (d_k → 0): a workspace end
+        kind = BoundaryKind.WORKSPACE
+    elif abs(lam.imag) > REAL_EIG_TOL:
         kind = BoundaryKind.HOPF
     else:
         # A real eigenvalue reached 0: a fold if the branch ends, a branch point if it goes on.
@@ -136,7 +152,9 @@ class RayBranch:
 def continue_ray(cl: ClosedLoop, phi: float, *, r_max: float = 0.6, settings=None) -> RayBranch:
     """Pseudo-arclength continuation of the centre equilibrium in r ∈ [0, r_max] along φ (engine).
 
-    First loss of stability: the first special point (LP, H or BP) where ``n_unstable`` becomes > 0.
+    First loss of stability: the first special point (LP, H or BP) where ``n_unstable`` becomes > 0;
+    ``first_loss_kind`` is WORKSPACE for an LP / BP at a winder (:func:`at_winder`: the singular model's end
+    of the branch, not a bifurcation).
     """
     from ..continuation import ContinuationSettings, continue_equilibrium
 
@@ -155,6 +173,11 @@ def continue_ray(cl: ClosedLoop, phi: float, *, r_max: float = 0.6, settings=Non
         if before == 0 and after > 0 or (before == 0 and sp.kind.value == "LP"):
             first = sp
             kind = {"LP": BoundaryKind.FOLD, "H": BoundaryKind.HOPF, "BP": BoundaryKind.BRANCH_POINT}[sp.kind.value]
+            if sp.kind.value != "H" and at_winder(cl, np.asarray(sp.x, float)):
+                kind = BoundaryKind.WORKSPACE     # the branch runs into a winder: a workspace end
             r_first = float(sp.p[0])
             break
+    if first is None and len(br) and at_winder(cl, np.asarray(br.x[-1], float)):
+        # the run stopped at a winder (the singular model ends the branch there): a workspace end
+        kind, r_first = BoundaryKind.WORKSPACE, float(br.param("r")[-1])
     return RayBranch(float(phi), br, sps, first, kind, r_first)

@@ -191,3 +191,24 @@ def test_the_radius_agrees_with_the_independent_classification_where_stability_o
         r_ind = ind.first_failure(float(dom.theta[i]), 1.5 * float(dom.r[i]))
         assert abs(r_ind - dom.r[i]) <= 2e-3 * dom.r[i], (np.degrees(dom.theta[i]), BoundaryKind(k[i]).name,
                                                           r_ind, dom.r[i])
+
+
+@pytest.mark.parametrize("deg, winder", [(0.0, 0), (30.0, 0), (150.0, 1), (-90.0, 2)])
+def test_a_branch_that_runs_into_a_winder_is_a_workspace_end_not_a_bifurcation(deg, winder):
+    """PD ω0 = 1.2: the equilibrium bends toward the nearer winder and reaches it (the model is singular
+    there: d_k = 0) while still stable; both ray computations say WORKSPACE, at the r where the independent
+    march loses the branch, with the last equilibrium at that winder."""
+    from cdpr_stability.domain import continue_ray, ray_oracle
+
+    cl = ClosedLoop(CDPRParams(), "pd", 1.2)
+    phi = np.radians(deg)
+    r_ind = Independent(cl).first_failure(phi, 1.0)
+    o = ray_oracle(cl, phi)
+    assert o.kind is BoundaryKind.WORKSPACE
+    assert np.hypot(*(o.state[0:2] - np.asarray(cl.winders)[winder])) < 1e-3
+    assert abs(o.r - r_ind) <= 1e-4 * r_ind
+    rb = continue_ray(cl, phi, r_max=1.0)
+    assert rb.first_loss_kind is BoundaryKind.WORKSPACE
+    assert abs(rb.first_loss_r - r_ind) <= 1e-4 * r_ind
+    # away from the winders the kinds are the bifurcations' (+y: the pitchfork of the symmetric ray)
+    assert ray_oracle(cl, np.pi / 2).kind is BoundaryKind.BRANCH_POINT
