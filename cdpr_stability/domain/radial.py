@@ -42,6 +42,13 @@ R_TOL = 1e-9
 R_FIRST = 1e-5
 #: bisection rounds in φ between two directions of different kinds
 KIND_REFINE = 6
+#: relative distance past r_hi where the binding constraint is judged (:func:`classify_ends`)
+PROBE = 1e-6
+#: a branch lost closer than this to a winder (relative to the triangle's size) ends at the winder: there
+#: Newton's convergence depends on rounding (∂f/∂x is singular at d_k = 0; PD ω0 = 1.2 at 63°: the same
+#: ray is followed to 4e-8 of A1 alone and lost at 2.3e-3 of it in a batch), and a fold that close to a
+#: winder is within the same distance of the workspace's end anyway
+WINDER_BAND = 1e-2
 #: |Im λ| above which the crossing eigenvalue is complex (Hopf) [rad/s]
 IM_TOL = 1e-6
 
@@ -141,8 +148,8 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
 
 def classify_ends(cl: ClosedLoop, theta: np.ndarray, r_lo: np.ndarray, r_hi: np.ndarray, X_lo: np.ndarray,
                   gamma_min: float) -> tuple[np.ndarray, np.ndarray]:
-    """(kinds, lost): the binding constraint at each ray's end (module docstring), judged at r_hi by Newton
-    from X_lo, and whether the branch is lost there.  A ray that reached the triangle's exit without
+    """(kinds, lost): the binding constraint at each ray's end (module docstring), judged at r_hi (1 +
+    :data:`PROBE`) by Newton from X_lo, and whether the branch is lost there.  A ray that reached the triangle's exit without
     failing (r_hi = inf) is WORKSPACE."""
     N = len(theta)
     e = ray_direction(theta)
@@ -154,7 +161,9 @@ def classify_ends(cl: ClosedLoop, theta: np.ndarray, r_lo: np.ndarray, r_hi: np.
     if not f.any():
         return kinds, lost_out
     ii = np.flatnonzero(f)
-    Q = r_hi[ii, None] * e[ii]
+    # judged a little beyond r_hi: at r_hi itself (1e-9 r past r*) a Hopf's crossing eigenvalue is ~1e-12
+    # and Newton's absolute tolerance may leave x(r_lo) unchanged, so nothing would look violated
+    Q = (r_hi[ii] * (1 + PROBE))[:, None] * e[ii]
     Xh, conv = batch_newton(cl, X_lo[ii], Q, max_step=1e-3)
     conv &= np.hypot(Xh[:, 0] - X_lo[ii, 0], Xh[:, 1] - X_lo[ii, 1]) < 1e-3
     _, ok, re, im, t, w = _good(cl, Xh, Q, conv, gamma_min, sign0)
@@ -167,7 +176,7 @@ def classify_ends(cl: ClosedLoop, theta: np.ndarray, r_lo: np.ndarray, r_hi: np.
     # an edge, ends at the workspace's limit, not at a fold of the interior
     d_min = np.min(np.hypot(X_lo[ii, None, 0] - cl.winders[None, :, 0], X_lo[ii, None, 1] - cl.winders[None, :, 1]),
                    axis=1)
-    near_edge = (w_lo < 1e-6 * size) | (d_min < 1e-3 * size)
+    near_edge = (w_lo < 1e-6 * size) | (d_min < WINDER_BAND * size)
     # on the branch at r_hi with nothing violated: the march's Newton failed there (near a winder it
     # is slow to converge), so the branch counts as lost, like a det-sign flip
     gone = ~(ok & ((re >= 0) | (t <= 0) | (w <= 0)))
