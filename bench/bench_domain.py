@@ -7,9 +7,14 @@ the stack).  Baselines measured in the same run:
 * certification: the same samples certified point by point (scalar Newton homotopy + one eigenvalue
   problem per sample), timed on a random subset of ``--pointwise`` samples and scaled per sample.
 
-    .venv/bin/python bench/bench_domain.py [--pointwise 400] [--repeat 1]
+    .venv/bin/python bench/bench_domain.py [--pointwise 400] [--repeat 1] [--spread-only]
 
 ``--repeat N``: each piece's time is the best of N runs (the machine is shared: timings are noisy).
+
+Then (issue 18) the time to a whole domain (``compute_domain``: boundary or rays, usable, rejection radii,
+certification) for a spread of configurations beyond the paper's two, each with the path it took
+(traced curve or rays from the centre), its boundary kinds and its area; target ≤ 1 s per configuration
+on one core.  ``--spread-only`` skips the paper table.
 """
 
 from __future__ import annotations
@@ -38,13 +43,47 @@ def timed(fn, *a, **k):
     return out, best
 
 
+#: (controller, ω0, Table I overrides, min tension [N]): the paper's points, the configurations that had no
+#: domain before issue 18, and a spread of ω0, mass, friction, ξ, C_moy and a tension floor
+SPREAD = [("pid", 0.5, {}, 0.0), ("pd", 0.8, {}, 0.0), ("pid", 1.0, {}, 0.0), ("pid", 1.5, {}, 0.0),
+          ("pid", 5.0, {}, 0.0), ("pid", 20.0, {}, 0.0), ("pd", 1.2, {}, 0.0), ("pd", 3.0, {}, 0.0),
+          ("pd", 0.1, {}, 0.0), ("pid", 0.05, {}, 0.0), ("pid", 2.0, {"m": 0.1}, 0.0), ("pd", 0.3, {"m": 10.0}, 0.0),
+          ("pid", 0.5, {"b": 0.0}, 0.0), ("pd", 0.8, {"xi": 0.3}, 0.0), ("pid", 0.5, {"c_moy": 10.0}, 0.0),
+          ("pid", 1.0, {}, 0.5), ("pd", 3.0, {}, 0.3)]
+
+
+def spread() -> None:
+    from cdpr_stability.domain import BoundaryKind, compute_domain
+
+    print(f"\n{'configuration':<34}{'path':>7}{'total':>8}{'bound.':>8}{'reasons':>8}{'certify':>8}{'area m²':>10}"
+          f"  kinds (vertices)")
+    totals = []
+    for kind, w, over, t_min in SPREAD:
+        (d, t) = timed(compute_domain, CDPRParams(**over), kind, w, min_tension=t_min)
+        i = d.info
+        kinds = ", ".join(f"{BoundaryKind(k).name.lower()} {int(np.sum(d.kinds == k))}" for k in np.unique(d.kinds))
+        name = f"{kind} ω0={w:g}" + "".join(f" {k}={v:g}" for k, v in over.items()) + \
+            (f" Tmin={t_min:g}N" if t_min else "")
+        path = "rays" if i["boundary_curve"] == "rays" else "traced"
+        totals.append(t)
+        print(f"{name:<34}{path:>7}{t:>7.2f}s{i['time_boundary_s'] + i['time_usable_s']:>7.2f}s"
+              f"{i['time_reasons_s']:>7.2f}s{i['time_certify_s']:>7.2f}s{d.area:>10.5f}  {kinds}"
+              f"{'' if d.certification.certified else '  (NOT CERTIFIED)'}")
+    print(f"median {np.median(totals):.2f} s, max {np.max(totals):.2f} s over {len(totals)} configurations "
+          "(bound. = boundary or rays + usable)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--pointwise", type=int, default=400)
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--spread-only", action="store_true")
     args = ap.parse_args()
     global REPEAT
     REPEAT = max(1, args.repeat)
+    if args.spread_only:
+        spread()
+        return
     params = CDPRParams()
     rows = []
     for kind, w in (("pid", 0.5), ("pd", 0.8)):
@@ -74,6 +113,7 @@ def main() -> None:
               f"{'' if ok else '  (NOT CERTIFIED)'}")
     print("boundary (full): the engine's whole closed curve; certify (ptwise): point by point, "
           f"extrapolated from {args.pointwise} samples; base = full + usable + ptwise")
+    spread()
 
 
 if __name__ == "__main__":
