@@ -314,7 +314,7 @@ def _trace_sector(cl, sym: Symmetry, kind, start, rho0, step, detect_gh, info):
     for j, a in ((0, lo), (-1, hi)):
         xm = apply_blocks(X[j], mirror(a))
         if np.max(np.abs(xm - X[j])) > 1e-5 * (1 + np.max(np.abs(X[j]))):
-            info["sector_rejected"] = f"asymmetric equilibrium at the sector end φ={a:.6f}"
+            info["sector_rejected"] = f"asymmetric equilibrium at the sector end φ = {np.degrees(a):.4f}°"
             return None
         # at a cusp tip φ(s) − φ_b is cubic, so the located end point is off by ~1e-6 in x (not in q_r):
         # project it onto the symmetric subspace

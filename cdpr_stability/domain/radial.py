@@ -206,7 +206,8 @@ def _scan(cl, theta, gamma_min, dr, r_start=None):
     kinds, lost = classify_ends(cl, theta, r_lo, r_hi, X, gamma_min)
     exit_r = triangle_exit_radius(cl.winders, theta)
     # the reference itself stays in the triangle (a reference outside it is refused as outside_workspace)
-    r = np.minimum(np.where(np.isfinite(r_hi), 0.5 * (r_lo + r_hi), exit_r), exit_r)
+    # r_lo, not the bracket's middle: each vertex is itself a verified good point (conservative by 1e-9 r)
+    r = np.minimum(np.where(np.isfinite(r_hi), r_lo, exit_r), exit_r)
     at_exit = r >= exit_r
     return r, np.where(at_exit, int(BoundaryKind.WORKSPACE), kinds), lost & ~at_exit
 

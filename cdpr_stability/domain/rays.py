@@ -100,7 +100,7 @@ def ray_oracle(cl: ClosedLoop, phi: float, *, r_max: float = 1.0, dr: float = 0.
     r_lo, x_lo = r_start, x
     mr, lam, ev = _max_real(cl, x, r_lo * e)
     if mr >= 0.0:
-        raise ValueError(f"the start point r={r_start} on φ={phi} is not stable (max Re λ = {mr:.3g})")
+        raise ValueError(f"the start point r={r_start} on φ = {np.degrees(phi):.2f}° is not stable (max Re λ = {mr:.3g})")
     n = 0
     r_hi = None
     while r_lo < r_max:

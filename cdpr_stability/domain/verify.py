@@ -285,5 +285,5 @@ def _violated(cl, gamma_min, kinds, X, Q, on, fold_near) -> np.ndarray:
 
 
 def _where(i: int, kinds, theta, r, what: str) -> str:
-    return (f"boundary vertex {int(i)} ({BoundaryKind(int(kinds[i])).name}, θ = {float(theta[i]):+.4f} rad, "
+    return (f"boundary vertex {int(i)} ({BoundaryKind(int(kinds[i])).name}, θ = {math.degrees(float(theta[i])):+.2f}°, "
             f"r = {float(r[i]):.5f} m): {what}")

@@ -15,6 +15,8 @@ m ∈ [0.1, 10] kg, b, ξ, C_moy):
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -102,7 +104,8 @@ def _configurations():
             ("pd", 20.0, {}), ("pid", 1.0, {"min_tension": 0.5}), ("pd", 3.0, {"min_tension": 0.3})]
     rng = np.random.default_rng(18)
     draws = []
-    for _ in range(5):
+    # CDPR_DOMAIN_DRAWS=N: N random configurations instead of 5 (a longer, off-suite run)
+    for _ in range(int(os.environ.get("CDPR_DOMAIN_DRAWS", "5"))):
         kind = "pid" if rng.random() < 0.5 else "pd"
         w = float(np.exp(rng.uniform(np.log(0.05), np.log(20.0))))
         over = {"m": float(np.exp(rng.uniform(np.log(0.1), np.log(10.0)))), "b": float(rng.uniform(0.0, 2.0)),
@@ -166,6 +169,14 @@ def test_no_point_the_domain_calls_inside_is_unstable_infeasible_or_out_of_the_w
     P = (rb * frac)[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
     inside = dom.index.inside(P)
     assert inside.all()        # the polygon's own interior: the index agrees with the radial function
+    # and a grid over the domain's bounding box: the points the margin index calls inside
+    lo, hi = dom.vertices.min(axis=0), dom.vertices.max(axis=0)
+    g = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], 9), np.linspace(lo[1], hi[1], 9)), axis=-1).reshape(-1, 2)
+    # strictly inside: a grid node can fall on the boundary itself (the bounding box's extreme vertex),
+    # which is the limit, bracketed to 1e-9 r, not an inside point
+    G = g[dom.margin(g)[0] > 1e-9]
+    assert len(G) >= 10
+    P = np.vstack([P, G])
     wrong = [tuple(np.round(p, 5)) for p in P if not ind.inside(p)]
     assert not wrong, f"called inside but not stable / feasible / in the workspace: {wrong}"
 
