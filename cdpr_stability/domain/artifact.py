@@ -30,7 +30,7 @@ import numpy as np
 import cdpr_stability
 
 from ..model import CDPRParams, ClosedLoop, ControllerKind
-from ..continuation import ProblemDefinitionError
+from ..continuation import ContinuationError
 from .boundary import BoundaryError, compute_stability_boundary
 from .certify import Certification, certify_interior
 from .kinds import ray_direction
@@ -278,9 +278,10 @@ def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: floa
                                               detect_gh=settings["detect_gh"])
         if not boundary.star_shaped:
             raise NonStarShapedDomainError("the stability boundary is not star-shaped about the centre")
-    except (BoundaryError, ProblemDefinitionError, NonStarShapedDomainError) as error:
+    except (BoundaryError, ContinuationError, NonStarShapedDomainError) as error:
         # no closed stability curve inside the triangle (none before a tension / workspace limit, a curve
-        # leaving the triangle, a branch running into a winder): the domain from rays from the centre
+        # leaving the triangle, a branch running into a winder, the engine's run failing on the way, its
+        # Jacobian check at a near-singular start): the domain from rays from the centre
         return _compute_from_rays(params, kind, omega0, inputs, closed_loop, gamma_min, settings, t0, error,
                                   cancelled)
     t1 = time.perf_counter()

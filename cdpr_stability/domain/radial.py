@@ -34,6 +34,7 @@ from ..model.geometry import edge_distances
 from ._batch import batch_max_real, batch_newton, newton_jacobian
 from .kinds import BoundaryKind, ray_direction
 from .margin import triangle_exit_radius
+from .rays import ORACLE_RESIDUAL
 from .symmetry import detect_symmetry
 
 #: relative bracket of r* after bisection
@@ -42,6 +43,9 @@ R_TOL = 1e-9
 R_FIRST = 1e-5
 #: bisection rounds in φ between two directions of different kinds
 KIND_REFINE = 6
+#: Newton's residual target (2-norm) in the march: below :data:`.rays.ORACLE_RESIDUAL`, which a point
+#: must meet to count as an equilibrium
+NEWTON_TOL = 1e-13
 #: relative distance past r_hi where the binding constraint is judged (:func:`classify_ends`)
 PROBE = 1e-6
 #: a branch lost closer than this to a winder (relative to the triangle's size) ends at the winder: there
@@ -107,10 +111,14 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
     alive = np.ones(N, dtype=bool)
     scale = float(np.max(cap))
 
-    def good_at(X0, X_from, rr, ee, max_step, max_iter):
+    def good_at(X0, X_from, r_from, rr, ee, max_step, max_iter):
         Q = rr[:, None] * ee
-        Xn, ok = batch_newton(cl, X0, Q, max_step=max_step, max_iter=max_iter)
+        Xn, ok = batch_newton(cl, X0, Q, max_step=max_step, max_iter=max_iter, tol=NEWTON_TOL)
         ok &= np.hypot(Xn[:, 0] - X_from[:, 0], Xn[:, 1] - X_from[:, 1]) < 20 * dr
+        # batch_newton accepts 1e-9 after its last iteration: just past the fold of a small domain
+        # (r ~ 2e-4 m) that admits near-roots of a branch that has ended (r* 0.3 % too large at PD
+        # ω0 = 0.054); true roots converge to ~1e-15
+        ok &= np.max(np.abs(cl.rhs(Xn, Q)), axis=1) <= ORACLE_RESIDUAL
         g, *_ = _good(cl, Xn, Q, ok, gamma_min, sign0)
         return g, Xn
 
@@ -121,11 +129,11 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
         # r* ~ 1e-3 m; C_moy = 10 N m: ~6e-4 m) is still marched in steps of a quarter of the radius
         rr = np.minimum(r_lo[ii] + np.minimum(dr, np.maximum(0.25 * r_lo[ii], R_FIRST * scale)), cap[ii])
         h = rr - r_lo[ii]
-        g, Xn = good_at(X[ii] + V[ii] * h[:, None], X[ii], rr, e[ii], 5 * dr, 15)
+        g, Xn = good_at(X[ii] + V[ii] * h[:, None], X[ii], r_lo[ii], rr, e[ii], 5 * dr, 15)
         if not g.all():
             # the predictor can overshoot where the branch turns fast (near a fold): retry from x(r_lo)
             b = np.flatnonzero(~g)
-            g[b], Xn[b] = good_at(X[ii[b]], X[ii[b]], rr[b], e[ii[b]], 5 * dr, 15)
+            g[b], Xn[b] = good_at(X[ii[b]], X[ii[b]], r_lo[ii[b]], rr[b], e[ii[b]], 5 * dr, 15)
         k = ii[g]
         V[k] = (Xn[g] - X[k]) / h[g, None]
         X[k], r_lo[k] = Xn[g], rr[g]
@@ -139,7 +147,7 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
     while ii.size:
         c = 0.5 * (r_lo[ii] + r_hi[ii])
         # Newton from the last good point (never a predictor: beyond a fold it would pick the sibling)
-        g, Xn = good_at(X[ii], X[ii], c, e[ii], dr, 10)
+        g, Xn = good_at(X[ii], X[ii], r_lo[ii], c, e[ii], dr, 10)
         X[ii[g]], r_lo[ii[g]] = Xn[g], c[g]
         r_hi[ii[~g]] = c[~g]
         ii = ii[(r_hi[ii] - r_lo[ii]) > rel_tol * np.maximum(r_lo[ii], R_FIRST * scale)]
