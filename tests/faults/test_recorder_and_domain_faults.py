@@ -77,36 +77,38 @@ def test_recorder_sigkill_mid_run_keeps_a_readable_bag_and_a_restart_starts_a_ne
     assert digest(first) == before  # the killed bag was not touched
 
 
-@pytest.mark.timeout(60)
-def test_domain_that_cannot_be_traced_is_a_typed_error_in_bounded_time_and_the_monitor_reports_error(
+@pytest.mark.timeout(90)
+def test_a_domain_whose_curve_cannot_be_traced_comes_from_rays_in_bounded_time_and_is_served(
         ros_processes, test_node, tmp_path):
-    from cdpr_stability.continuation import ContinuationError
+    """C_moy = 10 N m: the Hopf curve cannot be traced (the domain is ~0.6 mm across); the domain comes
+    from rays, certified, in bounded time, and the monitor serves it instead of going blind (issue 18)."""
     from cdpr_stability.domain import load_or_compute
-    from cdpr_stability.domain.boundary import BoundaryError
     from cdpr_stability.model import CDPRParams, ControllerKind
 
     started = time.monotonic()
-    with pytest.raises((BoundaryError, ContinuationError)):
-        load_or_compute(CDPRParams(c_moy=10.0), ControllerKind.PID, 0.5, cache_dir=tmp_path / "direct")
+    domain = load_or_compute(CDPRParams(c_moy=10.0), ControllerKind.PID, 0.5, cache_dir=tmp_path / "direct")
     assert time.monotonic() - started < 20.0
-    assert not list((tmp_path / "direct").glob("*.npz"))  # nothing cached
+    assert domain.info["boundary_curve"] == "rays" and domain.info["rays_because"]
+    assert domain.certification.certified and 0 < domain.area < 1e-5
+    assert len(list((tmp_path / "direct").glob("*.npz"))) == 1
 
     ros_processes.start(node_command("plant", *PLANT_ARGS), "plant", cwd=ROOT)
     monitor = ros_processes.start(node_command("monitor", f"cache_dir:={tmp_path / 'cache'}",
                                                "max_reference_age_s:=5.0"), "monitor", cwd=ROOT)
     link = Link(test_node)
     assert link.spin_until(lambda: link.domains and link.requests.get_subscription_count(), 60.0)
+    first = link.domains[-1]
     assert link.request(link.message(0.02, 0.0)).accepted
     assert set_parameter(test_node, "/cdpr/plant", "mean_torque", 10.0).successful
     changed = time.monotonic()
-
-    def error_reported():
-        return link.diagnostics and link.diagnostics[-1].status[0].level == DiagnosticStatus.ERROR \
-            and "domain computation failed" in link.diagnostics[-1].status[0].message
-
-    assert link.spin_until(error_reported, 30.0), monitor.log_path.read_text()[-2000:]
-    assert time.monotonic() - changed < 30.0
-    for x in (0.0, 0.02, 0.05):
-        verdict = link.request(link.message(x, 0.0))
-        assert not verdict.accepted and verdict.reason == ReferenceVerdict.REASON_DOMAIN_NOT_READY
+    assert link.spin_until(lambda: link.domains[-1].config_hash != first.config_hash, 30.0), \
+        monitor.log_path.read_text()[-2000:]
+    assert time.monotonic() - changed < 30.0 and 0 < link.domains[-1].area < 1e-5
+    # served, not blind: each refusal says why from the new domain (0.02 m is far outside it; the centre is
+    # inside but closer to the boundary than the 0.01 m safety margin)
+    assert link.spin_until(lambda: link.request(link.message(0.02, 0.0)).domain_id == link.domains[-1].domain_id, 10.0)
+    outside = link.request(link.message(0.02, 0.0))
+    assert not outside.accepted and outside.reason == ReferenceVerdict.REASON_OUTSIDE_STABLE_DOMAIN
+    centre = link.request(link.message(0.0, 0.0))
+    assert not centre.accepted and centre.reason == ReferenceVerdict.REASON_BELOW_SAFETY_MARGIN
     assert monitor.poll() is None
