@@ -389,7 +389,7 @@ def _ray_result(cl, deg: float, rmax: float) -> tuple[dict, dict]:
 
     from cdpr_stability.continuation import ContinuationSettings
     from cdpr_stability.domain import continue_ray, ray_oracle
-    from cdpr_stability.domain.kinds import ray_direction
+    from cdpr_stability.domain.kinds import BoundaryKind, ray_direction
 
     phi = math.radians(deg)
     st = ContinuationSettings(init_step=0.005, max_step=0.02, max_points=800, bounds={"r": (-1e-9, rmax)})
@@ -418,7 +418,12 @@ def _ray_result(cl, deg: float, rmax: float) -> tuple[dict, dict]:
                  "l1": float(sp.data["l1"]) if "l1" in sp.data else None,
                  "inside_workspace": bool(sp.index < k_ws)}
     engine_term = br.termination.value if br.termination else None
-    if rb.first_loss is not None and rb.first_loss.index < k_ws:
+    at_winder = rb.first_loss_kind == BoundaryKind.WORKSPACE   # the branch runs into a winder (singular model)
+    if at_winder:
+        first = {key: None for key in first} | {"kind": "none"}
+    if at_winder and (r_ws is None or rb.first_loss_r <= r_ws):
+        termination, r_end = "left_workspace", float(rb.first_loss_r)
+    elif rb.first_loss is not None and rb.first_loss.index < k_ws:
         termination, r_end = first["kind"], float(rb.first_loss_r)
     elif r_ws is not None:
         termination, r_end = "left_workspace", r_ws

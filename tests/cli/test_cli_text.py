@@ -253,3 +253,11 @@ def re_word(key: str, text: str) -> bool:
     import re
 
     return re.search(rf"(?<![\w]){re.escape(key)}(?![\w])", text) is not None
+
+
+def test_a_branch_that_runs_into_a_winder_ends_at_the_workspace_not_at_a_bifurcation():
+    # PD ω0 = 1.2 at 0°: the stable equilibrium reaches the winder at (0.866, 0.5) m -- no eigenvalue
+    # crosses 0 there (the model is singular at a winder), so no fold / branch point is reported (issue 18)
+    ray = run_json("ray", "--controller", "pd", "--omega0", "1.2", "--angle", "0")["rays"][0]
+    assert ray["termination"] == "left_workspace" and ray["first_instability"]["kind"] == "none"
+    assert 0.4 < ray["r_end"] < 0.5 and ray["oracle"]["kind"] == "workspace"
