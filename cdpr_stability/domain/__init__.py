@@ -10,20 +10,28 @@ raises :class:`DomainComputationCancelled` when ``cancelled()`` turns True betwe
 is verified against the request before use (:mod:`.verify`, :class:`CacheVerificationError`).
 """
 
-from .artifact import (DEFAULT_SETTINGS, DomainComputationCancelled, StabilityDomain, canonical_inputs,
-                       compute_domain, default_cache_dir, domain_hash, evict_least_recently_used, load_or_compute)
-from .boundary import (BoundaryError, Codim2Point, StabilityBoundary, compute_stability_boundary, polyline_radial,
-                       ray_crossings)
-from .certify import Certification, certify_interior, certify_pointwise, connected_equilibria
-from .criticality import HopfArc, hopf_arcs
-from .cycles import NoHopfOnRayError, RayCycle, RayCycles, ray_cycles
-from .feasibility import RadialScan, scan_feasibility
-from .kinds import BoundaryKind
-from .margin import MarginIndex, RejectionReasons, scan_rejection_radii
-from .problems import EngineCurve, ray_problem
-from .rays import RayBranch, RayCrossing, continue_ray, ray_oracle
-from .usable import NonStarShapedDomainError, UsableDomain, compute_usable, polygon_area, solve_corner
-from .verify import CacheVerificationError, SpotCheck, spot_check
+import importlib
+
+#: submodule -> the names it gives the package (imported on first use, PEP 562: importing
+#: ``cdpr_stability.domain.kinds`` alone -- the gate, the scenario player -- loads no scipy)
+_EXPORTS = {
+    "artifact": ("DEFAULT_SETTINGS", "DomainComputationCancelled", "StabilityDomain", "canonical_inputs",
+                 "compute_domain", "default_cache_dir", "domain_hash", "evict_least_recently_used",
+                 "load_or_compute"),
+    "boundary": ("BoundaryError", "Codim2Point", "StabilityBoundary", "compute_stability_boundary",
+                 "polyline_radial", "ray_crossings"),
+    "certify": ("Certification", "certify_interior", "certify_pointwise", "connected_equilibria"),
+    "criticality": ("HopfArc", "hopf_arcs"),
+    "cycles": ("NoHopfOnRayError", "RayCycle", "RayCycles", "ray_cycles"),
+    "feasibility": ("RadialScan", "scan_feasibility"),
+    "kinds": ("BoundaryKind",),
+    "margin": ("MarginIndex", "RejectionReasons", "scan_rejection_radii"),
+    "problems": ("EngineCurve", "ray_problem"),
+    "rays": ("RayBranch", "RayCrossing", "continue_ray", "ray_oracle"),
+    "usable": ("NonStarShapedDomainError", "UsableDomain", "compute_usable", "polygon_area", "solve_corner"),
+    "verify": ("CacheVerificationError", "SpotCheck", "spot_check"),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 __all__ = [
     "BoundaryKind", "StabilityDomain", "load_or_compute", "compute_domain", "domain_hash", "canonical_inputs",
@@ -36,3 +44,16 @@ __all__ = [
     "UsableDomain", "compute_usable", "polygon_area", "NonStarShapedDomainError", "solve_corner", "BoundaryError",
     "HopfArc", "hopf_arcs", "NoHopfOnRayError", "RayCycle", "RayCycles", "ray_cycles",
 ]
+
+
+def __getattr__(name: str):
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
