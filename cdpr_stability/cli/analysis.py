@@ -95,6 +95,12 @@ def _angle_option(parser: argparse.ArgumentParser, default: str = "0 and 90") ->
                         help=f"direction φ of the ray q_r = r (cos φ, sin φ) [deg] (repeatable; default {default})")
 
 
+def reference_arguments(parser: argparse.ArgumentParser) -> None:
+    """The positionals X_R Y_R: the reference q_r [m]."""
+    parser.add_argument("x_r", type=finite, metavar="X_R", help="reference x_r [m]")
+    parser.add_argument("y_r", type=finite, metavar="Y_R", help="reference y_r [m]")
+
+
 def export_option(parser: argparse.ArgumentParser, what: str) -> None:
     parser.add_argument("--export", type=_export_file, metavar="FILE",
                         help=f"write {what} as .csv (one table) or .npz (arrays by name)")
@@ -213,8 +219,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Signed distance of q_r = (X_R, Y_R) to the usable-domain boundary (+ inside), the "
                     "classification reason and the nearest boundary point and kind.",
         epilog=json_epilog("q_ref [m], margin [m] (+ inside), inside, reason, nearest_kind, nearest_point [m], domain_id"))
-    mar.add_argument("x_r", type=finite, metavar="X_R", help="reference x_r [m]")
-    mar.add_argument("y_r", type=finite, metavar="Y_R", help="reference y_r [m]")
+    reference_arguments(mar)
     mar.add_argument("--cache-dir", metavar="DIR", help="domain cache directory (default ~/.cache/cdpr_stability)")
     mar.set_defaults(handler=guarded(run_margin))
 
@@ -238,8 +243,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        "settle_time_estimate [s] (to 1e-6 m; stable equilibrium only), events [{kind "
                        "(winder_reached|left_workspace|cable_slack|cable_taut), time [s], index (winder / edge / "
                        "cable, 0-based)}]"))
-    sim.add_argument("x_r", type=finite, metavar="X_R", help="reference x_r [m]")
-    sim.add_argument("y_r", type=finite, metavar="Y_R", help="reference y_r [m]")
+    reference_arguments(sim)
     sim.add_argument("--duration", type=positive, metavar="S",
                      help="simulated time [s] (default: from the slowest mode of the equilibrium, 20 s to 3000 s)")
     sim.add_argument("--from", dest="start", type=finite, nargs=2, metavar=("X", "Y"), default=(0.0, 0.0),

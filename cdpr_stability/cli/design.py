@@ -14,8 +14,8 @@ import argparse
 import math
 
 from cdpr_stability.cli.analysis import (add_command, count, emit, export_option, guarded, json_epilog,
-                                         json_header, model_from_args, model_options)
-from cdpr_stability.cli.arguments import EXIT_BAD_INPUT, finite, positive
+                                         json_header, model_from_args, model_options, reference_arguments)
+from cdpr_stability.cli.arguments import EXIT_BAD_INPUT, positive
 
 #: free-able parameter -> (unit, the CLI option that sets its start value)
 DESIGN_PARAMETERS = {"omega0": ("rad/s", "--omega0"), "m": ("kg", "--mass"), "inertia": ("kg m²", "--inertia"),
@@ -42,10 +42,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            "[rad/s], l1, a}], stable_interval [lo, hi] (null: unstable at the start; an end at "
                            "the range is not a loss of stability), first_loss {kind, value} (nearest to the start "
                            "on either side), curve {kind (fold|hopf), free [a, b], n_points, closed, termination, "
-                           "range {name: [lo, hi]}, codim2 [{kind, values {name: v}, position [m], data}], values {name: [...]} "
-                           "(the curve's points)}"))
-    cont.add_argument("x_r", type=finite, metavar="X_R", help="reference x_r [m]")
-    cont.add_argument("y_r", type=finite, metavar="Y_R", help="reference y_r [m]")
+                           "range {name: [lo, hi]}, codim2 [{kind, values {name: v}, position [m], data}], "
+                           "values {name: [...]} (the curve's points)}"))
+    reference_arguments(cont)
     cont.add_argument("--free", choices=tuple(DESIGN_PARAMETERS), default="omega0",
                       help="the parameter to continue in (default omega0)")
     cont.add_argument("--range", type=positive, nargs=2, metavar=("LO", "HI"),
