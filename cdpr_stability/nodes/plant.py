@@ -111,8 +111,13 @@ class PlantNode(Node):
                       "Controller designed at the centre: 'pd' (4 states) or 'pid' (6 states).",
                       constraints="one of: pd, pid")
         declare_float(self, "omega0", 0.5, *RANGES["omega0"], DESCRIPTIONS["omega0"])
-        for name, field in MODEL_PARAMETERS.items():
-            declare_float(self, name, getattr(defaults, field), *RANGES[name], DESCRIPTIONS[name])
+        # one literal name per call: tools read the declared names from the source (the launch file's check)
+        declare_float(self, "mass", defaults.m, *RANGES["mass"], DESCRIPTIONS["mass"])
+        declare_float(self, "inertia", defaults.inertia, *RANGES["inertia"], DESCRIPTIONS["inertia"])
+        declare_float(self, "radius", defaults.radius, *RANGES["radius"], DESCRIPTIONS["radius"])
+        declare_float(self, "friction", defaults.b, *RANGES["friction"], DESCRIPTIONS["friction"])
+        declare_float(self, "damping_ratio", defaults.xi, *RANGES["damping_ratio"], DESCRIPTIONS["damping_ratio"])
+        declare_float(self, "mean_torque", defaults.c_moy, *RANGES["mean_torque"], DESCRIPTIONS["mean_torque"])
         declare_value(self, "unilateral_cables", False, ParameterType.PARAMETER_BOOL,
                       "A slack cable carries zero tension instead of pushing.")
         declare_value(self, "winders", [float(c) for p in defaults.winders for c in p],

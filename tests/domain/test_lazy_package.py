@@ -7,13 +7,15 @@ import subprocess
 import sys
 
 import cdpr_stability.domain as domain
+from cdpr_stability.rosenv import child_environment
 
 
 def test_importing_the_kinds_loads_neither_scipy_nor_the_engine():
     code = ("import sys, cdpr_stability.domain.kinds, cdpr_stability.suite.summary; "
             "print(sorted(m for m in ('scipy', 'cdpr_stability.continuation', 'cdpr_stability.domain.artifact') "
             "if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
+    out = subprocess.run([sys.executable, "-c", code], env=child_environment(0), capture_output=True, text=True,
+                         timeout=60, check=True)
     assert out.stdout.strip() == "[]", out.stdout
 
 

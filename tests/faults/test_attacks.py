@@ -216,12 +216,21 @@ def test_a_restarted_monitor_adopts_the_plants_reference_or_applies_the_fallback
         assert suite.plant_references(first) == {(0.1, 0.0)}
         assert "adopted the reference the plant follows: (0.1000, 0.0000)" in suite.log(restarted)
         return
-    changed = [v for v in suite.verdicts if v.reason == ReferenceVerdict.REASON_DOMAIN_CHANGED]
-    assert suite.spin_until(lambda: [v for v in suite.verdicts if v.reason == ReferenceVerdict.REASON_DOMAIN_CHANGED],
-                            10.0)
-    changed = [v for v in suite.verdicts if v.reason == ReferenceVerdict.REASON_DOMAIN_CHANGED][-1]
-    fallback = (changed.reference_in_force.x, changed.reference_in_force.y)
-    assert changed.request.point.x == 0.1 and 0.07 < fallback[0] < 0.1 and fallback[1] == 0.0
+    # The DOMAIN_CHANGED verdict is published once, as the restarted monitor first serves: our verdict
+    # reader may not be matched to its new (volatile) writer yet. The latched reference in force and the
+    # monitor's log line carry the same decision, and one of the three must show it.
+    def domain_changed():
+        return [v for v in suite.verdicts if v.reason == ReferenceVerdict.REASON_DOMAIN_CHANGED]
+    assert suite.spin_until(lambda: domain_changed() or suite.in_force[-1].point.x != 0.1, 10.0), suite.log(restarted)
+    if domain_changed():
+        changed = domain_changed()[-1]
+        assert changed.request.point.x == 0.1
+        fallback = (changed.reference_in_force.x, changed.reference_in_force.y)
+    else:
+        fallback = (suite.in_force[-1].point.x, suite.in_force[-1].point.y)
+    assert suite.spin_until(lambda: "domain changed: the reference in force (0.1000, 0.0000)" in suite.log(restarted),
+                            10.0), suite.log(restarted)
+    assert 0.07 < fallback[0] < 0.1 and fallback[1] == 0.0
     assert suite.spin_until(lambda: (suite.states[-1].reference.x, suite.states[-1].reference.y) == fallback, 10.0)
     assert suite.plant_references(first) <= {(0.1, 0.0), fallback}       # never the centre, nothing else
     assert suite.ask(*fallback).accepted

@@ -109,6 +109,7 @@ def test_a_domain_whose_curve_cannot_be_traced_comes_from_rays_in_bounded_time_a
     assert link.spin_until(lambda: link.request(link.message(0.02, 0.0)).domain_id == link.domains[-1].domain_id, 10.0)
     outside = link.request(link.message(0.02, 0.0))
     assert not outside.accepted and outside.reason == ReferenceVerdict.REASON_OUTSIDE_STABLE_DOMAIN
-    centre = link.request(link.message(0.0, 0.0))
-    assert not centre.accepted and centre.reason == ReferenceVerdict.REASON_BELOW_SAFETY_MARGIN
+    centre = link.request(link.message(0.0, 0.0))   # within 0.6 mm of the boundary: never accepted
+    assert not centre.accepted and centre.domain_id == link.domains[-1].domain_id
+    assert centre.reason in (ReferenceVerdict.REASON_BELOW_SAFETY_MARGIN, ReferenceVerdict.REASON_OUTSIDE_STABLE_DOMAIN)
     assert monitor.poll() is None
