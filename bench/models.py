@@ -22,10 +22,15 @@ if str(ROOT) not in sys.path:
 
 class Model:
     """f, its Jacobians and, optionally, ``fjac(x, p[, free=]) -> (f, f_x, f_p)`` in one call (AUTO's
-    FUNC with IJAC = 1; passed to the engine as ``f_and_jacobians``)."""
+    FUNC with IJAC = 1; passed to the engine as ``f_and_jacobians``), and the vectorised forms over
+    the rows of ``X (m, n)``: ``f_many(X, p) -> (m, n)``, ``fjac_many(X, p) -> ((m, n), (m, n, n),
+    (m, n, n_params))`` (the engine's ``f_many`` / ``f_and_jacobians_many``: one call for all
+    collocation points of a limit cycle)."""
 
-    def __init__(self, name, f, jac_x, jac_p, x0, p0, param_names, fjac=None):
+    def __init__(self, name, f, jac_x, jac_p, x0, p0, param_names, fjac=None, f_many=None, fjac_many=None):
         self.name, self.f, self.jac_x, self.jac_p, self.fjac = name, f, jac_x, jac_p, fjac
+        # vectorised forms over rows of states (the engine's f_many / f_and_jacobians_many)
+        self.f_many, self.fjac_many = f_many, fjac_many
         self.x0 = np.asarray(x0, dtype=float)
         self.p0 = np.asarray(p0, dtype=float)
         self.param_names = tuple(param_names)
@@ -57,9 +62,43 @@ def bru_fjac(x, p):
             np.array([[-x0, 1.0], [x0, 0.0]]))
 
 
+def bru_f_many(X, p):
+    """bru_f at every row of X (m, 2): the same formulas on the columns."""
+    b, a = float(p[0]), float(p[1])
+    x0, x1 = X[:, 0], X[:, 1]
+    xxy = x0 * x0 * x1
+    F = np.empty(X.shape)
+    F[:, 0] = a - (b + 1.0) * x0 + xxy
+    F[:, 1] = b * x0 - xxy
+    return F
+
+
+def bru_fjac_many(X, p):
+    """bru_fjac at every row of X (m, 2): F (m, 2), f_x (m, 2, 2), f_p (m, 2, 2)."""
+    b, a = float(p[0]), float(p[1])
+    x0, x1 = X[:, 0], X[:, 1]
+    xx, xy = x0 * x0, x0 * x1
+    xxy = xx * x1
+    m = X.shape[0]
+    F = np.empty((m, 2))
+    F[:, 0] = a - (b + 1.0) * x0 + xxy
+    F[:, 1] = b * x0 - xxy
+    A = np.empty((m, 2, 2))
+    A[:, 0, 0] = -(b + 1.0) + 2 * xy
+    A[:, 0, 1] = xx
+    A[:, 1, 0] = b - 2 * xy
+    A[:, 1, 1] = -xx
+    P = np.zeros((m, 2, 2))
+    P[:, 0, 0] = -x0
+    P[:, 0, 1] = 1.0
+    P[:, 1, 0] = x0
+    return F, A, P
+
+
 def brusselator() -> Model:
     a, b = 1.0, 0.5
-    return Model("brusselator", bru_f, bru_jac_x, bru_jac_p, [a, b / a], [b, a], ("b", "a"), fjac=bru_fjac)
+    return Model("brusselator", bru_f, bru_jac_x, bru_jac_p, [a, b / a], [b, a], ("b", "a"), fjac=bru_fjac,
+                 f_many=bru_f_many, fjac_many=bru_fjac_many)
 
 
 # ----------------------------------------------------------------------------- Lorenz

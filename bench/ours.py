@@ -37,6 +37,9 @@ def _engine():
 
 def _problem(cont, m: models.Model, free):
     kw = {} if getattr(m, "fjac", None) is None else {"f_and_jacobians": m.fjac}
+    for key, attr in (("f_many", "f_many"), ("f_and_jacobians_many", "fjac_many")):    # vectorised forms
+        if getattr(m, attr, None) is not None:
+            kw[key] = getattr(m, attr)
     return cont.ContinuationProblem(m.f, m.x0, m.p0, param_names=m.param_names, free=free,
                                     jac_x=m.jac_x, jac_p=m.jac_p, name=m.name, **kw)
 

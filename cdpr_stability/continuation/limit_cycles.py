@@ -206,8 +206,7 @@ class LimitCycleSystem(CurveSystem):
             A = A.reshape(shape + (n, n))
             P = P.reshape(shape + (n,))
         else:
-            rhs = self.problem.rhs
-            Fc = np.array([rhs(x, p) for x in Uc.reshape(-1, n)]).reshape(Uc.shape)
+            Fc = self.problem.f_many(Uc.reshape(-1, n), p).reshape(Uc.shape)
         F = np.empty(self.N - 1)
         m = shape[0] * shape[1] * n
         F[:m] = (dUc - T * Fc).reshape(-1)

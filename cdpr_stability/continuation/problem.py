@@ -28,6 +28,8 @@ from .errors import ProblemDefinitionError
 ArrayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 #: ``(x, p[, free=indices]) -> (f (n,), f_x (n, n), f_p (n, n_params) or (n, len(indices)))``
 FJacFn = Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]
+#: ``(X (m, n), p) -> F (m, n)``: f at every row of X (one parameter vector)
+ManyFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 _EPS = np.finfo(float).eps
 _FLOAT = np.dtype(float)
@@ -74,6 +76,17 @@ class ContinuationProblem:
         entry agreeing with a central difference of ``f`` (as separate ``jac_x`` / ``jac_p`` are,
         ``check_jacobians``).  The arrays
         it returns are handed on to the engine, which may keep them: return fresh ones, not a cache.
+    f_many : optional vectorised f, ``f_many(X, p) -> F`` with ``F[k] = f(X[k], p)``, shapes ``(m, n)``
+        (the rows of ``X`` are states, one ``p`` for all): :meth:`f_many` calls it once for all rows
+        instead of looping over ``f`` (the limit cycles' collocation points, ``m = ntst ncol``).
+    f_and_jacobians_many : optional vectorised ``f_and_jacobians``, ``(X, p) -> (F, A, P)`` with
+        ``F[k] = f(X[k], p)`` ``(m, n)``, ``A[k] = f_x(X[k], p)`` ``(m, n, n)`` and ``P[k] = f_p(X[k], p)``
+        ``(m, n, n_params)``; if it accepts ``free=`` (as ``f_and_jacobians``) ``P[k] = f_p(X[k], p)[:, free]``,
+        ``(m, n, len(free))``.  :meth:`f_and_jacobians_many` calls it once for all rows; without it (or
+        ``f_many``) those methods loop over the scalar forms, with the same results.  Both vectorised
+        forms are checked once at construction on three states near ``x0`` against the scalar ``f`` and
+        :meth:`f_and_jacobians` (shapes, values: :class:`ProblemDefinitionError` naming the output, row
+        and entry); with ``check_jacobians=False`` only the shapes.
     diff : ``'auto'`` (default: analytic > complex step > finite differences), ``'complex'`` or ``'fd'``.
     check_jacobians : (default True) check the supplied derivatives once at ``(x0, p0)``, entry by
         entry, against central differences of ``f`` (:meth:`_check_derivatives`: ``f_x`` and the
@@ -85,7 +98,8 @@ class ContinuationProblem:
     def __init__(self, f: ArrayFn, x0: Sequence[float], p0: Sequence[float], param_names: Sequence[str] | None = None,
                  free: str | Sequence[str] | None = None, jac_x: ArrayFn | None = None,
                  jac_p: ArrayFn | None = None, diff: str = "auto", name: str = "",
-                 f_and_jacobians: FJacFn | None = None, check_jacobians: bool = True) -> None:
+                 f_and_jacobians: FJacFn | None = None, check_jacobians: bool = True,
+                 f_many: ManyFn | None = None, f_and_jacobians_many: FJacFn | None = None) -> None:
         self.f = f
         self.x0 = np.atleast_1d(np.asarray(x0, dtype=float)).copy()
         self.p0 = np.atleast_1d(np.asarray(p0, dtype=float)).copy()
@@ -122,6 +136,11 @@ class ContinuationProblem:
         self.complex_safe = self._check_complex_safe() if need_cs else False
         if diff == "complex" and not self.complex_safe:
             raise ProblemDefinitionError("diff='complex' requested but f is not complex-step safe")
+        self._f_many = f_many
+        self._fjac_many = f_and_jacobians_many
+        self._fjac_many_free = _accepts_free(f_and_jacobians_many)
+        if f_many is not None or f_and_jacobians_many is not None:
+            self._check_many(check_jacobians)
 
     # ------------------------------------------------------------------ basics
     def index(self, name: str) -> int:
@@ -245,15 +264,34 @@ class ContinuationProblem:
             P = self._fd_p(x, p, idx)
         return f0, A, P
 
+    def f_many(self, X: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """``F`` with ``F[k] = f(X[k], p)`` (``X`` of shape ``(m, n)``): one call of the user's ``f_many``,
+        else the ``F`` of one ``f_and_jacobians_many`` call, else one ``f`` per row."""
+        X = np.asarray(X, dtype=float)
+        m = X.shape[0]
+        if self._f_many is not None:
+            self.n_evals += m
+            return self._as_rows(self._f_many(X, p), (m, self.n), "f_many")
+        if self._fjac_many is not None:
+            return self._call_fjac_many(X, p, [])[0]
+        rhs = self.rhs
+        F = np.empty((m, self.n))
+        for k in range(m):
+            F[k] = rhs(X[k], p)
+        return F
+
     def f_and_jacobians_many(self, X: np.ndarray, p: np.ndarray, idx: Sequence[int]
                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`f_and_jacobians` at every row of ``X`` (shape ``(m, n)``, one ``p``): ``(F (m, n),
-        A (m, n, n), P (m, n, len(idx)))``, e.g. at the collocation points of a limit cycle.  With the
-        user's ``f_and_jacobians`` the loop calls it directly and writes its answers into the result
-        arrays (the per-call checks and conversions of :meth:`_call_fjac` are the arrays' own
-        assignments here); otherwise one :meth:`f_and_jacobians` per row."""
+        A (m, n, n), P (m, n, len(idx)))``, e.g. at the collocation points of a limit cycle.  One call
+        of the user's ``f_and_jacobians_many`` if given; else, with the user's ``f_and_jacobians``, a
+        loop calling it directly and writing its answers into the result arrays (the per-call checks
+        and conversions of :meth:`_call_fjac` are the arrays' own assignments here); otherwise one
+        :meth:`f_and_jacobians` per row."""
         X = np.asarray(X, dtype=float)
         idx = [int(i) for i in idx]
+        if self._fjac_many is not None:
+            return self._call_fjac_many(X, p, idx)
         m, n = X.shape[0], self.n
         F = np.empty((m, n))
         A = np.empty((m, n, n))
@@ -278,6 +316,65 @@ class ContinuationProblem:
                 else:
                     P[k] = np.asarray(pk, dtype=float).reshape(n, -1)[:, idx]
         return F, A, P
+
+    @staticmethod
+    def _as_rows(a, shape: tuple[int, ...], name: str) -> np.ndarray:
+        """``a`` as a float array of ``shape`` (passed on when it already is one), else a
+        :class:`ProblemDefinitionError` naming the vectorised callback."""
+        if type(a) is np.ndarray and a.dtype is _FLOAT and a.shape == shape:
+            return a
+        a = np.asarray(a, dtype=float)
+        if a.shape != shape:
+            raise ProblemDefinitionError(f"{name} returned shape {a.shape}, expected {shape}")
+        return a
+
+    def _call_fjac_many(self, X: np.ndarray, p: np.ndarray, idx: list[int]
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(F, A, P[:, :, idx])`` from one call of the user's ``f_and_jacobians_many``."""
+        m, n = X.shape[0], self.n
+        self.n_evals += m
+        name = "f_and_jacobians_many"
+        if self._fjac_many_free:
+            F, A, P = self._fjac_many(X, p, free=idx)
+            P = self._as_rows(P, (m, n, len(idx)), name + ": P")
+        else:
+            F, A, P = self._fjac_many(X, p)
+            P = self._as_rows(P, (m, n, p.size), name + ": P")[:, :, idx]
+        return self._as_rows(F, (m, n), name + ": F"), self._as_rows(A, (m, n, n), name + ": A"), P
+
+    def _check_many(self, check_values: bool) -> None:
+        """Construction-time check of ``f_many`` / ``f_and_jacobians_many`` on the rows ``x0`` and ``x0 +
+        1e-3 (1 + |x0|) r_k`` (``r_k`` fixed pseudo-random, so that rows are told apart): shapes, and
+        (``check_values``) every entry against the scalar ``f`` / :meth:`f_and_jacobians` at that row,
+        within ``1e-8`` of the row's magnitude (two codings of the same function round differently)."""
+        rng = np.random.default_rng(2718)
+        x0 = self.x0
+        X = np.vstack([x0, x0 + 1e-3 * (1.0 + np.abs(x0)) * rng.standard_normal((2, self.n))])
+        p = self.p0
+        idx = self._checked_columns()
+        got, want = [], []
+        if self._f_many is not None:
+            F = self._as_rows(self._f_many(X.copy(), p.copy()), X.shape, "f_many")
+            got.append(("f_many: F", F))
+            if check_values:
+                want.append(np.array([self.rhs(x, p) for x in X]))
+        if self._fjac_many is not None:
+            F, A, P = self._call_fjac_many(X.copy(), p.copy(), idx)
+            got += [("f_and_jacobians_many: F", F), ("f_and_jacobians_many: A", A), ("f_and_jacobians_many: P", P)]
+            if check_values:
+                rows = [self.f_and_jacobians(x, p, idx) for x in X]
+                want += [np.array([r[i] for r in rows]) for i in range(3)]
+        for (name, a), ref in zip(got, want):
+            if not np.all(np.isfinite(a)):
+                raise ProblemDefinitionError(f"{name} is not finite at x0")
+            scale = 1.0 + np.max(np.abs(ref).reshape(ref.shape[0], -1), axis=1)
+            err = np.abs(a - ref).reshape(ref.shape[0], -1) / scale[:, None]
+            k, e = np.unravel_index(int(np.argmax(err)), err.shape)
+            if err[k, e] > 1e-8:
+                entry = tuple(int(i) for i in np.unravel_index(int(e), ref.shape[1:]))
+                raise ProblemDefinitionError(
+                    f"{name}[{k}][{', '.join(map(str, entry))}] = {a[k][entry]:.10g}, but the scalar form gives "
+                    f"{ref[k][entry]:.10g} at row {k} (x = {X[k].tolist()})")
 
     def f_and_extended_jacobian(self, x: np.ndarray, p: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
         """``(f, [f_x  f_p[:, i]])`` (shape (n,) and (n, n+1)) at one point: the residual and Jacobian of

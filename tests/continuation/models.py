@@ -72,3 +72,30 @@ def bautin3_jac(u, p):
         [b1 + b2 * r2 + 2 * b2 * x * x - r2 * r2 - 4 * x * x * r2 + 0.3 * w, -1 + 2 * b2 * x * y - 4 * x * y * r2, 0.3 * x],
         [1 + 2 * b2 * x * y - 4 * x * y * r2, b1 + b2 * r2 + 2 * b2 * y * y - r2 * r2 - 4 * y * y * r2, 0.2 * w],
         [2 * x, 0.0, -2.0]])
+
+
+# ----------------------------------------------------------- vectorised forms (rows of states)
+def rows(f):
+    """The vectorised form ``F(X, p)[k] = f(X[k], p)`` of an ``f`` written elementwise in the state's
+    components (``x, y = u`` and arithmetic on them): ``f`` applied to the columns ``X.T``."""
+    def f_many(X, p):
+        return np.asarray(f(X.T, p)).T
+    return f_many
+
+
+def brusselator_fjac_many(X, p):
+    """Brusselator ``(F, f_x, f_p)`` at every row of ``X`` (m, 2), parameters ``(a, b)``, written on the
+    columns (the formulas of brusselator_jac_x / brusselator_jac_p)."""
+    x, y = X[:, 0], X[:, 1]
+    _a, b = p
+    m = X.shape[0]
+    A = np.empty((m, 2, 2))
+    A[:, 0, 0] = -(b + 1) + 2 * x * y
+    A[:, 0, 1] = x * x
+    A[:, 1, 0] = b - 2 * x * y
+    A[:, 1, 1] = -x * x
+    P = np.zeros((m, 2, 2))
+    P[:, 0, 0] = 1.0
+    P[:, 0, 1] = -x
+    P[:, 1, 1] = x
+    return rows(brusselator)(X, p), A, P
