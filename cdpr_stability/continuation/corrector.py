@@ -69,20 +69,34 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
                   posterior: bool = False) -> Correction:
     """Moore-Penrose corrector from prediction ``z`` with tangent guess ``v`` (see module docstring).
 
-    Each iteration solves ``[F_z; v^T] (dz, t_raw, dv) = (F, e_N, F_z v)`` with one LU factorisation:
-    ``t_raw`` is the tangent of the point being tested (:func:`_accepted`), so a converged point
-    costs no extra solve; an iteration that can end the correction (converged, or a posterior
-    candidate) leaves ``dv`` out and solves for it only if the point is not accepted.  An accepted
-    iterate is returned with its last Newton step applied (``z - dz``, distance to the curve
+    Each iteration solves ``[F_z; v^T] (dz, t_raw, dv) = (F, e_N, F_z v)`` with one factorisation of
+    the bordered matrix: ``t_raw`` is the tangent of the point being tested (:func:`_accepted`), so a
+    converged point costs no extra solve; an iteration that can end the correction (converged, or a
+    posterior candidate) leaves ``dv`` out and solves for it only if the point is not accepted.  An
+    accepted iterate is returned with its last Newton step applied (``z - dz``, distance to the curve
     ``O(|dz|^2)``: smooth points, hence good extrapolated predictions), ``F``, ``J``, tangent and
     determinant being those of the iterate (``Correction.z_eval``): an analysis that differences
     against ``J`` is done there.
 
+    **Bordered factorisation**: one interface for both kinds of Jacobian (:func:`_bordered`): a dense
+    ``F_z`` is written into one ``N x N`` matrix kept across the iterations (its border row ``v^T``
+    refreshed, its Jacobian rows only when the Jacobian is), solved by LAPACK's LU, the factors ``(lu,
+    piv)``; a structured one (module docstring) factorises ``J.bordered(v)``.
+
+    **Jacobian refresh** (the chord rule): a dense ``F_z`` is fresh for the first ``max_newton_iters``
+    iterations, reused after them (Newton-chord).  A structured one, whose evaluation costs several
+    residuals (its condensation is kept), is refreshed only where it pays: after a fresh iteration the
+    next ones are chord iterations with that Jacobian while they contract, ``rho = |dz_k| / |dz_{k-1}|
+    <= 1/4``; it is refreshed when they do not, after ``max_newton_iters`` chord iterations in a row,
+    and at the iterate whose remaining distance to the curve, estimated as ``rho |dz_k|`` (linear
+    convergence of the chord), is below ``var_tol`` -- where the posterior test then needs it.  Either
+    way the accepted iterate has its own Jacobian.
+
     ``J0`` (optional): a Jacobian for the first iteration instead of a fresh one -- a chord start from
     a nearby curve point's Jacobian, worth it when the prediction is already within ~``var_tol`` of
-    the curve (one residual instead of residual + Jacobian); the ``max_newton_iters`` fresh-Jacobian
-    iterations follow it.  ``v`` must then be the unit null vector of ``J0`` (the tangent at that
-    point), so that the first iteration's tangent update ``J0 v = 0`` vanishes and is skipped.
+    the curve (one residual instead of residual + Jacobian); the fresh-Jacobian iterations follow it.
+    ``v`` must then be the unit null vector of ``J0`` (the tangent at that point), so that the first
+    iteration's tangent update ``J0 v = 0`` vanishes and is skipped.
 
     ``posterior``: also converged at an iterate ``z`` whose own correction ``dz``, computed with the
     fresh Jacobian at ``z``, is below ``var_tol`` while ``|F(z)| < fun_tol`` (the size of ``dz`` is
@@ -93,117 +107,13 @@ def moore_penrose(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_to
 
     ``Correction.first_correction`` is ``|dz|`` of the first iteration: the prediction's distance to
     the curve (a caller decides from it whether a chord start is worth it next time)."""
-    if J0 is not None and type(J0) is not np.ndarray:
-        return _moore_penrose_structured(resjac, res, z, v, fun_tol, var_tol, max_iters, max_newton_iters, J0,
-                                         posterior)
     z = z.copy()
     N = z.size
-    A = np.empty((N, N))        # bordered matrix [F_z; v^T], refreshed in place
-    A[-1] = v
+    A = np.empty((N, N))        # the dense bordered matrix [F_z; v^T], refreshed in place
     J = None
     fn = dz_norm = prev = first = math.inf
     it0 = 0
-    if J0 is not None:          # the chord iteration: J0 v = 0, so only the point is corrected
-        F = res(z)
-        fn = norm(F)
-        if not math.isfinite(fn):
-            return Correction(False, z, iterations=0, reason="non-finite residual or Jacobian")
-        A[:-1] = J0
-        rhs = np.zeros(N)
-        rhs[:-1] = F
-        try:
-            dz = solve(A, rhs)
-        except np.linalg.LinAlgError:
-            return Correction(False, z, iterations=0, reason="singular corrector matrix")
-        z -= dz
-        dz_norm = prev = first = norm(dz)
-        if not math.isfinite(dz_norm):
-            return Correction(False, z, iterations=0, reason="non-finite residual or Jacobian")
-        it0 = 1
-    R = np.zeros((N, 3))        # right-hand sides [F, 0, F_z v; 0, 1, 0]
-    R[-1, 1] = 1.0
-    for it in range(it0, max_iters + 1):
-        fresh = J is None or it - it0 < max_newton_iters
-        if fresh:
-            F, J = resjac(z)
-            if type(J) is not np.ndarray:       # a structured Jacobian: its own bordered solves
-                return _moore_penrose_structured(resjac, res, z, v, fun_tol, var_tol, max_iters, max_newton_iters,
-                                                 None, posterior, (F, J), it, dz_norm, prev, first)
-        else:
-            F = res(z)
-        fn = norm(F)
-        if not math.isfinite(fn):
-            return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
-        converged = it > 0 and dz_norm < var_tol and fn < fun_tol
-        if converged and not fresh:
-            F, J = resjac(z)    # the accepted point's own Jacobian
-            fresh = True
-        if it == max_iters and not converged:
-            break
-        if fresh:
-            A[:-1] = J
-        R[:-1, 0] = F
-        # an iteration that may be the last one solves for (dz, t_raw) only: F_z v (the tangent
-        # update) is wanted when it is not
-        final = converged or (posterior and fresh and fn < fun_tol)
-        if not final:
-            R[:-1, 2] = J.dot(v)
-        try:
-            sol, factors = solve_lu(A, R[:, :2] if final else R)
-        except np.linalg.LinAlgError:
-            if converged and math.isfinite(J.sum()):
-                return Correction(True, z, F, J, None, it, first_correction=first)   # the caller's tangent fallback
-            return Correction(False, z, iterations=it, reason="singular corrector matrix")
-        if converged:
-            return _accepted(z, sol[:, 0], F, J, sol[:, 1], factors, it, first)
-        dz = sol[:, 0]
-        if final:
-            dzp = norm(dz)
-            if first == math.inf:
-                first = dzp
-            if dzp < var_tol:
-                return _accepted(z, dz, F, J, sol[:, 1], factors, it + 1, first)
-            R[:-1, 2] = J.dot(v)
-            dv = solve(A, R[:, 2])      # (not accepted after all: the tangent update by a second solve)
-        else:
-            dv = sol[:, 2]
-        v = v - dv
-        nv = norm(v)
-        v /= nv
-        A[-1] = v
-        z -= dz
-        dz_norm = norm(dz)
-        if first == math.inf:
-            first = dz_norm
-        if not math.isfinite(dz_norm + nv):     # a non-finite Jacobian poisons the solution
-            return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
-        if it >= 2 and dz_norm > 2.0 * prev:
-            return Correction(False, z, iterations=it + 1, reason=f"corrector diverging (|dz| = {dz_norm:.2e})")
-        prev = dz_norm
-    return Correction(False, z, iterations=max_iters,
-                      reason=f"no convergence in {max_iters} corrector iterations (|F| = {fn:.2e}, |dz| = {dz_norm:.2e})")
-
-
-def _moore_penrose_structured(resjac: ResJac, res: Res, z: np.ndarray, v: np.ndarray, fun_tol: float,
-                              var_tol: float, max_iters: int, max_newton_iters: int, J0=None, posterior: bool = False,
-                              evaluated=None, it_start: int = 0, dz_norm: float = math.inf, prev: float = math.inf,
-                              first: float = math.inf) -> Correction:
-    """:func:`moore_penrose` for a structured Jacobian (module docstring): the same iteration, each
-    bordered matrix ``[F_z; v^T]`` factorised by ``J.bordered(v)``, and the Jacobian refreshed only
-    where it pays (an evaluation of ``F_z`` costs several residuals here, its condensation is kept):
-    after a fresh iteration the next ones are chord iterations with that Jacobian while they contract,
-    ``rho = |dz_k| / |dz_{k-1}| <= 1/4``; it is refreshed when they do not, after ``max_newton_iters``
-    chord iterations in a row, and at the iterate whose remaining distance to the curve, estimated as
-    ``rho |dz_k|`` (linear convergence of the chord), is below ``var_tol`` -- where the posterior
-    test then needs it (so the accepted iterate has its own Jacobian, as in :func:`moore_penrose`).
-    Convergence is tested as there. ``evaluated = (F, J)``: the residual and Jacobian at ``z`` of
-    iteration ``it_start``, already computed by the caller (with the iteration state ``dz_norm``,
-    ``prev``, ``first`` so far)."""
-    z = z.copy()
-    N = z.size
-    J = None
-    fn = math.inf
-    it0 = it_start
+    adaptive = False            # the structured Jacobian's chord rule (docstring)
     if J0 is not None:          # the chord iteration: J0 v = 0, so only the point is corrected
         F = res(z)
         fn = norm(F)
@@ -212,7 +122,7 @@ def _moore_penrose_structured(resjac: ResJac, res: Res, z: np.ndarray, v: np.nda
         rhs = np.zeros(N)
         rhs[:-1] = F
         try:
-            dz = J0.bordered(v).solve(rhs)
+            dz = _bordered(J0, v, A, True, rhs)[0]
         except np.linalg.LinAlgError:
             return Correction(False, z, iterations=0, reason="singular corrector matrix")
         z -= dz
@@ -225,11 +135,10 @@ def _moore_penrose_structured(resjac: ResJac, res: Res, z: np.ndarray, v: np.nda
     refresh = True
     chords = 0
     for it in range(it0, max_iters + 1):
-        fresh = J is None or refresh
-        if evaluated is not None:
-            (F, J), evaluated = evaluated, None
-        elif fresh:
+        fresh = J is None or (refresh if adaptive else it - it0 < max_newton_iters)
+        if fresh:
             F, J = resjac(z)
+            adaptive = type(J) is not np.ndarray
         else:
             F = res(z)
         fn = norm(F)
@@ -242,12 +151,13 @@ def _moore_penrose_structured(resjac: ResJac, res: Res, z: np.ndarray, v: np.nda
         if it == max_iters and not converged:
             break
         R[:-1, 0] = F
+        # an iteration that may be the last one solves for (dz, t_raw) only: F_z v (the tangent
+        # update) is wanted when it is not
         final = converged or (posterior and fresh and fn < fun_tol)
         try:
             if not final:
                 R[:-1, 2] = J.dot(v)
-            factors = J.bordered(v)
-            sol = factors.solve(R[:, :2] if final else R)
+            sol, factors = _bordered(J, v, A, fresh, R[:, :2] if final else R)
         except np.linalg.LinAlgError:
             if converged and math.isfinite(J.sum()):
                 return Correction(True, z, F, J, None, it, first_correction=first)   # the caller's tangent fallback
@@ -262,7 +172,8 @@ def _moore_penrose_structured(resjac: ResJac, res: Res, z: np.ndarray, v: np.nda
             if dzp < var_tol:
                 return _accepted(z, dz, F, J, sol[:, 1], factors, it + 1, first)
             R[:-1, 2] = J.dot(v)
-            dv = factors.solve(R[:, 2])     # (not accepted after all: the tangent update, same factors)
+            # (not accepted after all: the tangent update by a second solve)
+            dv = solve(A, R[:, 2]) if type(factors) is tuple else factors.solve(R[:, 2])
         else:
             dv = sol[:, 2]
         v = v - dv
@@ -276,18 +187,32 @@ def _moore_penrose_structured(resjac: ResJac, res: Res, z: np.ndarray, v: np.nda
             return Correction(False, z, iterations=it, reason="non-finite residual or Jacobian")
         if it >= 2 and dz_norm > 2.0 * prev:
             return Correction(False, z, iterations=it + 1, reason=f"corrector diverging (|dz| = {dz_norm:.2e})")
-        if fresh:
-            # Newton's step: the next error is ~|dz|^2-small, a chord iteration goes on from here
-            # unless this step is below var_tol already (its successor is then the final iterate)
-            chords = 0
-            refresh = dz_norm < var_tol
-        else:
-            chords += 1
-            rho = dz_norm / prev if prev > 0.0 else 1.0
-            refresh = rho > 0.25 or rho * dz_norm < var_tol or chords >= max_newton_iters
+        if adaptive:
+            if fresh:
+                # Newton's step: the next error is ~|dz|^2-small, a chord iteration goes on from here
+                # unless this step is below var_tol already (its successor is then the final iterate)
+                chords = 0
+                refresh = dz_norm < var_tol
+            else:
+                chords += 1
+                rho = dz_norm / prev if prev > 0.0 else 1.0
+                refresh = rho > 0.25 or rho * dz_norm < var_tol or chords >= max_newton_iters
         prev = dz_norm
     return Correction(False, z, iterations=max_iters,
                       reason=f"no convergence in {max_iters} corrector iterations (|F| = {fn:.2e}, |dz| = {dz_norm:.2e})")
+
+
+def _bordered(J, v: np.ndarray, A: np.ndarray, fresh: bool, R: np.ndarray):
+    """``(X, factors)`` with ``[J; v^T] X = R``: the bordered factorisation of :func:`moore_penrose`.
+    Dense ``J``: written into ``A`` (its rows only when ``fresh``, the border always), LAPACK's LU,
+    ``factors = (lu, piv)``; structured: ``factors = J.bordered(v)`` (``solve``, ``det``)."""
+    if type(J) is np.ndarray:
+        if fresh:
+            A[:-1] = J
+        A[-1] = v
+        return solve_lu(A, R)
+    factors = J.bordered(v)
+    return factors.solve(R), factors
 
 
 def _accepted(z_eval: np.ndarray, dz: np.ndarray, F: np.ndarray, J: np.ndarray, t_raw: np.ndarray, factors,

@@ -6,7 +6,7 @@ import pytest
 
 from cdpr_stability.continuation import ContinuationProblem
 from cdpr_stability.continuation.collocation import CollocationJacobian
-from cdpr_stability.continuation.corrector import gauss_newton, tangent_det
+from cdpr_stability.continuation.corrector import gauss_newton, moore_penrose, tangent_det
 from cdpr_stability.continuation.limit_cycles import LimitCycleSystem
 
 from models import brusselator
@@ -80,21 +80,27 @@ def test_minimum_norm_newton_step_is_the_least_squares_one():
     assert calls[-1] == pytest.approx(expected, rel=1e-10, abs=1e-12)
 
 
-def test_structured_corrector_matches_the_dense_one_with_fewer_jacobians():
-    """Moore-Penrose from the same prediction off a Brusselator cycle: the block-Jacobian corrector
-    (condensed solves, chord iterations) ends at the dense corrector's point, with fewer Jacobians."""
+def _cycle_point(ntst: int, points: int):
+    """``(system, z, J, t)``: the last of ``points`` Brusselator cycles from its Hopf point (ntst
+    intervals, uniform mesh), its block Jacobian and unit tangent."""
     from cdpr_stability.continuation import ContinuationSettings, continue_equilibrium, continue_limit_cycles
-    from cdpr_stability.continuation.corrector import moore_penrose
 
     pb = ContinuationProblem(lambda u, p: brusselator(u, [p[1], p[0]]), [1.0, 1.5], [1.5, 1.0], ["b", "a"], free="b")
     h = continue_equilibrium(pb, settings=ContinuationSettings(bounds={"b": (0.5, 3.0)})).special("H")[0]
-    lc = continue_limit_cycles(pb, h, settings=ContinuationSettings(max_points=8, max_step=0.3), ntst=20, adapt=0)
+    lc = continue_limit_cycles(pb, h, settings=ContinuationSettings(max_points=points, max_step=0.3), ntst=ntst,
+                               adapt=0)
     pt = lc.points[-1]
     U = np.asarray(pt.data["profile"])
-    sys_ = LimitCycleSystem(pb, 0, np.asarray(pt.p), 20, 4, U, adapt=0)
+    sys_ = LimitCycleSystem(pb, 0, np.asarray(pt.p), ntst, 4, U, adapt=0)
     z = np.concatenate([U.reshape(-1), [pt.data["period"], pt.p[0]]])
     _, J = sys_.residual_jacobian(z)
-    t = tangent_det(J, np.eye(z.size)[-1])[0]
+    return sys_, z, J, tangent_det(J, np.eye(z.size)[-1])[0]
+
+
+def test_structured_corrector_matches_the_dense_one_with_fewer_jacobians():
+    """Moore-Penrose from the same prediction off a Brusselator cycle: the block-Jacobian corrector
+    (condensed solves, chord iterations) ends at the dense corrector's point, with fewer Jacobians."""
+    sys_, z, J, t = _cycle_point(20, 8)
     z_pred = z + 0.2 * t + 1e-3 * np.random.default_rng(2).standard_normal(z.size)
     counts = {"block": 0, "dense": 0}
 
@@ -112,3 +118,28 @@ def test_structured_corrector_matches_the_dense_one_with_fewer_jacobians():
     assert np.linalg.norm(sys_.residual(runs["block"].z)) < 1e-10
     assert abs(runs["block"].v @ runs["dense"].v) == pytest.approx(1.0, abs=1e-10)
     assert counts["block"] < counts["dense"]
+
+
+@pytest.mark.parametrize("posterior", [False, True])
+def test_chord_start_from_a_nearby_jacobian_gives_the_same_point_tangent_and_det_for_both_kinds(posterior):
+    """moore_penrose with J0 (a chord start from the point's own Jacobian, the prediction a small step
+    along the tangent): the block Jacobian (J.bordered) and the dense one (LAPACK's LU of [J; v^T])
+    end at the same curve point with the same unit tangent and det [J; t^T] (a numpy determinant of
+    the dense bordered matrix at the converged iterate as the third opinion)."""
+    sys_, z, J, t = _cycle_point(10, 6)
+    z_pred = z + 1e-3 * t
+    out = {}
+    for kind, J0 in (("block", J), ("dense", np.asarray(J))):
+        def resjac(zz, kind=kind):
+            F, JJ = sys_.residual_jacobian(zz)
+            return F, (JJ if kind == "block" else np.asarray(JJ))
+        out[kind] = moore_penrose(resjac, sys_.residual, z_pred, t, 1e-10, 1e-10, 10, 3, J0=J0, posterior=posterior)
+    b, d = out["block"], out["dense"]
+    assert b.ok and d.ok
+    assert np.linalg.norm(b.z - d.z) < 1e-10
+    assert abs(b.v @ d.v) == pytest.approx(1.0, abs=1e-12)
+    ze = d.z if d.z_eval is None else d.z_eval
+    Jd = np.asarray(sys_.residual_jacobian(ze)[1])
+    ref = np.linalg.det(np.vstack([Jd, d.v]))
+    assert d.det == pytest.approx(ref, rel=1e-7)
+    assert b.det == pytest.approx(ref, rel=1e-6)
