@@ -9,7 +9,14 @@ digest, see :meth:`.margin.MarginIndex.from_state`) or, if those are unusable, r
 rewritten.  An entry that fails verification is recomputed and overwritten.  Both are logged (logger
 ``cdpr_stability.domain``); ``StabilityDomain.origin`` says which happened.  The cache keeps at most
 ``max_entries`` entries (least recently used evicted), and a computation can be abandoned between its
-stages (``cancelled`` → :class:`DomainComputationCancelled`)."""
+stages (``cancelled`` → :class:`DomainComputationCancelled`) or stopped there when it has run past its
+time budget (``time_budget_s`` → :class:`.errors.DomainTimeBudgetExceeded`).
+
+A configuration without a usable domain is a typed error, not a zero-area domain
+(:class:`.errors.NoUsableDomainError`, checked before any continuation where it can be): the centre is not a
+usable design point (:func:`~cdpr_stability.model.design_point.check_design_point`), a centre cable tension
+is not above ``min_tension``, or the computed domain is smaller than the disc of :data:`.errors.MIN_RADIUS_FRACTION`
+of the workspace's scale."""
 
 from __future__ import annotations
 
@@ -30,9 +37,12 @@ import numpy as np
 import cdpr_stability
 
 from ..model import CDPRParams, ClosedLoop, ControllerKind
+from ..model.design_point import check_design_point
 from ..continuation import ContinuationError
 from .boundary import BoundaryError, compute_stability_boundary
 from .certify import Certification, certify_interior
+from .errors import (AREA, CENTRE_TENSION, CENTRE_UNUSABLE, MIN_RADIUS_FRACTION, DomainTimeBudgetExceeded,
+                     NoUsableDomainError)
 from .kinds import ray_direction
 from .margin import INSIDE, OUTSIDE_WORKSPACE, IndexStateError, MarginIndex, RejectionReasons, scan_rejection_radii
 from .radial import compute_ray_domain, stability_reaches_workspace
@@ -42,6 +52,11 @@ from .verify import CacheVerificationError, check_identity, check_structure, rea
 
 DEFAULT_SETTINGS: dict[str, Any] = {"n_theta": 720, "boundary_step": None, "dr": 0.01, "certify_rays": 180,
                                     "certify_radial": 30, "certify_grid": 0.01, "detect_gh": True}
+#: Settings that enter a domain's inputs (and hash) only when they differ from these defaults: the hashes
+#: of the domains computed without them (recorded in bags, naming cache files) stay what they were.
+#: ``certify_min_decay_rate`` [1/s]: an interior sample is a pocket unless −max Re λ exceeds it
+#: (0: asymptotic stability; more demands that the whole interior decays at least that fast).
+OPTIONAL_SETTINGS: dict[str, Any] = {"certify_min_decay_rate": 0.0}
 
 #: npz key prefix of the margin index's state arrays.
 _INDEX_KEY = "margin_index_"
@@ -58,6 +73,66 @@ class DomainComputationCancelled(Exception):
 def _check_cancelled(cancelled: Callable[[], bool] | None, stage: str) -> None:
     if cancelled is not None and cancelled():
         raise DomainComputationCancelled(f"domain computation cancelled before {stage}")
+
+
+class _Stages:
+    """Asked before each stage of a computation: ``cancelled()`` True raises
+    :class:`DomainComputationCancelled`; past ``time_budget_s`` of wall time since construction (the
+    monitor's wait, whatever else the machine runs) raises :class:`.errors.DomainTimeBudgetExceeded`."""
+
+    def __init__(self, cancelled: Callable[[], bool] | None, time_budget_s: float | None) -> None:
+        if time_budget_s is not None and not time_budget_s > 0.0:
+            raise ValueError(f"time_budget_s must be > 0, got {time_budget_s!r}")
+        self.cancelled, self.time_budget_s = cancelled, time_budget_s
+        self.started = time.monotonic()
+
+    def check(self, stage: str) -> None:
+        _check_cancelled(self.cancelled, stage)
+        spent = time.monotonic() - self.started
+        if self.time_budget_s is not None and spent > self.time_budget_s:
+            raise DomainTimeBudgetExceeded(f"domain computation stopped before {stage}: {spent:.3f} s spent, "
+                                           f"more than its time budget of {self.time_budget_s:g} s")
+
+
+def normalized_settings(settings: dict | None) -> dict:
+    """DEFAULT_SETTINGS overridden by ``settings``; an :data:`OPTIONAL_SETTINGS` key only if it is not its default."""
+    merged = dict(DEFAULT_SETTINGS, **(settings or {}))
+    for name, default in OPTIONAL_SETTINGS.items():
+        if name in merged and merged[name] == default:
+            del merged[name]
+    unknown = set(merged) - set(DEFAULT_SETTINGS) - set(OPTIONAL_SETTINGS)
+    if unknown:
+        raise ValueError(f"unknown domain settings: {', '.join(sorted(unknown))}")
+    return merged
+
+
+def check_centre(params: CDPRParams, kind, omega0: float, min_tension: float) -> None:
+    """Raise :class:`.errors.NoUsableDomainError` unless the centre is a usable design point (the four
+    conditions of :func:`~cdpr_stability.model.design_point.check_design_point`) whose cable tensions
+    T_k = Γ_k(x*, 0)/R all exceed ``min_tension`` [N]: every domain is continued from there (~1 ms)."""
+    check = check_design_point(params, kind, omega0)
+    if not check.usable:
+        raise NoUsableDomainError(CENTRE_UNUSABLE, f"the centre is not a usable design point: {check.reason}")
+    low = [k for k, t in enumerate(check.tensions) if not t > min_tension]
+    if low:
+        values = ", ".join(f"T{k + 1} = {check.tensions[k]:.4g}" for k in low)
+        raise NoUsableDomainError(CENTRE_TENSION, f"at the centre {values} N, not above min_tension "
+                                                  f"{min_tension:g} N (the centre itself is tension infeasible)")
+
+
+def minimum_area(params: CDPRParams) -> float:
+    """π (MIN_RADIUS_FRACTION · L)² [m²], L = max_k |A_k| (the centre to the farthest winder)."""
+    scale = float(np.max(np.hypot(*params.winders_array.T)))
+    return math.pi * (MIN_RADIUS_FRACTION * scale) ** 2
+
+
+def _require_area(domain: "StabilityDomain", params: CDPRParams, min_area: float | None) -> "StabilityDomain":
+    threshold = minimum_area(params) if min_area is None else float(min_area)
+    if not domain.area >= threshold:
+        radius = float(np.max(domain.r)) if len(domain.r) else 0.0
+        raise NoUsableDomainError(AREA, f"the domain's area {domain.area:.3g} m^2 (at most {radius:.3g} m from the "
+                                        f"centre) is below {threshold:.3g} m^2", domain=domain)
+    return domain
 
 
 def canonical_inputs(params: CDPRParams, kind, omega0: float, min_tension: float, settings: dict) -> dict:
@@ -261,13 +336,27 @@ class StabilityDomain:
 
 
 def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: float = 0.0,
-                   settings: dict | None = None, cancelled: Callable[[], bool] | None = None) -> StabilityDomain:
-    """Boundary (continuation) → usable radial function → rejection radii → certification → artefact.
-    ``cancelled()`` is asked before each stage; True raises :class:`DomainComputationCancelled`."""
-    _check_cancelled(cancelled, "the stability boundary")
-    settings = dict(DEFAULT_SETTINGS, **(settings or {}))
+                   settings: dict | None = None, cancelled: Callable[[], bool] | None = None,
+                   time_budget_s: float | None = None, min_area: float | None = None) -> StabilityDomain:
+    """Centre check → boundary (continuation, else rays) → usable radial function → rejection radii →
+    certification → artefact → area check.
+
+    Raises :class:`.errors.NoUsableDomainError` when there is none (:func:`check_centre` before any
+    continuation; an area below ``min_area`` [m²], default :func:`minimum_area`, after it).  Before each
+    stage ``cancelled()`` True raises :class:`DomainComputationCancelled`, and more than ``time_budget_s``
+    [s] of wall time since the call raises :class:`.errors.DomainTimeBudgetExceeded` (None: no budget)."""
+    stages = _Stages(cancelled, time_budget_s)
+    stages.check("the stability boundary")
+    settings = normalized_settings(settings)
+    check_centre(params, kind, omega0, min_tension)
+    return _require_area(_compute(params, kind, omega0, min_tension, settings, stages), params, min_area)
+
+
+def _compute(params: CDPRParams, kind, omega0: float, min_tension: float, settings: dict, stages: _Stages
+             ) -> StabilityDomain:
     inputs = canonical_inputs(params, kind, omega0, min_tension, settings)
     gamma_min = min_tension * params.radius     # N -> N m
+    tol_decay = float(settings.get("certify_min_decay_rate", OPTIONAL_SETTINGS["certify_min_decay_rate"]))
     t0 = time.perf_counter()
     closed_loop = ClosedLoop(params, kind, omega0)
     try:
@@ -283,19 +372,20 @@ def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: floa
         # leaving the triangle, a branch running into a winder, the engine's run failing on the way, its
         # Jacobian check at a near-singular start): the domain from rays from the centre
         return _compute_from_rays(params, kind, omega0, inputs, closed_loop, gamma_min, settings, t0, error,
-                                  cancelled)
+                                  stages, tol_decay)
     t1 = time.perf_counter()
-    _check_cancelled(cancelled, "the usable domain")
+    stages.check("the usable domain")
     usable, _scan = compute_usable(closed_loop, boundary, n_theta=settings["n_theta"], gamma_min=gamma_min,
                                    dr=settings["dr"])
     t2 = time.perf_counter()
-    _check_cancelled(cancelled, "the rejection radii")
+    stages.check("the rejection radii")
     r_tension_ray, r_workspace_ray = scan_rejection_radii(closed_loop, usable.theta, gamma_min, dr=settings["dr"],
                                                           symmetry=boundary.symmetry)
     t3 = time.perf_counter()
-    _check_cancelled(cancelled, "the certification")
+    stages.check("the certification")
     certification = certify_interior(closed_loop, usable.vertices, n_rays=settings["certify_rays"],
-                                     n_radial=settings["certify_radial"], grid_step=settings["certify_grid"])
+                                     n_radial=settings["certify_radial"], grid_step=settings["certify_grid"],
+                                     tol_decay=tol_decay)
     t4 = time.perf_counter()
     special_points = [c.to_dict() for c in boundary.codim2]
     info = {"boundary_curve": boundary.curve_kind, "boundary_closed": boundary.closed,
@@ -308,8 +398,8 @@ def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: floa
                            boundary.kinds, r_tension_ray, r_workspace_ray, special_points, certification, info)
 
 
-def _compute_from_rays(params, kind, omega0, inputs, closed_loop, gamma_min, settings, t0, why, cancelled
-                       ) -> StabilityDomain:
+def _compute_from_rays(params, kind, omega0, inputs, closed_loop, gamma_min, settings, t0, why, stages,
+                       tol_decay) -> StabilityDomain:
     """The ray-built usable domain (:mod:`.radial`): r*(θ) = the first loss of stability, tension or
     workspace limit along each ray, its kind what binds; then the same rejection radii and interior
     certification as the traced path.  ``info["boundary_curve"] = "rays"`` and ``info["rays_because"]``
@@ -318,15 +408,16 @@ def _compute_from_rays(params, kind, omega0, inputs, closed_loop, gamma_min, set
 
     rd = compute_ray_domain(closed_loop, n_theta=settings["n_theta"], gamma_min=gamma_min, dr=settings["dr"])
     t1 = time.perf_counter()
-    _check_cancelled(cancelled, "the rejection radii")
+    stages.check("the rejection radii")
     sym = detect_symmetry(closed_loop)
     r_tension_ray, r_workspace_ray = scan_rejection_radii(closed_loop, rd.theta, gamma_min, dr=settings["dr"],
                                                           symmetry=sym)
     t2 = time.perf_counter()
-    _check_cancelled(cancelled, "the certification")
+    stages.check("the certification")
     vertices = rd.r[:, None] * ray_direction(rd.theta)
     certification = certify_interior(closed_loop, vertices, n_rays=settings["certify_rays"],
-                                     n_radial=settings["certify_radial"], grid_step=settings["certify_grid"])
+                                     n_radial=settings["certify_radial"], grid_step=settings["certify_grid"],
+                                     tol_decay=tol_decay)
     t3 = time.perf_counter()
     q_stable = rd.r_stable_cap[:, None] * ray_direction(rd.theta)
     X, _ok = connected_equilibria(closed_loop, q_stable * (1 - 1e-9), n_steps=12)
@@ -346,7 +437,8 @@ def default_cache_dir() -> Path:
 
 def load_or_compute(params: CDPRParams, kind, omega0: float, *, min_tension: float = 0.0,
                     settings: dict | None = None, cache_dir=None, max_entries: int | None = 64,
-                    cancelled: Callable[[], bool] | None = None) -> StabilityDomain:
+                    cancelled: Callable[[], bool] | None = None, time_budget_s: float | None = None,
+                    min_area: float | None = None) -> StabilityDomain:
     """Load ``<cache_dir>/<domain_id>.npz`` if present and verified against the request, else compute and store it.
 
     An entry is used only if :meth:`StabilityDomain.load` verifies it against the canonical inputs of THIS
@@ -354,9 +446,11 @@ def load_or_compute(params: CDPRParams, kind, omega0: float, *, min_tension: flo
     is recomputed and the entry overwritten.  An entry whose margin index had to be rebuilt is rewritten.
     A hit refreshes the entry's mtime; after a store at most ``max_entries`` entries (``<sha256>.npz``
     files; None: no bound) are kept, the least recently used deleted.  ``cancelled()`` is asked between
-    the stages (and before the store): True raises :class:`DomainComputationCancelled`, nothing is stored.
+    the stages (and before the store): True raises :class:`DomainComputationCancelled`, nothing is stored;
+    ``time_budget_s`` and ``min_area`` as :func:`compute_domain` (a cached domain below ``min_area`` is refused
+    the same way, :class:`.errors.NoUsableDomainError`, nothing is stored for one computed).
     ``origin`` / ``verification`` of the result say what happened."""
-    settings = dict(DEFAULT_SETTINGS, **(settings or {}))
+    settings = normalized_settings(settings)
     inputs = canonical_inputs(params, kind, omega0, min_tension, settings)
     domain_id = domain_hash(inputs)
     folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
@@ -376,8 +470,9 @@ def load_or_compute(params: CDPRParams, kind, omega0: float, *, min_tension: flo
             _touch(path)
             if domain.index_origin != "loaded":
                 _save_quietly(domain, path)
-            return domain
-    domain = compute_domain(params, kind, omega0, min_tension=min_tension, settings=settings, cancelled=cancelled)
+            return _require_area(domain, params, min_area)
+    domain = compute_domain(params, kind, omega0, min_tension=min_tension, settings=settings, cancelled=cancelled,
+                            time_budget_s=time_budget_s, min_area=min_area)
     domain.origin = origin
     _check_cancelled(cancelled, "storing the domain")
     folder.mkdir(parents=True, exist_ok=True)
