@@ -5,7 +5,13 @@ Subscribes ``configuration`` (PlantConfiguration, latched), ``state`` (PlantStat
 ``verdict`` (ReferenceVerdict, one per request), ``margin`` (StabilityMargin, at ``margin_rate_hz``
 and on every change), ``domain`` (DomainDescription, latched) and ``/diagnostics``. Service
 ``check_reference`` (CheckReference) evaluates a reference without applying it.
-Until a domain matching the plant's configuration is ready, every request is refused.
+Until a domain matching the plant's configuration is ready, every request is refused
+(REASON_DOMAIN_NOT_READY); the same reason, with its text saying why, while there is none to serve: a
+configuration with no usable domain (:class:`~cdpr_stability.domain.errors.NoUsableDomainError`: the centre
+unusable or not above ``min_tension``, an area below the minimum), a domain whose interior certification
+failed (not served, not published: ``domain`` carries only domains the monitor serves), or a computation
+that failed or ran past ``domain_time_budget_s``.  Each is one ERROR log line and the diagnostics' ERROR
+message until the next configuration or parameter change.
 
 Trust (DDS security is not available, see :mod:`cdpr_stability.gate.integrity`): the configuration
 gated against is the one of the ``plant_node`` of the monitor's namespace, and only if its content
@@ -56,6 +62,7 @@ from rclpy.serialization import deserialize_message
 from cdpr_stability import __version__
 from cdpr_stability.domain import BoundaryKind as Kind
 from cdpr_stability.domain import DomainComputationCancelled, load_or_compute
+from cdpr_stability.domain.errors import NoUsableDomainError
 from cdpr_stability.gate import FALLBACKS, Decision, GatePolicy, Reason, ReferenceGate
 from cdpr_stability.gate.integrity import (PublisherRule, SequenceGapCounter, duplicate_nodes, first_violation,
                                            qualified_name)
@@ -85,6 +92,11 @@ UNIDENTIFIED_GRACE_S = 7.0
 # warns on its side; the latched configuration subscription keeps them (a mismatch there would leave
 # the monitor without a domain).
 _QUIET_PUB = PublisherEventCallbacks(use_default_callbacks=False)
+#: Default of ``domain_time_budget_s`` [s]: a domain takes 0.6-3.6 s of CPU for the spread of configurations of
+#: bench/bench_domain.py; a generous multiple of that on a loaded 2-core machine, so only a stuck run hits it.
+DEFAULT_DOMAIN_TIME_BUDGET_S = 60.0
+#: the parameters that change the domain (they are part of its cache key)
+DOMAIN_PARAMETERS = {"min_tension", "certify_min_decay_rate"}
 _QUIET_SUB = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 USAGE = """monitor: stability domain of the plant's configuration, reference gate and margin.
@@ -93,8 +105,8 @@ USAGE = """monitor: stability domain of the plant's configuration, reference gat
 
 Topics: sub configuration, state, reference_request (PointStamped); pub reference (latched),
 verdict, margin, domain (latched), /diagnostics. Service: check_reference (CheckReference).
-Parameters: safety_margin, clamp, fallback, max_reference_age_s, min_tension, warn_margin,
-stale_timeout_s, margin_rate_hz, frame_id, cache_dir, cache_max_entries, request_queue_depth,
+Parameters: safety_margin, clamp, fallback, max_reference_age_s, min_tension, certify_min_decay_rate,
+domain_time_budget_s, warn_margin, stale_timeout_s, margin_rate_hz, frame_id, cache_dir, cache_max_entries, request_queue_depth,
 plant_node (the last seven read-only)."""
 
 
@@ -109,6 +121,13 @@ class MonitorNode(Node):
                       "Requests stamped older (or further in the future) than this are stale [s]; 0 disables.")
         declare_float(self, "min_tension", 0.0, -100.0, 1000.0,
                       "Minimum admissible cable tension Γ_k/R [N]; changing it recomputes the domain.")
+        declare_float(self, "certify_min_decay_rate", 0.0, 0.0, 1000.0,
+                      "A domain is served only if every interior sample of its certification decays faster than "
+                      "this, -max Re(eigenvalue) > it [1/s] (0: asymptotically stable); changing it recomputes "
+                      "the domain.")
+        declare_float(self, "domain_time_budget_s", DEFAULT_DOMAIN_TIME_BUDGET_S, 0.001, 3600.0,
+                      "A domain computation still running after this long is stopped (checked between its "
+                      "stages) and reported as failed [s]; changing it retries a failed computation.")
         declare_float(self, "warn_margin", 0.02, 0.0, 1.0, "Diagnostics WARN below this margin [m].")
         declare_float(self, "stale_timeout_s", 1.0, 0.05, 600.0,
                       "Diagnostics STALE when no plant state arrived for this long [s].")
@@ -267,10 +286,12 @@ class MonitorNode(Node):
         only the latest wanted key waits, and the running one is abandoned at its next stage."""
         if self._configuration is None:
             return
-        key = (self._configuration.config_hash, float(self.get_parameter("min_tension").value))
+        key = (self._configuration.config_hash, float(self.get_parameter("min_tension").value),
+               float(self.get_parameter("certify_min_decay_rate").value))
         if key == self._domain_key and self._domain is not None:
             return
         self._wanted_key = key
+        self._domain_error = ""   # about another key (or a retry): "not ready" until this one's outcome
         if self._domain is not None:
             self._domain = None   # fail-safe: nothing is accepted until the matching domain is ready
             self._update_serving()
@@ -286,8 +307,9 @@ class MonitorNode(Node):
             return
         self.get_logger().info(f"loading or computing the domain for {controller.value.upper()} ω0={omega0}")
         future = self._executor.submit(load_or_compute, params, controller, omega0, min_tension=key[1],
-                                       cache_dir=self.cache_dir, max_entries=self._cache_max_entries,
-                                       cancelled=lambda: self._wanted_key != key)
+                                       settings={"certify_min_decay_rate": key[2]}, cache_dir=self.cache_dir,
+                                       max_entries=self._cache_max_entries, cancelled=lambda: self._wanted_key != key,
+                                       time_budget_s=float(self.get_parameter("domain_time_budget_s").value))
         self._running = (key, future, time.monotonic())
         future.add_done_callback(self._on_domain_computed)
 
@@ -310,9 +332,14 @@ class MonitorNode(Node):
             domain = future.result()
         except DomainComputationCancelled:
             return
-        except Exception as error:  # a failed continuation is reported, the node stays up and refuses
-            self._domain_error = f"domain computation failed: {type(error).__name__}: {error}"
-            self.get_logger().error(self._domain_error)
+        except NoUsableDomainError as error:   # the configuration has none: said once, every request refused
+            self._refuse_all(f"{error} ({controller_text(self._configuration)}, config {key[0][:12]})")
+            return
+        except Exception as error:  # a failed continuation, the time budget: reported, the node stays up and refuses
+            self._refuse_all(f"domain computation failed: {type(error).__name__}: {error}")
+            return
+        if not domain.certification.certified:
+            self._refuse_all(_not_certified(domain, key[2]))
             return
         self._domain_error = ""
         self._domain, self._domain_key = domain, key
@@ -325,6 +352,12 @@ class MonitorNode(Node):
         # request latency free of multi-millisecond generation-2 pauses.
         gc.collect()
         gc.freeze()
+
+    def _refuse_all(self, why: str) -> None:
+        """No domain to serve for the wanted key: ``why`` is the ERROR log line (once), the diagnostics'
+        message and the text of every DOMAIN_NOT_READY verdict until the next key."""
+        self._domain_error = why
+        self.get_logger().error(f"{why}; refusing every reference")
 
     def _update_serving(self) -> None:
         """Serve the domain only while it is for the configuration the plant reports and nothing is faulty;
@@ -452,7 +485,7 @@ class MonitorNode(Node):
         """The gate's decision; a request the gate cannot evaluate is refused, the node stays up (fail-safe)."""
         x, y = request.point.x, request.point.y
         try:
-            return gate_call(x, y, request.header.frame_id, _age_s(request.header.stamp, now_ns), **options)
+            decision = gate_call(x, y, request.header.frame_id, _age_s(request.header.stamp, now_ns), **options)
         except Exception as error:  # noqa: BLE001 - e.g. a margin query overflowing on |q| ~ 1e308
             self.get_logger().error(f"cannot evaluate request ({x!r}, {y!r}): {type(error).__name__}: {error}")
             winders = [] if self._configuration is None else self._configuration.winders
@@ -463,6 +496,9 @@ class MonitorNode(Node):
             return Decision(False, reason, f"refused: the request could not be evaluated ({type(error).__name__})",
                             float("nan"), 0, (float("nan"), float("nan")), self.gate.reference_in_force,
                             domain_id=domain_id)
+        if decision.reason is Reason.DOMAIN_NOT_READY and self._domain_error:
+            decision = replace(decision, text=f"refused: {self._domain_error}")   # why there is no domain
+        return decision
 
     def _fill_verdict(self, msg: ReferenceVerdict, request: PointStamped, decision: Decision,
                       stamp) -> ReferenceVerdict:
@@ -594,8 +630,10 @@ class MonitorNode(Node):
                 self._publish_margin()
         self._stale_timeout_s = float(self.get_parameter("stale_timeout_s").value)
         self._warn_margin = float(self.get_parameter("warn_margin").value)
-        if "min_tension" in names:
+        if names & DOMAIN_PARAMETERS:
             self._request_domain()
+        elif "domain_time_budget_s" in names and self._domain_error and self._running is None:
+            self._request_domain()    # a new budget: the failed computation is tried again
 
     def destroy_node(self) -> None:
         self._executor.shutdown(wait=False, cancel_futures=True)
@@ -604,6 +642,25 @@ class MonitorNode(Node):
 
 _POLICY_FIELDS = {"safety_margin": "safety_margin", "clamp": "clamp", "max_reference_age_s": "max_age_s",
                   "fallback": "fallback"}
+
+
+def controller_text(configuration: PlantConfiguration) -> str:
+    """'PID ω0=0.5' for a log line."""
+    return f"{configuration.controller.upper()} ω0={configuration.omega0:g}"
+
+
+def _not_certified(domain, min_decay_rate: float) -> str:
+    """Why a domain is not served: its certification found pockets (samples with −max Re λ <= the rate, or
+    where the equilibrium branch from the centre was lost)."""
+    certification = domain.certification
+    pockets = np.asarray(certification.pockets).reshape(-1, 2)
+    where = ""
+    if len(pockets):
+        nearest = pockets[int(np.argmin(np.hypot(pockets[:, 0], pockets[:, 1])))]
+        where = f", the one nearest the centre at ({nearest[0]:.4f}, {nearest[1]:.4f}) m"
+    return (f"domain {domain.domain_id[:12]} is not certified: {len(pockets)} of {certification.samples} interior "
+            f"samples decay no faster than certify_min_decay_rate {min_decay_rate:g} 1/s (min decay rate "
+            f"{certification.min_decay_rate:.3g} 1/s{where})")
 
 
 def _point(xy: tuple[float, float]) -> Point:
