@@ -1,6 +1,11 @@
 """The model of a ROS params file for the analysis commands: ``--params FILE`` takes the plant's section
 of the same file ``up --params`` and the nodes take (controller, ω0, Table I values, winders), so that an
-analysis and a run of the suite describe one robot.  Options given on the command line override it."""
+analysis and a run of the suite describe one robot.  Options given on the command line override it.
+
+A file whose plant section the plant would refuse at start-up is refused here too, in one line: the values
+must make a model (:class:`~cdpr_stability.model.CDPRParams`: positive masses, C_moy > 0, winders around the
+origin ...) and its design point must be usable (:func:`~cdpr_stability.model.design_point.check_design_point`,
+the plant's own check: the loop builds, the centre is a stable equilibrium with every cable pulling)."""
 
 from __future__ import annotations
 
@@ -12,6 +17,11 @@ from cdpr_stability.rosenv import InputError, load_params_file
 
 #: the plant's ROS parameters an analysis uses (their names are the CLI's options, ``--damping-ratio`` ...)
 NUMBERS = ("omega0", "mass", "inertia", "radius", "friction", "damping_ratio", "mean_torque")
+#: plant ROS parameter -> CDPRParams field (the plant node's table; importing the node would load rclpy)
+MODEL_FIELDS = {"mass": "m", "inertia": "inertia", "radius": "radius", "friction": "b", "damping_ratio": "xi",
+                "mean_torque": "c_moy"}
+#: what the plant node runs when its section leaves controller / omega0 out (its declared defaults)
+PLANT_DEFAULTS = {"controller": "pid", "omega0": 0.5}
 
 
 def plant_section(sections: dict[str, dict[str, Any]], source: str) -> dict[str, Any]:
@@ -53,4 +63,27 @@ def plant_values(path: str | Path) -> dict[str, Any]:
             raise InputError(f"{source}: plant parameter winders: expected a flat list x1, y1, x2, y2, ... of "
                              f"finite numbers [m], got {flat!r}")
         values["winders"] = tuple(zip(map(float, flat[0::2]), map(float, flat[1::2])))
+    check_plant_would_run(values, source)
     return values
+
+
+def check_plant_would_run(values: dict[str, Any], source: str) -> None:
+    """One-line :class:`InputError` if the plant would refuse the configuration of ``values`` (the file's
+    plant section over the plant's defaults) at start-up: no model, or an unusable design point."""
+    from cdpr_stability.model import CDPRParams, ModelParameterError, validate_omega0
+    from cdpr_stability.model.design_point import check_design_point
+
+    parameter_of = {field: name for name, field in MODEL_FIELDS.items()}
+    try:
+        params = CDPRParams().replace(**{MODEL_FIELDS[name]: values[name] for name in MODEL_FIELDS if name in values},
+                                      **({"winders": values["winders"]} if "winders" in values else {}))
+        omega0 = validate_omega0(values.get("omega0", PLANT_DEFAULTS["omega0"]))
+    except ModelParameterError as error:
+        name = parameter_of.get(error.field, error.field)
+        why = " ".join(str(error).split()).removeprefix(f"{error.field}: ")
+        raise InputError(f"{source}: plant parameter {name}: {why}") from None
+    controller = values.get("controller", PLANT_DEFAULTS["controller"])
+    refusal = check_design_point(params, controller, omega0, names={**parameter_of, "omega0": "omega0"}).reason
+    if refusal:
+        raise InputError(f"{source}: the plant would refuse this configuration: its design point (the centre) is "
+                         f"unusable: {refusal}")
