@@ -60,6 +60,31 @@ def assert_all_refused(link: Link, why: str) -> None:
         assert verdict.domain_id == ""
 
 
+def expect_no_domain(link: Link, monitor, why: str, published: tuple[str, ...] = ()) -> DiagnosticStatus:
+    """The ERROR diagnostics say ``why``, every request is refused with it, one ERROR log line says it, and
+    nothing beyond ``published`` (domain ids) came out on ``domain``; returns the diagnostics status."""
+    status = wait_for_status(link, DiagnosticStatus.ERROR, why)
+    assert_all_refused(link, why)
+    link.spin_until(lambda: False, 1.0)
+    assert [d.domain_id for d in link.domains] == list(published)
+    assert log_count(monitor, why) == 1, monitor.log_path.read_text()[-2000:]
+    return status
+
+
+def expect_served(link: Link, monitor, test_node, node: str, name: str, value: float):
+    """Setting ``node``'s parameter ``name`` to ``value`` gives a new domain, certified, published and serving:
+    (0.02, 0) accepted on it and OK diagnostics; returns the DomainDescription."""
+    count = len(link.domains)
+    assert set_parameter(test_node, node, name, value).successful
+    assert link.spin_until(lambda: len(link.domains) > count, 60.0), monitor.log_path.read_text()[-2000:]
+    domain = link.domains[-1]
+    assert domain.interior_certified
+    verdict = ask(link, 0.02, 0.0)
+    assert verdict.accepted and verdict.domain_id == domain.domain_id, verdict.reason_text
+    wait_for_status(link, DiagnosticStatus.OK, "margin")
+    return domain
+
+
 def start(ros_processes, test_node, tmp_path, *monitor_args: str):
     ros_processes.start(node_command("plant", *PLANT_ARGS), "plant", cwd=ROOT)
     monitor = ros_processes.start(node_command("monitor", f"cache_dir:={tmp_path / 'cache'}", "max_reference_age_s:=5.0",
@@ -73,19 +98,11 @@ def start(ros_processes, test_node, tmp_path, *monitor_args: str):
 def test_an_uncertified_domain_is_neither_served_nor_published(ros_processes, test_node, tmp_path):
     # the paper's PID domain: its interior's slowest decay is ~8e-4 1/s (just inside the Hopf boundary)
     monitor, link = start(ros_processes, test_node, tmp_path, "certify_min_decay_rate:=0.01")
-    status = wait_for_status(link, DiagnosticStatus.ERROR, "is not certified")
+    status = expect_no_domain(link, monitor, "is not certified")   # not published: the plant never indexes it
     assert "decay no faster than certify_min_decay_rate 0.01 1/s" in status.message
-    assert_all_refused(link, "is not certified")
-    link.spin_until(lambda: False, 1.0)
-    assert not link.domains                                    # not published: the plant never indexes it
-    assert log_count(monitor, "is not certified") == 1         # one line, not one per request
     assert log_count(monitor, "refusing every reference") == 1
     # asymptotic stability only (the default): the same configuration is served, certified
-    assert set_parameter(test_node, "/cdpr/monitor", "certify_min_decay_rate", 0.0).successful
-    assert link.spin_until(lambda: link.domains, 60.0), monitor.log_path.read_text()[-2000:]
-    assert link.domains[-1].interior_certified
-    accepted = ask(link, 0.02, 0.0)
-    assert accepted.accepted and accepted.domain_id == link.domains[-1].domain_id, accepted.reason_text
+    expect_served(link, monitor, test_node, "/cdpr/monitor", "certify_min_decay_rate", 0.0)
     assert monitor.poll() is None
 
 
@@ -94,26 +111,15 @@ def test_no_usable_domain_is_said_once_and_every_reference_refused_with_it(ros_p
     monitor, link = start(ros_processes, test_node, tmp_path, "min_tension:=5.0")
     # C_moy / R = 0.05 N m / 0.05 m = 1 N per cable at the centre: 5 N is infeasible there
     why = "no usable domain: at the centre T1 = 1, T2 = 1, T3 = 1 N, not above min_tension 5 N"
-    status = wait_for_status(link, DiagnosticStatus.ERROR, why)
-    assert "PID ω0=0.5" in status.message
-    assert_all_refused(link, why)
-    link.spin_until(lambda: False, 1.0)
-    assert not link.domains and log_count(monitor, why) == 1
+    assert "PID ω0=0.5" in expect_no_domain(link, monitor, why).message
 
     # a feasible floor: a domain is served
-    assert set_parameter(test_node, "/cdpr/monitor", "min_tension", 0.0).successful
-    assert link.spin_until(lambda: link.domains, 60.0), monitor.log_path.read_text()[-2000:]
-    served = link.domains[-1]
-    assert ask(link, 0.02, 0.0).accepted
-    wait_for_status(link, DiagnosticStatus.OK, "margin")
+    served = expect_served(link, monitor, test_node, "/cdpr/monitor", "min_tension", 0.0)
 
     # the plant retuned to PID ω0 = 0.01 rad/s (accepted by the plant): a domain 45 µm across
     assert set_parameter(test_node, "/cdpr/plant", "omega0", 0.01).successful
-    status = wait_for_status(link, DiagnosticStatus.ERROR, "no usable domain: the domain's area")
+    status = expect_no_domain(link, monitor, "no usable domain: the domain's area", (served.domain_id,))
     assert "PID ω0=0.01" in status.message
-    assert_all_refused(link, "no usable domain: the domain's area")
-    assert [d.domain_id for d in link.domains] == [served.domain_id]    # nothing new published
-    assert log_count(monitor, "no usable domain: the domain's area") == 1
     assert monitor.poll() is None
 
 
@@ -121,23 +127,12 @@ def test_no_usable_domain_is_said_once_and_every_reference_refused_with_it(ros_p
 def test_a_computation_past_its_time_budget_is_an_error_the_monitor_survives(ros_processes, test_node, tmp_path):
     monitor, link = start(ros_processes, test_node, tmp_path, "domain_time_budget_s:=0.001")
     why = "domain computation failed: DomainTimeBudgetExceeded: domain computation stopped before"
-    status = wait_for_status(link, DiagnosticStatus.ERROR, why)
-    assert "more than its time budget of 0.001 s" in status.message
-    assert_all_refused(link, why)
-    assert log_count(monitor, why) == 1 and not link.domains
+    assert "more than its time budget of 0.001 s" in expect_no_domain(link, monitor, why).message
     assert not list((tmp_path / "cache").glob("*.npz"))        # nothing stored
     # the descriptor's range: a budget of 0 is refused by rclpy, the failed state stays
     assert not set_parameter(test_node, "/cdpr/monitor", "domain_time_budget_s", 0.0).successful
     # a valid budget: the failed computation is tried again and served
-    assert set_parameter(test_node, "/cdpr/monitor", "domain_time_budget_s", 60.0).successful
-    assert link.spin_until(lambda: link.domains, 60.0), monitor.log_path.read_text()[-2000:]
-    first = link.domains[-1]
-    assert ask(link, 0.02, 0.0).accepted
+    first = expect_served(link, monitor, test_node, "/cdpr/monitor", "domain_time_budget_s", 60.0)
     # and the next configuration gets its domain within the budget
-    assert set_parameter(test_node, "/cdpr/plant", "omega0", 0.6).successful
-    assert link.spin_until(lambda: link.domains[-1].config_hash != first.config_hash, 60.0), \
-        monitor.log_path.read_text()[-2000:]
-    verdict = ask(link, 0.02, 0.0)
-    assert verdict.domain_id == link.domains[-1].domain_id and verdict.accepted, verdict.reason_text
-    wait_for_status(link, DiagnosticStatus.OK, "margin")
+    assert expect_served(link, monitor, test_node, "/cdpr/plant", "omega0", 0.6).config_hash != first.config_hash
     assert monitor.poll() is None
