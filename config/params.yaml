@@ -25,6 +25,8 @@
     clamp: false
     max_reference_age_s: 1.0 # s; older (or future) stamps are STALE_STAMP
     min_tension: 0.0         # N
+    certify_min_decay_rate: 0.0  # 1/s; a domain is served only if its interior decays faster than this
+    domain_time_budget_s: 60.0   # s; a domain computation running longer is stopped and reported
     warn_margin: 0.02        # m
     stale_timeout_s: 1.0     # s
     margin_rate_hz: 10.0

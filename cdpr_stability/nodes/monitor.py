@@ -92,12 +92,13 @@ UNIDENTIFIED_GRACE_S = 7.0
 # warns on its side; the latched configuration subscription keeps them (a mismatch there would leave
 # the monitor without a domain).
 _QUIET_PUB = PublisherEventCallbacks(use_default_callbacks=False)
-#: Default of ``domain_time_budget_s`` [s]: a domain takes 0.6-3.6 s of CPU for the spread of configurations of
-#: bench/bench_domain.py; a generous multiple of that on a loaded 2-core machine, so only a stuck run hits it.
+_QUIET_SUB = SubscriptionEventCallbacks(use_default_callbacks=False)
+#: Default of ``domain_time_budget_s`` [s]: a domain takes 0.5-3.6 s of CPU at the corners of the plant's
+#: ranges (bench/bench_domain.py's spread: median 1.2 s); a generous multiple of that on a loaded 2-core
+#: machine, so that only a stuck computation hits it.
 DEFAULT_DOMAIN_TIME_BUDGET_S = 60.0
 #: the parameters that change the domain (they are part of its cache key)
 DOMAIN_PARAMETERS = {"min_tension", "certify_min_decay_rate"}
-_QUIET_SUB = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 USAGE = """monitor: stability domain of the plant's configuration, reference gate and margin.
 
@@ -106,8 +107,8 @@ USAGE = """monitor: stability domain of the plant's configuration, reference gat
 Topics: sub configuration, state, reference_request (PointStamped); pub reference (latched),
 verdict, margin, domain (latched), /diagnostics. Service: check_reference (CheckReference).
 Parameters: safety_margin, clamp, fallback, max_reference_age_s, min_tension, certify_min_decay_rate,
-domain_time_budget_s, warn_margin, stale_timeout_s, margin_rate_hz, frame_id, cache_dir, cache_max_entries, request_queue_depth,
-plant_node (the last seven read-only)."""
+domain_time_budget_s, warn_margin, stale_timeout_s, margin_rate_hz, frame_id, cache_dir,
+cache_max_entries, request_queue_depth, plant_node (the last six read-only)."""
 
 
 class MonitorNode(Node):
