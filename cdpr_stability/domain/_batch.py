@@ -1,8 +1,9 @@
 """Batched (vectorised over many references) equilibrium tools for one :class:`ClosedLoop`.
 
 Used by the fast radial scans (feasibility, certification). The independent single-ray oracle in
-:mod:`.rays` deliberately does NOT use this module (it uses ``ClosedLoop.solve_equilibrium`` and the
-model's analytic Jacobian), so the two can check each other.
+:mod:`.rays` deliberately does NOT use this module's equilibrium tools (it uses
+``ClosedLoop.solve_equilibrium`` and the model's analytic Jacobian), so the two can check each other;
+it shares only the march's step rule (:func:`step_rule`, a formula on margins) and its constants.
 """
 
 from __future__ import annotations
@@ -12,6 +13,18 @@ import numpy as np
 from ..model import ClosedLoop
 
 _H = 1e-30  # complex step: exact derivatives to rounding, no subtraction error
+
+#: the step rule (:func:`step_rule`): a march step covers at most this fraction of the distance
+#: at which the linearly extrapolated margins (−Re λ_k, the torque and edge margins) would reach zero
+STEP_FRACTION = 0.5
+#: the smallest march step, relative to the triangle's size (1 µm for Table I): the rule's resolution
+H_MIN = 1e-6
+#: a step moves the equilibrium's position by at most this many dr (predicted from the last step's
+#: |dq/dr|): near a fold or a winder |dq/dr| ≫ 1 and a step of dr leaves Newton's basin
+Q_STEPS = 2.0
+#: a failing Newton step (no root, a jump, det ∂f/∂x of the other sign) longer than the smallest step
+#: is cut by this factor and tried again
+RETRY_CUT = 0.25
 
 
 def batch_rhs(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> np.ndarray:
@@ -90,6 +103,40 @@ def batch_max_real(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> tuple[np.nda
     k = np.argmax(ev.real, axis=1)
     lam = ev[np.arange(ev.shape[0]), k]
     return lam.real, np.abs(lam.imag)
+
+
+def batch_real_parts(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(Re λ_k sorted in decreasing order (N, n), |Im| of the eigenvalue of largest real part) of
+    ∂f/∂x for each row (complex step, :func:`batch_jacobian`): what the step rule (:func:`step_rule`)
+    watches; the k-th largest real part is continuous in the reference even where eigenvalues collide,
+    so its slope is a rate of approach to the axis."""
+    re, im, _prod = sorted_real_parts(np.linalg.eigvals(batch_jacobian(cl, X, Q)))
+    return re, im
+
+
+def sorted_real_parts(ev: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Re λ sorted in decreasing order, |Im| of the first, Re Π λ = det) of eigenvalue rows (N, n)."""
+    o = np.argsort(-ev.real, axis=1)
+    ev = np.take_along_axis(ev, o, axis=1)
+    return ev.real, np.abs(ev[:, 0].imag), np.prod(ev, axis=1).real
+
+
+def step_rule(margins_prev: np.ndarray, margins: np.ndarray, h_prev: np.ndarray, fraction: float) -> np.ndarray:
+    """The largest next step along each ray for which margins that must stay > 0 (rows (N, K): −Re λ_k,
+    the tension and edge margins), extrapolated linearly from the last two points, lose at most
+    ``fraction`` of their value:
+
+        h = fraction · min_i m_i / max(−ṁ_i, 0),   ṁ_i = (m_i − m_prev,i) / h_prev,
+
+    inf where no margin decreases (non-finite margins are ignored).  A margin approaching zero like
+    c (r* − r) (a Hopf or branch point, a tension or edge limit) or c √(r* − r) (a fold: m/|ṁ| = 2 (r* − r))
+    is then approached geometrically, so a crossing announced by the margin's slope is never stepped
+    over (a sliver where Re λ rises above 0 and back within one step needs a slope that shows)."""
+    m, mp = np.asarray(margins, float), np.asarray(margins_prev, float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fall = (mp - m) / np.asarray(h_prev, float)[:, None]
+        t = np.where(np.isfinite(m) & np.isfinite(fall) & (fall > 0), m / fall, np.inf)
+    return fraction * np.min(t, axis=1)
 
 
 def batch_min_tension(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> np.ndarray:

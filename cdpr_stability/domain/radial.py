@@ -9,18 +9,22 @@ Newton from the previous point, same branch = same sign of det ∂f/∂x as at t
     r*(φ) = inf{ r : max Re λ(∂f/∂x) ≥ 0,  or min_k Γ_k − Γ_min ≤ 0,  or min_j edge_j(q(r)) ≤ 0,
                  or the branch is lost }
 
-is bracketed by the first failing march step (steps h = min(dr, max(r/4, R_FIRST·size)): geometric
-near the centre, so that a domain much smaller than dr is marched, not jumped over) and bisected (all
-rays together) to :data:`R_TOL` relative.
+is bracketed by the first failing march step and bisected (all rays together) to :data:`R_TOL` relative.
+The steps are chosen per ray (:func:`march_rays`): from R_FIRST·size, at most doubling, at most dr, and
+never more than :data:`STEP_FRACTION` of the distance at which any margin that must stay positive
+(−Re λ_k of every eigenvalue, the torque margin, the edge distance), extrapolated from its last slope,
+would reach zero: a crossing is approached geometrically, not stepped over, and a domain much smaller
+than dr is marched, not jumped.
 The binding constraint at r* labels the vertex: TENSION, WORKSPACE (the equilibrium position on an edge,
 or the branch ending at a winder, where the model is singular: d_k → 0), HOPF (the crossing eigenvalue is
 complex), BRANCH_POINT (real, the branch goes on) or FOLD (real, the branch ends away from a winder).
 
 The polygon r*(φ) e(φ) is the part of U seen from the centre (star-shaped): each ray's segment [0, r*) is
-stable and feasible by construction, up to the march step (an unstable interval shorter than ``dr`` would
-be stepped over, as with :func:`.rays.ray_oracle`; the interior certification samples it again).  Between
-two directions with different kinds the switch angle is bisected in φ (:data:`KIND_REFINE` rounds), so a
-corner is resolved to 2π / (N · 2^rounds).
+stable and feasible at every march point, and between them by the step rule (an unstable interval that
+no margin's slope announces, shorter than a step, is the rule's blind spot; the interior certification
+marches every vertex's ray again, with the same rule).  Between two directions with different kinds the
+interval is cut into :data:`KIND_SPLIT` parts, :data:`KIND_REFINE` rounds, so a corner is resolved to
+2π / (N · KIND_SPLIT^rounds).
 """
 
 from __future__ import annotations
@@ -31,7 +35,8 @@ import numpy as np
 
 from ..model import ClosedLoop
 from ..model.geometry import edge_distances
-from ._batch import batch_max_real, batch_newton, newton_jacobian
+from ._batch import (H_MIN, Q_STEPS, RETRY_CUT, STEP_FRACTION, batch_max_real, batch_newton, newton_jacobian,
+                     sorted_real_parts, step_rule)
 from .kinds import BoundaryKind, ray_direction
 from .margin import triangle_exit_radius
 from .rays import ORACLE_RESIDUAL
@@ -41,8 +46,10 @@ from .symmetry import detect_symmetry
 R_TOL = 1e-9
 #: the march's first step, relative to the triangle's size
 R_FIRST = 1e-5
-#: bisection rounds in φ between two directions of different kinds
-KIND_REFINE = 6
+#: rounds of refinement in φ between two directions of different kinds, each cutting the interval into
+#: KIND_SPLIT parts: a switch is resolved to 2π / (N · KIND_SPLIT^KIND_REFINE) (1/64 of the grid's step)
+KIND_REFINE = 2
+KIND_SPLIT = 8
 #: Newton's residual target (2-norm) in the march: below :data:`.rays.ORACLE_RESIDUAL`, which a point
 #: must meet to count as an equilibrium
 NEWTON_TOL = 1e-13
@@ -72,27 +79,39 @@ class RayDomain:
 
 
 def _good(cl: ClosedLoop, X, Q, ok, gamma_min, sign0):
-    """(stable & feasible & on the branch, ok, re, im, min torque margin, min edge distance)."""
+    """(stable & feasible & on the branch, ok, max Re λ, its |Im|, min torque margin, min edge distance,
+    the step rule's margins (N, n + 2): −Re λ_k sorted, the torque margin, the edge distance; inf where
+    the point is not on the branch)."""
     ok = ok.copy()
+    n = X.shape[1]
+    re_all, im = np.full((len(Q), n), np.inf), np.zeros(len(Q))
     if ok.any():
-        ok[ok] &= np.sign(np.linalg.det(newton_jacobian(cl, X[ok], Q[ok]))) == sign0
-    re, im = np.full(len(Q), np.inf), np.zeros(len(Q))
-    if ok.any():
-        re[ok], im[ok] = batch_max_real(cl, X[ok], Q[ok])
+        # one Jacobian for the branch test and the eigenvalues (det ∂f/∂x = Π λ: its sign is the branch's)
+        i = np.flatnonzero(ok)
+        re_i, im_i, det = sorted_real_parts(np.linalg.eigvals(newton_jacobian(cl, X[i], Q[i])))
+        same = np.sign(det) == sign0
+        ok[i[~same]] = False
+        re_all[i[same]], im[i[same]] = re_i[same], im_i[same]
+    re = re_all[:, 0]
     t = np.min(cl.winding_torques(X, Q), axis=1) - gamma_min
     w = np.min(edge_distances(X[:, 0:2], cl.winders), axis=1)
-    return ok & (re < 0) & (t > 0) & (w > 0), ok, re, im, t, w
+    margins = np.concatenate([-re_all, t[:, None], w[:, None]], axis=1)
+    margins[~ok] = np.inf
+    return ok & (re < 0) & (t > 0) & (w > 0), ok, re, im, t, w, margins
 
 
 def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float = 0.004,
-               r_start: np.ndarray | None = None, rel_tol: float = R_TOL
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+               rel_tol: float = R_TOL) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(r_lo, r_hi, X_lo) per ray: the last good and first failing radius (bisected to :data:`R_TOL`;
     r_hi = inf: good up to 1.001 × the triangle's exit radius) and the equilibrium at r_lo.
 
-    ``r_start``: the march starts at these radii, the equilibria reached from the centre by a homotopy
-    (:func:`.certify.connected_equilibria`) and kept only where they are good (else from r = 0): the
-    kind-switch bisection's rays start at 0.8 × the smaller neighbour's r*, known good by continuity."""
+    Each ray has its own step h: the first R_FIRST·size, then the step rule (:func:`._batch.step_rule`,
+    :data:`STEP_FRACTION` of the distance at which −Re λ_k, the torque or the edge margin would reach
+    zero by their last slope), at most twice the last step, dr, and :data:`Q_STEPS`·dr / |dq/dr| (Newton's
+    basin), at least :data:`H_MIN`·size.  A step whose point is on the branch but not good brackets r*;
+    a step where Newton fails (no root, a jump, det ∂f/∂x of the other sign) is cut by :data:`RETRY_CUT`
+    and retried, and brackets r* only at the smallest step: a failure from too long a step is not the
+    branch's end (PD ω0 = 2.03 at 40°: the march stopped 0.5 mm short of the fold)."""
     theta = np.asarray(theta, dtype=float)
     N = theta.size
     e = ray_direction(theta)
@@ -101,17 +120,15 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
     sign0 = np.sign(np.linalg.det(cl.jacobian_state(np.zeros(n), np.zeros(2))))
     X = np.zeros((N, n))
     r_lo = np.zeros(N)
-    if r_start is not None:
-        from .certify import connected_equilibria
-        Q0 = np.asarray(r_start, float)[:, None] * e
-        X0, ok0 = connected_equilibria(cl, Q0, n_steps=8)
-        g0, *_ = _good(cl, X0, Q0, ok0, gamma_min, sign0)
-        X[g0], r_lo[g0] = X0[g0], np.asarray(r_start, float)[g0]
     r_hi = np.full(N, np.nan)
     alive = np.ones(N, dtype=bool)
     scale = float(np.max(cap))
+    h_min = H_MIN * scale
+    h = np.full(N, R_FIRST * scale)      # the next step of each ray
+    # the step rule's margins at the last good point (the centre: the designed poles, the centre torques)
+    M = _good(cl, X, np.zeros((N, 2)), np.ones(N, dtype=bool), gamma_min, sign0)[6]
 
-    def good_at(X0, X_from, r_from, rr, ee, max_step, max_iter):
+    def good_at(X0, X_from, rr, ee, max_step, max_iter):
         Q = rr[:, None] * ee
         Xn, ok = batch_newton(cl, X0, Q, max_step=max_step, max_iter=max_iter, tol=NEWTON_TOL)
         ok &= np.hypot(Xn[:, 0] - X_from[:, 0], Xn[:, 1] - X_from[:, 1]) < 20 * dr
@@ -119,26 +136,39 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
         # (r ~ 2e-4 m) that admits near-roots of a branch that has ended (r* 0.3 % too large at PD
         # ω0 = 0.054); true roots converge to ~1e-15
         ok &= np.max(np.abs(cl.rhs(Xn, Q)), axis=1) <= ORACLE_RESIDUAL
-        g, *_ = _good(cl, Xn, Q, ok, gamma_min, sign0)
-        return g, Xn
+        g, on, *_, Mn = _good(cl, Xn, Q, ok, gamma_min, sign0)
+        return g, on, Xn, Mn
 
     V = np.zeros_like(X)                 # dx/dr from the last two march points (secant predictor)
     while alive.any():
         ii = np.flatnonzero(alive)
-        # steps grow geometrically from R_FIRST·size up to dr: a domain far smaller than dr (PD ω0 = 0.1:
-        # r* ~ 1e-3 m; C_moy = 10 N m: ~6e-4 m) is still marched in steps of a quarter of the radius
-        rr = np.minimum(r_lo[ii] + np.minimum(dr, np.maximum(0.25 * r_lo[ii], R_FIRST * scale)), cap[ii])
-        h = rr - r_lo[ii]
-        g, Xn = good_at(X[ii] + V[ii] * h[:, None], X[ii], r_lo[ii], rr, e[ii], 5 * dr, 15)
-        if not g.all():
+        # to the cap when less than a quarter step would be left before it (a sliver of a step makes
+        # the margins' slopes rounding noise)
+        rr = np.where(r_lo[ii] + 1.25 * h[ii] >= cap[ii], cap[ii], r_lo[ii] + h[ii])
+        hh = rr - r_lo[ii]
+        g, on, Xn, Mn = good_at(X[ii] + V[ii] * hh[:, None], X[ii], rr, e[ii], 5 * dr, 15)
+        if not on.all():
             # the predictor can overshoot where the branch turns fast (near a fold): retry from x(r_lo)
-            b = np.flatnonzero(~g)
-            g[b], Xn[b] = good_at(X[ii[b]], X[ii[b]], r_lo[ii[b]], rr[b], e[ii[b]], 5 * dr, 15)
+            b = np.flatnonzero(~on)
+            g[b], on[b], Xn[b], Mn[b] = good_at(X[ii[b]], X[ii[b]], rr[b], e[ii[b]], 5 * dr, 15)
         k = ii[g]
-        V[k] = (Xn[g] - X[k]) / h[g, None]
-        X[k], r_lo[k] = Xn[g], rr[g]
-        r_hi[ii[~g]] = rr[~g]
-        alive[ii[~g]] = False
+        if k.size:
+            hk = hh[g]
+            rule = step_rule(M[k], Mn[g], hk, STEP_FRACTION)
+            speed = np.hypot(Xn[g, 0] - X[k, 0], Xn[g, 1] - X[k, 1]) / hk
+            with np.errstate(divide="ignore"):
+                basin = Q_STEPS * dr / speed
+            h[k] = np.maximum(np.minimum.reduce([rule, 2.0 * hk, np.full(k.size, dr), basin]), h_min)
+            V[k] = (Xn[g] - X[k]) / hk[:, None]
+            M[k] = Mn[g]
+            X[k], r_lo[k] = Xn[g], rr[g]
+        # a point on the branch that is not good: r* is in (r_lo, rr]; Newton's failure at a step above
+        # the smallest: the step is cut and retried
+        retry = ~g & ~on & (hh > h_min * (1 + 1e-9))
+        h[ii[retry]] = np.maximum(hh[retry] * RETRY_CUT, h_min)
+        end = ~g & ~retry
+        r_hi[ii[end]] = rr[end]
+        alive[ii[end]] = False
         reached = ii[g & (rr >= cap[ii])]
         r_hi[reached] = np.inf
         alive[reached] = False
@@ -147,7 +177,7 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
     while ii.size:
         c = 0.5 * (r_lo[ii] + r_hi[ii])
         # Newton from the last good point (never a predictor: beyond a fold it would pick the sibling)
-        g, Xn = good_at(X[ii], X[ii], r_lo[ii], c, e[ii], dr, 10)
+        g, _on, Xn, _M = good_at(X[ii], X[ii], c, e[ii], 5 * dr, 15)
         X[ii[g]], r_lo[ii[g]] = Xn[g], c[g]
         r_hi[ii[~g]] = c[~g]
         ii = ii[(r_hi[ii] - r_lo[ii]) > rel_tol * np.maximum(r_lo[ii], R_FIRST * scale)]
@@ -174,7 +204,7 @@ def classify_ends(cl: ClosedLoop, theta: np.ndarray, r_lo: np.ndarray, r_hi: np.
     Q = (r_hi[ii] * (1 + PROBE))[:, None] * e[ii]
     Xh, conv = batch_newton(cl, X_lo[ii], Q, max_step=1e-3)
     conv &= np.hypot(Xh[:, 0] - X_lo[ii, 0], Xh[:, 1] - X_lo[ii, 1]) < 1e-3
-    _, ok, re, im, t, w = _good(cl, Xh, Q, conv, gamma_min, sign0)
+    _, ok, re, im, t, w, _m = _good(cl, Xh, Q, conv, gamma_min, sign0)
     k = np.full(ii.size, int(BoundaryKind.FOLD))
     # lost branch (det sign flipped or no root): a fold, unless it ends at a winder / on an edge
     w_lo = np.min(edge_distances(X_lo[ii, 0:2], cl.winders), axis=1)
@@ -209,8 +239,8 @@ def classify_ends(cl: ClosedLoop, theta: np.ndarray, r_lo: np.ndarray, r_hi: np.
     return kinds, lost_out
 
 
-def _scan(cl, theta, gamma_min, dr, r_start=None):
-    r_lo, r_hi, X = march_rays(cl, theta, gamma_min, dr=dr, r_start=r_start)
+def _scan(cl, theta, gamma_min, dr):
+    r_lo, r_hi, X = march_rays(cl, theta, gamma_min, dr=dr)
     kinds, lost = classify_ends(cl, theta, r_lo, r_hi, X, gamma_min)
     exit_r = triangle_exit_radius(cl.winders, theta)
     # the reference itself stays in the triangle (a reference outside it is refused as outside_workspace)
@@ -223,7 +253,7 @@ def _scan(cl, theta, gamma_min, dr, r_start=None):
 def compute_ray_domain(cl: ClosedLoop, *, n_theta: int = 720, gamma_min: float = 0.0, dr: float = 0.004,
                        refine: int = KIND_REFINE, use_symmetry: bool = True) -> RayDomain:
     """r*(θ) on a uniform grid (one D3 sector and its images when the closed loop is symmetric), with the
-    angles where the binding kind switches bisected ``refine`` times (module docstring)."""
+    angles where the binding kind switches refined ``refine`` times (module docstring)."""
     sym = detect_symmetry(cl) if use_symmetry else None
     if sym is not None:
         lo, hi = sym.sector
@@ -234,14 +264,16 @@ def compute_ray_domain(cl: ClosedLoop, *, n_theta: int = 720, gamma_min: float =
     for _ in range(refine):
         if sym is None:
             tn, kn = np.concatenate([theta, [theta[0] + 2 * np.pi]]), np.concatenate([kinds, kinds[:1]])
-            rn = np.concatenate([r, r[:1]])
         else:
-            tn, kn, rn = theta, kinds, r
+            tn, kn = theta, kinds
         sw = np.flatnonzero(kn[:-1] != kn[1:])
         if not sw.size:
             break
-        tm = 0.5 * (tn[sw] + tn[sw + 1])
-        rm, km, lm = _scan(cl, tm, gamma_min, dr, r_start=0.8 * np.minimum(rn[sw], rn[sw + 1]))
+        # KIND_SPLIT − 1 directions in each interval where the kind switches, all marched together from
+        # the centre (one march a round: its cost is in the number of steps, hardly in the rays)
+        frac = np.arange(1, KIND_SPLIT) / KIND_SPLIT
+        tm = (tn[sw, None] + (tn[sw + 1] - tn[sw])[:, None] * frac[None, :]).ravel()
+        rm, km, lm = _scan(cl, tm, gamma_min, dr)
         if sym is None:
             tm = (tm + np.pi) % (2 * np.pi) - np.pi
         theta = np.concatenate([theta, tm])
@@ -293,7 +325,9 @@ def stability_reaches_workspace(cl: ClosedLoop, n_rays: int = 18) -> str | None:
         theta = np.linspace(lo, hi, max(n_rays // 6, 3) + 1)
     else:
         theta = np.linspace(-np.pi, np.pi, n_rays, endpoint=False)
-    r_lo, r_hi, X = march_rays(cl, theta, -np.inf, dr=0.05, rel_tol=1e-7)
+    # a coarse bracket: only the kind at the end matters here (a wrong guess costs time, not the domain:
+    # the traced path falls back to the rays, and the rays path is valid everywhere)
+    r_lo, r_hi, X = march_rays(cl, theta, -np.inf, dr=0.05, rel_tol=1e-4)
     kinds, _lost = classify_ends(cl, theta, r_lo, r_hi, X, -np.inf)
     ws = np.flatnonzero(kinds == BoundaryKind.WORKSPACE)
     if not ws.size:

@@ -3,7 +3,8 @@
 Two independent computations of where the equilibrium connected to the centre loses stability:
 
 * :func:`ray_oracle` — follows the equilibrium by small steps with ``ClosedLoop.solve_equilibrium``
-  (Newton, analytic Jacobian) and bisects on the sign of max Re λ(∂f/∂x).  No continuation engine, no
+  (Newton, analytic Jacobian; the steps by the march's rule on the eigenvalues' distance to the axis)
+  and bisects on the sign of max Re λ(∂f/∂x).  No continuation engine, no
   test function: used by the tests and by the certification as ground truth.
 * :func:`continue_ray` — pseudo-arclength continuation in r with the engine
   (:mod:`cdpr_stability.continuation`): the whole branch, its stability, and every special point
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..model import ClosedLoop, EquilibriumNotFoundError
+from ._batch import H_MIN, Q_STEPS, RETRY_CUT, STEP_FRACTION, step_rule
 from .kinds import BoundaryKind, ray_direction
 from .problems import RAY_PARAM_NAMES, ray_problem  # noqa: F401 - the rays' engine problem, re-exported
 
@@ -89,28 +91,49 @@ def ray_oracle(cl: ClosedLoop, phi: float, *, r_max: float = 1.0, dr: float = 0.
                r_start: float = 0.0, x_start: np.ndarray | None = None) -> RayCrossing:
     """r* = inf{r : the centre-connected equilibrium x(r) of f(x, r e(φ)) = 0 has max Re λ ≥ 0 or ends}.
 
-    March r_k = k·dr with Newton from x(r_{k−1}); at the first failure (max Re λ ≥ 0, Newton failure or a
-    jump of more than 20·dr in position) bisect [r_lo, r_hi] to ``tol``, always restarting Newton from
-    the last stable x(r_lo): near a fold x(r) − x_f ~ √(r_f − r), and Newton from the stable side
-    converges to the stable root, never to its unstable sibling.
+    March r outward with Newton from x(r_prev), the steps h chosen by the march's rule
+    (:func:`._batch.step_rule` on the margins −Re λ_k: at most STEP_FRACTION of the distance at which an
+    eigenvalue's real part would reach 0 by its last slope; at most dr, twice the last step and
+    Q_STEPS·dr / |dq/dr|; the first 0.01 dr); a Newton failure or a jump of more than 20·dr in position
+    at a step above H_MIN·r_max is retried with the step cut by RETRY_CUT (a step too long for Newton is
+    not the branch's end: where |dq/dr| > 20 a fixed step dr = 1e-4 took that for a branch point,
+    PD ω0 = 2.03 at 38°).  At the first failure (max Re λ ≥ 0, or Newton failing at the smallest step)
+    bisect [r_lo, r_hi] to ``tol``, always restarting Newton from the last stable x(r_lo): near a fold
+    x(r) − x_f ~ √(r_f − r), and Newton from the stable side converges to the stable root, never to its
+    unstable sibling.
     """
     e = ray_direction(phi)
     x = np.zeros(cl.n_states) if x_start is None else np.asarray(x_start, dtype=float)
     jump = 20.0 * dr
+    h_min = H_MIN * r_max
     r_lo, x_lo = r_start, x
     mr, lam, ev = _max_real(cl, x, r_lo * e)
     if mr >= 0.0:
         raise ValueError(f"the start point r={r_start} on φ = {np.degrees(phi):.2f}° is not stable (max Re λ = {mr:.3g})")
+    margins = -np.sort(ev.real)[::-1]
+    h = 0.01 * dr
     n = 0
     r_hi = None
     while r_lo < r_max:
-        r = min(r_lo + dr, r_max)
+        r = min(r_lo + h, r_max)
         n += 1
         xn = _step_to(cl, x_lo, r * e, jump)
-        if xn is None or _max_real(cl, xn, r * e)[0] >= 0.0:
+        if xn is None:
+            if r - r_lo > h_min * (1 + 1e-9):
+                h = max((r - r_lo) * RETRY_CUT, h_min)
+                continue
             r_hi = r
             break
-        r_lo, x_lo = r, xn
+        ev_n = cl.eigenvalues(xn, r * e)
+        if float(np.max(ev_n.real)) >= 0.0:
+            r_hi = r
+            break
+        step = r - r_lo
+        m_n = -np.sort(ev_n.real)[::-1]
+        rule = float(step_rule(margins[None], m_n[None], np.array([step]), STEP_FRACTION)[0])
+        speed = float(np.hypot(*(xn[0:2] - x_lo[0:2]))) / step
+        h = max(min(rule, 2.0 * step, dr, Q_STEPS * dr / speed if speed > 0 else np.inf), h_min)
+        r_lo, x_lo, margins = r, xn, m_n
     if r_hi is None:
         mr, lam, ev = _max_real(cl, x_lo, r_lo * e)
         return RayCrossing(float(phi), float(r_lo), BoundaryKind.NONE, x_lo, r_lo * e, 0.0, ev, n)

@@ -57,19 +57,32 @@ class Independent:
             return None
         return xn
 
+    def margins(self, x, q) -> np.ndarray:
+        """What must stay > 0 on the way out: −max Re λ (the eigenvalue nearest the imaginary axis),
+        det ∂f/∂x with the centre's sign (a real eigenvalue crossing 0), the smallest torque above the
+        floor, the smallest edge distance of the equilibrium and of the reference."""
+        A = self.cl.jacobian_state(x, q)
+        return np.array([-np.max(np.linalg.eigvals(A).real), self.sign0 * np.linalg.det(A),
+                         np.min(self.cl.winding_torques(x, q)) - self.gamma_min + 1e-300,
+                         np.min(_edges(self.W, x[0:2])), np.min(_edges(self.W, q)) + 1e-300])
+
     def good(self, x, q) -> bool:
-        ev = np.linalg.eigvals(self.cl.jacobian_state(x, q))
-        return bool(np.max(ev.real) < 0 and np.min(self.cl.winding_torques(x, q)) >= self.gamma_min
-                    and np.min(_edges(self.W, x[0:2])) > 0 and np.min(_edges(self.W, q)) >= 0)
+        return bool(np.all(self.margins(x, q) > 0))
 
     def first_failure(self, phi: float, r_max: float, n: int = 200) -> float:
         """r* on the ray φ: the first r where the connected equilibrium is lost, unstable, tension
-        infeasible or out of the triangle (bisected to 1e-9 relative); r_max if none before it."""
+        infeasible or out of the triangle (bisected to 1e-9 relative); r_max if none before it.
+
+        Steps of at most r_max/n, halved before the branch counts as lost, and at most half the distance
+        at which a margin (:meth:`margins`) would reach zero by its slope over the last step: a crossing
+        (or two of det's within one step) is approached, not stepped over."""
         e = np.array([np.cos(phi), np.sin(phi)])
         x, r = np.zeros(self.cl.n_states), 0.0
         h0 = r_max / n
+        m = self.margins(x, 0.0 * e)
+        h_next = min(h0, 1e-6 * r_max)
         while r < r_max:
-            h = min(h0, max(0.25 * r, 1e-6 * r_max), r_max - r)
+            h = min(h_next, r_max - r)
             xn = None
             for _ in range(10):                      # halve the step before the branch counts as lost
                 xn = self._newton((r + h) * e, x)
@@ -86,7 +99,12 @@ class Independent:
                     else:
                         hi = c
                 return 0.5 * (lo + hi)
-            r, x = r + h, xn
+            m_new = self.margins(xn, (r + h) * e)
+            slope = (m_new - m) / h
+            falling = slope < 0
+            reach = np.min(m_new[falling] / -slope[falling]) if falling.any() else np.inf
+            h_next = max(min(h0, 2 * h, 0.5 * reach), 1e-7 * r_max)
+            r, x, m = r + h, xn, m_new
         return r_max
 
     def inside(self, q: np.ndarray, n: int = 40) -> bool:
