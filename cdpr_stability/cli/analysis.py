@@ -1,4 +1,5 @@
-"""Analysis commands: ``ray``, ``domain``, ``cycles``, ``surface``, ``margin``, ``simulate``.
+"""Analysis commands: ``ray``, ``domain``, ``cycles``, ``surface`` (its own module, :mod:`.surface`), ``margin``,
+``simulate``.
 
 Common options: ``--controller {pd,pid}``, ``--omega0`` (default: the paper's, PID 0.5, PD 0.8), physical
 parameter overrides, ``--min-tension``, ``--json`` (machine-readable result on stdout), ``--plot FILE``
@@ -186,32 +187,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "multipliers, stability; one file per ray, FILE_phi<deg>.csv, when there are several)")
     cyc.set_defaults(handler=guarded(run_cycles))
 
-    sur = add_command(
-        subparsers, "surface", parents=[common], formatter_class=fmt,
-        help="ω0 sweep of the stability boundary (isolines, 3-D surface) and the (ω0, r) continuation",
-        description="Stability boundaries for --levels values of ω0 in [--omega0-min, --omega0-max] on --jobs "
-                    "processes (progress on stderr), then the (ω0, r) continuation of the first instability along "
-                    "fixed directions (--angle, progress on stderr) with the codim-2 points met, and the verdict "
-                    "on the paper's HH (PID) / CP (PD) at the centre at the lowest ω0. The codim-2 points of each "
-                    "level are those `domain --omega0 W` lists (CP, BT, ZH, HH on the boundary; GH points of a "
-                    "Hopf boundary searched in a second pass). r* is the radius of the first instability along a "
-                    "direction.",
-        epilog=json_epilog("omega0_range [rad/s], levels: [{omega0 [rad/s], curve (fold|hopf), closed, star_shaped, "
-                       "area [m²], n_vertices, q_ref [[x_r, y_r] m], codim2 [{kind (CP|BT|ZH|HH|GH), q_ref [m], "
-                       "position [m], data {phi_deg [deg], ...}}], elapsed_s [s], error?, gh_error?}], timing {wall_s [s], cpu_s [s], workers, "
-                       "levels}, omega_curves: [{phi_deg [deg], curve_kind, start, omega0_range [rad/s], r_range "
-                       "[m], n_points, omega0[] [rad/s], r[] [m], elapsed_s [s], codim2 [{kind, omega0 [rad/s], r [m], q_ref [m], position "
-                       "[m], data}], low_end, termination}], verdict {claim, confirmed, summary, met, low_end}"))
-    sur.add_argument("--omega0-min", type=positive, metavar="RAD_S",
-                     help="lowest ω0 [rad/s] (default: the paper's, PID 0.2, PD 0.1)")
-    sur.add_argument("--omega0-max", type=positive, metavar="RAD_S",
-                     help="highest ω0 [rad/s] (default: the paper's, PID 0.65, PD 1.0)")
-    sur.add_argument("--levels", type=count, default=10, metavar="N", help="number of ω0 levels (default 10)")
-    sur.add_argument("--jobs", type=count, default=2, metavar="N", help="worker processes (default 2)")
-    _angle_option(sur, "0, 30, 90; for the (ω0, r) continuation")
-    sur.add_argument("--no-omega-continuation", action="store_true", help="skip the (ω0, r) continuation")
-    export_option(sur, "the isolines (omega0, x_r, y_r, x, y per vertex)")
-    sur.set_defaults(handler=guarded(run_surface))
+    from .surface import register as register_surface
+
+    register_surface(subparsers, common)
 
     mar = add_command(
         subparsers, "margin", parents=[common], formatter_class=fmt,
@@ -624,170 +602,7 @@ def run_cycles(args: argparse.Namespace) -> int:
     return 0
 
 
-# ------------------------------------------------------------------------------- surface
-def _omega_curves(params, controller: str, angles: list[float], rng, jobs: int):
-    """The (ω0, r) continuation per direction, with a progress line per direction as it finishes (the
-    domain's omega_study reports nothing until all are done)."""
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    from cdpr_stability.domain import omega_continuation as oc
-
-    from .progress import Progress
-
-    bar = Progress(len(angles), "surface: (ω0, r) continuation")
-    tasks = [(params.to_dict(), controller, math.radians(a), tuple(rng)) for a in angles]
-    curves = [None] * len(tasks)
-    if jobs <= 1 or len(tasks) == 1:
-        for i, task in enumerate(tasks):
-            curves[i] = oc._one_direction(task)
-            bar(i + 1, f"φ={angles[i]:g}°")
-    else:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) as ex:
-            futures = {ex.submit(oc._one_direction, task): i for i, task in enumerate(tasks)}
-            for done, fut in enumerate(as_completed(futures), start=1):
-                i = futures[fut]
-                curves[i] = fut.result()
-                bar(done, f"φ={angles[i]:g}°")
-    bar.close()
-    return curves
-
-
-def _gh_of_level(task) -> list[dict] | str:
-    """The GH points of one level's Hopf boundary (a worker process): the domain's sweep traces its
-    boundaries without GH detection, ``domain`` with it; the same ω0 must show the same points in both."""
-    from cdpr_stability.domain import compute_stability_boundary
-    from cdpr_stability.model import CDPRParams, ClosedLoop
-
-    params_dict, kind, omega0 = task
-    try:
-        b = compute_stability_boundary(ClosedLoop(CDPRParams.from_dict(params_dict), kind, omega0), detect_gh=True)
-    except Exception as exc:      # reported with the level, the other levels go on
-        return f"{type(exc).__name__}: {exc}"
-    return [c.to_dict() for c in b.codim2 if c.kind == "GH"]
-
-
-def _add_gh(params, controller: str, levels: list[dict], jobs: int) -> None:
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    from .progress import Progress
-
-    hopf = [i for i, lv in enumerate(levels) if lv.get("curve") == "hopf"]
-    if not hopf:
-        return
-    bar = Progress(len(hopf), "surface: GH points on the Hopf boundaries")
-    tasks = {i: (params.to_dict(), controller, float(levels[i]["omega0"])) for i in hopf}
-    results = {}
-    if jobs <= 1 or len(hopf) == 1:
-        for done, i in enumerate(hopf, start=1):
-            results[i] = _gh_of_level(tasks[i])
-            bar(done)
-    else:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(hopf))) as ex:
-            futures = {ex.submit(_gh_of_level, tasks[i]): i for i in hopf}
-            for done, fut in enumerate(as_completed(futures), start=1):
-                results[futures[fut]] = fut.result()
-                bar(done)
-    bar.close()
-    for i, gh in results.items():
-        if isinstance(gh, str):
-            levels[i]["gh_error"] = gh
-        else:
-            levels[i]["codim2"] = list(levels[i]["codim2"]) + gh
-
-
-def _codim2_text(points: list[dict]) -> str:
-    from collections import Counter
-
-    counts = Counter(p["kind"] for p in points)
-    return ", ".join(f"{k} ×{n}" if n > 1 else k for k, n in counts.items()) or "none"
-
-
-def _codim2_json(points: list[dict]) -> list[dict]:
-    """Codim-2 points as the other commands give them: position (not the whole state), angles in degrees."""
-    out = []
-    for p in points:
-        d = {k: v for k, v in p.items() if k not in ("state", "index")}
-        if "state" in p and "position" not in p:
-            d["position"] = list(p["state"][:2])
-        d["data"] = _degrees(p.get("data", {}))
-        out.append(d)
-    return out
-
-
-def run_surface(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from cdpr_stability.domain import sweep as sweep_mod
-
-    from .progress import Progress
-
-    params, _ = model_from_args(args)
-    lo = args.omega0_min if args.omega0_min is not None else PAPER_OMEGA0_RANGE[args.controller][0]
-    hi = args.omega0_max if args.omega0_max is not None else PAPER_OMEGA0_RANGE[args.controller][1]
-    if not lo < hi and not (lo == hi and args.levels == 1 and args.no_omega_continuation):
-        print(f"cdpr-stability surface: error: need --omega0-min < --omega0-max, got {lo:g} and {hi:g} (one level "
-              "at one ω0: --levels 1 --no-omega-continuation) (see --help)", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    omegas = np.linspace(lo, hi, args.levels)
-    bar = Progress(len(omegas), "surface: boundaries")
-    levels = sweep_mod.sweep_omega0(params, args.controller, omegas, max_workers=args.jobs,
-                                    progress=lambda d, n, r: bar(d, f"ω0={r['omega0']:.3g} {r['elapsed_s']:.1f}s"))
-    bar.close()
-    timing = {k: v for k, v in sweep_mod.LAST_SWEEP.items() if k != "worker_pids"}
-    _add_gh(params, args.controller, levels, args.jobs)
-    out = dict(json_header(args, params, None), omega0_range=[lo, hi], timing=timing)
-    out.pop("omega0")
-    out["levels"] = []
-    for lv in levels:
-        d = {k: v for k, v in lv.items() if k not in ("q_ref", "q_eq", "kinds", "worker", "codim2")}
-        if "q_ref" in lv:
-            d.update(n_vertices=len(lv["q_ref"]), q_ref=np.asarray(lv["q_ref"]).tolist(),
-                     codim2=_codim2_json(lv["codim2"]))
-        out["levels"].append(d)
-    lines = [f"surface: {args.controller.upper()} ω0 ∈ [{lo:g}, {hi:g}] rad/s, {len(omegas)} levels, "
-             f"{timing['workers']} workers: {timing['wall_s']:.2f} s wall ({timing['cpu_s']:.2f} s compute, GH search "
-             "not included)"]
-    for lv in levels:
-        if "error" in lv:
-            lines.append(f"  ω0={lv['omega0']:.4f} rad/s: ERROR {lv['error']}")
-        else:
-            gh = f" (GH search failed: {lv['gh_error']})" if "gh_error" in lv else ""
-            lines.append(f"  ω0={lv['omega0']:.4f} rad/s: {lv['curve']} boundary, area {lv['area']:.6f} m², "
-                         f"{len(lv['q_ref'])} vertices, codim-2: {_codim2_text(lv['codim2'])}{gh} "
-                         f"({lv['elapsed_s']:.2f} s)")
-    curves_d = []
-    if not args.no_omega_continuation:
-        from cdpr_stability.domain.omega_continuation import paper_claim_verdict
-
-        angles = args.angle or [0.0, 30.0, 90.0]
-        curves = _omega_curves(params, args.controller, angles, (lo, hi), args.jobs)
-        curves_d = [c.to_dict() for c in curves]
-        for c in curves_d:
-            c["codim2"] = _codim2_json(c["codim2"])
-            c.pop("phi", None)                     # radians; phi_deg is the direction
-        verdict = paper_claim_verdict(curves)
-        out["omega_curves"] = curves_d
-        out["verdict"] = verdict
-        lines.append("(ω0, r) continuation of the first instability (r* [m] against ω0 [rad/s]):")
-        for c in curves_d:
-            cps = "; ".join(f"{p['kind']} ω0={p['omega0']:.5f} r={p['r']:.5f}" for p in c["codim2"]) or "none"
-            lines.append(f"  φ={c['phi_deg']:g}° {c['curve_kind']}: ω0 {c['omega0_range'][0]:.3g}→"
-                         f"{c['omega0_range'][1]:.3g}, r* {c['r_range'][0]:.5f}→{c['r_range'][1]:.5f}, "
-                         f"codim-2: {cps} ({c['elapsed_s']:.1f} s)")
-        lines.append("verdict: " + verdict["summary"])
-    if args.export:
-        from .export import export_levels
-
-        export_levels(args.export, levels)
-        lines.append(f"export: {args.export}")
-    if args.plot:
-        from .plots import plot_surface
-
-        plot_surface(args.plot, levels, params.winders_array, curves_d,
-                     f"{args.controller.upper()}: stability boundary over ω0", dpi=args.dpi)
-        _saved(args, lines)
-    emit(args, out, lines)
-    return 0
+# ------------------------------------------------------------------------------- surface: .surface
 
 
 # -------------------------------------------------------------------------------- margin

@@ -9,8 +9,10 @@ ray:      (a) the equilibrium branches in the equilibrium-position plane, the re
 domain:   (a) usable boundary in the reference plane by vertex kind, a Hopf boundary split into its
           supercritical / subcritical arcs, the stability boundary under it; (b) the stability boundary's
           image in the equilibrium plane; (c) both in the whole winder triangle (context)
-surface:  ω0 isolines (reference and equilibrium planes, clipped to the triangle), the 3-D surface
-          ω0(x_r, y_r) with floor contours at the same levels, the (ω0, r*) curves
+surface:  ω0 isolines (reference and equilibrium planes, clipped to the triangle; the limit parts of the
+          usable boundaries in their kind's colour, a level whose kinds change dashed), the 3-D surface
+          ω0(x_r, y_r) with floor contours at the same levels, r*(ω0) along directions by binding kind
+          with the switches marked
 simulate: position and tensions against time, the trajectory over the usable boundary with the
           reference, the equilibrium and the start
 cycles:   the periodic orbits born at a Hopf point in the (x, y) plane and their position amplitude
@@ -354,9 +356,17 @@ def plot_domain(path: str | Path, dom, winders, title: str = "", *, hopf_arcs=()
 
 
 # -------------------------------------------------------------------------------- surface
+#: line style of each direction's r*(ω0) in the surface figure's panel (d) (the colour is the piece's kind)
+DIRECTION_STYLES = ("-", "--", ":", "-.")
+
+
 def figure_surface(levels: list[dict], winders: np.ndarray, curves: list[dict] | None = None,
-                   title: str = "") -> "Figure":
-    """``levels``: sweep results (omega0, q_ref, q_eq); ``curves``: OmegaCurve.to_dict() results."""
+                   title: str = "", boundaries: list[dict] | None = None) -> "Figure":
+    """``levels``: sweep results (omega0, q_ref, q_eq; usable_q_ref, usable_kinds, kind_change); ``curves``:
+    OmegaCurve.to_dict() results; ``boundaries``: OmegaBoundary.to_dict() results (panel (d): r*(ω0) by
+    piece, coloured by kind, the switches marked; without them the curves alone).  In (a) the limit parts
+    of each level's usable boundary (tension, workspace) are drawn in their kind's colour over the
+    isolines, and a level whose boundary kinds change is drawn dashed, its change in the legend."""
     from matplotlib import cm
     from matplotlib.patches import Polygon
 
@@ -375,6 +385,7 @@ def figure_surface(levels: list[dict], winders: np.ndarray, curves: list[dict] |
     norm = plt.Normalize(lo, hi if hi > lo else lo + 1e-9)
     cmap = cm.viridis
     seen_points: set = set()           # a point kind named once, in (a)'s legend
+    seen_limits: set = set()           # a limit kind named once, in (a)'s legend
     for ax, key in ((a, "q_ref"), (b, "q_eq")):
         clip = Polygon(winders, closed=True, transform=ax.transData, facecolor="none", edgecolor="none")
         ax.add_patch(clip)
@@ -382,8 +393,14 @@ def figure_surface(levels: list[dict], winders: np.ndarray, curves: list[dict] |
         for lv in good:
             V = np.asarray(lv[key])
             pts.append(V)
-            line, = ax.plot(*np.vstack([V, V[:1]]).T, "-", color=cmap(norm(lv["omega0"])), lw=1.1)
+            change = lv.get("kind_change")
+            line, = ax.plot(*np.vstack([V, V[:1]]).T, "--" if change else "-", color=cmap(norm(lv["omega0"])),
+                            lw=1.6 if change else 1.1,
+                            label=(f"ω0 = {lv['omega0']:.3g}: kinds change ({_change_words(change)})"
+                                   if change and key == "q_ref" else None))
             line.set_clip_path(clip)              # an isoline beyond the workspace is not drawn
+            if key == "q_ref" and "usable_q_ref" in lv:
+                _limit_parts(ax, np.asarray(lv["usable_q_ref"]), np.asarray(lv["usable_kinds"]), seen_limits)
         marks = [(cp["kind"], *(cp["q_ref"] if key == "q_ref" else cp["state"])[:2])
                  for lv in good for cp in lv.get("codim2", [])]
         # clipped like the isolines: a cusp of an isoline beyond the triangle is not drawn either
@@ -422,25 +439,85 @@ def figure_surface(levels: list[dict], winders: np.ndarray, curves: list[dict] |
 
     for axis in (c.xaxis, c.yaxis, c.zaxis):
         axis.set_major_locator(MaxNLocator(5))
-    for n, cur in enumerate(curves or []):
-        colour = RAY_COLOURS[n % len(RAY_COLOURS)]
-        d.plot(cur["omega0"], cur["r"], "-", color=colour, label=f"φ = {cur['phi_deg']:.0f}° ({cur['curve_kind']})")
+    if boundaries:
+        _omega_boundaries(d, boundaries, good)
+    else:
+        for n, cur in enumerate(curves or []):
+            colour = RAY_COLOURS[n % len(RAY_COLOURS)]
+            d.plot(cur["omega0"], cur["r"], "-", color=colour,
+                   label=f"φ = {cur['phi_deg']:.0f}° ({cur['curve_kind']})")
     seen: set = set()
     _mark_points(d, [(cp["kind"], cp["omega0"], cp["r"]) for cur in curves or [] for cp in cur["codim2"]], seen)
     d.set_xlabel("ω0 [rad/s]")
-    d.set_ylabel("r* [m]: radius of the first instability along φ")
-    d.set_title("(d) first instability in (ω0, r), continuation", fontsize=10)
-    if any(lv.get("codim2") for lv in good):
-        a.legend(fontsize=8, loc="upper right")
+    d.set_ylabel("r* [m]: radius of the first instability or limit along φ")
+    d.set_title("(d) boundary r*(ω0) along φ, by binding kind", fontsize=10)
+    if any(lv.get("codim2") for lv in good) or seen_limits or any(lv.get("kind_change") for lv in good):
+        a.legend(fontsize=7, loc="upper right")
     d.grid(alpha=0.3)
-    if curves:
-        d.legend(fontsize=8)
+    if curves or boundaries:
+        d.legend(fontsize=7)
     else:
         d.text(0.5, 0.5, "(ω0, r) continuation not run", ha="center", va="center", transform=d.transAxes,
                color="0.4")
     if title:
         fig.suptitle(title)
     return fig
+
+
+def _change_words(change: dict) -> str:
+    return ", ".join([f"+{k.replace('_', ' ')}" for k in change["gained"]]
+                     + [f"−{k.replace('_', ' ')}" for k in change["lost"]])
+
+
+def _limit_parts(ax, V: np.ndarray, kinds: np.ndarray, seen: set) -> None:
+    """The runs of a usable boundary where a limit binds (tension, workspace), in the kind's colour."""
+    for k in (4, 5):                     # BoundaryKind.TENSION, BoundaryKind.WORKSPACE
+        on = kinds == k
+        if not on.any():
+            continue
+        # split the closed boundary into its runs of this kind (a run through index 0 joined)
+        start = int(np.flatnonzero(~on)[0]) if (~on).any() else 0
+        idx = np.roll(np.arange(len(V)), -start)
+        runs, cur = [], []
+        for i in idx:
+            if on[i]:
+                cur.append(i)
+            elif cur:
+                runs.append(cur)
+                cur = []
+        if cur:
+            runs.append(cur)
+        for run in runs:
+            P = V[run] if len(run) < len(V) else np.vstack([V, V[:1]])
+            ax.plot(P[:, 0], P[:, 1], "-", color=KIND_COLOURS[k], lw=2.2, alpha=0.55, zorder=1,
+                    label=None if k in seen else f"{KIND_NAMES[k]} limit binds")
+            seen.add(k)
+
+
+def _omega_boundaries(ax, boundaries: list[dict], levels: list[dict]) -> None:
+    """Panel (d): each direction's r*(ω0) piece by piece, coloured by the piece's kind (line style per
+    direction), the switches marked and named, the levels where the sweep's kinds change as vertical lines."""
+    kind_code = {"fold": 1, "hopf": 2, "branch_point": 3, "tension": 4, "workspace": 5}
+    named: set = set()
+    for n, bd in enumerate(boundaries):
+        style = DIRECTION_STYLES[n % len(DIRECTION_STYLES)]
+        ax.plot([], [], style, color="0.3", label=f"φ = {bd['phi_deg']:.0f}°")
+        for piece in bd["pieces"]:
+            k = kind_code[piece["kind"]]
+            ax.plot(piece["omega0"], piece["r"], style, color=KIND_COLOURS[k], lw=1.5,
+                    label=None if k in named else KIND_NAMES[k])
+            named.add(k)
+        for sw in bd["switches"]:
+            ax.plot([sw["omega0"]], [sw["r"]], "kx", ms=7, mew=1.5, zorder=5,
+                    label=None if "switch" in named else "switch of binding kind")
+            named.add("switch")
+            ax.annotate(f"{sw['from'].replace('_', ' ')}→{sw['to'].replace('_', ' ')}", (sw["omega0"], sw["r"]),
+                        textcoords="offset points", xytext=(4, -10 - 9 * (n % 3)), fontsize=6, color="0.25")
+    for lv in levels:
+        if lv.get("kind_change"):
+            ax.axvline(lv["omega0"], color="0.5", ls=":", lw=0.9,
+                       label=None if "level" in named else "sweep level where the kinds change")
+            named.add("level")
 
 
 def _edge_distances(P, winders):
@@ -450,8 +527,8 @@ def _edge_distances(P, winders):
 
 
 def plot_surface(path: str | Path, levels: list[dict], winders, curves: list[dict] | None = None, title: str = "", *,
-                 dpi: int = 150) -> Path:
-    return _save(figure_surface(levels, winders, curves, title), path, dpi)
+                 dpi: int = 150, boundaries: list[dict] | None = None) -> Path:
+    return _save(figure_surface(levels, winders, curves, title, boundaries), path, dpi)
 
 
 # ------------------------------------------------------------------------------- simulate

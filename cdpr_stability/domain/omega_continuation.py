@@ -25,6 +25,7 @@ coefficient -- zero at CP) and the power-law r ≈ c ω0^k of the curve's approa
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
@@ -44,6 +45,119 @@ STUDY_OMEGA0 = {"pid": 0.5, "pd": 0.8}
 #: midpoint of edge A1A2).  By the dihedral symmetry every direction is equivalent to one in [30°, 90°].
 DEFAULT_PHIS_DEG = (0.0, 30.0, 90.0)
 CODIM2_KINDS = ("CP", "BT", "ZH", "HH", "GH", "BP")
+
+
+class CurveEnd(str, enum.Enum):
+    """Why an (ω0, r) stability curve stops being the boundary r*(ω0) at one of its ends."""
+
+    OMEGA0_BOUND = "omega0_bound"            # the end of the requested ω0 range
+    WORKSPACE = "workspace"                  # the reference leaves the triangle, the equilibrium reaches an edge or a winder
+    TENSION = "tension"                      # a cable's winding torque reaches the floor Γ_min
+    OTHER_INSTABILITY = "other_instability"  # another loss of stability comes first on the ray
+    CODIM2 = "codim2"                        # the first instability changes kind at a codim-2 point of the curve
+    STEP_TOO_SMALL = "step_too_small"        # the engine's step fell below its minimum, nothing binds there
+    MAX_POINTS = "max_points"                # the engine's point budget ran out
+    ENGINE = "engine"                        # another engine termination (its name in ``detail``)
+
+
+#: the words of each end reason in texts
+CURVE_END_WORDS = {CurveEnd.OMEGA0_BOUND: "end of the ω0 range", CurveEnd.WORKSPACE: "workspace limit",
+                   CurveEnd.TENSION: "tension limit", CurveEnd.OTHER_INSTABILITY: "another instability first",
+                   CurveEnd.CODIM2: "codim-2 point", CurveEnd.STEP_TOO_SMALL: "engine step too small",
+                   CurveEnd.MAX_POINTS: "engine point budget", CurveEnd.ENGINE: "engine stop"}
+#: workspace limits (``detail`` of a WORKSPACE end or piece): what reaches the triangle's boundary
+WORKSPACE_LIMITS = {"reference_edge": "the reference reaches the triangle's edge",
+                    "edge": "the equilibrium reaches an edge", "winder": "the equilibrium runs into a winder"}
+
+
+@dataclass
+class CurveEndPoint:
+    """One end of an (ω0, r) curve: the reason, where (ω0 [rad/s], r [m]) and a detail (which workspace
+    limit, which codim-2 point, the engine's termination)."""
+
+    reason: CurveEnd
+    omega0: float
+    r: float
+    detail: str = ""
+
+    def to_dict(self) -> dict:
+        return {"reason": self.reason.value, "omega0": self.omega0, "r": self.r, "detail": self.detail}
+
+    def text(self) -> str:
+        what = WORKSPACE_LIMITS.get(self.detail, self.detail) if self.detail != self.reason.value else ""
+        return (f"{self.reason.value} at ω0 = {self.omega0:.4f} rad/s, r = {self.r:.5f} m"
+                + (f" ({what})" if what else ""))
+
+
+def constraint_margins(params: CDPRParams, controller: str, phi: float, omega0: np.ndarray, r: np.ndarray,
+                       states: np.ndarray, gamma_min: float = 0.0) -> dict[str, np.ndarray]:
+    """The workspace and tension margins at points (ω0_i, r_i, x_i) of a curve on the ray φ, > 0 where
+    the constraint holds: ``reference_edge`` = r_exit(φ) − r (the reference in the triangle),
+    ``edge`` = min_j edge_j(x) (the equilibrium in it), ``winder`` = min_k |x − A_k| (its distance to the
+    nearest winder), ``tension`` = min_k Γ_k(x, q_r) − Γ_min [N m] (the closed loop at each ω0)."""
+    from ..model.geometry import edge_distances
+    from .margin import triangle_exit_radius
+
+    W = np.asarray(params.winders_array, dtype=float)
+    X = np.asarray(states, dtype=float)
+    r = np.asarray(r, dtype=float)
+    q = r[:, None] * ray_direction(phi)
+    exit_r = float(triangle_exit_radius(W, np.array([phi]))[0])
+    tension = np.array([float(np.min(ClosedLoop(params, controller, float(w)).winding_torques(x, qq)))
+                        for w, x, qq in zip(omega0, X, q)]) - gamma_min
+    return {"reference_edge": exit_r - r, "edge": np.min(edge_distances(X[:, 0:2], W), axis=1),
+            "winder": np.min(np.hypot(X[:, None, 0] - W[None, :, 0], X[:, None, 1] - W[None, :, 1]), axis=1),
+            "tension": tension}
+
+
+#: a curve that the engine ends closer than this to a winder or an edge (relative to the triangle's size)
+#: ends at the workspace: the model is singular at a winder (d_k → 0), which is what stops the engine
+WORKSPACE_BAND = 1e-2
+
+
+def curve_ends(params: CDPRParams, controller: str, phi: float, omega0: np.ndarray, r: np.ndarray,
+               states: np.ndarray, start: int, termination: str, omega0_range: Sequence[float],
+               gamma_min: float = 0.0) -> tuple[CurveEndPoint, CurveEndPoint]:
+    """(low end, high end) of a curve sorted by ω0, walking from its start point ``start`` outward:
+    the first point where a workspace or tension margin (:func:`constraint_margins`) turns ≤ 0 ends it
+    there (ω0 and r interpolated linearly in that margin); else the ω0 bound if reached; else the engine's
+    ``termination``, read as a workspace end when its last point is within :data:`WORKSPACE_BAND` of a
+    winder or an edge."""
+    lo, hi = map(float, omega0_range)
+    m = constraint_margins(params, controller, phi, omega0, r, states, gamma_min)
+    size = float(np.max(np.hypot(*np.asarray(params.winders_array, float).T)))
+    names = ("reference_edge", "edge", "tension")
+
+    def walk(idx: list[int], low: bool) -> CurveEndPoint:
+        prev = None
+        for i in idx:
+            bad = [k for k in names if m[k][i] <= 0.0]
+            if bad and prev is not None:
+                # the first to cross; at a tie the workspace (PID: a cable goes slack exactly where the
+                # reference meets an edge), as the domain's kinds rank it
+                k = min(bad, key=lambda key: (round(m[key][prev] / (m[key][prev] - m[key][i]), 6),
+                                              key == "tension"))
+                f = m[k][prev] / (m[k][prev] - m[k][i])
+                w = float(omega0[prev] + f * (omega0[i] - omega0[prev]))
+                rr = float(r[prev] + f * (r[i] - r[prev]))
+                reason = CurveEnd.TENSION if k == "tension" else CurveEnd.WORKSPACE
+                return CurveEndPoint(reason, w, rr, "tension" if k == "tension" else k)
+            prev = i
+        i = idx[-1]
+        w, rr = float(omega0[i]), float(r[i])
+        if (w <= lo + 1e-9) if low else (w >= hi - 1e-9):
+            return CurveEndPoint(CurveEnd.OMEGA0_BOUND, w, rr, "")
+        if m["winder"][i] < WORKSPACE_BAND * size:
+            return CurveEndPoint(CurveEnd.WORKSPACE, w, rr, "winder")
+        if m["edge"][i] < WORKSPACE_BAND * size:
+            return CurveEndPoint(CurveEnd.WORKSPACE, w, rr, "edge")
+        reason = {"step_too_small": CurveEnd.STEP_TOO_SMALL, "max_points": CurveEnd.MAX_POINTS}.get(
+            termination, CurveEnd.ENGINE)
+        return CurveEndPoint(reason, w, rr, termination)
+
+    n = len(omega0)
+    start = int(np.clip(start, 0, n - 1))
+    return walk(list(range(start, -1, -1)), True), walk(list(range(start, n)), False)
 
 
 @dataclass
@@ -81,6 +195,7 @@ class OmegaCurve:
     problem: Any = None                  # the ContinuationProblem (ray_problem at this φ)
     systems: Any = None                  # builder of the engine curve system at a curve point
     elapsed_s: float = 0.0
+    ends: tuple[CurveEndPoint, CurveEndPoint] | None = None   # (low-ω0 end, high-ω0 end): why the curve stops there
     _low_end: dict | None = None
 
     # ---------------------------------------------------------------- queries
@@ -164,6 +279,7 @@ class OmegaCurve:
              "omega0_range": [float(self.omega0[0]), float(self.omega0[-1])],
              "r_range": [float(self.r.min()), float(self.r.max())], "n_points": int(len(self.r)),
              "codim2": [c.to_dict() for c in self.codim2], "low_end": self.low_end(),
+             "ends": ({"low": self.ends[0].to_dict(), "high": self.ends[1].to_dict()} if self.ends else None),
              "elapsed_s": self.elapsed_s}
         if points:
             d["omega0"] = self.omega0.tolist()
@@ -205,39 +321,55 @@ class _MergedBranch:
         return getattr(self.runs[0], name)
 
 
-def _resume_on_mirror_line(br, pb, phi: float, free, hi: float, st):
-    """A line of symmetric pitchforks (PD, a ray toward an edge midpoint) continued to the ω0 bound.
+def _resume_on_mirror_line(br, pb, phi: float, free, lo: float, hi: float, st, r_exit: float = math.inf):
+    """A line of symmetric pitchforks (PD, a ray toward an edge midpoint) continued to both ω0 bounds.
 
     On the mirror line through φ the critical eigenvector is antisymmetric and the fold test function is
     even across the line, so the engine's fold system has no component across it: its corrector drifts
     off the line by rounding (~1e-6 per step, growing) until the steps shrink below the minimum, short of
-    the bound at an ω0 that depends on the last bits of the model.  The run is then resumed from its last
-    point projected back onto the line (x ← (x + mirror(x))/2), up to :data:`MIRROR_RESUMES` times, with
-    the lower ω0 bound moved to that point (only the rest of the range is traced)."""
-    from ..continuation import continue_fold_curve
+    the bound at an ω0 that depends on the last bits of the model (and of the engine: either end).  Each
+    end short of its bound is then resumed from its extreme point projected back onto the line
+    (x ← (x + mirror(x))/2), up to :data:`MIRROR_RESUMES` times per end, with the ω0 bound on the traced
+    side moved to that point (only the rest of the range is traced).  An upper end past ``r_exit`` (the
+    triangle's exit on the ray: the reference is outside the workspace, the line bounds nothing there;
+    PD +y from ω0 ≈ 0.97) is not resumed: each resume costs a curve run."""
+    from ..continuation import ContinuationError, continue_fold_curve
     from .symmetry import apply_blocks, mirror
 
     runs = [br]
-    for _ in range(MIRROR_RESUMES):
-        W = runs[-1].param("omega0")
-        k = int(np.argmax(W))
-        if runs[-1].termination is None or runs[-1].termination.value != "step_too_small" or W[k] >= hi - 1e-9:
-            break
-        x = np.asarray(runs[-1].x[k], dtype=float)
-        x = 0.5 * (x + apply_blocks(x, mirror(phi)))
-        bounds = dict(st.bounds, omega0=(float(W[k]) - 1e-9, hi))
-        more = continue_fold_curve(pb, (x, np.asarray(runs[-1].p[k], dtype=float)), free=free,
-                                   settings=dataclasses.replace(st, bounds=bounds))
-        if len(more) < 2 or float(np.max(more.param("omega0"))) <= W[k] + 1e-9:
-            break
-        runs.append(more)
+    for upward in (True, False):
+        for _ in range(MIRROR_RESUMES):
+            W = np.concatenate([r.param("omega0") for r in runs])
+            R = np.concatenate([r.param("r") for r in runs])
+            X = np.vstack([r.x for r in runs])
+            Pm = np.vstack([r.p for r in runs])
+            k = int(np.argmax(W) if upward else np.argmin(W))
+            if (W[k] >= hi - 1e-9 or R[k] >= r_exit) if upward else W[k] <= lo + 1e-9:
+                break
+            x = np.asarray(X[k], dtype=float)
+            x = 0.5 * (x + apply_blocks(x, mirror(phi)))
+            rng = (float(W[k]) - 1e-9, hi) if upward else (lo, float(W[k]) + 1e-9)
+            try:
+                more = continue_fold_curve(pb, (x, np.asarray(Pm[k], dtype=float)), free=free,
+                                           settings=dataclasses.replace(st, bounds=dict(st.bounds, omega0=rng)))
+            except ContinuationError:
+                # the resumed run fails at its first step (past ω0 ≈ 1.1 the +y line of pitchforks runs out
+                # of the triangle, where it bounds nothing): the curve ends there, with its reason
+                break
+            Wm = more.param("omega0") if len(more) else np.array([W[k]])
+            if len(more) < 2 or (np.max(Wm) <= W[k] + 1e-9 if upward else np.min(Wm) >= W[k] - 1e-9):
+                break
+            runs.append(more)
     return br if len(runs) == 1 else _MergedBranch(runs)
 
 
 def continue_omega_ray(params: CDPRParams, kind: str, phi: float, *, omega0_range: Sequence[float] | None = None,
-                       omega0_start: float | None = None) -> OmegaCurve:
+                       omega0_start: float | None = None, min_tension: float = 0.0) -> OmegaCurve:
     """Continue the first instability on the ray φ in (ω0, r) over ``omega0_range`` (default: the paper's)
-    from ``omega0_start`` (default: the study ω0, clipped into the range)."""
+    from ``omega0_start`` (default: the study ω0, clipped into the range).  ``ends``: why the curve stops
+    bounding at each end (:func:`curve_ends`, the tension floor ``min_tension`` [N]); the engine may
+    follow it past a workspace or tension limit, where it bounds nothing (:mod:`.omega_boundary` takes the
+    boundary on from there)."""
     import time
 
     from ..continuation import (FoldCurveSystem, HopfCurveSystem, continue_fold_curve, continue_hopf_curve)
@@ -269,7 +401,9 @@ def continue_omega_ray(params: CDPRParams, kind: str, phi: float, *, omega0_rang
         st = _settings(lo, hi, None if curve_kind == "fold" else frozenset({"BT", "ZH"}))
         br = continue_fold_curve(pb, (o.state, pb.p0), free=free, settings=st, both_directions=True)
         if curve_kind == "branch_point":
-            br = _resume_on_mirror_line(br, pb, phi, free, hi, st)
+            from .margin import triangle_exit_radius
+            r_exit = float(triangle_exit_radius(params.winders_array, np.array([float(phi)]))[0])
+            br = _resume_on_mirror_line(br, pb, phi, free, lo, hi, st, r_exit)
 
         def systems(z):
             p = pb.p0.copy()
@@ -288,8 +422,12 @@ def continue_omega_ray(params: CDPRParams, kind: str, phi: float, *, omega0_rang
         sps.append(OmegaCodim2(sp.kind.value, w, r, r * ray_direction(phi), np.asarray(sp.x, float), data))
     sps.sort(key=lambda c: c.omega0)
     start = {"omega0": w_start, "r": float(o.r), "kind": o.kind.name.lower(), "omega": float(o.omega)}
-    return OmegaCurve(float(phi), kind, curve_kind, start, W[order], R[order], X, ev, sps,
-                      br.termination.value if br.termination else "", br, pb, systems, time.perf_counter() - t0)
+    termination = br.termination.value if br.termination else ""
+    W, R = W[order], R[order]
+    ends = curve_ends(params, kind, phi, W, R, X, int(np.argmin(np.abs(W - w_start))), termination, (lo, hi),
+                      min_tension * params.radius)
+    return OmegaCurve(float(phi), kind, curve_kind, start, W, R, X, ev, sps, termination, br, pb, systems,
+                      time.perf_counter() - t0, ends)
 
 
 def _one_direction(args) -> OmegaCurve:

@@ -1,9 +1,16 @@
-"""ω0 sweep: stability boundaries for a list of ω0, on ``max_workers`` worker processes (default 2: both
-cores of the target machine).
+"""ω0 sweep: stability boundaries and usable domains for a list of ω0, on ``max_workers`` worker processes
+(default 2: both cores of the target machine).
 
-Each level is one :func:`.boundary.compute_stability_boundary` (the closed fold / Hopf curve in the
-(x_r, y_r) plane); the levels are independent, so they are spread over the processes (one task per
-level, results returned in input order).  Every result carries ``elapsed_s`` (its own compute time) and
+Each level is a domain by the same two paths as :func:`.artifact.compute_domain` (without its certification
+and rejection radii): where the stability boundary is one closed star-shaped curve in the triangle,
+:func:`.boundary.compute_stability_boundary` (the fold / Hopf curve in the (x_r, y_r) plane) clipped to the
+usable domain U = S ∩ T ∩ W by :func:`.usable.compute_usable` (path ``traced``); otherwise (stability kept up
+to the workspace's limit, a curve leaving the triangle or running into a winder, the engine failing) the
+ray-built domain :func:`.radial.compute_ray_domain` (path ``rays``).  Every level lists the kinds of its usable
+boundary in angular order (fold / Hopf / branch point / tension / workspace); the isoline ``q_ref`` is the
+stability boundary (traced path) or the part of it the rays verified, capped at r* (rays path).  The
+levels are independent, so they are spread over the processes (one task per level, results returned in
+input order).  Every result carries ``elapsed_s`` (its own compute time) and
 ``worker`` (the process id), and :func:`sweep_omega0` can report progress through a callback; the
 (ω0, r) continuation along fixed directions is in :mod:`.omega_continuation`.
 
@@ -22,33 +29,102 @@ import numpy as np
 
 from ..model import CDPRParams, ClosedLoop
 from .boundary import compute_stability_boundary
+from .kinds import BoundaryKind, ray_direction
+
+#: θ grid and march step of each level's usable domain (the domain artefact's defaults)
+N_THETA = 720
+DR = 0.004
 
 #: The last sweep's wall time and worker count (for reporting): {"wall_s", "levels", "workers", "cpu_s"}.
 LAST_SWEEP: dict = {}
 
 
+def kinds_in_order(kinds) -> list[str]:
+    """The distinct kinds of a closed boundary's vertices in angular order, from the first change of kind
+    (a boundary of one kind: that kind), as lower-case names."""
+    k = np.asarray(kinds, dtype=int)
+    if not k.size:
+        return []
+    start = int(np.flatnonzero(k != np.roll(k, 1))[0]) if np.any(k != k[0]) else 0
+    seq = np.roll(k, -start)
+    names = [BoundaryKind(int(v)).name.lower() for v in seq[np.r_[True, seq[1:] != seq[:-1]]]]
+    return list(dict.fromkeys(names))
+
+
+def _level_domain(cl: ClosedLoop, gamma_min: float) -> dict:
+    """One level's stability isoline and usable boundary (module docstring: the traced or the rays path)."""
+    from ..continuation import ContinuationError
+    from .boundary import BoundaryError
+    from .radial import compute_ray_domain, stability_reaches_workspace
+    from .usable import NonStarShapedDomainError, compute_usable, polygon_area
+
+    try:
+        reaches = stability_reaches_workspace(cl)
+        if reaches is not None:
+            raise BoundaryError(reaches)
+        b = compute_stability_boundary(cl, detect_gh=False)
+        if not b.star_shaped:
+            raise NonStarShapedDomainError("the stability boundary is not star-shaped about the centre")
+    except (BoundaryError, ContinuationError, NonStarShapedDomainError) as why:
+        from .certify import connected_equilibria
+
+        rd = compute_ray_domain(cl, n_theta=N_THETA, gamma_min=gamma_min, dr=DR)
+        e = ray_direction(rd.theta)
+        q_stable = rd.r_stable_cap[:, None] * e
+        X, _ok = connected_equilibria(cl, q_stable * (1 - 1e-9), n_steps=12)
+        usable = rd.r[:, None] * e
+        return dict(path="rays", rays_because=f"{type(why).__name__}: {why}", curve="rays", closed=True,
+                    star_shaped=True, q_ref=q_stable, q_eq=X[:, 0:2].copy(), kinds=rd.stable_kinds.copy(),
+                    area=polygon_area(q_stable), usable_q_ref=usable, usable_kinds=rd.kinds.copy(),
+                    usable_area=polygon_area(usable), codim2=[])
+    u, _scan = compute_usable(cl, b, n_theta=N_THETA, gamma_min=gamma_min, dr=DR)
+    return dict(path="traced", curve=b.curve_kind, closed=b.closed, star_shaped=b.star_shaped, q_ref=b.q_ref,
+                q_eq=b.q_eq, kinds=b.kinds, area=polygon_area(b.q_ref), usable_q_ref=u.vertices,
+                usable_kinds=u.kinds.copy(), usable_area=polygon_area(u.vertices),
+                codim2=[c.to_dict() for c in b.codim2])
+
+
 def _one(args) -> dict:
-    params_dict, kind, omega0 = args
+    params_dict, kind, omega0, *rest = args
+    min_tension = float(rest[0]) if rest else 0.0
     t0 = time.perf_counter()
     base = {"omega0": omega0, "worker": os.getpid()}
     try:
-        cl = ClosedLoop(CDPRParams.from_dict(params_dict), kind, omega0)
-        b = compute_stability_boundary(cl, detect_gh=False)
+        params = CDPRParams.from_dict(params_dict)
+        level = _level_domain(ClosedLoop(params, kind, omega0), min_tension * params.radius)
     except Exception as exc:     # report per ω0, do not lose the whole sweep
         return dict(base, error=f"{type(exc).__name__}: {exc}", elapsed_s=time.perf_counter() - t0)
-    from .usable import polygon_area
-    return dict(base, curve=b.curve_kind, closed=b.closed, star_shaped=b.star_shaped, q_ref=b.q_ref, q_eq=b.q_eq,
-                kinds=b.kinds, area=polygon_area(b.q_ref), codim2=[c.to_dict() for c in b.codim2],
+    counts = {BoundaryKind(int(k)).name.lower(): int(n)
+              for k, n in zip(*np.unique(level["usable_kinds"], return_counts=True))}
+    return dict(base, **level, boundary_kinds=kinds_in_order(level["usable_kinds"]), kind_counts=counts,
                 elapsed_s=time.perf_counter() - t0)
 
 
+def mark_kind_changes(levels: list[dict]) -> list[dict]:
+    """Each level's ``kind_change``: the boundary kinds it gains and loses against the previous level
+    without an error (None at the first level, and where the kinds are the same)."""
+    prev = None
+    for lv in levels:
+        lv["kind_change"] = None
+        if "error" in lv:
+            continue
+        now = lv["boundary_kinds"]
+        if prev is not None and set(now) != set(prev):
+            lv["kind_change"] = {"gained": [k for k in now if k not in prev],
+                                 "lost": [k for k in prev if k not in now]}
+        prev = now
+    return levels
+
+
 def sweep_omega0(params: CDPRParams, kind: str, omegas: Sequence[float], *, max_workers: int = 2,
-                 progress: Callable[[int, int, dict], None] | None = None) -> list[dict]:
-    """Boundary of S for each ω0 (ProcessPoolExecutor, ``max_workers`` cores), in the order of ``omegas``.
+                 progress: Callable[[int, int, dict], None] | None = None, min_tension: float = 0.0) -> list[dict]:
+    """The stability isoline and the usable domain (floor ``min_tension`` [N]) for each ω0
+    (ProcessPoolExecutor, ``max_workers`` cores), in the order of ``omegas``, each level's change of
+    boundary kinds marked (:func:`mark_kind_changes`).
 
     ``progress(done, total, result)`` is called in the parent as each level finishes."""
     kind = str(getattr(kind, "value", kind))
-    jobs = [(params.to_dict(), kind, float(w)) for w in omegas]
+    jobs = [(params.to_dict(), kind, float(w), float(min_tension)) for w in omegas]
     t0 = time.perf_counter()
     out: list[dict | None] = [None] * len(jobs)
     workers = max(1, min(int(max_workers), len(jobs) or 1))
@@ -72,4 +148,4 @@ def sweep_omega0(params: CDPRParams, kind: str, omegas: Sequence[float], *, max_
     LAST_SWEEP.update(wall_s=wall, levels=len(jobs), workers=workers,
                       cpu_s=float(np.sum([r.get("elapsed_s", 0.0) for r in out])),
                       worker_pids=sorted({r["worker"] for r in out}))
-    return out  # type: ignore[return-value]
+    return mark_kind_changes(out)  # type: ignore[arg-type]

@@ -221,8 +221,14 @@ def test_a_figure_can_be_svg(tmp_path):
 def test_surface_isolines_and_their_cusps_are_clipped_to_the_triangle():
     from cdpr_stability.domain import sweep
 
-    levels = sweep.sweep_omega0(PARAMS, "pd", [0.55, 1.0], max_workers=1)
-    # at ω0 = 1 the PD cusps lie beyond the winder triangle
+    from cdpr_stability.domain import compute_stability_boundary
+    from cdpr_stability.model import ClosedLoop
+
+    levels = sweep.sweep_omega0(PARAMS, "pd", [0.55], max_workers=1)
+    # at ω0 = 1 the PD cusps lie beyond the winder triangle (the sweep takes the rays path there since
+    # issue 18: the traced curve, as a level of its own, is what the figure must clip)
+    b = compute_stability_boundary(ClosedLoop(PARAMS, "pd", 1.0), detect_gh=False)
+    levels.append({"omega0": 1.0, "q_ref": b.q_ref, "q_eq": b.q_eq, "codim2": [c.to_dict() for c in b.codim2]})
     assert any(np.any(edge_distances(np.asarray(c["q_ref"])[None], WINDERS) <= 0) for c in levels[1]["codim2"])
     fig = plots.figure_surface(levels, WINDERS, [], "PD")
     for ax in fig.axes[:2]:

@@ -49,9 +49,12 @@ def test_pd_fold_and_branch_point_curves():
     fold = continue_omega_ray(P, "pd", 0.0)
     bp = continue_omega_ray(P, "pd", math.pi / 2)
     assert fold.curve_kind == "fold" and bp.curve_kind == "branch_point"
-    # both over the whole range (the line of pitchforks resumed on the mirror line where the engine stopped)
+    # both over the whole range (the line of pitchforks resumed on the mirror line where the engine stopped),
+    # the line on +y at least until its reference is past the triangle's edge y = 1/2 (there it bounds nothing)
     for cur in (fold, bp):
-        assert cur.omega0[0] == pytest.approx(0.1) and cur.omega0[-1] == pytest.approx(1.0)
+        assert cur.omega0[0] == pytest.approx(0.1)
+    assert fold.omega0[-1] == pytest.approx(1.0)
+    assert bp.omega0[-1] == pytest.approx(1.0) or bp.r[-1] >= 0.5
     np.testing.assert_allclose(bp.states[:, 0], 0.0, atol=1e-3)      # on the +y ray's mirror line
     for cur, phi in ((fold, 0.0), (bp, math.pi / 2)):
         for w in (0.15, 0.9):
