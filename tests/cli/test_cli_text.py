@@ -235,18 +235,25 @@ def test_every_json_key_is_documented_in_the_help(argv, tmp_path):
     if argv[0] in ("margin", "domain"):
         argv = argv + ["--cache-dir", str(tmp_path)]
     out = run_json(*argv)
-    doc = _help_text(argv[0])
-    # the keys of the result and of its records; the free-form dicts below them (info timings, a special
-    # point's data, the verdict's evidence, a level's codim-2 data) are described as a whole
-    free = {"info", "data", "params", "certification", "verdict", "timing", "kind_counts", "low_end", "start"}
+    missing = undocumented_keys(out, _help_text(argv[0]))
+    assert not missing, missing
+
+
+#: free-form dicts of the results, described as a whole: info timings, a special point's data, the
+#: verdict's evidence, a level's codim-2 data
+FREE_FORM = {"info", "data", "params", "certification", "verdict", "timing", "kind_counts", "low_end", "start"}
+
+
+def undocumented_keys(out: dict, doc: str) -> set[str]:
+    """The keys of the result and of its records that the help text ``doc`` does not name."""
     missing = set()
-    for key, value in _walk(out):
+    for key, _value in _walk(out):
         parts = key.strip(".").replace("[]", "").split(".")
-        if any(p in free for p in parts[:-1]):
+        if any(p in FREE_FORM for p in parts[:-1]):
             continue
         if not re_word(parts[-1], doc):
             missing.add(key)
-    assert not missing, missing
+    return missing
 
 
 def re_word(key: str, text: str) -> bool:

@@ -5,7 +5,7 @@ why each piece ends -- in the text, in --json (every key documented in --help) a
 from __future__ import annotations
 
 import pytest
-from test_cli_text import _walk, re_word
+from test_cli_text import re_word, undocumented_keys
 
 from cli_helpers import run, run_json
 
@@ -48,14 +48,7 @@ def test_the_direction_goes_through_the_switch_and_says_why(pd_switch):
 
 def test_every_json_key_of_pieces_switches_and_levels_is_documented(pd_switch):
     doc = " ".join(run("surface", "--help", timeout=30).stdout.split())
-    free = {"params", "verdict", "timing", "kind_counts", "low_end", "start", "data"}
-    missing = set()
-    for key, _value in _walk(pd_switch):
-        parts = key.strip(".").replace("[]", "").split(".")
-        if any(p in free for p in parts[:-1]):
-            continue
-        if not re_word(parts[-1], doc):
-            missing.add(key)
+    missing = undocumented_keys(pd_switch, doc)
     assert not missing, missing
     for word in ("switches", "pieces", "ends", "reason", "kind_change", "boundary_kinds", "reference_edge", "winder"):
         assert re_word(word, doc), word
