@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cdpr_stability.model import CDPRParams, ClosedLoop, ControllerKind
-from cdpr_stability.model.design_point import check_design_point
+from cdpr_stability.model.design_point import NEAR_CENTRE, check_design_point
 
 KINDS = (ControllerKind.PD, ControllerKind.PID)
 
@@ -51,11 +51,15 @@ def test_the_reason_uses_the_callers_names():
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("omega0", np.geomspace(0.01, 20.0, 9))
 def test_every_omega0_of_the_plant_range_passes_at_the_centre(kind, omega0):
-    """Poles placed by design: the slowest is −ξω0 (PD: the pair's real part; PID: it and −γ = −ξω0)."""
+    """Poles placed by design: the slowest is −ξω0 (PD: the pair's real part; PID: it and −γ = −ξω0).
+    Conditions 1-4 (``min_radius=0``): the disc about the centre (condition 5) refuses the slowest loops,
+    whose domain is smaller than it (tests/model/test_design_point_disc.py)."""
     params = CDPRParams()
-    check = check_design_point(params, kind, omega0)
+    check = check_design_point(params, kind, omega0, min_radius=0.0)
     assert check.usable, check.reason
     assert np.max(check.eigenvalues.real) == pytest.approx(-params.xi * omega0, rel=1e-6)
+    full = check_design_point(params, kind, omega0)
+    assert full.usable or (omega0 < 0.1 and full.failed == NEAR_CENTRE), full.reason
 
 
 @pytest.mark.parametrize("seed", range(20))
