@@ -14,9 +14,11 @@ time budget (``time_budget_s`` → :class:`.errors.DomainTimeBudgetExceeded`).
 
 A configuration without a usable domain is a typed error, not a zero-area domain
 (:class:`.errors.NoUsableDomainError`, checked before any continuation where it can be): the centre is not a
-usable design point (:func:`~cdpr_stability.model.design_point.check_design_point`), a centre cable tension
-is not above ``min_tension``, or the computed domain is smaller than the disc of :data:`.errors.MIN_RADIUS_FRACTION`
-of the workspace's scale."""
+usable design point (:func:`~cdpr_stability.model.design_point.check_design_point`: conditions 1-4), a centre
+cable tension is not above ``min_tension``, or the domain does not contain the disc of
+:data:`~cdpr_stability.model.design_point.MIN_RADIUS_FRACTION` of the farthest winder's distance about the
+centre: the plant's condition 5, checked before any continuation, and the computed (or cached) domain's
+inradius after it (a tension floor can make it smaller)."""
 
 from __future__ import annotations
 
@@ -37,11 +39,11 @@ import numpy as np
 import cdpr_stability
 
 from ..model import CDPRParams, ClosedLoop, ControllerKind
-from ..model.design_point import check_design_point
+from ..model.design_point import NEAR_CENTRE, check_design_point, minimum_radius
 from ..continuation import ContinuationError
 from .boundary import BoundaryError, compute_stability_boundary
 from .certify import Certification, certify_interior
-from .errors import (AREA, CENTRE_TENSION, CENTRE_UNUSABLE, MIN_RADIUS_FRACTION, DomainTimeBudgetExceeded,
+from .errors import (CENTRE_TENSION, CENTRE_UNUSABLE, MIN_RADIUS, MIN_RADIUS_FRACTION, DomainTimeBudgetExceeded,
                      NoUsableDomainError)
 from .kinds import ray_direction
 from .margin import INSIDE, OUTSIDE_WORKSPACE, IndexStateError, MarginIndex, RejectionReasons, scan_rejection_radii
@@ -106,11 +108,14 @@ def normalized_settings(settings: dict | None) -> dict:
     return merged
 
 
-def check_centre(params: CDPRParams, kind, omega0: float, min_tension: float) -> None:
-    """Raise :class:`.errors.NoUsableDomainError` unless the centre is a usable design point (the four
-    conditions of :func:`~cdpr_stability.model.design_point.check_design_point`) whose cable tensions
-    T_k = Γ_k(x*, 0)/R all exceed ``min_tension`` [N]: every domain is continued from there (~1 ms)."""
-    check = check_design_point(params, kind, omega0)
+def check_centre(params: CDPRParams, kind, omega0: float, min_tension: float, min_radius: float | None = None) -> None:
+    """Raise :class:`.errors.NoUsableDomainError` unless the centre is a usable design point (the five
+    conditions of :func:`~cdpr_stability.model.design_point.check_design_point`, ``min_radius`` its disc)
+    whose cable tensions T_k = Γ_k(x*, 0)/R all exceed ``min_tension`` [N]: every domain is continued from
+    there (~3 ms; up to ~60 ms when the disc is at stake)."""
+    check = check_design_point(params, kind, omega0, min_radius=min_radius)
+    if check.failed == NEAR_CENTRE:   # the plant's own refusal, in its words
+        raise NoUsableDomainError(MIN_RADIUS, check.reason)
     if not check.usable:
         raise NoUsableDomainError(CENTRE_UNUSABLE, f"the centre is not a usable design point: {check.reason}")
     low = [k for k, t in enumerate(check.tensions) if not t > min_tension]
@@ -120,18 +125,30 @@ def check_centre(params: CDPRParams, kind, omega0: float, min_tension: float) ->
                                                   f"{min_tension:g} N (the centre itself is tension infeasible)")
 
 
-def minimum_area(params: CDPRParams) -> float:
-    """π (MIN_RADIUS_FRACTION · L)² [m²], L = max_k |A_k| (the centre to the farthest winder)."""
-    scale = float(np.max(np.hypot(*params.winders_array.T)))
-    return math.pi * (MIN_RADIUS_FRACTION * scale) ** 2
+def inradius(vertices: np.ndarray) -> float:
+    """min over the closed polygon's edges of the distance from the centre [m]: the radius of the largest
+    disc about q = 0 inside it (its boundary, not only its vertices: a chord passes closer than its ends)."""
+    a = np.asarray(vertices, dtype=float)
+    if len(a) < 3:
+        return 0.0
+    b = np.roll(a, -1, axis=0)
+    edge = b - a
+    length2 = np.sum(edge * edge, axis=1)
+    t = np.clip(np.divide(-np.sum(a * edge, axis=1), length2, out=np.zeros(len(a)), where=length2 > 0), 0.0, 1.0)
+    return float(np.min(np.hypot(*(a + t[:, None] * edge).T)))
 
 
-def _require_area(domain: "StabilityDomain", params: CDPRParams, min_area: float | None) -> "StabilityDomain":
-    threshold = minimum_area(params) if min_area is None else float(min_area)
-    if not domain.area >= threshold:
-        radius = float(np.max(domain.r)) if len(domain.r) else 0.0
-        raise NoUsableDomainError(AREA, f"the domain's area {domain.area:.3g} m^2 (at most {radius:.3g} m from the "
-                                        f"centre) is below {threshold:.3g} m^2", domain=domain)
+def _require_radius(domain: "StabilityDomain", params: CDPRParams, min_radius: float | None) -> "StabilityDomain":
+    """``domain`` if its inradius about the centre is at least ``min_radius`` [m] (default
+    :func:`~cdpr_stability.model.design_point.minimum_radius`, the plant's disc), else NoUsableDomainError
+    MIN_RADIUS with it."""
+    threshold = minimum_radius(params) if min_radius is None else float(min_radius)
+    radius = inradius(domain.vertices)
+    if not radius >= threshold:
+        raise NoUsableDomainError(
+            MIN_RADIUS, f"the domain's inradius about the centre {radius * 1e3:.3g} mm (area {domain.area:.3g} m^2) "
+                        f"is below the disc of {threshold * 1e3:.3g} mm a domain must contain ({MIN_RADIUS_FRACTION:g} "
+                        f"of the farthest winder's distance)", domain=domain)
     return domain
 
 
@@ -337,19 +354,20 @@ class StabilityDomain:
 
 def compute_domain(params: CDPRParams, kind, omega0: float, *, min_tension: float = 0.0,
                    settings: dict | None = None, cancelled: Callable[[], bool] | None = None,
-                   time_budget_s: float | None = None, min_area: float | None = None) -> StabilityDomain:
+                   time_budget_s: float | None = None, min_radius: float | None = None) -> StabilityDomain:
     """Centre check → boundary (continuation, else rays) → usable radial function → rejection radii →
-    certification → artefact → area check.
+    certification → artefact → inradius check.
 
     Raises :class:`.errors.NoUsableDomainError` when there is none (:func:`check_centre` before any
-    continuation; an area below ``min_area`` [m²], default :func:`minimum_area`, after it).  Before each
+    continuation, the plant's disc of radius ``min_radius`` [m] included, default :func:`minimum_radius`;
+    the domain's inradius about the centre below it, after it; 0: neither).  Before each
     stage ``cancelled()`` True raises :class:`DomainComputationCancelled`, and more than ``time_budget_s``
     [s] of wall time since the call raises :class:`.errors.DomainTimeBudgetExceeded` (None: no budget)."""
     stages = _Stages(cancelled, time_budget_s)
     stages.check("the stability boundary")
     settings = normalized_settings(settings)
-    check_centre(params, kind, omega0, min_tension)
-    return _require_area(_compute(params, kind, omega0, min_tension, settings, stages), params, min_area)
+    check_centre(params, kind, omega0, min_tension, min_radius)
+    return _require_radius(_compute(params, kind, omega0, min_tension, settings, stages), params, min_radius)
 
 
 def _compute(params: CDPRParams, kind, omega0: float, min_tension: float, settings: dict, stages: _Stages
@@ -438,7 +456,7 @@ def default_cache_dir() -> Path:
 def load_or_compute(params: CDPRParams, kind, omega0: float, *, min_tension: float = 0.0,
                     settings: dict | None = None, cache_dir=None, max_entries: int | None = 64,
                     cancelled: Callable[[], bool] | None = None, time_budget_s: float | None = None,
-                    min_area: float | None = None) -> StabilityDomain:
+                    min_radius: float | None = None) -> StabilityDomain:
     """Load ``<cache_dir>/<domain_id>.npz`` if present and verified against the request, else compute and store it.
 
     An entry is used only if :meth:`StabilityDomain.load` verifies it against the canonical inputs of THIS
@@ -447,7 +465,7 @@ def load_or_compute(params: CDPRParams, kind, omega0: float, *, min_tension: flo
     A hit refreshes the entry's mtime; after a store at most ``max_entries`` entries (``<sha256>.npz``
     files; None: no bound) are kept, the least recently used deleted.  ``cancelled()`` is asked between
     the stages (and before the store): True raises :class:`DomainComputationCancelled`, nothing is stored;
-    ``time_budget_s`` and ``min_area`` as :func:`compute_domain` (a cached domain below ``min_area`` is refused
+    ``time_budget_s`` and ``min_radius`` as :func:`compute_domain` (a cached domain below ``min_radius`` is refused
     the same way, :class:`.errors.NoUsableDomainError`, nothing is stored for one computed).
     ``origin`` / ``verification`` of the result say what happened."""
     settings = normalized_settings(settings)
@@ -470,9 +488,9 @@ def load_or_compute(params: CDPRParams, kind, omega0: float, *, min_tension: flo
             _touch(path)
             if domain.index_origin != "loaded":
                 _save_quietly(domain, path)
-            return _require_area(domain, params, min_area)
+            return _require_radius(domain, params, min_radius)
     domain = compute_domain(params, kind, omega0, min_tension=min_tension, settings=settings, cancelled=cancelled,
-                            time_budget_s=time_budget_s, min_area=min_area)
+                            time_budget_s=time_budget_s, min_radius=min_radius)
     domain.origin = origin
     _check_cancelled(cancelled, "storing the domain")
     folder.mkdir(parents=True, exist_ok=True)

@@ -3,8 +3,10 @@ interior certification fails for real; a computation past its time budget stops 
 
 Checked against what the model gives analytically or independently of the domain code: the centre
 tensions of the paper's equilateral triangle are C_moy / R (Γ_c = C_moy·Π·1 and Π·1 = 1 by symmetry),
-the decay rate at the centre is ξω0 (the poles placed there are −ξω0 ± jω0√(1−ξ²), PID also −ξω0), and the
-tiny PID ω0 = 0.01 rad/s domain is bounded by the independent ray march of test_domain_every_configuration."""
+the decay rate at the centre is ξω0 (the poles placed there are −ξω0 ± jω0√(1−ξ²), PID also −ξω0), the
+tiny PID ω0 = 0.01 rad/s domain is bounded by the independent ray march of test_domain_every_configuration,
+and a tension floor just below the centre's 1 N gives the tension-limited domain of the statics alone (a PID
+equilibrium is q = q_r, and its tensions are the cables' balance, Lami's theorem: geometry and 1ᵀΓ = 3 C_moy)."""
 
 from __future__ import annotations
 
@@ -16,8 +18,8 @@ import pytest
 import cdpr_stability.domain.artifact as artifact
 from cdpr_stability.domain import (DEFAULT_SETTINGS, BoundaryKind, canonical_inputs, compute_domain, domain_hash,
                                    load_or_compute, polyline_radial)
-from cdpr_stability.domain.artifact import minimum_area, normalized_settings
-from cdpr_stability.domain.errors import (AREA, CENTRE_TENSION, CENTRE_UNUSABLE, MIN_RADIUS_FRACTION,
+from cdpr_stability.domain.artifact import inradius, minimum_radius, normalized_settings
+from cdpr_stability.domain.errors import (CENTRE_TENSION, CENTRE_UNUSABLE, MIN_RADIUS, MIN_RADIUS_FRACTION,
                                           DomainTimeBudgetExceeded, NoUsableDomainError)
 from cdpr_stability.model import CDPRParams, ClosedLoop
 from test_domain_every_configuration import Independent
@@ -49,7 +51,7 @@ def test_a_centre_not_above_min_tension_is_no_usable_domain_before_any_continuat
 
 def test_a_floor_just_below_the_centre_tension_still_gives_a_domain(params):
     domain = compute_domain(params, "pid", 0.5, min_tension=0.9)
-    assert domain.area > minimum_area(params) and domain.certification.certified
+    assert inradius(domain.vertices) > minimum_radius(params) and domain.certification.certified
     # the tension floor binds somewhere: T_k along the boundary's tension pieces is the floor (independent)
     cl = ClosedLoop(params, "pid", 0.5)
     tension = np.flatnonzero(domain.kinds == BoundaryKind.TENSION)
@@ -74,28 +76,69 @@ def test_a_centre_that_is_not_stable_is_no_usable_domain(monkeypatch):
     assert caught.value.cause == CENTRE_UNUSABLE
 
 
-def test_a_domain_smaller_than_the_minimum_disc_is_no_usable_domain(params, tmp_path):
-    """PID ω0 = 0.01 rad/s: r* ~ 45 µm on every ray; the minimum is a disc of 1e-4 · 1 m = 0.1 mm."""
-    threshold = minimum_area(params)
-    assert threshold == pytest.approx(math.pi * (MIN_RADIUS_FRACTION * 1.0) ** 2)    # the winders are 1 m out
-    with pytest.raises(NoUsableDomainError, match="^no usable domain: the domain's area") as caught:
-        compute_domain(params, "pid", 0.01)
+def test_a_domain_smaller_than_the_minimum_disc_is_no_usable_domain_before_any_continuation(params, tmp_path,
+                                                                                           monkeypatch):
+    """PID ω0 = 0.01 rad/s: r* ~ 45 µm on every ray; the minimum is a disc of 1e-4 · 1 m = 0.1 mm, checked
+    by the plant's own disc check (model/design_point.py, condition 5) before any continuation."""
+    assert minimum_radius(params) == pytest.approx(MIN_RADIUS_FRACTION * 1.0)     # the winders are 1 m out
+    with monkeypatch.context() as patch:
+        _no_continuation(patch)
+        with pytest.raises(NoUsableDomainError, match="^no usable domain near the centre: unstable at 0.045") as caught:
+            compute_domain(params, "pid", 0.01)
     error = caught.value
-    assert error.cause == AREA and 0 < error.domain.area < threshold
-    # independently: along rays from the centre the connected equilibrium stops being usable well inside
-    # the minimum disc, and where the domain says
+    assert error.cause == MIN_RADIUS and error.domain is None and "\n" not in str(error)
+    # the same domain computed without the disc: independently, along rays from the centre the connected
+    # equilibrium stops being usable well inside the minimum disc, and where the domain says
+    domain = compute_domain(params, "pid", 0.01, min_radius=0.0)
     ind = Independent(ClosedLoop(params, "pid", 0.01))
     radius = MIN_RADIUS_FRACTION * 1.0
     for phi in np.radians([0.0, 50.0, 135.0, -100.0]):
         r_ind = ind.first_failure(float(phi), 2 * radius)
         assert r_ind < radius
-        r_dom = float(polyline_radial(error.domain.vertices, np.array([phi]))[0])
+        r_dom = float(polyline_radial(domain.vertices, np.array([phi]))[0])
         assert abs(r_dom - r_ind) <= 2e-3 * r_ind
-    # the threshold is the only reason: without it the same domain is returned; the cache keeps nothing
-    assert compute_domain(params, "pid", 0.01, min_area=0.0).area == pytest.approx(error.domain.area, rel=1e-12)
-    with pytest.raises(NoUsableDomainError, match="area"):
+    # a cached domain is judged by its inradius (the cache key does not hold the disc): stored without the
+    # disc, refused with it, the domain attached
+    load_or_compute(params, "pid", 0.01, cache_dir=tmp_path, min_radius=0.0)
+    assert len(list(tmp_path.glob("*.npz"))) == 1
+    with pytest.raises(NoUsableDomainError, match="^no usable domain: the domain's inradius about the centre "
+                                                  "0.045[0-9] mm .* is below the disc of 0.1 mm") as caught:
         load_or_compute(params, "pid", 0.01, cache_dir=tmp_path)
-    assert not list(tmp_path.glob("*.npz"))
+    assert caught.value.cause == MIN_RADIUS and caught.value.domain.domain_id == domain.domain_id
+    assert inradius(caught.value.domain.vertices) == pytest.approx(float(np.min(domain.r)), rel=1e-3)
+
+
+def _lami_tensions(params: CDPRParams, q: np.ndarray) -> np.ndarray:
+    """The tensions of a PID equilibrium at q (q = q_r): the platform at rest balances the three cable pulls,
+    Σ T_k u_k = 0 (Lami: T_k ∝ the cross product of the other two directions), and the controller adds
+    only torques in range(J0), orthogonal to 1 on the paper's triangle, so Σ T_k = 3 C_moy / R."""
+    u = (q - params.winders_array) / np.linalg.norm(q - params.winders_array, axis=1)[:, None]
+    n = np.array([u[(k + 1) % 3, 0] * u[(k + 2) % 3, 1] - u[(k + 1) % 3, 1] * u[(k + 2) % 3, 0] for k in range(3)])
+    return 3.0 * params.c_moy / params.radius * n / n.sum()
+
+
+@pytest.mark.parametrize("floor_below", [5e-5, 2e-4])
+def test_a_tension_floor_that_leaves_less_than_the_disc_is_no_usable_domain(params, floor_below):
+    """min_tension = 1 N − δ: the domain is where every Lami tension exceeds it, to first order the triangle
+    g_k·q > −δ with |g_k| = |∇T_k| at the centre: inradius δ/|g_k|, area 3√3 (δ/|g_k|)².  50 µm is below the
+    0.1 mm disc (refused after the computation, the plant's check knows no floor); 0.2 mm is served."""
+    assert np.allclose(_lami_tensions(params, np.zeros(2)), 1.0)
+    h = 1e-6
+    gradients = np.array([(_lami_tensions(params, h * e) - _lami_tensions(params, -h * e)) / (2 * h)
+                          for e in np.eye(2)]).T                           # rows ∇T_k
+    slope = np.linalg.norm(gradients, axis=1)
+    assert np.allclose(slope, slope[0])                                     # the triangle's symmetry
+    expected = floor_below / slope[0]
+    if expected < minimum_radius(params):
+        with pytest.raises(NoUsableDomainError, match="^no usable domain: the domain's inradius") as caught:
+            compute_domain(params, "pid", 0.5, min_tension=1.0 - floor_below)
+        assert caught.value.cause == MIN_RADIUS
+        domain = caught.value.domain
+    else:
+        domain = compute_domain(params, "pid", 0.5, min_tension=1.0 - floor_below)
+    assert inradius(domain.vertices) == pytest.approx(expected, rel=2e-3)
+    assert domain.area == pytest.approx(3.0 * math.sqrt(3.0) * expected ** 2, rel=5e-3)
+    assert set(domain.kinds) == {BoundaryKind.TENSION}
 
 
 def test_a_stricter_decay_rate_fails_the_certification_for_real(params, domains):
