@@ -4,7 +4,8 @@ reference with the reason, says it once in its log and in its ERROR diagnostics,
 * a domain whose interior certification fails for real (``certify_min_decay_rate`` above the interior's
   slowest decay) is neither served nor published;
 * no usable domain: the centre not above ``min_tension`` (5 N against the 1 N pretension C_moy / R), and a
-  plant retuned to PID ω0 = 0.01 rad/s (a 45 µm domain, below the minimum disc);
+  floor 50 µN below it (the tension-limited domain, a triangle of inradius 50 µm, is below the 0.1 mm disc);
+  the plant itself refuses PID ω0 = 0.01 rad/s (a 45 µm domain) and the monitor goes on serving;
 * a computation past ``domain_time_budget_s``: the "domain computation failed" ERROR path; a valid budget
   retries it, a configuration change gives the next domain."""
 
@@ -116,10 +117,20 @@ def test_no_usable_domain_is_said_once_and_every_reference_refused_with_it(ros_p
     # a feasible floor: a domain is served
     served = expect_served(link, monitor, test_node, "/cdpr/monitor", "min_tension", 0.0)
 
-    # the plant retuned to PID ω0 = 0.01 rad/s (accepted by the plant): a domain 45 µm across
-    assert set_parameter(test_node, "/cdpr/plant", "omega0", 0.01).successful
-    status = expect_no_domain(link, monitor, "no usable domain: the domain's area", (served.domain_id,))
-    assert "PID ω0=0.01" in status.message
+    # the plant refuses to be retuned to PID ω0 = 0.01 rad/s (a domain 45 µm across, below the disc of its
+    # check): the monitor keeps serving its domain
+    result = set_parameter(test_node, "/cdpr/plant", "omega0", 0.01)
+    assert not result.successful, "the plant accepted omega0 0.01"
+    assert "no usable domain near the centre: unstable at 0.045" in result.reason, result.reason
+    verdict = ask(link, 0.02, 0.0)
+    assert verdict.accepted and verdict.domain_id == served.domain_id, verdict.reason_text
+
+    # a floor 50 µN below the centre's 1 N: every cable above it only within 50 µm of the centre (the
+    # tensions change by 1 N/m there): the computed domain's inradius is below the 0.1 mm disc
+    assert set_parameter(test_node, "/cdpr/monitor", "min_tension", 0.99995).successful
+    status = expect_no_domain(link, monitor, "no usable domain: the domain's inradius about the centre 0.05 mm",
+                              (served.domain_id,))
+    assert "is below the disc of 0.1 mm" in status.message and "PID ω0=0.5" in status.message
     assert monitor.poll() is None
 
 
