@@ -43,6 +43,8 @@ SWITCH_ROUNDS = 10
 LIMIT_SAMPLES = 7
 #: bisection steps on a curve (ω0 fixed per point, :meth:`OmegaCurve.point_at`) for a margin's zero
 CURVE_BISECTIONS = 48
+#: ray-oracle samples per unit fraction of the ω0 range where a stability piece has no engine curve
+ORACLE_DENSITY = 40
 STABILITY_KINDS = (BoundaryKind.FOLD, BoundaryKind.HOPF, BoundaryKind.BRANCH_POINT)
 CURVE_KINDS = {"fold": BoundaryKind.FOLD, "hopf": BoundaryKind.HOPF, "branch_point": BoundaryKind.BRANCH_POINT}
 
@@ -118,8 +120,9 @@ class KindSwitch:
 @dataclass
 class OmegaPiece:
     """One piece of r*(ω0) with a single binding kind: samples (ω0, r*) increasing in ω0, ``source``
-    'continuation' (the engine's curve; 'rays' where it could not be traced or stopped short) or 'rays'
-    (the march at each ω0: a limit), ``limits`` the workspace / tension limits met, ``ends`` why it stops
+    'continuation' (the engine's curve; the ray oracle at each ω0 where it stopped short: 'continuation,
+    oracle where the curve stopped', or 'oracle' where none was traced) or 'rays' (the march at each ω0: a
+    limit), ``limits`` the workspace / tension limits met, ``ends`` why it stops
     at its low and high ω0."""
 
     kind: BoundaryKind
@@ -249,6 +252,21 @@ def _curve_crossing(cur: OmegaCurve, params, phi, gamma_min, a: float, b: float,
     return g, margin(g)[0], k
 
 
+def _oracle_samples(params: CDPRParams, controller: str, phi: float, a: float, b: float, n: int
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """(ω0, r) of the first loss of stability on the ray at ``n`` ω0 in [a, b] (:func:`.rays.ray_oracle`;
+    the ends excluded where they are switches: their r comes from the switch)."""
+    from .rays import ray_oracle
+
+    out = []
+    for w in np.linspace(a, b, n + 2)[1:-1]:
+        o = ray_oracle(ClosedLoop(params, controller, float(w)), phi, tol=1e-12, r_max=2.0)
+        if o.kind in STABILITY_KINDS:
+            out.append((float(w), float(o.r)))
+    arr = np.array(out, dtype=float).reshape(-1, 2)
+    return arr[:, 0], arr[:, 1]
+
+
 def _reason(after: BoundaryKind, limit: str, codim2: str) -> tuple[CurveEnd, str]:
     """Why the piece before a switch stops bounding, from what binds after it."""
     if after is BoundaryKind.WORKSPACE:
@@ -359,19 +377,27 @@ def omega_boundary(params: CDPRParams, controller: str, phi: float, *, omega0_ra
         inner = [lv for lv in grid[i0:i1 + 1] if w_lo < lv.omega0 < w_hi]
         cur = curves.get(n)
         source, limits, termination = "rays", [], ""
-        if kind in STABILITY_KINDS and cur is not None:
-            a, b = max(w_lo, float(cur.omega0[0])), min(w_hi, float(cur.omega0[-1]))
-            keep = (cur.omega0 > a) & (cur.omega0 < b)
-            W = np.concatenate([[a], cur.omega0[keep], [b]])
-            R = np.concatenate([[cur.r_at(a)], cur.r[keep], [cur.r_at(b)]])
-            # where the engine's curve stopped short of the piece's ends, the march's levels go on
-            extra = [lv for lv in inner if not a <= lv.omega0 <= b]
-            W = np.concatenate([W, [lv.omega0 for lv in extra]])
-            R = np.concatenate([R, [lv.r for lv in extra]])
-            source = "continuation" if not extra else "continuation, rays where the curve stopped"
-            termination = cur.termination
-            # a curve that stopped short: the piece still runs to its switches (r* is continuous there)
-            if W[0] > w_lo + 1e-12:
+        covers = cur is not None and max(w_lo, float(cur.omega0[0])) < min(w_hi, float(cur.omega0[-1]))
+        if kind in STABILITY_KINDS:
+            if covers:
+                a, b = max(w_lo, float(cur.omega0[0])), min(w_hi, float(cur.omega0[-1]))
+                keep = (cur.omega0 > a) & (cur.omega0 < b)
+                W = np.concatenate([[a], cur.omega0[keep], [b]])
+                R = np.concatenate([[cur.r_at(a)], cur.r[keep], [cur.r_at(b)]])
+                gaps = [g for g in ((w_lo, a), (b, w_hi)) if g[1] - g[0] > 1e-9 * hi]
+                termination = cur.termination
+            else:
+                W, R, gaps = np.zeros(0), np.zeros(0), [(w_lo, w_hi)]
+            # where the engine's curve stopped short of the piece (or none was traced), the first
+            # instability at each ω0 from the ray oracle (eigenvalue crossing bisected to 1e-12)
+            for g0, g1 in gaps:
+                Wg, Rg = _oracle_samples(params, controller, phi, g0, g1,
+                                         max(3, math.ceil(ORACLE_DENSITY * (g1 - g0) / (hi - lo))))
+                W, R = np.concatenate([W, Wg]), np.concatenate([R, Rg])
+            source = ("continuation" if covers and not gaps else
+                      "continuation, oracle where the curve stopped" if covers else "oracle")
+            # the piece runs to its switches (r* is continuous there)
+            if not W.size or W.min() > w_lo + 1e-12:
                 W, R = np.concatenate([[w_lo], W]), np.concatenate([[switches[n - 1].r if n else grid[0].r], R])
             if W.max() < w_hi - 1e-12:
                 W = np.concatenate([W, [w_hi]])
@@ -410,8 +436,6 @@ def omega_boundary(params: CDPRParams, controller: str, phi: float, *, omega0_ra
             low = CurveEndPoint(reason, s.omega0, s.r, detail)
         high = (CurveEndPoint(CurveEnd.OMEGA0_BOUND, hi, float(R[-1])) if n == len(runs) - 1 else
                 CurveEndPoint(switches[n].reason, switches[n].omega0, switches[n].r, switches[n].detail))
-        if kind in STABILITY_KINDS and cur is None:
-            source = "rays"
         pieces.append(OmegaPiece(kind, W, R, source, limits, (low, high), cur, termination))
     return OmegaBoundary(phi, controller, (lo, hi), float(min_tension), pieces, switches, grid,
                          time.perf_counter() - t0, [c for c in curves.values() if c is not None], params, dr)

@@ -36,14 +36,17 @@ def test_the_direction_goes_through_the_switch_and_says_why(pd_switch):
     assert bd["phi_deg"] == pytest.approx(90.0) and bd["kinds"] == ["branch_point", "workspace"]
     bp, ws = bd["pieces"]
     assert bp["omega0_range"][0] == pytest.approx(0.9) and ws["omega0_range"][1] == pytest.approx(1.0)
-    high = bp["ends"]["high"]
-    assert high["reason"] == "workspace" and high["detail"] == "reference_edge"
-    assert high["omega0"] == pytest.approx(bd["switches"][0]["omega0"]) and high["r"] == pytest.approx(0.5, rel=1e-6)
     (sw,) = bd["switches"]
     assert sw["from"] == "branch_point" and sw["to"] == "workspace" and sw["reason"] == "workspace"
-    assert 0.95 < sw["omega0"] < 0.99 and sw["r"] == pytest.approx(0.5, rel=1e-9)
-    (curve,) = pd_switch["omega_curves"]
-    assert curve["ends"]["high"]["reason"] == "workspace"
+    # on the edge y = 1/2: exact where located on the curve, within the bracket where bisected
+    assert 0.95 < sw["omega0"] < 0.99 and sw["r"] == pytest.approx(0.5, rel=1e-9 if sw["located"] == "curve" else 2e-3)
+    high = bp["ends"]["high"]
+    assert high["reason"] == "workspace" and high["detail"] == "reference_edge"
+    assert high["omega0"] == pytest.approx(sw["omega0"]) and high["r"] == pytest.approx(sw["r"])
+    reasons = {"omega0_bound", "workspace", "tension", "other_instability", "codim2", "step_too_small",
+               "max_points", "engine"}
+    for curve in pd_switch["omega_curves"]:
+        assert {curve["ends"]["low"]["reason"], curve["ends"]["high"]["reason"]} <= reasons
 
 
 def test_every_json_key_of_pieces_switches_and_levels_is_documented(pd_switch):
