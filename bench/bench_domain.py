@@ -7,9 +7,12 @@ the stack).  Baselines measured in the same run:
 * certification: the same samples certified point by point (scalar Newton homotopy + one eigenvalue
   problem per sample), timed on a random subset of ``--pointwise`` samples and scaled per sample.
 
-    .venv/bin/python bench/bench_domain.py [--pointwise 400] [--repeat 1] [--spread-only]
+    .venv/bin/python bench/bench_domain.py [--pointwise 400] [--repeat 1] [--spread-only [--select 0,3]]
 
 ``--repeat N``: each piece's time is the best of N runs (the machine is shared: timings are noisy).
+Times are CPU seconds of this process (``time.process_time``: the target is one core's work, and other
+processes on the machine do not count); the per-stage split of the spread table is the domain's own
+``info`` (wall clock, one run).
 
 Then (issue 18) the time to a whole domain (``compute_domain``: boundary or rays, usable, rejection radii,
 certification) for a spread of configurations beyond the paper's two, each with the path it took
@@ -34,12 +37,12 @@ REPEAT = 1
 
 
 def timed(fn, *a, **k):
-    """(result, best wall time of REPEAT calls)."""
+    """(result, best CPU time of REPEAT calls)."""
     best = float("inf")
     for _ in range(REPEAT):
-        t = time.perf_counter()
+        t = time.process_time()
         out = fn(*a, **k)
-        best = min(best, time.perf_counter() - t)
+        best = min(best, time.process_time() - t)
     return out, best
 
 
@@ -52,13 +55,13 @@ SPREAD = [("pid", 0.5, {}, 0.0), ("pd", 0.8, {}, 0.0), ("pid", 1.0, {}, 0.0), ("
           ("pid", 1.0, {}, 0.5), ("pd", 3.0, {}, 0.3)]
 
 
-def spread() -> None:
+def spread(select: list[int] | None = None) -> None:
     from cdpr_stability.domain import BoundaryKind, compute_domain
 
-    print(f"\n{'configuration':<34}{'path':>7}{'total':>8}{'bound.':>8}{'reasons':>8}{'certify':>8}{'area m²':>10}"
+    print(f"\n{'configuration':<34}{'path':>7}{'CPU':>8}{'bound.':>8}{'reasons':>8}{'certify':>8}{'area m²':>10}"
           f"  kinds (vertices)")
     totals = []
-    for kind, w, over, t_min in SPREAD:
+    for kind, w, over, t_min in (SPREAD if select is None else [SPREAD[i] for i in select]):
         (d, t) = timed(compute_domain, CDPRParams(**over), kind, w, min_tension=t_min)
         i = d.info
         kinds = ", ".join(f"{BoundaryKind(k).name.lower()} {int(np.sum(d.kinds == k))}" for k in np.unique(d.kinds))
@@ -69,8 +72,8 @@ def spread() -> None:
         print(f"{name:<34}{path:>7}{t:>7.2f}s{i['time_boundary_s'] + i['time_usable_s']:>7.2f}s"
               f"{i['time_reasons_s']:>7.2f}s{i['time_certify_s']:>7.2f}s{d.area:>10.5f}  {kinds}"
               f"{'' if d.certification.certified else '  (NOT CERTIFIED)'}")
-    print(f"median {np.median(totals):.2f} s, max {np.max(totals):.2f} s over {len(totals)} configurations "
-          "(bound. = boundary or rays + usable)")
+    print(f"CPU: median {np.median(totals):.2f} s, max {np.max(totals):.2f} s over {len(totals)} configurations, best "
+          f"of {REPEAT} (bound. = boundary or rays + usable, reasons, certify: wall clock of one run)")
 
 
 def main() -> None:
@@ -78,11 +81,12 @@ def main() -> None:
     ap.add_argument("--pointwise", type=int, default=400)
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--spread-only", action="store_true")
+    ap.add_argument("--select", type=str, default=None, help="comma-separated indices into SPREAD (spread only)")
     args = ap.parse_args()
     global REPEAT
     REPEAT = max(1, args.repeat)
     if args.spread_only:
-        spread()
+        spread(None if args.select is None else [int(i) for i in args.select.split(",")])
         return
     params = CDPRParams()
     rows = []
@@ -97,9 +101,9 @@ def main() -> None:
                                   shrink=0.995)
         P = np.vstack([P1.reshape(-1, 2), G])
         sub = P[np.random.default_rng(0).choice(len(P), min(args.pointwise, len(P)), replace=False)]
-        t0 = time.perf_counter()                 # the slow baseline: timed once
+        t0 = time.process_time()                 # the slow baseline: timed once
         cp = certify_pointwise(cl, sub)
-        t_p = time.perf_counter() - t0
+        t_p = time.process_time() - t0
         t_p_all = t_p / len(sub) * c.samples
         total = t_b + t_u + t_c
         rows.append((kind, w, t_b, t_bf, len(b.q_ref), b.info.get("engine_points"), bf.info.get("engine_points"),

@@ -46,6 +46,8 @@ class Certification:
                    bool(d["certified"]), dict(d.get("grid", {})))
 
 
+#: Newton iterations of a march step (a root converges in 3-5; a slower row is failing: its step is cut)
+NEWTON_ITER = 8
 #: homotopy steps of the second try for the samples the fast pass could not follow
 RETRY_STEPS = 60
 
@@ -104,7 +106,7 @@ def march_vertex_rays(cl: ClosedLoop, theta: np.ndarray, r_end: np.ndarray, frac
         rr = np.where(r[ii] + 1.25 * h[ii] >= stop, stop, r[ii] + h[ii])
         hh = rr - r[ii]
         Q = rr[:, None] * e[ii]
-        Xn, ok = batch_newton(cl, X[ii] + V[ii] * hh[:, None], Q, max_step=0.05)
+        Xn, ok = batch_newton(cl, X[ii] + V[ii] * hh[:, None], Q, max_step=0.05, max_iter=NEWTON_ITER)
         ok &= np.hypot(Xn[:, 0] - X[ii, 0], Xn[:, 1] - X[ii, 1]) < 20 * h_max[ii]
         re = np.zeros((ii.size, n))
         if ok.any():
@@ -139,11 +141,14 @@ def march_vertex_rays(cl: ClosedLoop, theta: np.ndarray, r_end: np.ndarray, frac
 
 
 def _vertex_directions(V: np.ndarray, at_least: int, at_most: int) -> np.ndarray:
-    """The boundary vertices' polar angles, sorted (every k-th when there are more than ``at_most``),
+    """The boundary vertices' polar angles, sorted (one per bin of 2π / ``at_most``),
     with a uniform set of ``at_least`` directions added when there are fewer vertices than that."""
     th = np.sort(np.arctan2(V[:, 1], V[:, 0]))
     if th.size > at_most:
-        th = th[::int(np.ceil(th.size / at_most))]
+        # one vertex per angular bin of 2π / at_most (centred on the rays' uniform grid): a dense stretch
+        # (a refined corner, a traced curve's fine steps) is thinned, the rest kept
+        _, first = np.unique(np.rint((th + np.pi) / (2 * np.pi) * at_most).astype(int) % at_most, return_index=True)
+        th = th[first]
     if th.size < at_least:
         th = np.unique(np.concatenate([th, np.linspace(-np.pi, np.pi, at_least, endpoint=False)]))
     return th

@@ -40,6 +40,9 @@ def _constraints(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray, gamma_min: float)
 #: End search: the bracket (last point on the branch, first point off it) is cut into this many equal
 #: parts per round, all tried at once (one batched Newton), so it shrinks 8x per round, not 2x.
 END_SPLIT = 8
+#: Newton iterations per point: a root converges in 3-5 from the previous point; a row that needs more is
+#: off the branch (beyond a fold) and would hold the whole batch
+NEWTON_ITER = 8
 
 
 def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | float = 1.0, dr: float = 0.004,
@@ -80,7 +83,7 @@ def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | f
         # one batched Newton for the marching rays and the end searches together
         rows = np.concatenate([np.repeat(ii, C) for ii, C in groups])
         Qc = np.concatenate([rc.reshape(-1) for rc in rcs])[:, None] * e[rows]
-        Xn, ok = batch_newton(cl, X[rows], Qc, max_step=dr * 5)
+        Xn, ok = batch_newton(cl, X[rows], Qc, max_step=dr * 5, max_iter=NEWTON_ITER)
         ok &= np.hypot(Xn[:, 0] - X[rows, 0], Xn[:, 1] - X[rows, 1]) < 20 * dr
         # same branch: det ∂f/∂x keeps the sign it has at the centre (it changes at the fold where the
         # connected branch ends, and is opposite on the sibling branch beyond it)
@@ -126,7 +129,7 @@ def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | f
             a, b, Xa = lo[ii].copy(), hi[ii].copy(), X_lo[key][ii].copy()
             while np.max(b - a) > tol:
                 c = 0.5 * (a + b)
-                Xc, ok = batch_newton(cl, Xa, c[:, None] * e[ii], max_step=dr)
+                Xc, ok = batch_newton(cl, Xa, c[:, None] * e[ii], max_step=dr, max_iter=NEWTON_ITER)
                 t, w = _constraints(cl, Xc, c[:, None] * e[ii], gamma_min)
                 val = t if key == "t" else w
                 feas = ok & (val > 0)

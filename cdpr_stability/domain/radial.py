@@ -53,6 +53,10 @@ KIND_SPLIT = 8
 #: Newton's residual target (2-norm) in the march: below :data:`.rays.ORACLE_RESIDUAL`, which a point
 #: must meet to count as an equilibrium
 NEWTON_TOL = 1e-13
+#: Newton iterations of a march step: from the secant predictor a root converges in 3-5; a row that needs
+#: more is failing (beyond a fold, off the branch) and would hold the whole batch, so it stops and its
+#: step is cut and retried (or, in the bisection, counts as beyond r*)
+NEWTON_ITER = 8
 #: relative distance past r_hi where the binding constraint is judged (:func:`classify_ends`)
 PROBE = 1e-6
 #: a branch lost closer than this to a winder (relative to the triangle's size) ends at the winder: there
@@ -101,9 +105,15 @@ def _good(cl: ClosedLoop, X, Q, ok, gamma_min, sign0):
 
 
 def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float = 0.004,
-               rel_tol: float = R_TOL) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+               r_start: np.ndarray | None = None, rel_tol: float = R_TOL
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(r_lo, r_hi, X_lo) per ray: the last good and first failing radius (bisected to :data:`R_TOL`;
     r_hi = inf: good up to 1.001 × the triangle's exit radius) and the equilibrium at r_lo.
+
+    ``r_start``: the march starts at these radii (first step dr / 8), the equilibria reached from the
+    centre by a homotopy (:func:`.certify.connected_equilibria`) and kept only where they are good (else
+    from r = 0): the kind-switch refinement's rays start at 0.8 × the smaller neighbour's r*, the segment
+    before it lying between two marched rays (and on the certification's vertex rays).
 
     Each ray has its own step h: the first R_FIRST·size, then the step rule (:func:`._batch.step_rule`,
     :data:`STEP_FRACTION` of the distance at which −Re λ_k, the torque or the edge margin would reach
@@ -127,6 +137,13 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
     h = np.full(N, R_FIRST * scale)      # the next step of each ray
     # the step rule's margins at the last good point (the centre: the designed poles, the centre torques)
     M = _good(cl, X, np.zeros((N, 2)), np.ones(N, dtype=bool), gamma_min, sign0)[6]
+    if r_start is not None:
+        from .certify import connected_equilibria
+        Q0 = np.asarray(r_start, float)[:, None] * e
+        X0, ok0 = connected_equilibria(cl, Q0, n_steps=8)
+        g0, *_, M0 = _good(cl, X0, Q0, ok0, gamma_min, sign0)
+        X[g0], r_lo[g0], M[g0] = X0[g0], np.asarray(r_start, float)[g0], M0[g0]
+        h[g0] = dr / 8
 
     def good_at(X0, X_from, rr, ee, max_step, max_iter):
         Q = rr[:, None] * ee
@@ -146,11 +163,11 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
         # the margins' slopes rounding noise)
         rr = np.where(r_lo[ii] + 1.25 * h[ii] >= cap[ii], cap[ii], r_lo[ii] + h[ii])
         hh = rr - r_lo[ii]
-        g, on, Xn, Mn = good_at(X[ii] + V[ii] * hh[:, None], X[ii], rr, e[ii], 5 * dr, 15)
+        g, on, Xn, Mn = good_at(X[ii] + V[ii] * hh[:, None], X[ii], rr, e[ii], 5 * dr, NEWTON_ITER)
         if not on.all():
             # the predictor can overshoot where the branch turns fast (near a fold): retry from x(r_lo)
             b = np.flatnonzero(~on)
-            g[b], on[b], Xn[b], Mn[b] = good_at(X[ii[b]], X[ii[b]], rr[b], e[ii[b]], 5 * dr, 15)
+            g[b], on[b], Xn[b], Mn[b] = good_at(X[ii[b]], X[ii[b]], rr[b], e[ii[b]], 5 * dr, NEWTON_ITER)
         k = ii[g]
         if k.size:
             hk = hh[g]
@@ -177,7 +194,7 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
     while ii.size:
         c = 0.5 * (r_lo[ii] + r_hi[ii])
         # Newton from the last good point (never a predictor: beyond a fold it would pick the sibling)
-        g, _on, Xn, _M = good_at(X[ii], X[ii], c, e[ii], 5 * dr, 15)
+        g, _on, Xn, _M = good_at(X[ii], X[ii], c, e[ii], 5 * dr, NEWTON_ITER)
         X[ii[g]], r_lo[ii[g]] = Xn[g], c[g]
         r_hi[ii[~g]] = c[~g]
         ii = ii[(r_hi[ii] - r_lo[ii]) > rel_tol * np.maximum(r_lo[ii], R_FIRST * scale)]
@@ -239,8 +256,8 @@ def classify_ends(cl: ClosedLoop, theta: np.ndarray, r_lo: np.ndarray, r_hi: np.
     return kinds, lost_out
 
 
-def _scan(cl, theta, gamma_min, dr):
-    r_lo, r_hi, X = march_rays(cl, theta, gamma_min, dr=dr)
+def _scan(cl, theta, gamma_min, dr, r_start=None):
+    r_lo, r_hi, X = march_rays(cl, theta, gamma_min, dr=dr, r_start=r_start)
     kinds, lost = classify_ends(cl, theta, r_lo, r_hi, X, gamma_min)
     exit_r = triangle_exit_radius(cl.winders, theta)
     # the reference itself stays in the triangle (a reference outside it is refused as outside_workspace)
@@ -264,16 +281,19 @@ def compute_ray_domain(cl: ClosedLoop, *, n_theta: int = 720, gamma_min: float =
     for _ in range(refine):
         if sym is None:
             tn, kn = np.concatenate([theta, [theta[0] + 2 * np.pi]]), np.concatenate([kinds, kinds[:1]])
+            rn = np.concatenate([r, r[:1]])
         else:
-            tn, kn = theta, kinds
+            tn, kn, rn = theta, kinds, r
         sw = np.flatnonzero(kn[:-1] != kn[1:])
         if not sw.size:
             break
-        # KIND_SPLIT − 1 directions in each interval where the kind switches, all marched together from
-        # the centre (one march a round: its cost is in the number of steps, hardly in the rays)
+        # KIND_SPLIT − 1 directions in each interval where the kind switches, all marched together (one
+        # march a round: its cost is in the number of steps, hardly in the rays) from 0.8 × the smaller
+        # neighbour's r*
         frac = np.arange(1, KIND_SPLIT) / KIND_SPLIT
         tm = (tn[sw, None] + (tn[sw + 1] - tn[sw])[:, None] * frac[None, :]).ravel()
-        rm, km, lm = _scan(cl, tm, gamma_min, dr)
+        r0 = np.repeat(0.8 * np.minimum(rn[sw], rn[sw + 1]), KIND_SPLIT - 1)
+        rm, km, lm = _scan(cl, tm, gamma_min, dr, r_start=r0)
         if sym is None:
             tm = (tm + np.pi) % (2 * np.pi) - np.pi
         theta = np.concatenate([theta, tm])
