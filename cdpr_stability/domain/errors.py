@@ -30,9 +30,9 @@ class DomainUnavailableError(Exception):
 
 
 class NoUsableDomainError(DomainUnavailableError, ValueError):
-    """"no usable domain: <why>" (or ``why`` itself when it says so) — ``cause`` is one of CENTRE_UNUSABLE, CENTRE_TENSION, MIN_RADIUS; ``domain``
-    the (too small) domain, for a MIN_RADIUS refusal of a computed or cached domain, else None (the plant's
-    disc check failed before any continuation)."""
+    """"no usable domain: <why>" (or ``why`` itself when it says so) — ``cause`` is one of CENTRE_UNUSABLE,
+    CENTRE_TENSION, MIN_RADIUS; ``domain`` the (too small) domain, for a MIN_RADIUS refusal of a computed or
+    cached domain, else None (the plant's disc check failed before any continuation)."""
 
     def __init__(self, cause: str, why: str, domain=None) -> None:
         # the plant's own refusal ("no usable domain near the centre: ...") is said in its words

@@ -69,8 +69,10 @@ _NEWTON_FLOOR = 1e-6
 _NEWTON_ITERATIONS = 10
 # the step into the direction derivative of ∂f/∂x along the ray (forward difference), in units of L
 _DERIVATIVE_STEP = 1e-7
-# the failing radius is bisected to this relative width (for the reason's figure)
+# the failing radius is bisected to this relative width (for the reason's figure), in at most this many
+# halvings (a configuration that fails at the centre's round-off, 1e-90 m, is refused without 300 of them)
 _BISECTION_RTOL = 1e-3
+_BISECTION_ITERATIONS = 40
 
 
 def minimum_radius(params: CDPRParams) -> float:
@@ -107,7 +109,8 @@ FAILED_CONDITIONS = (SYNTHESIS, CENTRE_EQUILIBRIUM, CENTRE_STABILITY, CENTRE_TEN
 class NearCentreFailure:
     """Condition 5 fails: on the ray at ``angle`` [rad] the equilibrium continued from the centre is
     ``what`` (unstable, a cable slack, outside the triangle, no equilibrium) at ``radius`` [m] and was usable at
-    ``radius_usable`` (the bisection's bracket, relative width 1e-3); ``detail`` names the value."""
+    ``radius_usable`` (the bisection's bracket, relative width 1e-3, or 2⁻⁴⁰ of the first step); ``detail``
+    names the value."""
 
     radius: float
     radius_usable: float
@@ -274,7 +277,7 @@ def near_centre_failure(closed_loop: ClosedLoop, x_centre: np.ndarray, radius: f
     # bisect [s (usable), failed_at (not)] on every failing ray, then report the smallest
     lo, hi = s[failing].copy(), failed_at[failing].copy()
     x_lo, t_lo = X[failing].copy(), tangent[failing].copy()
-    while True:
+    for _ in range(_BISECTION_ITERATIONS):
         wide = hi - lo > _BISECTION_RTOL * hi
         if not wide.any():
             break
@@ -318,7 +321,8 @@ def _what_fails(closed_loop: ClosedLoop, x: np.ndarray, q: np.ndarray, converged
     k = int(np.argmin(tensions))
     if not tensions[k] > 0.0:
         return f"cable {k + 1} slack", f"T{k + 1} = {tensions[k]:.2g} N"
-    return "the equilibrium leaves the winder triangle", f"edge distance {float(np.min(normals @ x[:2] + offsets)):.2g} m"
+    edge = float(np.min(normals @ x[:2] + offsets))
+    return "the equilibrium leaves the winder triangle", f"edge distance {edge:.2g} m"
 
 
 def _inward_edges(winders: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

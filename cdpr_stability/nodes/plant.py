@@ -6,8 +6,9 @@ and ``pose`` (PoseStamped) at ``rate_hz``, and ``configuration`` (PlantConfigura
 local). Service ``reset`` (std_srvs/Trigger) puts the platform back at the centre at rest. Model
 parameters can be changed at run time. A configuration runs only if its design point is usable
 (:func:`~cdpr_stability.model.design_point.check_design_point`: at q_r = 0 the loop builds, the centre is
-an equilibrium, asymptotically stable, and every cable tension is > 0), so that the monitor can serve it:
-otherwise a change is refused with the reason (one log line, the running configuration kept, nothing
+an equilibrium, asymptotically stable, every cable tension is > 0, and on the disc of 1e-4 of the farthest
+winder's distance about it the equilibrium stays so: the monitor's domain contains it), so that the monitor
+can serve it: otherwise a change is refused with the reason (one log line, the running configuration kept, nothing
 republished) and a start-up configuration is exit 2 with one line. The declared ranges exclude what can
 never pass (C_moy <= 0: no pretension, see the descriptor texts).
 
@@ -59,8 +60,9 @@ CHECK_NAMES = {"omega0": "omega0", **{field: name for name, field in MODEL_PARAM
 #: a ROS range is closed, so the bound is a small positive number.
 MIN_MEAN_TORQUE = 1e-6
 # ROS parameter -> [lowest, highest] accepted. A lower bound that is physical says why in DESCRIPTIONS;
-# the upper bounds only keep the numbers sane. The ranges are not narrowed where only the monitor's domain
-# computation struggles: every corner of the box passes the design-point check (tests/nodes/test_plant_design_point.py).
+# the upper bounds only keep the numbers sane. The ranges are not narrowed where only some combinations have no
+# usable domain: at every corner of the box the centre passes (conditions 1-4 of the design-point check), and a
+# combination whose domain is smaller than the check's disc is refused by it (tests/nodes/test_plant_design_point.py).
 RANGES = {
     "omega0": (0.01, 20.0),
     "mass": (1e-3, 1e3),
@@ -198,7 +200,8 @@ class PlantNode(Node):
     def _refusal(cls, values: dict) -> str:
         """'' if the configuration ``values`` may run, else why not (one line): the model must accept the
         values, then the design point must be usable (:func:`~cdpr_stability.model.design_point.check_design_point`:
-        the loop builds, the centre is an equilibrium, asymptotically stable, every cable tension > 0)."""
+        the loop builds, the centre is an equilibrium, asymptotically stable, every cable tension > 0, and so
+        on the disc about it that every domain must contain)."""
         try:
             params = cls._model_params(values)
             kind = ControllerKind(values["controller"])

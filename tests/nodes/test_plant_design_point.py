@@ -18,20 +18,26 @@ from fault_helpers import PLANT_ARGS, Link  # noqa: E402
 from ros_helpers import LATCHED, ROOT, node_command, set_parameter  # noqa: E402
 
 from cdpr_stability.model import CDPRParams, ControllerKind  # noqa: E402
-from cdpr_stability.model.design_point import check_design_point  # noqa: E402
+from cdpr_stability.model.design_point import NEAR_CENTRE, check_design_point  # noqa: E402
 from cdpr_stability.nodes.plant import MODEL_PARAMETERS, RANGES  # noqa: E402
 
 
 def test_every_corner_of_the_declared_ranges_passes_the_design_point_check():
-    """The ranges exclude what can never be valid (C_moy <= 0) and nothing the check would accept: the
-    corners of the box, for both controllers, are usable design points."""
+    """The ranges exclude what can never be valid (C_moy <= 0) and nothing the check would accept: at the
+    corners of the box, for both controllers, the centre is a usable design point (conditions 1-4); where
+    the check refuses a corner it is by condition 5, the domain about it smaller than the 0.1 mm disc (a
+    range is not narrowed for what only some combinations lack)."""
     names = ["omega0", *MODEL_PARAMETERS]
+    refused = 0
     for kind in ControllerKind:
         for corner in itertools.product(*(RANGES[name] for name in names)):
             values = dict(zip(names, corner))
             params = CDPRParams(**{field: values[name] for name, field in MODEL_PARAMETERS.items()})
+            assert check_design_point(params, kind, values["omega0"], min_radius=0.0).usable, (kind, values)
             check = check_design_point(params, kind, values["omega0"])
-            assert check.usable, (kind, values, check.reason)
+            assert check.usable or check.failed == NEAR_CENTRE, (kind, values, check.reason)
+            refused += not check.usable
+    assert 0 < refused < 2 ** (len(names) + 1)
     low = RANGES["mean_torque"][0]
     assert low > 0.0 and not check_design_point(CDPRParams(c_moy=0.0), "pid", 0.5).usable
 
