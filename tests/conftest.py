@@ -10,6 +10,9 @@ import pytest
 
 from cdpr_stability.rosenv import child_environment, ensure_localhost
 
+sys.path.insert(0, os.path.dirname(__file__))
+from process_helpers import stop_processes  # noqa: E402
+
 ensure_localhost()
 # The venv is the ament prefix (share/ament_index, lib/<pkg>): ros2 run and ament_index look there.
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
@@ -45,18 +48,7 @@ class RosProcesses:
         return proc
 
     def stop_all(self) -> None:
-        import signal
-        import subprocess
-
-        for proc in self.processes:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for proc in self.processes:
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=10)
+        stop_processes(self.processes)
 
 
 @pytest.fixture

@@ -20,7 +20,6 @@ import ipaddress
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import threading
@@ -30,6 +29,9 @@ from pathlib import Path
 from cdpr_stability.rosenv import child_environment
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path[:0] = [str(ROOT / "tests"), str(ROOT / "tests" / "nodes")]
+from process_helpers import stop_processes  # noqa: E402
+from ros_helpers import node_command  # noqa: E402
 PROBE = Path(__file__).with_name("probe.py")
 SUBNET = ipaddress.ip_network("10.77.0.0/24")
 HOSTS = {"A": "10.77.0.1", "B": "10.77.0.2", "C": "10.77.0.3"}
@@ -42,11 +44,7 @@ PARAMS_FILE = ROOT / "config" / "params.yaml"
 
 def node_argv(node: str, *parameters: str) -> list[str]:
     """``python -m cdpr_stability.nodes.<node>`` in /cdpr with the demo's params file and ``-p`` overrides."""
-    argv = [sys.executable, "-m", f"cdpr_stability.nodes.{node}", "--ros-args", "-r", "__ns:=/cdpr",
-            "--params-file", str(PARAMS_FILE)]
-    for parameter in parameters:
-        argv += ["-p", parameter]
-    return argv
+    return node_command(node, *parameters, params_file=PARAMS_FILE)
 
 
 def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -173,15 +171,7 @@ class Network:
         return Probe(proc, name)
 
     def stop_all(self) -> None:
-        for proc in self.processes:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for proc in self.processes:
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=10)
+        stop_processes(self.processes)
         self.processes.clear()
 
 

@@ -13,8 +13,13 @@ from cdpr_stability.nodes.topics import LATCHED
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def node_command(name: str, *parameters: str, namespace: str = "/cdpr") -> list[str]:
+def node_command(name: str, *parameters: str, namespace: str = "/cdpr", params_file: str | Path | None = None
+                 ) -> list[str]:
+    """``python -m cdpr_stability.nodes.<name> --ros-args -r __ns:=<namespace> [--params-file F] -p P ...``
+    (the ``-p`` overrides after the file, so that they win)."""
     argv = [sys.executable, "-m", f"cdpr_stability.nodes.{name}", "--ros-args", "-r", f"__ns:={namespace}"]
+    if params_file is not None:
+        argv += ["--params-file", str(params_file)]
     for parameter in parameters:
         argv += ["-p", parameter]
     return argv

@@ -17,18 +17,13 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from sample_bag_helpers import BAGS, PARAMS_FILE, REGENERATE, ROOT, read_sample, same_float, stamp_ns
 
+sys.path.insert(0, str(ROOT / "tests" / "nodes"))
+from ros_helpers import node_command  # noqa: E402
+
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 # PlantConfiguration field -> plant parameter (what the plant was configured with)
 PLANT_FIELDS = ("controller", "omega0", "damping_ratio", "mass", "inertia", "radius", "friction", "mean_torque",
                 "unilateral_cables", "rate_hz", "step_s")
-
-
-def node_command(module: str, *parameters: str) -> list[str]:
-    argv = [sys.executable, "-m", f"cdpr_stability.nodes.{module}", "--ros-args", "-r", "__ns:=/cdpr",
-            "--params-file", str(PARAMS_FILE)]
-    for parameter in parameters:
-        argv += ["-p", parameter]
-    return argv
 
 
 def ros_literal(value) -> str:
@@ -47,8 +42,9 @@ def test_live_monitor_reproduces_the_recorded_verdicts_and_margins(name, ros_pro
     recorded_verdicts = [m.msg for m in bag.on("/cdpr/verdict")]
 
     plant_args = [f"{field}:={ros_literal(getattr(recorded_config, field))}" for field in PLANT_FIELDS]
-    ros_processes.start(node_command("plant", *plant_args), "plant", cwd=ROOT)
-    monitor = ros_processes.start(node_command("monitor", f"cache_dir:={tmp_path / 'cache'}"), "monitor", cwd=ROOT)
+    ros_processes.start(node_command("plant", *plant_args, params_file=PARAMS_FILE), "plant", cwd=ROOT)
+    monitor = ros_processes.start(node_command("monitor", f"cache_dir:={tmp_path / 'cache'}", params_file=PARAMS_FILE),
+                                  "monitor", cwd=ROOT)
 
     n = test_node.node
     configurations, domains, verdicts, margins = [], [], [], []
