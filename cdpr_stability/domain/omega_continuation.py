@@ -116,14 +116,15 @@ WORKSPACE_BAND = 1e-2
 
 
 def curve_ends(params: CDPRParams, controller: str, phi: float, omega0: np.ndarray, r: np.ndarray,
-               states: np.ndarray, start: int, termination: str, omega0_range: Sequence[float],
+               states: np.ndarray, start: int, termination: str | tuple[str, str], omega0_range: Sequence[float],
                gamma_min: float = 0.0) -> tuple[CurveEndPoint, CurveEndPoint]:
     """(low end, high end) of a curve sorted by ω0, walking from its start point ``start`` outward:
     the first point where a workspace or tension margin (:func:`constraint_margins`) turns ≤ 0 ends it
     there (ω0 and r interpolated linearly in that margin); else the ω0 bound if reached; else the engine's
     ``termination``, read as a workspace end when its last point is within :data:`WORKSPACE_BAND` of a
-    winder or an edge."""
+    winder or an edge (``termination``: one for both ends, or (low end's, high end's))."""
     lo, hi = map(float, omega0_range)
+    terms = (termination, termination) if isinstance(termination, str) else tuple(termination)
     m = constraint_margins(params, controller, phi, omega0, r, states, gamma_min)
     size = float(np.max(np.hypot(*np.asarray(params.winders_array, float).T)))
     names = ("reference_edge", "edge", "tension")
@@ -135,9 +136,10 @@ def curve_ends(params: CDPRParams, controller: str, phi: float, omega0: np.ndarr
             if bad and prev is not None:
                 # the first to cross; at a tie the workspace (PID: a cable goes slack exactly where the
                 # reference meets an edge), as the domain's kinds rank it
-                k = min(bad, key=lambda key: (round(m[key][prev] / (m[key][prev] - m[key][i]), 6),
-                                              key == "tension"))
-                f = m[k][prev] / (m[k][prev] - m[k][i])
+                frac = {key: m[key][prev] / (m[key][prev] - m[key][i]) for key in bad}
+                first = min(frac.values())
+                k = min((key for key in bad if frac[key] <= first + 1e-3), key=lambda key: key == "tension")
+                f = frac[k]
                 w = float(omega0[prev] + f * (omega0[i] - omega0[prev]))
                 rr = float(r[prev] + f * (r[i] - r[prev]))
                 reason = CurveEnd.TENSION if k == "tension" else CurveEnd.WORKSPACE
@@ -151,9 +153,10 @@ def curve_ends(params: CDPRParams, controller: str, phi: float, omega0: np.ndarr
             return CurveEndPoint(CurveEnd.WORKSPACE, w, rr, "winder")
         if m["edge"][i] < WORKSPACE_BAND * size:
             return CurveEndPoint(CurveEnd.WORKSPACE, w, rr, "edge")
+        term = terms[0] if low else terms[1]
         reason = {"step_too_small": CurveEnd.STEP_TOO_SMALL, "max_points": CurveEnd.MAX_POINTS}.get(
-            termination, CurveEnd.ENGINE)
-        return CurveEndPoint(reason, w, rr, termination)
+            term, CurveEnd.ENGINE)
+        return CurveEndPoint(reason, w, rr, term)
 
     n = len(omega0)
     start = int(np.clip(start, 0, n - 1))
@@ -296,6 +299,8 @@ def _settings(lo: float, hi: float, detect=None):
 
 #: How many times a line of pitchforks stopped short of the ω0 bound is resumed (:func:`_resume_on_mirror_line`).
 MIRROR_RESUMES = 4
+#: a resume that fails at its first step is tried again from this far back along the curve in ω0 [rad/s]
+RESUME_BACK = 0.02
 
 
 class _MergedBranch:
@@ -346,13 +351,20 @@ def _resume_on_mirror_line(br, pb, phi: float, free, lo: float, hi: float, st, r
             k = int(np.argmax(W) if upward else np.argmin(W))
             if (W[k] >= hi - 1e-9 or R[k] >= r_exit) if upward else W[k] <= lo + 1e-9:
                 break
-            x = np.asarray(X[k], dtype=float)
-            x = 0.5 * (x + apply_blocks(x, mirror(phi)))
-            rng = (float(W[k]) - 1e-9, hi) if upward else (lo, float(W[k]) + 1e-9)
-            try:
-                more = continue_fold_curve(pb, (x, np.asarray(Pm[k], dtype=float)), free=free,
-                                           settings=dataclasses.replace(st, bounds=dict(st.bounds, omega0=rng)))
-            except ContinuationError:
+            more = None
+            # from the extreme point, else from one RESUME_BACK in ω0 before it (the last steps drifted most)
+            for j in (k, int(np.argmin(np.abs(W - (W[k] - RESUME_BACK if upward else W[k] + RESUME_BACK))))):
+                x = np.asarray(X[j], dtype=float)
+                x = 0.5 * (x + apply_blocks(x, mirror(phi)))
+                # one direction, away from the traced part (dω0 > 0 forward), the whole range as bounds: the
+                # corrected start may lie a little past the extreme point, so a bound there is not a stop
+                try:
+                    more = continue_fold_curve(pb, (x, np.asarray(Pm[j], dtype=float)), free=free,
+                                               settings=dataclasses.replace(st, backward=not upward))
+                    break
+                except ContinuationError:
+                    continue
+            if more is None:
                 # the resumed run fails at its first step (past ω0 ≈ 1.1 the +y line of pitchforks runs out
                 # of the triangle, where it bounds nothing): the curve ends there, with its reason
                 break
@@ -361,6 +373,23 @@ def _resume_on_mirror_line(br, pb, phi: float, free, lo: float, hi: float, st, r
                 break
             runs.append(more)
     return br if len(runs) == 1 else _MergedBranch(runs)
+
+
+def _end_terminations(br) -> tuple[str, str]:
+    """The engine's termination at the low-ω0 and the high-ω0 end of a curve: of the run that reached each
+    end (a resumed run's own; a two-direction run's 'backward' / 'forward' part of its message: the
+    orientation is dω0 > 0 forward)."""
+    import re
+
+    runs = br.runs if isinstance(br, _MergedBranch) else [br]
+    out = []
+    for pick, word in ((np.argmin, "backward"), (np.argmax, "forward")):
+        ends = [float(pick(r.param("omega0"))) if len(r) else math.nan for r in runs]
+        run = runs[int(pick(ends))]
+        term = run.termination.value if run.termination else ""
+        m = re.search(rf"{word}: (\w+)", getattr(run, "message", "") or "")
+        out.append(m.group(1) if m else term)
+    return out[0], out[1]
 
 
 def continue_omega_ray(params: CDPRParams, kind: str, phi: float, *, omega0_range: Sequence[float] | None = None,
@@ -424,8 +453,8 @@ def continue_omega_ray(params: CDPRParams, kind: str, phi: float, *, omega0_rang
     start = {"omega0": w_start, "r": float(o.r), "kind": o.kind.name.lower(), "omega": float(o.omega)}
     termination = br.termination.value if br.termination else ""
     W, R = W[order], R[order]
-    ends = curve_ends(params, kind, phi, W, R, X, int(np.argmin(np.abs(W - w_start))), termination, (lo, hi),
-                      min_tension * params.radius)
+    ends = curve_ends(params, kind, phi, W, R, X, int(np.argmin(np.abs(W - w_start))), _end_terminations(br),
+                      (lo, hi), min_tension * params.radius)
     return OmegaCurve(float(phi), kind, curve_kind, start, W, R, X, ev, sps, termination, br, pb, systems,
                       time.perf_counter() - t0, ends)
 
