@@ -6,7 +6,9 @@ eigenvalues, its winding torques and the winder triangle (edge distances from th
 Properties, per configuration (a grid and seeded random draws: both controllers, ω0 ∈ [0.05, 20] rad/s,
 m ∈ [0.1, 10] kg, b, ξ, C_moy):
 
-* the domain computes (no error), its boundary is a closed simple polygon around the centre;
+* the domain computes (no error), its boundary is a closed simple polygon around the centre; or the
+  configuration is refused (:class:`NoUsableDomainError`, the domain does not hold the 0.1 mm disc about
+  the centre) and the independent march confirms an r* below the disc's radius;
 * no false inside (the safety property): every grid point the domain calls inside is stable, tension
   feasible and in the workspace by the independent check;
 * along rays whose end is a stability or tension limit the radius agrees with the independent r* to
@@ -21,6 +23,7 @@ import numpy as np
 import pytest
 
 from cdpr_stability.domain import BoundaryKind, compute_domain, polyline_radial
+from cdpr_stability.domain.errors import NoUsableDomainError
 from cdpr_stability.model import CDPRParams, ClosedLoop, EquilibriumNotFoundError
 
 
@@ -162,11 +165,30 @@ def domain(request):
     over = dict(over)
     t_min = over.pop("min_tension", 0.0)
     params = CDPRParams(**over)
-    return compute_domain(params, kind, w, min_tension=t_min), ClosedLoop(params, kind, w), t_min * params.radius
+    cl = ClosedLoop(params, kind, w)
+    try:
+        return compute_domain(params, kind, w, min_tension=t_min), cl, t_min * params.radius
+    except NoUsableDomainError as refusal:
+        # the plant refuses a configuration whose domain does not hold the disc of 1e-4 × the farthest
+        # winder's distance about the centre (PID ω0 = 0.07 and PD ω0 = 0.09 draws: r* ~ 3e-5 m)
+        return refusal, cl, t_min * params.radius
+
+
+def _refused(dom) -> bool:
+    if isinstance(dom, NoUsableDomainError):
+        pytest.skip(f"refused ({dom}); the refusal is checked in the polygon test")
+    return False
 
 
 def test_the_domain_is_a_closed_simple_polygon_around_the_centre(domain):
-    dom, _cl, _g = domain
+    dom, cl, gamma_min = domain
+    if isinstance(dom, NoUsableDomainError):
+        # a refusal must be right: the independent march finds r* below the disc's radius on some ray
+        rho = 1e-4 * float(np.max(np.hypot(*np.asarray(cl.winders, dtype=float).T)))
+        ind = Independent(cl, gamma_min)
+        r_ind = [ind.first_failure(float(t), 2 * rho) for t in np.linspace(-np.pi, np.pi, 64, endpoint=False)]
+        assert min(r_ind) < rho, (str(dom), min(r_ind), rho)
+        return
     V = dom.vertices
     assert len(V) >= 3 and np.all(np.isfinite(V)) and np.all(dom.r > 0)
     assert np.all(np.diff(dom.theta) > 0) and dom.theta[-1] - dom.theta[0] < 2 * np.pi
@@ -178,6 +200,7 @@ def test_the_domain_is_a_closed_simple_polygon_around_the_centre(domain):
 
 def test_no_point_the_domain_calls_inside_is_unstable_infeasible_or_out_of_the_workspace(domain):
     dom, cl, gamma_min = domain
+    _refused(dom)
     ind = Independent(cl, gamma_min)
     rng = np.random.default_rng(1)
     # points just inside the boundary (the hardest for a false inside) and spread over the domain
@@ -201,6 +224,7 @@ def test_no_point_the_domain_calls_inside_is_unstable_infeasible_or_out_of_the_w
 
 def test_the_radius_agrees_with_the_independent_classification_where_stability_or_tension_binds(domain):
     dom, cl, gamma_min = domain
+    _refused(dom)
     ind = Independent(cl, gamma_min)
     k = dom.kinds
     binding = np.isin(k, (BoundaryKind.FOLD, BoundaryKind.HOPF, BoundaryKind.TENSION))
