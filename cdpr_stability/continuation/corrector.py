@@ -349,9 +349,11 @@ def _minimum_norm_step(J, F: np.ndarray, t_ref: np.ndarray | None) -> tuple[np.n
     return (dz, t) if math.isfinite(norm(dz)) else (None, t_ref)
 
 
-def tangent_det(J, t_ref: np.ndarray) -> tuple[np.ndarray, float]:
+def tangent_det(J, t_ref: np.ndarray, with_det: bool = True) -> tuple[np.ndarray, float | None]:
     """:func:`~.predictor.tangent_det` (the unit null vector of ``J`` along ``t_ref`` and
-    ``det([J; t^T])``), by ``J.bordered`` for a structured Jacobian (module docstring)."""
+    ``det([J; t^T])``), by ``J.bordered`` for a structured Jacobian (module docstring);
+    ``with_det=False``: the determinant of a structured Jacobian is not computed (``None``: for the
+    collocation Jacobian it costs a factorisation of every interval's block)."""
     if type(J) is np.ndarray:
         return predictor.tangent_det(J, t_ref)
     try:
@@ -359,12 +361,12 @@ def tangent_det(J, t_ref: np.ndarray) -> tuple[np.ndarray, float]:
         t = factors.solve(unit_last(J.shape[1]))
         nt = norm(t)
         if math.isfinite(nt) and nt > 0.0:
-            return t / nt, float(factors.det()) * nt
+            return t / nt, (float(factors.det()) * nt if with_det else None)
     except np.linalg.LinAlgError:
         pass
     return predictor.tangent_det(np.asarray(J), t_ref)
 
 
 def tangent(J, t_ref: np.ndarray) -> np.ndarray:
-    """Unit null vector of ``J`` oriented along ``t_ref`` (:func:`tangent_det`)."""
-    return tangent_det(J, t_ref)[0]
+    """Unit null vector of ``J`` oriented along ``t_ref`` (:func:`tangent_det` without the determinant)."""
+    return tangent_det(J, t_ref, False)[0]

@@ -135,8 +135,13 @@ class LimitCycleSystem(CurveSystem):
         _, dU = self._at_collocation(np.asarray(U_old, dtype=float).reshape(self.M, self.n))
         self._phase = (self.w[None, :, None] * self.h[:, None, None]) * dU     # (ntst, ncol, n)
         # the phase row of the Jacobian: d/dU_{j,k} sum_i w_i h <L_k(c_i) U_{j,k}, u_old'(c_ji)>
+        per_node = np.einsum("ik,jin->jkn", self.L, self._phase)          # (ntst, ncol + 1, n)
         row = np.zeros((self.M, self.n))
-        np.add.at(row, self.nodes, np.einsum("ik,jin->jkn", self.L, self._phase))
+        ncol = self.ncol
+        # node j ncol + k of interval j (k < ncol) is row (j, k) of the first M - 1 nodes; its last
+        # node is the next interval's first: the shared nodes get both intervals' parts
+        row[:-1].reshape(self.ntst, ncol, self.n)[:] = per_node[:, :ncol]
+        row[ncol::ncol] += per_node[:, ncol]
         self._phase_row = row
 
     def set_mesh(self, boundaries: np.ndarray) -> None:
@@ -323,10 +328,12 @@ def piecewise_interpolation(boundaries: np.ndarray, ncol: int, times: np.ndarray
     j = np.clip(np.searchsorted(boundaries, times, side="right") - 1, 0, ntst - 1)
     s = (times - boundaries[j]) / h[j]
     P = np.zeros((times.size, ntst * ncol + 1))
-    for k in range(ncol + 1):
-        others = np.delete(s_nodes, k)
-        lk = np.prod((s[:, None] - others[None, :]) / (s_nodes[k] - others[None, :]), axis=1)
-        P[np.arange(times.size), j * ncol + k] = lk
+    # L_k(s) = prod_{i != k} (s - s_i) / (s_k - s_i) for all k at once: the factor i = k set to 1
+    eye = np.eye(ncol + 1, dtype=bool)
+    den = np.where(eye, 1.0, s_nodes[:, None] - s_nodes[None, :])                 # (k, i)
+    num = np.where(eye[None], 1.0, s[:, None, None] - s_nodes[None, None, :])     # (point, k, i)
+    lk = np.prod(num / den[None], axis=2)                                           # (point, k)
+    P[np.arange(times.size)[:, None], j[:, None] * ncol + np.arange(ncol + 1)[None, :]] = lk
     return P
 
 

@@ -229,3 +229,23 @@ def test_mesh_adaptation_follows_the_cycle_and_gains_two_digits():
         assert (widths.max() / widths.min() > 2.0) == (adapt > 0)
         assert cycle_values(pt, mesh) == pytest.approx(cycle_profile(pt), abs=1e-12)
     assert err[0] > 1e-6 and err[3] < 1e-7
+
+
+def test_piecewise_interpolation_reproduces_piecewise_polynomials_exactly():
+    """On a nonuniform mesh, P U at arbitrary times equals the degree-ncol polynomial of each interval
+    through its nodes (a different cubic / quartic per interval, numpy's Polynomial as the reference)."""
+    from cdpr_stability.continuation.limit_cycles import interval_points, piecewise_interpolation
+
+    rng = np.random.default_rng(8)
+    for ncol in (1, 3, 4):
+        b = np.concatenate([[0.0], np.sort(rng.uniform(0.05, 0.95, 5)), [1.0]])
+        polys = [np.polynomial.Polynomial(rng.standard_normal(ncol + 1)) for _ in range(b.size - 1)]
+        nodes = np.append(interval_points(b, ncol), 1.0)
+        # node values: interval j's polynomial at its nodes (the shared end node from the next interval,
+        # so make the polynomials agree there by shifting each by a constant)
+        for j in range(1, len(polys)):
+            polys[j] = polys[j] + (polys[j - 1](b[j]) - polys[j](b[j]))
+        U = np.array([polys[min(np.searchsorted(b, tk, side="right") - 1, len(polys) - 1)](tk) for tk in nodes])
+        times = rng.uniform(0.0, 1.0, 50)
+        ref = np.array([polys[min(np.searchsorted(b, tk, side="right") - 1, len(polys) - 1)](tk) for tk in times])
+        assert piecewise_interpolation(b, ncol, times) @ U == pytest.approx(ref, rel=1e-11, abs=1e-11)
