@@ -511,8 +511,12 @@ def _omega_boundaries(ax, boundaries: list[dict], levels: list[dict]) -> None:
             ax.plot([sw["omega0"]], [sw["r"]], "kx", ms=7, mew=1.5, zorder=5,
                     label=None if "switch" in named else "switch of binding kind")
             named.add("switch")
+            # the name beside the mark, on the side of the axes with more room
+            lo, hi = bd["omega0_range"]
+            right = sw["omega0"] > 0.5 * (lo + hi)
             ax.annotate(f"{sw['from'].replace('_', ' ')}→{sw['to'].replace('_', ' ')}", (sw["omega0"], sw["r"]),
-                        textcoords="offset points", xytext=(4, -10 - 9 * (n % 3)), fontsize=6, color="0.25")
+                        textcoords="offset points", xytext=(-6 if right else 6, -10 - 9 * (n % 3)),
+                        ha="right" if right else "left", fontsize=6, color="0.25")
     for lv in levels:
         if lv.get("kind_change"):
             ax.axvline(lv["omega0"], color="0.5", ls=":", lw=0.9,

@@ -17,8 +17,9 @@ from cdpr_stability.cli.analysis import (EXIT_BAD_INPUT, PAPER_OMEGA0_RANGE, _an
                                          add_command, count, emit, export_option, guarded, json_epilog,
                                          json_header, model_from_args, positive)
 
-CURVE_END_KEYS = "{reason (omega0_bound|workspace|tension|other_instability|codim2|step_too_small|max_points|engine), " \
-                 "omega0 [rad/s], r [m], detail (reference_edge|edge|winder|tension|<codim-2 kind>|<engine reason>)}"
+CURVE_END_KEYS = ("{reason (omega0_bound|workspace|tension|other_instability|codim2|step_too_small|max_points|"
+                  "engine), omega0 [rad/s], r [m], detail (reference_edge|edge|winder|tension|<codim-2 kind>|"
+                  "<engine reason>)}")
 JSON_KEYS = (
     "omega0_range [rad/s], levels: [{omega0 [rad/s], path (traced|rays; rays_because: why not traced), curve "
     "(fold|hopf|rays), closed, star_shaped, area [m²] (inside the isoline q_ref), usable_area [m²], n_vertices, "
@@ -188,25 +189,26 @@ def run_surface(args: argparse.Namespace) -> int:
 
     from .progress import Progress
 
-    params, _ = model_from_args(args)
-    lo = args.omega0_min if args.omega0_min is not None else PAPER_OMEGA0_RANGE[args.controller][0]
-    hi = args.omega0_max if args.omega0_max is not None else PAPER_OMEGA0_RANGE[args.controller][1]
+    model = model_from_args(args)
+    params, controller = model.params, model.controller
+    lo = args.omega0_min if args.omega0_min is not None else PAPER_OMEGA0_RANGE[controller][0]
+    hi = args.omega0_max if args.omega0_max is not None else PAPER_OMEGA0_RANGE[controller][1]
     if not lo < hi and not (lo == hi and args.levels == 1 and args.no_omega_continuation):
         print(f"cdpr-stability surface: error: need --omega0-min < --omega0-max, got {lo:g} and {hi:g} (one level "
               "at one ω0: --levels 1 --no-omega-continuation) (see --help)", file=sys.stderr)
         return EXIT_BAD_INPUT
     omegas = np.linspace(lo, hi, args.levels)
     bar = Progress(len(omegas), "surface: boundaries")
-    levels = sweep_mod.sweep_omega0(params, args.controller, omegas, max_workers=args.jobs,
+    levels = sweep_mod.sweep_omega0(params, controller, omegas, max_workers=args.jobs,
                                     min_tension=args.min_tension,
                                     progress=lambda d, n, r: bar(d, f"ω0={r['omega0']:.3g} {r['elapsed_s']:.1f}s"))
     bar.close()
     timing = {k: v for k, v in sweep_mod.LAST_SWEEP.items() if k != "worker_pids"}
-    _add_gh(params, args.controller, levels, args.jobs)
-    out = dict(json_header(args, params, None), omega0_range=[lo, hi], timing=timing)
+    _add_gh(params, controller, levels, args.jobs)
+    out = dict(json_header(args, model), omega0_range=[lo, hi], timing=timing)
     out.pop("omega0")
     out["levels"] = [_level_json(lv) for lv in levels]
-    lines = [f"surface: {args.controller.upper()} ω0 ∈ [{lo:g}, {hi:g}] rad/s, {len(omegas)} levels, "
+    lines = [f"surface: {controller.upper()} ω0 ∈ [{lo:g}, {hi:g}] rad/s, {len(omegas)} levels, "
              f"{timing['workers']} workers: {timing['wall_s']:.2f} s wall ({timing['cpu_s']:.2f} s compute, GH search "
              "not included)"]
     for lv in levels:
@@ -225,7 +227,7 @@ def run_surface(args: argparse.Namespace) -> int:
         from cdpr_stability.domain.omega_continuation import paper_claim_verdict
 
         angles = args.angle or [0.0, 30.0, 90.0]
-        boundaries = _omega_boundaries(params, args.controller, angles, (lo, hi), args.jobs, args.min_tension)
+        boundaries = _omega_boundaries(params, controller, angles, (lo, hi), args.jobs, args.min_tension)
         boundaries_d = [b.to_dict() for b in boundaries]
         curves = [c for b in boundaries for c in b.curves]
         for c in curves:
@@ -259,7 +261,7 @@ def run_surface(args: argparse.Namespace) -> int:
         from .plots import plot_surface
 
         plot_surface(args.plot, levels, params.winders_array, curves_d,
-                     f"{args.controller.upper()}: domain boundary over ω0", dpi=args.dpi, boundaries=boundaries_d)
+                     f"{controller.upper()}: domain boundary over ω0", dpi=args.dpi, boundaries=boundaries_d)
         _saved(args, lines)
-    emit(args, out, lines)
+    emit(args, out, lines, model)
     return 0

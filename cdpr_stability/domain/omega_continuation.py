@@ -51,7 +51,7 @@ class CurveEnd(str, enum.Enum):
     """Why an (ω0, r) stability curve stops being the boundary r*(ω0) at one of its ends."""
 
     OMEGA0_BOUND = "omega0_bound"            # the end of the requested ω0 range
-    WORKSPACE = "workspace"                  # the reference leaves the triangle, the equilibrium reaches an edge or a winder
+    WORKSPACE = "workspace"                  # the reference or the equilibrium reaches an edge, or a winder
     TENSION = "tension"                      # a cable's winding torque reaches the floor Γ_min
     OTHER_INSTABILITY = "other_instability"  # another loss of stability comes first on the ray
     CODIM2 = "codim2"                        # the first instability changes kind at a codim-2 point of the curve

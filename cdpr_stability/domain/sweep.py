@@ -31,8 +31,10 @@ from ..model import CDPRParams, ClosedLoop
 from .boundary import compute_stability_boundary
 from .kinds import BoundaryKind, ray_direction
 
-#: θ grid and march step of each level's usable domain (the domain artefact's defaults)
-N_THETA = 720
+#: θ grid and march step of each level's usable domain: the domain artefact's march step, a third of its
+#: θ grid (for the level's kinds and the figure; the corners where the kind switches are solved or
+#: bisected all the same)
+N_THETA = 240
 DR = 0.004
 
 #: The last sweep's wall time and worker count (for reporting): {"wall_s", "levels", "workers", "cpu_s"}.
