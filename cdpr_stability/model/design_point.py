@@ -164,7 +164,11 @@ def check_design_point(params: CDPRParams, kind: ControllerKind | str, omega0: f
             f"pretension: the centre tensions have the sign of {name('c_moy', 'c_moy')})",
             equilibrium=x, eigenvalues=eigenvalues, tensions=tensions, failed=CENTRE_TENSION)
     radius = minimum_radius(params) if min_radius is None else float(min_radius)
-    failure = near_centre_failure(closed_loop, x, radius) if radius > 0.0 else None
+    try:
+        failure = near_centre_failure(closed_loop, x, radius) if radius > 0.0 else None
+    except (ArithmeticError, ValueError) as error:   # LinAlgError is a ValueError: refused, not a traceback
+        return DesignPointCheck(f"no usable domain near the centre: its check failed: {_one_line(error)}",
+                                equilibrium=x, eigenvalues=eigenvalues, tensions=tensions, failed=NEAR_CENTRE)
     if failure is not None:
         reach = radius / math.cos(math.pi / DISC_RAYS)
         return DesignPointCheck(
@@ -213,37 +217,47 @@ def near_centre_failure(closed_loop: ClosedLoop, x_centre: np.ndarray, radius: f
         converged = np.zeros(len(x), dtype=bool)
         previous = np.full(len(x), np.inf)
         for _ in range(_NEWTON_ITERATIONS):
-            try:
-                dx = np.linalg.solve(eq.jacobian_state(x, q), eq.rhs(x, q)[..., None])[..., 0]
-            except np.linalg.LinAlgError:     # a singular Jacobian on one ray: no equilibrium continued there
-                return x, np.zeros(len(x), dtype=bool)
-            x = x - dx
-            size = np.max(np.abs(dx) / unit, axis=1)
-            converged = (size <= _NEWTON_TOL) | ((size <= _NEWTON_FLOOR) & (size > 0.1 * previous))
+            dx, solved = _solve_rows(eq.jacobian_state(x, q), eq.rhs(x, q))
+            x = np.where(solved[:, None], x - dx, np.nan)   # a singular Jacobian: no equilibrium continued there
+            with np.errstate(invalid="ignore"):
+                size = np.max(np.abs(dx) / unit, axis=1)
+                converged = (size <= _NEWTON_TOL) | ((size <= _NEWTON_FLOOR) & (size > 0.1 * previous))
             previous = size
-            if converged.all():
+            if np.all(converged | ~solved):
                 break
         return x, converged & np.all(np.isfinite(x), axis=1)
 
     def evaluate(s: np.ndarray, u: np.ndarray, x: np.ndarray, converged: np.ndarray) -> _MarchPoints:
+        m = len(s)
         q = s[:, None] * u
         A, B = eq.jacobians(x, q)
-        lam, V = np.linalg.eig(A)
+        finite = converged & np.all(np.isfinite(A), axis=(1, 2))
+        lam, V = np.full((m, n), np.nan, dtype=complex), np.zeros((m, n, n), dtype=complex)
+        rows = np.flatnonzero(finite)
+        try:
+            lam[rows], V[rows] = np.linalg.eig(A[rows])
+        except np.linalg.LinAlgError:        # numpy's batched eig fails every row for one: row by row
+            for k in rows:
+                try:
+                    lam[k], V[k] = np.linalg.eig(A[k])
+                except np.linalg.LinAlgError:
+                    finite[k] = False
         torques = eq.torques(x, q)
         tensions = torques / params.radius
         edges = x[:, :2] @ normals.T + offsets
-        usable = converged & (np.max(lam.real, axis=1) < 0.0) & (np.min(tensions, axis=1) > 0.0) \
-            & (np.min(edges, axis=1) > 0.0)
-        tangent, step = np.zeros_like(x), np.zeros(len(s))
+        with np.errstate(invalid="ignore"):
+            usable = finite & (np.max(lam.real, axis=1) < 0.0) & (np.min(tensions, axis=1) > 0.0) \
+                & (np.min(edges, axis=1) > 0.0)
+        tangent, step = np.zeros_like(x), np.zeros(m)
         g = np.flatnonzero(usable)
         if g.size:
-            try:
-                tg = -np.linalg.solve(A[g], B[g] @ u[g][..., None])[..., 0]
-                dA = (eq.jacobian_state(x[g] + eps * tg, q[g] + eps * u[g]) - A[g]) / eps
-                rates = np.sum(np.abs(np.linalg.solve(V[g], dA @ V[g])), axis=2)
-            except np.linalg.LinAlgError:     # a defective A: eigenvectors singular; the floor step then
-                tg = -np.linalg.solve(A[g], B[g] @ u[g][..., None])[..., 0]
-                rates = np.full((g.size, n), np.inf)
+            tg, solved = _solve_rows(A[g], -(B[g] @ u[g][..., None])[..., 0])
+            usable[g[~solved]] = False
+            tg = np.where(solved[:, None], tg, 0.0)
+            dA = (eq.jacobian_state(x[g] + eps * tg, q[g] + eps * u[g]) - A[g]) / eps
+            # a defective A (singular eigenvectors) gets no Gershgorin bound: the floor step
+            moved, solved_v = _solve_rows(V[g], dA @ V[g])
+            rates = np.where(solved_v[:, None], np.sum(np.abs(moved), axis=2), np.inf)
             with np.errstate(divide="ignore", invalid="ignore"):
                 bound = np.min(np.where(rates > 0.0, -lam[g].real / rates, np.inf), axis=1)
                 dT = (eq.torques(x[g] + tg, q[g] + u[g]) - torques[g]) / params.radius
@@ -251,7 +265,7 @@ def near_centre_failure(closed_loop: ClosedLoop, x_centre: np.ndarray, radius: f
                 de = tg[:, :2] @ normals.T
                 bound = np.minimum(bound, np.min(np.where(de < 0.0, edges[g] / -de, np.inf), axis=1))
             tangent[g], step[g] = tg, 0.5 * np.nan_to_num(bound, nan=0.0)
-        return _MarchPoints(usable, tangent, step, lam, tensions, edges, converged)
+        return _MarchPoints(usable, tangent, step, lam, tensions, edges, finite)
 
     s = np.zeros(n_rays)
     X = np.repeat(np.asarray(x_centre, dtype=float)[None], n_rays, axis=0)
@@ -259,6 +273,8 @@ def near_centre_failure(closed_loop: ClosedLoop, x_centre: np.ndarray, radius: f
     tangent, step = points.tangent, points.step
     marching = points.usable.copy()
     failed_at = np.where(points.usable, np.inf, 0.0)
+    at_failure = _Failures(n_rays, n)
+    at_failure.record(np.flatnonzero(~points.usable), points, ~points.usable)
     while marching.any():
         rays = np.flatnonzero(marching)
         h = np.minimum(reach - s[rays], np.maximum(step[rays], floor))
@@ -269,6 +285,7 @@ def near_centre_failure(closed_loop: ClosedLoop, x_centre: np.ndarray, radius: f
         s[good], X[good] = s_new[points.usable], x_new[points.usable]
         tangent[good], step[good] = points.tangent[points.usable], points.step[points.usable]
         failed_at[bad] = s_new[~points.usable]
+        at_failure.record(bad, points, ~points.usable)
         marching[bad] = False
         marching[good[s[good] >= reach]] = False
     failing = np.flatnonzero(np.isfinite(failed_at))
@@ -288,12 +305,31 @@ def near_centre_failure(closed_loop: ClosedLoop, x_centre: np.ndarray, radius: f
         down = wide & ~points.usable
         lo[up], x_lo[up], t_lo[up] = mid[up], x_mid[up], points.tangent[up]
         hi[down] = mid[down]
+        at_failure.record(failing[down], points, down)
     k = int(np.argmin(hi))
     ray = int(failing[k])
-    q = hi[k] * U[ray]
-    x_hi, converged = newton(x_lo[k:k + 1] + (hi[k] - lo[k]) * t_lo[k:k + 1], q[None])
-    what, detail = _what_fails(closed_loop, x_hi[0], q, bool(converged[0]), normals, offsets)
+    what, detail = at_failure.describe(ray)
     return NearCentreFailure(float(hi[k]), float(lo[k]), float(angles[ray]), what, detail)
+
+
+def _solve_rows(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(x, solved): x[k] = A[k]⁻¹ b[k] for a batch ((m, n, n), (m, n) or (m, n, p)); numpy's batched solve
+    fails every row for one singular or non-finite one, so then row by row (unsolved rows: NaN)."""
+    vector = b.ndim == A.ndim - 1
+    rhs = b[..., None] if vector else b
+    try:
+        x = np.linalg.solve(A, rhs)
+        solved = np.all(np.isfinite(x), axis=(1, 2))
+    except np.linalg.LinAlgError:
+        x = np.full(rhs.shape, np.nan, dtype=np.result_type(A, rhs))
+        solved = np.zeros(len(A), dtype=bool)
+        for k in range(len(A)):
+            try:
+                x[k] = np.linalg.solve(A[k], rhs[k])
+                solved[k] = bool(np.all(np.isfinite(x[k])))
+            except np.linalg.LinAlgError:
+                pass
+    return (x[..., 0] if vector else x), solved
 
 
 @dataclass
@@ -304,25 +340,37 @@ class _MarchPoints:
     eigenvalues: np.ndarray
     tensions: np.ndarray
     edges: np.ndarray
-    converged: np.ndarray
+    computed: np.ndarray        # converged to a finite equilibrium with a finite Jacobian and its eigenvalues
 
 
-def _what_fails(closed_loop: ClosedLoop, x: np.ndarray, q: np.ndarray, converged: bool, normals: np.ndarray,
-                offsets: np.ndarray) -> tuple[str, str]:
-    """('unstable' / 'slack' / 'outside' / 'lost', the value) at a point the march found not usable."""
-    if not converged:
-        return "the equilibrium continued from the centre ends", "a fold: Newton finds none past it"
-    eigenvalues = np.linalg.eigvals(closed_loop.jacobian_state(x, q))
-    worst = eigenvalues[int(np.argmax(eigenvalues.real))]
-    if not worst.real < 0.0:
-        pair = f" ± {abs(worst.imag):.3g}j" if worst.imag else ""
-        return "unstable", f"eigenvalue {worst.real:+.2g}{pair}"
-    tensions = closed_loop.cable_tensions(x, q)
-    k = int(np.argmin(tensions))
-    if not tensions[k] > 0.0:
-        return f"cable {k + 1} slack", f"T{k + 1} = {tensions[k]:.2g} N"
-    edge = float(np.min(normals @ x[:2] + offsets))
-    return "the equilibrium leaves the winder triangle", f"edge distance {edge:.2g} m"
+class _Failures:
+    """What made each ray's innermost not-usable point so (kept as the march and the bisection find them)."""
+
+    def __init__(self, n_rays: int, n_states: int) -> None:
+        self.computed = np.zeros(n_rays, dtype=bool)
+        self.eigenvalues = np.full((n_rays, n_states), np.nan, dtype=complex)
+        self.tensions = np.full((n_rays, 3), np.nan)
+        self.edges = np.full((n_rays, 3), np.nan)
+
+    def record(self, rays: np.ndarray, points: _MarchPoints, which: np.ndarray) -> None:
+        self.computed[rays] = points.computed[which]
+        self.eigenvalues[rays] = points.eigenvalues[which]
+        self.tensions[rays] = points.tensions[which]
+        self.edges[rays] = points.edges[which]
+
+    def describe(self, ray: int) -> tuple[str, str]:
+        """(what fails, the value) on ``ray``: no equilibrium, an eigenvalue with Re >= 0, a slack cable, an edge."""
+        if not self.computed[ray]:
+            return "the equilibrium continued from the centre ends", "a fold: Newton finds none past it"
+        lam = self.eigenvalues[ray]
+        worst = lam[int(np.argmax(lam.real))]
+        if not worst.real < 0.0:
+            pair = f" ± {abs(worst.imag):.3g}j" if worst.imag else ""
+            return "unstable", f"eigenvalue {worst.real:+.2g}{pair}"
+        k = int(np.argmin(self.tensions[ray]))
+        if not self.tensions[ray, k] > 0.0:
+            return f"cable {k + 1} slack", f"T{k + 1} = {self.tensions[ray, k]:.2g} N"
+        return "the equilibrium leaves the winder triangle", f"edge distance {float(np.min(self.edges[ray])):.2g} m"
 
 
 def _inward_edges(winders: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
