@@ -9,7 +9,7 @@
 * An unstable sliver ~1.8 mm deep over ~1° of arc, built into the same closed loop (negative damping
   κ·b(q_r)·q̇ with a smooth bump b: the equilibria are unchanged, only their stability): a march with a
   fixed step of 1 cm steps over it (the code before this test did, at 38°); the rays and the interior
-  certification must see it.
+  certification must see it, and the certification also in a traced domain (PD ω0 = 0.8's fold curve).
 """
 
 from __future__ import annotations
@@ -115,3 +115,18 @@ def test_the_certification_finds_the_sliver_inside_a_domain_that_covers_it(plain
     assert not cert.certified
     centre = SliverLoop.r0 * np.array([np.cos(PHI), np.sin(PHI)])
     assert np.min(np.hypot(*(cert.pockets - centre).T)) < 5e-3
+
+
+def test_the_certification_finds_a_sliver_inside_a_traced_domain(params, domains):
+    """The traced path (PD ω0 = 0.8: the fold curve, 1074 vertices) with a sliver 1.45 mm deep at
+    r = 0.09 m on 38° (κ = 1.1; the domain reaches 0.108 m there): the certification's vertex rays
+    walk into it."""
+    d = domains["pd"]
+    assert d.info["boundary_curve"] == "fold"
+    cl = SliverLoop(params, "pd", 0.8)
+    cl.r0, cl.kappa = 0.09, 1.1
+    r_ind = Independent(cl).first_failure(PHI, 0.2)
+    assert 0.088 < r_ind < 0.09 < polyline_radial(d.vertices, np.array([PHI]))[0]
+    cert = certify_interior(cl, d.vertices)
+    assert not cert.certified
+    assert np.min(np.hypot(*(cert.pockets - cl.r0 * np.array([np.cos(PHI), np.sin(PHI)])).T)) < 5e-3
