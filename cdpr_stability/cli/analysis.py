@@ -14,9 +14,14 @@ import argparse
 import json
 import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cdpr_stability.cli.arguments import EXIT_BAD_INPUT, finite, nonnegative, positive
+
+if TYPE_CHECKING:
+    from cdpr_stability.model import CDPRParams
 
 STUDY_OMEGA0 = {"pid": 0.5, "pd": 0.8}
 PAPER_OMEGA0_RANGE = {"pid": (0.2, 0.65), "pd": (0.1, 1.0)}
@@ -256,14 +261,26 @@ def guarded(handler):
     return run
 
 
-def model_from_args(args):
-    """(CDPRParams, ω0) of the command: each value from its option, else from ``--params FILE``'s plant
-    section, else Table I (ω0: the study's, PID 0.5, PD 0.8); ``args.controller`` is resolved the same way."""
+@dataclass(frozen=True)
+class ResolvedModel:
+    """The model a command runs: the parameters, controller and ω0 its options, ``--params FILE`` and Table I
+    resolve to (:func:`model_from_args`); ``description``: that resolution in one line when a file was read
+    (printed before the result), else ''."""
+
+    params: "CDPRParams"
+    controller: str
+    omega0: float
+    description: str = ""
+
+
+def model_from_args(args: argparse.Namespace) -> ResolvedModel:
+    """The command's model: each value from its option, else from ``--params FILE``'s plant section, else
+    Table I (controller: pid; ω0: the study's, PID 0.5, PD 0.8).  ``args`` is left as parsed."""
     from cdpr_stability.cli.params_file import plant_values
     from cdpr_stability.model import CDPRParams, validate_omega0
 
     from_file = plant_values(args.params) if args.params else {}
-    args.controller = args.controller or from_file.get("controller", "pid")
+    controller = args.controller or from_file.get("controller", "pid")
     overrides = {name: getattr(args, flag) if getattr(args, flag) is not None else from_file.get(flag)
                  for flag, name, _t, _v in PHYSICAL}
     overrides = {name: value for name, value in overrides.items() if value is not None}
@@ -271,24 +288,26 @@ def model_from_args(args):
         overrides["winders"] = from_file["winders"]
     params = CDPRParams().replace(**overrides) if overrides else CDPRParams()
     omega0 = validate_omega0(args.omega0 if args.omega0 is not None
-                             else from_file.get("omega0", STUDY_OMEGA0[args.controller]))
+                             else from_file.get("omega0", STUDY_OMEGA0[controller]))
+    description = ""
     if args.params:   # what the file and the options resolved to, printed before the result (emit)
         winders = ", ".join(f"({x:g}, {y:g})" for x, y in params.winders)
-        args.resolved_model = (f"model ({args.params}, options override): {args.controller.upper()} ω0 = {omega0:g} "
-                               f"rad/s, m = {params.m:g} kg, I = {params.inertia:g} kg m², R = {params.radius:g} m, "
-                               f"b = {params.b:g} N s/m, ξ = {params.xi:g}, C_moy = {params.c_moy:g} N m, winders "
-                               f"{winders} m")
-    return params, omega0
+        description = (f"model ({args.params}, options override): {controller.upper()} ω0 = {omega0:g} "
+                       f"rad/s, m = {params.m:g} kg, I = {params.inertia:g} kg m², R = {params.radius:g} m, "
+                       f"b = {params.b:g} N s/m, ξ = {params.xi:g}, C_moy = {params.c_moy:g} N m, winders "
+                       f"{winders} m")
+    return ResolvedModel(params, controller, omega0, description)
 
 
-def json_header(args, params, omega0) -> dict:
-    return {"controller": args.controller, "omega0": omega0, "params": params.to_dict(),
+def json_header(args: argparse.Namespace, model: ResolvedModel) -> dict:
+    return {"controller": model.controller, "omega0": model.omega0, "params": model.params.to_dict(),
             "min_tension": args.min_tension}
 
 
-def emit(args, result: dict, lines: list[str]) -> None:
-    if getattr(args, "resolved_model", None):
-        lines = [args.resolved_model, *lines]
+def emit(args: argparse.Namespace, result: dict, lines: list[str], model: ResolvedModel | None = None) -> None:
+    """The result as JSON (``--json``) or its lines, after the model's description when it has one."""
+    if model is not None and model.description:
+        lines = [model.description, *lines]
     if args.json:
         json.dump(_jsonable(result), sys.stdout, indent=1)
         sys.stdout.write("\n")
@@ -336,8 +355,8 @@ def _fmt_xy(v) -> str:
     return f"({_fmt_m(v[0])}, {_fmt_m(v[1])})"
 
 
-def _title(args, omega0) -> str:
-    return f"{args.controller.upper()}, ω0 = {omega0:g} rad/s"
+def _title(model: ResolvedModel) -> str:
+    return f"{model.controller.upper()}, ω0 = {model.omega0:g} rad/s"
 
 
 def _saved(args, lines: list[str]) -> None:
@@ -431,11 +450,12 @@ TERMINATION_WORDS = {"left_workspace": "the equilibrium leaves the winder triang
 def run_ray(args: argparse.Namespace) -> int:
     from cdpr_stability.model import ClosedLoop
 
-    params, omega0 = model_from_args(args)
-    cl = ClosedLoop(params, args.controller, omega0)
-    out = json_header(args, params, omega0)
+    model = model_from_args(args)
+    params, controller, omega0 = model.params, model.controller, model.omega0
+    cl = ClosedLoop(params, controller, omega0)
+    out = json_header(args, model)
     out["rays"] = []
-    lines = [f"ray: {_title(args, omega0)}, r ≤ {args.rmax:g} m"]
+    lines = [f"ray: {_title(model)}, r ≤ {args.rmax:g} m"]
     plot_rays = []
     for deg in args.angle or [0.0, 90.0]:
         ray, plot = _ray_result(cl, deg, args.rmax)
@@ -467,18 +487,18 @@ def run_ray(args: argparse.Namespace) -> int:
     if args.plot:
         from .plots import plot_rays as _plot
 
-        _plot(args.plot, plot_rays, cl.winders, f"{_title(args, omega0)}: equilibrium branches along rays",
+        _plot(args.plot, plot_rays, cl.winders, f"{_title(model)}: equilibrium branches along rays",
               dpi=args.dpi)
         _saved(args, lines)
-    emit(args, out, lines)
+    emit(args, out, lines, model)
     return 0
 
 
 # -------------------------------------------------------------------------------- domain
-def _domain(args, params, omega0):
+def _domain(args, model: ResolvedModel):
     from cdpr_stability.domain import load_or_compute
 
-    return load_or_compute(params, args.controller, omega0, min_tension=args.min_tension,
+    return load_or_compute(model.params, model.controller, model.omega0, min_tension=args.min_tension,
                            cache_dir=getattr(args, "cache_dir", None))
 
 
@@ -498,18 +518,19 @@ def _kind_name(k: int) -> str:
 def run_domain(args: argparse.Namespace) -> int:
     import numpy as np
 
-    params, omega0 = model_from_args(args)
-    dom = _domain(args, params, omega0)
+    model = model_from_args(args)
+    params, controller, omega0 = model.params, model.controller, model.omega0
+    dom = _domain(args, model)
     counts = {_kind_name(k): int(n) for k, n in zip(*np.unique(dom.kinds, return_counts=True))}
     cert = dom.certification.to_dict()
     sps = [{"kind": s["kind"], "q_ref": s["q_ref"], "position": s["state"][:2], "data": _degrees(s.get("data", {}))}
            for s in dom.special_points]
-    out = dict(json_header(args, params, omega0), domain_id=dom.domain_id, area=dom.area, stable_area=dom.stable_area,
+    out = dict(json_header(args, model), domain_id=dom.domain_id, area=dom.area, stable_area=dom.stable_area,
                boundary_curve=dom.info.get("boundary_curve"), kind_counts=counts, special_points=sps,
                certification=cert, radial_extent={"r_min": float(dom.r.min()), "r_max": float(dom.r.max())},
                info=dom.info,
                usable_boundary=[[float(x), float(y), _kind_name(k)] for (x, y), k in zip(dom.vertices, dom.kinds)])
-    lines = [f"domain: {_title(args, omega0)}, min tension {args.min_tension:g} N (id {dom.domain_id[:12]})",
+    lines = [f"domain: {_title(model)}, min tension {args.min_tension:g} N (id {dom.domain_id[:12]})",
              f"  usable area {dom.area:.6f} m², stable area {dom.stable_area:.6f} m², boundary curve "
              f"{out['boundary_curve']}, r ∈ [{dom.r.min():.5f}, {dom.r.max():.5f}] m",
              "  boundary vertices by kind: " + ", ".join(f"{k} {n}" for k, n in counts.items()),
@@ -520,7 +541,7 @@ def run_domain(args: argparse.Namespace) -> int:
         lines.append(f"  {s['kind']:>2} at q_r={_fmt_xy(s['q_ref'])} m{where}, equilibrium {_fmt_xy(s['position'])} m"
                      + ("  (branch point on its ray)" if s["data"].get("branch_point") else ""))
     gh = [math.radians(s["data"]["phi_deg"]) for s in sps if s["kind"] == "GH"]
-    out["hopf_arcs"] = _hopf_arcs(params, args.controller, omega0, gh) if out["boundary_curve"] == "hopf" else []
+    out["hopf_arcs"] = _hopf_arcs(params, controller, omega0, gh) if out["boundary_curve"] == "hopf" else []
     for a in out["hopf_arcs"]:
         lines.append(f"  Hopf arc {a['from_deg']:7.2f}° .. {a['to_deg']:7.2f}°: {a['criticality']:<13} "
                      f"(l1 = {a['l1']:+.4g} at {a['mid_deg']:.1f}°, r = {a['r_mid']:.5f} m)")
@@ -532,10 +553,10 @@ def run_domain(args: argparse.Namespace) -> int:
     if args.plot:
         from .plots import plot_domain
 
-        plot_domain(args.plot, dom, params.winders_array, _title(args, omega0), hopf_arcs=out["hopf_arcs"],
+        plot_domain(args.plot, dom, params.winders_array, _title(model), hopf_arcs=out["hopf_arcs"],
                     dpi=args.dpi)
         _saved(args, lines)
-    emit(args, out, lines)
+    emit(args, out, lines, model)
     return 0
 
 
@@ -556,17 +577,18 @@ def run_cycles(args: argparse.Namespace) -> int:
     from cdpr_stability.domain.cycles import NoHopfOnRayError, ray_cycles
     from cdpr_stability.model import ClosedLoop
 
-    params, omega0 = model_from_args(args)
-    cl = ClosedLoop(params, args.controller, omega0)
-    out = dict(json_header(args, params, omega0), rays=[])
-    lines = [f"cycles: {_title(args, omega0)}"]
+    model = model_from_args(args)
+    params, controller, omega0 = model.params, model.controller, model.omega0
+    cl = ClosedLoop(params, controller, omega0)
+    out = dict(json_header(args, model), rays=[])
+    lines = [f"cycles: {_title(model)}"]
     families = []
     for deg in args.angle or [0.0, 90.0]:
         try:
             fam = ray_cycles(cl, math.radians(deg), max_points=args.points)
         except NoHopfOnRayError as error:
             why = ("a PD stability boundary has no Hopf point (folds and branch points only), so no limit "
-                   "cycles are born on it; " if args.controller == "pd" else "")
+                   "cycles are born on it; " if controller == "pd" else "")
             print(f"cycles: error: {why}no cycles on the ray φ={deg:g}°: {error}", file=sys.stderr)
             return 1
         families.append(fam)
@@ -595,10 +617,10 @@ def run_cycles(args: argparse.Namespace) -> int:
     if args.plot:
         from .plots import plot_cycles
 
-        plot_cycles(args.plot, families, f"{_title(args, omega0)}: limit cycles born at the Hopf points",
+        plot_cycles(args.plot, families, f"{_title(model)}: limit cycles born at the Hopf points",
                     dpi=args.dpi)
         _saved(args, lines)
-    emit(args, out, lines)
+    emit(args, out, lines, model)
     return 0
 
 
@@ -609,24 +631,25 @@ def run_cycles(args: argparse.Namespace) -> int:
 def run_margin(args: argparse.Namespace) -> int:
     import numpy as np
 
-    params, omega0 = model_from_args(args)
-    dom = _domain(args, params, omega0)
+    model = model_from_args(args)
+    params = model.params
+    dom = _domain(args, model)
     q = np.array([args.x_r, args.y_r])
     d, kinds, near = dom.margin(q[None])
     inside, reason = dom.classify(q)
-    out = dict(json_header(args, params, omega0), q_ref=q.tolist(), margin=float(d[0]), inside=bool(inside),
+    out = dict(json_header(args, model), q_ref=q.tolist(), margin=float(d[0]), inside=bool(inside),
                reason=reason, nearest_kind=_kind_name(kinds[0]), nearest_point=near[0].tolist(),
                domain_id=dom.domain_id)
-    lines = [f"margin: q_r={_fmt_xy(q)} m {_title(args, omega0)}: margin {_fmt_m(d[0], '+')} m, "
+    lines = [f"margin: q_r={_fmt_xy(q)} m {_title(model)}: margin {_fmt_m(d[0], '+')} m, "
              f"{'inside' if inside else 'outside'} ({reason}); nearest boundary {out['nearest_kind']} at "
              f"{_fmt_xy(near[0])} m"]
     if args.plot:
         from .plots import plot_margin
 
         plot_margin(args.plot, dom, params.winders_array, q, near[0], float(d[0]), reason,
-                    _title(args, omega0), dpi=args.dpi)
+                    _title(model), dpi=args.dpi)
         _saved(args, lines)
-    emit(args, out, lines)
+    emit(args, out, lines, model)
     return 0
 
 
@@ -642,8 +665,9 @@ def run_simulate(args: argparse.Namespace) -> int:
 
     from .response import auto_duration, classify, connected_equilibrium, model_reason
 
-    params, omega0 = model_from_args(args)
-    cl = ClosedLoop(params, args.controller, omega0)
+    model = model_from_args(args)
+    params, controller, omega0 = model.params, model.controller, model.omega0
+    cl = ClosedLoop(params, controller, omega0)
     q = np.array([args.x_r, args.y_r])
     eq = connected_equilibrium(cl, q)
     duration = args.duration if args.duration is not None else auto_duration(eq)
@@ -656,14 +680,14 @@ def run_simulate(args: argparse.Namespace) -> int:
     min_t = float(np.min(res.tensions)) if res.tensions.size else float("nan")
     events = [{"kind": e.kind.value, "time": e.time, "index": e.index} for e in res.events]
     eq_pos = eq.state[0:2].tolist() if eq.state is not None else None
-    out = dict(json_header(args, params, omega0), q_ref=q.tolist(), start=list(args.start), duration=duration,
+    out = dict(json_header(args, model), q_ref=q.tolist(), start=list(args.start), duration=duration,
                outcome=v.outcome, termination=res.termination.value, final_time=float(t[-1]),
                final_position=X[-1, 0:2].tolist(), equilibrium_position=eq_pos, equilibrium_stable=eq.stable,
                slowest_eigenvalue=eq.slowest, observed_min_tension=min_t, amplitude_early=v.amplitude_early,
                amplitude_late=v.amplitude_late, growth_rate=v.growth_rate, window=v.window,
                settle_time_estimate=v.settle_time, events=events)
     chosen = "" if args.duration is not None else " (from the slowest mode)"
-    lines = [f"simulate: {_title(args, omega0)}, q_r={_fmt_xy(q)} m from {_fmt_xy(args.start)} m, "
+    lines = [f"simulate: {_title(model)}, q_r={_fmt_xy(q)} m from {_fmt_xy(args.start)} m, "
              f"{duration:.4g} s{chosen}: {v.words} at t={t[-1]:.2f} s",
              f"  model: {model_reason(eq)}"
              + (f", at {_fmt_xy(eq_pos)} m" if eq_pos else ""),
@@ -681,11 +705,11 @@ def run_simulate(args: argparse.Namespace) -> int:
     if args.plot:
         from .plots import plot_simulation
 
-        dom = _domain(args, params, omega0)
-        plot_simulation(args.plot, res, cl.winders, f"{_title(args, omega0)}, q_r = {_fmt_xy(q)} m: {v.words}",
+        dom = _domain(args, model)
+        plot_simulation(args.plot, res, cl.winders, f"{_title(model)}, q_r = {_fmt_xy(q)} m: {v.words}",
                         equilibrium=eq_pos, min_tension=args.min_tension, boundary=(dom.vertices, dom.kinds),
                         stable_image=dom.stable_q_eq,
                         dpi=args.dpi)
         _saved(args, lines)
-    emit(args, out, lines)
+    emit(args, out, lines, model)
     return 0

@@ -112,12 +112,13 @@ def run_continue(args: argparse.Namespace) -> int:
     from cdpr_stability.domain.problems import RAY_PARAM_NAMES, RayProblem
     from cdpr_stability.model import ClosedLoop, EquilibriumNotFoundError
 
-    params, omega0 = model_from_args(args)
+    model = model_from_args(args)
+    params, controller, omega0 = model.params, model.controller, model.omega0
     if args.range is not None and not args.range[0] < args.range[1]:
         print(f"cdpr-stability continue: error: argument --range: need LO < HI, got {args.range[0]:g} "
               f"{args.range[1]:g} (see --help)", file=sys.stderr)
         return EXIT_BAD_INPUT
-    cl = ClosedLoop(params, args.controller, omega0)
+    cl = ClosedLoop(params, controller, omega0)
     q_ref = np.array([args.x_r, args.y_r])
     r, phi = float(np.hypot(*q_ref)), float(np.arctan2(q_ref[1], q_ref[0]))
     try:
@@ -148,11 +149,11 @@ def run_continue(args: argparse.Namespace) -> int:
     special = [_special(sp, k, n_unstable) for sp in branch.special_points]
     losses = [(abs(v - start), v, kind) for v, kind in zip(interval or [], ends) if kind in ("LP", "H", "BP")]
     first_loss = None if not losses else {"kind": min(losses)[2], "value": min(losses)[1]}
-    result = json_header(args, params, omega0) | {
+    result = json_header(args, model) | {
         "q_ref": q_ref.tolist(), "free": args.free, "unit": unit, "start_value": start, "range": [lo, hi],
         "n_points": len(values), "termination": branch.termination.value if branch.termination else None,
         "special_points": special, "stable_interval": interval, "first_loss": first_loss}
-    lines = [f"{args.controller.upper()} ω0 = {omega0:g} rad/s at q_r = ({args.x_r:g}, {args.y_r:g}) m: "
+    lines = [f"{controller.upper()} ω0 = {omega0:g} rad/s at q_r = ({args.x_r:g}, {args.y_r:g}) m: "
              f"equilibrium continued in {args.free} [{unit}] from {start:g} over [{lo:g}, {hi:g}] "
              f"({len(values)} points, {result['termination']})"]
     for sp in special:
@@ -172,7 +173,7 @@ def run_continue(args: argparse.Namespace) -> int:
     if args.export:
         path = branch.to_npz(args.export) if args.export.lower().endswith(".npz") else branch.to_csv(args.export)
         lines.append(f"export: {path}")
-    emit(args, result, lines)
+    emit(args, result, lines, model)
     return 0
 
 
