@@ -73,7 +73,7 @@ def ray_cycles(cl: ClosedLoop, phi: float, *, max_points: int = 40, r_max: float
         raise NoHopfOnRayError(f"the first loss of stability on the ray φ={math.degrees(phi):g}° is "
                                f"{'none' if hopf is None else hopf.kind.value}, not a Hopf point")
     st = ContinuationSettings(max_points=max_points, init_step=0.005, max_step=max_step, bounds={"r": (0.0, r_max)})
-    lc = continue_limit_cycles(ray_problem(cl, phi), hopf, free="r", settings=st, amplitude=amplitude)
+    lc = continue_limit_cycles(ray_problem(cl, phi, vectorised=True), hopf, free="r", settings=st, amplitude=amplitude)
     cycles = []
     tau = np.arange(400) / 400.0                        # one period, uniform in time
     for pt in lc.points:

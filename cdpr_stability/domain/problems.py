@@ -179,15 +179,47 @@ class RayProblem:
             out[:, c] = dq[:, k] if k < 2 else Pq[:, 2 + phys.index(k)]
         return fv, A, out
 
-    def problem(self, r0: float = 0.0, x0: np.ndarray | None = None) -> ContinuationProblem:
-        """The engine's problem, started at (x0, r0) (default: the centre at rest, r = 0), r free."""
+    def f_many(self, X: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """f at every row of X (m, n): the model's array path, one pass over all rows (the limit
+        cycles' collocation points)."""
+        full = self._full(np.asarray(p, dtype=float))
+        return self.field.equations(full).rhs(np.asarray(X, dtype=float), full[0:2])
+
+    def f_and_jacobians_many(self, X: np.ndarray, p: np.ndarray, free=None
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(F, F_x, F_p[:, :, free]) at every row of X (m, n): f, ∂f/∂x and ∂f/∂q_r from one pass of the
+        model's array path, ∂f/∂(r, φ) = ∂f/∂q_r ∂q_r/∂(r, φ) (chain rule); a design column (index >= 2,
+        complex step through the synthesis) from :meth:`f_and_jacobians` row by row."""
+        X = np.asarray(X, dtype=float)
+        p = np.asarray(p, dtype=float)
+        ks = list(range(len(RAY_PARAM_NAMES))) if free is None else [int(k) for k in free]
+        full = self._full(p)
+        eq = self.field.equations(full)
+        F = eq.rhs(X, full[0:2])
+        A, Pq = eq.jacobians(X, full[0:2])
+        dq = Pq @ polar_reference(float(p[0]), float(p[1]))[1]         # (m, n, 2): columns r, φ
+        out = np.empty(F.shape + (len(ks),))
+        for c, k in enumerate(ks):
+            if k < 2:
+                out[:, :, c] = dq[:, :, k]
+            else:
+                out[:, :, c] = [self.f_and_jacobians(x, p, [k])[2][:, 0] for x in X]
+        return F, A, out
+
+    def problem(self, r0: float = 0.0, x0: np.ndarray | None = None, vectorised: bool = False) -> ContinuationProblem:
+        """The engine's problem, started at (x0, r0) (default: the centre at rest, r = 0), r free;
+        ``vectorised``: with :meth:`f_many` / :meth:`f_and_jacobians_many` (for limit cycles: one model
+        call for all collocation points; their construction-time check is not worth it elsewhere)."""
         p0 = np.array([r0, self.phi, self.cl.omega0, *self.cl.params.physical_tuple()])
         x0 = np.zeros(self.cl.n_states) if x0 is None else x0
+        many = dict(f_many=self.f_many, f_and_jacobians_many=self.f_and_jacobians_many) if vectorised else {}
         return ContinuationProblem(self.f, x0=x0, p0=p0, param_names=RAY_PARAM_NAMES, free="r", jac_x=self.jac_x,
                                    jac_p=self.jac_p, f_and_jacobians=self.f_and_jacobians,
-                                   name=f"cdpr-{self.cl.kind.value}-ray")
+                                   name=f"cdpr-{self.cl.kind.value}-ray", **many)
 
 
-def ray_problem(cl: ClosedLoop, phi: float, r0: float = 0.0, x0: np.ndarray | None = None) -> ContinuationProblem:
-    """:class:`RayProblem` (cl, φ) as the engine's problem, started at (x0, r0)."""
-    return RayProblem(cl, phi).problem(r0, x0)
+def ray_problem(cl: ClosedLoop, phi: float, r0: float = 0.0, x0: np.ndarray | None = None,
+                vectorised: bool = False) -> ContinuationProblem:
+    """:class:`RayProblem` (cl, φ) as the engine's problem, started at (x0, r0) (``vectorised``: see
+    :meth:`RayProblem.problem`)."""
+    return RayProblem(cl, phi).problem(r0, x0, vectorised)

@@ -121,3 +121,26 @@ def test_hopf_normal_form_cycles_with_the_vectorised_model_are_exact():
     for pt in lc.points[1:]:
         nontrivial = max(pt.eigenvalues, key=lambda m: abs(abs(m) - 1.0))
         assert abs(nontrivial) == pytest.approx(math.exp(-2 * pt.p[0] * pt.data["period"]), rel=1e-8)
+
+
+def test_the_cdpr_ray_problem_vectorised_forms_equal_its_scalar_ones():
+    """domain's RayProblem (PID, Table I, φ = 30°): f_many / f_and_jacobians_many at random states,
+    columns r, φ (chain rule on the array path) and ω0 (the scalar design column), row by row equal to
+    f / f_and_jacobians, and the problem built with them passes the construction check."""
+    from cdpr_stability.domain.problems import RayProblem
+    from cdpr_stability.model import CDPRParams, ClosedLoop
+
+    cl = ClosedLoop(CDPRParams(), "pid", 0.5)
+    rp = RayProblem(cl, math.radians(30.0))
+    X = 0.05 * np.random.default_rng(11).standard_normal((7, cl.n_states))
+    p = np.array([0.1, math.radians(30.0), cl.omega0, *cl.params.physical_tuple()])
+    F = rp.f_many(X, p)
+    Fj, A, P = rp.f_and_jacobians_many(X, p, [0, 1, 2])
+    for k in range(7):
+        f, a, pk = rp.f_and_jacobians(X[k], p, [0, 1, 2])
+        np.testing.assert_allclose(F[k], rp.f(X[k], p), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(Fj[k], f, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(A[k], a, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(P[k], pk, rtol=1e-10, atol=1e-12)
+    pb = rp.problem(vectorised=True)
+    assert pb.f_many(X, pb.p0).shape == X.shape
