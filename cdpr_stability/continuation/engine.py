@@ -57,6 +57,7 @@ returns a :class:`StepOutcome` (its points, or why the run ends).
 from __future__ import annotations
 
 import math
+import operator
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -214,7 +215,9 @@ class StepOutcome:
 @dataclass(slots=True, eq=False)
 class _Corrected:
     """A converged step: the corrector's result, the tangent and ``det([J; t^T])`` at its point,
-    the chord ``dz`` from the last accepted point and its length, and whether it was extrapolated."""
+    the chord ``dz`` from the last accepted point and its length, and whether it was extrapolated.
+    One per tracer, filled anew by every step's :meth:`CurveTracer._correct` (the step has used it
+    up before the next one: no allocation per step)."""
 
     correction: Correction
     tangent: np.ndarray
@@ -246,15 +249,27 @@ class CurveTracer:
         self.events += [UserFunctionEvent(system, name, g) for name, g in settings.user_functions.items()]
         self.events += [ParameterBoundEvent(system, k, bound) for k, name in enumerate(system.free)
                         for bound in settings.bounds.get(name, (-np.inf, np.inf)) if np.isfinite(bound)]
+        # the events' values at a point: those with an analysis key read from analysis.tests in one
+        # C-level pass (map), the others by their value() (the events are fixed from here on)
+        self._event_keys = [event.analysis_key for event in self.events]
+        self._event_nans = [math.nan] * len(self.events)
+        self._event_zeros = [0.0] * len(self.events)
+        self._unkeyed_events = [(i, event) for i, event in enumerate(self.events) if event.analysis_key is None]
         self._stop_kinds = frozenset(settings.stop_at)
         # a corrected point farther than 2 h + this from the last one jumped to another branch
         self._jump_slack = 10 * settings.var_tol
-        # per-run constants of the step, bound once (a step reads them a few dozen times)
+        # per-run constants of the step, bound once: the step reads them from these tuples into
+        # locals (a step is ~50 us, and a few dozen attribute look-ups cost ~1 us of it)
         self._corrector = (system.residual_jacobian, system.residual)
         self._tolerances = (settings.fun_tol, settings.var_tol, settings.max_corr_iters, settings.max_newton_iters)
         self._posterior = bool(system.posterior_convergence)
         self._chord_start = bool(system.chord_start)
+        self._min_tangent_cos = settings.min_tangent_cos
+        self._quarter_var_tol = 0.25 * settings.var_tol
+        self._remaps = bool(system.remaps)
+        self._closed_tol, self._detect_closed = settings.closed_tol, settings.detect_closed
         self._step_growth = (settings.easy_iters, settings.step_increase, settings.max_step)
+        self._corrected = _Corrected(None, None, math.nan, None, math.nan, False)
 
     def __iter__(self) -> Iterator[BranchPoint]:
         if self._done:
@@ -377,6 +392,14 @@ class CurveTracer:
         self.branch.message = str(err)
         self.branch.points[-1].label = "EP"
 
+    def _event_values(self, z: np.ndarray, analysis: Analysis) -> list[float]:
+        """``[psi_e(z) for e in events]`` at an accepted point: ``analysis.tests.get(e.analysis_key, nan)``
+        for an event with an analysis key (all of them in one pass), ``e.value(z, analysis)`` otherwise."""
+        values = list(map(analysis.tests.get, self._event_keys, self._event_nans))
+        for i, event in self._unkeyed_events:
+            values[i] = event.value(z, analysis)
+        return values
+
     def start(self) -> StepState:
         """The state at the start point ``z0``: its Jacobian, tangent (oriented along ``t0``),
         analysis and event values; the point itself is ``state.first`` (label EP)."""
@@ -392,8 +415,7 @@ class CurveTracer:
         if history is not None:
             history.push(z, 0.0)
         deadline = time.monotonic() + settings.max_time_s if settings.max_time_s is not None else None
-        return StepState(z=z, tangent=t, jacobian=J, analysis=analysis,
-                         event_values=[event.value(z, analysis) for event in self.events],
+        return StepState(z=z, tangent=t, jacobian=J, analysis=analysis, event_values=self._event_values(z, analysis),
                          step_size=settings.init_step, first=first, z_start=z.copy(), t_start=t.copy(),
                          history=history, chord_start=self._chord_start, deadline=deadline)
 
@@ -402,23 +424,28 @@ class CurveTracer:
         (retrying with smaller steps), locate the crossings of the events between the two points,
         test for a closed curve, and accept the new point -- ``state`` then describes it -- unless
         the run ends in this step (a terminal or ``stop_at`` crossing, a closed curve, a failure)."""
-        system = self.system
         corrected = self._correct(state)
-        if isinstance(corrected, StepOutcome):
+        if corrected.__class__ is StepOutcome:
             return corrected
         correction = corrected.correction
+        z_new = correction.z
         # where the Jacobian was evaluated (the analysis differences against it): less than var_tol
         # from the point
-        z_evaluated = correction.z_eval if correction.z_eval is not None else correction.z
-        analysis_new = system.analyse_step(z_evaluated, correction.J, corrected.tangent, corrected.det)
-        values_new = []
-        crossed = []
-        for event, value in zip(self.events, state.event_values):
-            value_new = event.value(correction.z, analysis_new)
-            values_new.append(value_new)
-            # (psi_a psi_b <= 0 is necessary for every event's crossing: the cheap test first)
-            if value * value_new <= 0.0 and event.crossed(value, value_new):
-                crossed.append((event, value, value_new))
+        z_evaluated = correction.z_eval
+        if z_evaluated is None:
+            z_evaluated = z_new
+        analysis_new = self.system.analyse_step(z_evaluated, correction.J, corrected.tangent, corrected.det)
+        # (self._event_values inlined: a call less per step)
+        values_new = list(map(analysis_new.tests.get, self._event_keys, self._event_nans))
+        for i, event in self._unkeyed_events:
+            values_new[i] = event.value(z_new, analysis_new)
+        values = state.event_values
+        crossed = None
+        # psi_a psi_b <= 0 is necessary for every event's crossing: tested for all events at once in
+        # C (map; a NaN product is no crossing), and only then event by event with event.crossed
+        if any(map(operator.le, map(operator.mul, values, values_new), self._event_zeros)):
+            crossed = [(event, value, value_new) for event, value, value_new in zip(self.events, values, values_new)
+                       if value * value_new <= 0.0 and event.crossed(value, value_new)]
         crossings, terminal = self._crossings(state, corrected, crossed) if crossed else ((), None)
         s_closed = self._closed_at(state, corrected)
         if terminal is None and s_closed is None and not crossings:
@@ -473,21 +500,21 @@ class CurveTracer:
         with the tangent and fresh Newton when the extrapolation / chord start was used, else at
         ``h * step_decrease``.  Returns the converged step, or the outcome ending the run (time limit,
         step too small); ``state.step_size``, ``extrapolate`` and ``chord_start`` follow the retries."""
-        system, settings = self.system, self.settings
-        z, t, history = state.z, state.tangent, state.history
+        z, t, h = state.z, state.tangent, state.step_size
         residual_jacobian, residual = self._corrector
         fun_tol, var_tol, max_corr, max_newton = self._tolerances
         tries = 0
         reason = ""
         while True:
-            if state.deadline is not None and time.monotonic() > state.deadline:
+            deadline = state.deadline
+            if deadline is not None and time.monotonic() > deadline:
+                system = self.system
                 x, p = system.split(z)
-                err = TimeLimitError(settings.max_time_s, x=x, p=p, free_value=system.free_values(z),
+                err = TimeLimitError(self.settings.max_time_s, x=x, p=p, free_value=system.free_values(z),
                                      steps=state.n_regular)
                 return StepOutcome(termination=TerminationReason.TIME_LIMIT, error=err)
-            h = state.step_size
-            extrapolated = state.extrapolate and tries == 0 and history.ready
-            z_predicted = history(state.arclength + h) if extrapolated else z + h * t
+            extrapolated = state.extrapolate and tries == 0 and state.history.ready
+            z_predicted = state.history(state.arclength + h) if extrapolated else z + h * t
             J_chord = state.jacobian if state.chord_start else None
             correction = moore_penrose(residual_jacobian, residual, z_predicted, t, fun_tol, var_tol, max_corr,
                                        max_newton, J_chord, self._posterior)
@@ -498,12 +525,19 @@ class CurveTracer:
                 chord = correction.z - z
                 length = norm(chord)
                 cos_turn = t_new.dot(t)
-                if cos_turn < settings.min_tangent_cos:
+                if cos_turn < self._min_tangent_cos:
                     reason = f"tangent turned by {np.degrees(np.arccos(np.clip(cos_turn, -1, 1))):.1f} deg"
                 elif length > 2.0 * h + self._jump_slack:
                     reason = f"corrected point jumped {length:.2e} for step {h:.2e}"
                 else:
-                    return _Corrected(correction, t_new, det_t, chord, length, extrapolated)
+                    corrected = self._corrected
+                    corrected.correction = correction
+                    corrected.tangent = t_new
+                    corrected.det = det_t
+                    corrected.chord = chord
+                    corrected.length = length
+                    corrected.extrapolated = extrapolated
+                    return corrected
             else:
                 reason = correction.reason
             if extrapolated or J_chord is not None:
@@ -512,8 +546,10 @@ class CurveTracer:
                 state.chord_start = False
                 continue
             tries += 1
+            settings = self.settings
             state.step_size = h = h * settings.step_decrease
             if h < settings.min_step or tries > settings.max_retries:
+                system = self.system
                 x, p = system.split(z)
                 err = StepSizeTooSmallError(x=x, p=p, step=h, free_value=system.free_values(z),
                                             reason=f"{reason} (after {tries} attempts)")
@@ -552,17 +588,19 @@ class CurveTracer:
         ``|z + tau c - z_start| < closed_tol``, once the run has left the start's neighbourhood and with
         ``t_start . t_new > 0`` (``None``: it does not).  Keeps ``state.start_distance_bound`` a lower
         bound of ``|z_new - z_start|`` (``d_new >= d_old - L``, exact every few steps)."""
-        closed_tol = self.settings.closed_tol
+        closed_tol = self._closed_tol
         length = corrected.length
         tol = closed_tol if closed_tol is not None else 0.25 * length + self._jump_slack
         # |z_new - z_start|, or a lower bound of it by the triangle inequality while that keeps the
-        # start point out of reach: an exact distance every few steps only
+        # start point out of reach (distance > max(L + tol, 3 max(longest chord, L))): an exact
+        # distance every few steps only
         distance = state.start_distance_bound - length
         left = state.left_start
-        if not left or distance <= max(length + tol, 3.0 * max(state.longest_chord, length)):
+        longest = state.longest_chord
+        if not left or distance <= length + tol or distance <= 3.0 * (longest if longest > length else length):
             distance = norm(corrected.correction.z - state.z_start)
         state.start_distance_bound = distance
-        if not (left and self.settings.detect_closed):
+        if not (left and self._detect_closed):
             return None
         # the chord lies within its length of z_new: only then can it pass within tol of z_start
         if distance <= length + tol and state.t_start @ corrected.tangent > 0:
@@ -579,7 +617,6 @@ class CurveTracer:
         ``s <- s + L`` (chord length), the extrapolation history and predictor choice, the chord start,
         and ``h <- min(h step_increase, max_step)`` after a correction of at most ``easy_iters``
         iterations."""
-        system = self.system
         correction = corrected.correction
         z_new, J_new, t_new, iterations = correction.z, correction.J, corrected.tangent, correction.iterations
         length = corrected.length
@@ -588,7 +625,7 @@ class CurveTracer:
         # then the posterior test accepts it outright (one evaluation) -- a chord start would
         # spend a residual and a solve on a correction it does not need
         state.chord_start = self._chord_start and not (
-            self._posterior and correction.first_correction < 0.25 * self.settings.var_tol)
+            self._posterior and correction.first_correction < self._quarter_var_tol)
         history = state.history
         if history is not None:
             history.push(z_new, arclength)
@@ -598,17 +635,18 @@ class CurveTracer:
                 state.extrapolate = True
         point = self._point(z_new, analysis_new, arclength)
         state.n_regular += 1
-        system.accept(z_evaluated, J_new, t_new, analysis_new)
+        self.system.accept(z_evaluated, J_new, t_new, analysis_new)
         state.z, state.tangent, state.jacobian, state.analysis = z_new, t_new, J_new, analysis_new
         state.event_values = values_new
-        if system.remaps:
-            mapping = system.remap(z_new)
+        if self._remaps:
+            mapping = self.system.remap(z_new)
             if mapping is not None:
                 self._follow_remap(state, mapping)
-        if length > state.longest_chord:
-            state.longest_chord = length
+        longest_chord = state.longest_chord
+        if length > longest_chord:
+            state.longest_chord = longest_chord = length
         if not state.left_start:
-            state.left_start = state.start_distance_bound > 3.0 * state.longest_chord
+            state.left_start = state.start_distance_bound > 3.0 * longest_chord
         easy_iters, grow, max_step = self._step_growth
         if iterations <= easy_iters:
             state.step_size = min(state.step_size * grow, max_step)

@@ -165,12 +165,16 @@ class Crossing:
 class SignChangeEvent:
     """A scalar function ``psi`` along the curve, watched for sign changes (module docstring).
 
-    The driver evaluates :meth:`value` at every accepted point, tests :meth:`crossed` on the values at
+    The driver evaluates :meth:`value` at every accepted point (an event with an ``analysis_key``: the
+    analysis's test value of that name, read directly), tests :meth:`crossed` on the values at
     the two ends of each step and locates the zero with :meth:`value_on_curve`; then :meth:`located`
     turns the located point into a :class:`Crossing` (or rejects it), and :meth:`location_failed`
     decides what a failed location gives."""
 
     kind: str = "?"
+    # not None: ``value(z, analysis) == analysis.tests.get(analysis_key, nan)`` -- the driver then reads
+    # it from the analysis itself, all such events at once, without calling :meth:`value`
+    analysis_key: str | None = None
     terminal = False             # a crossing ends the run (and cuts the step's later crossings)
     full_jacobian = False        # value_on_curve needs every row of J exact (CurveSystem.test_needs_full_jacobian)
     reevaluated_after_remap = True   # value recomputed when the curve's discretisation changes
@@ -207,7 +211,7 @@ class BifurcationTestEvent(SignChangeEvent):
 
     def __init__(self, system: "CurveSystem", kind: str) -> None:
         self.system = system
-        self.kind = kind
+        self.kind = self.analysis_key = kind
         self.full_jacobian = bool(system.test_needs_full_jacobian(kind))
 
     def value(self, z, analysis):
