@@ -6,7 +6,11 @@ and rejection radii): where the stability boundary is one closed star-shaped cur
 :func:`.boundary.compute_stability_boundary` (the fold / Hopf curve in the (x_r, y_r) plane) clipped to the
 usable domain U = S ∩ T ∩ W by :func:`.usable.compute_usable` (path ``traced``); otherwise (stability kept up
 to the workspace's limit, a curve leaving the triangle or running into a winder, the engine failing) the
-ray-built domain :func:`.radial.compute_ray_domain` (path ``rays``).  Every level lists the kinds of its usable
+ray-built domain :func:`.radial.compute_ray_domain` (path ``rays``).  The curve is traced first; the
+precheck's march (:func:`.radial.stability_reaches_workspace`) runs only where the curve cannot answer
+it (:func:`curve_inside_workspace`), and the usable clipping needs no march where no tension floor is set
+and the curve's equilibria are well inside the triangle (:func:`.usable.clipping_impossible`): a traced
+level costs its trace (~0.07 s), as before the usable domains.  Every level lists the kinds of its usable
 boundary in angular order (fold / Hopf / branch point / tension / workspace); the isoline ``q_ref`` is the
 stability boundary (traced path) or the part of it the rays verified, capped at r* (rays path).  The
 levels are independent, so they are spread over the processes (one task per level, results returned in
@@ -27,9 +31,14 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..continuation import ContinuationError
 from ..model import CDPRParams, ClosedLoop
-from .boundary import compute_stability_boundary
+from ..model.geometry import edge_distances
+from .boundary import BoundaryError, StabilityBoundary, compute_stability_boundary
+from .certify import connected_equilibria
 from .kinds import BoundaryKind, ray_direction
+from .radial import WINDER_BAND, compute_ray_domain, stability_reaches_workspace
+from .usable import NonStarShapedDomainError, compute_usable, polygon_area
 
 #: θ grid and march step of each level's usable domain: the domain artefact's march step, a third of its
 #: θ grid (for the level's kinds and the figure; the corners where the kind switches are solved or
@@ -53,32 +62,57 @@ def kinds_in_order(kinds) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def _level_domain(cl: ClosedLoop, gamma_min: float) -> dict:
-    """One level's stability isoline and usable boundary (module docstring: the traced or the rays path)."""
-    from ..continuation import ContinuationError
-    from .boundary import BoundaryError
-    from .radial import compute_ray_domain, stability_reaches_workspace
-    from .usable import NonStarShapedDomainError, compute_usable, polygon_area
+def curve_inside_workspace(cl: ClosedLoop, b: StabilityBoundary) -> bool:
+    """Whether the traced curve answers :func:`.radial.stability_reaches_workspace` (None) by itself: every
+    vertex's reference strictly inside the triangle, every vertex's equilibrium off the edges by more than
+    the march's edge tolerance (1e-6·size) and off the winders by more than its :data:`.radial.WINDER_BAND`.
+    Traced from the first loss of stability on a ray (the ray oracle), the closed curve is where each ray
+    loses it; inside the triangle, and with its equilibria where the march would not call the loss the
+    workspace's, no ray stays stable up to the workspace's limit.  False: the march decides (it is run)."""
+    W = np.asarray(cl.winders, float)
+    size = float(np.max(np.hypot(*W.T)))
+    X = np.asarray(b.q_eq, float)
+    to_winder = np.hypot(X[:, None, 0] - W[None, :, 0], X[:, None, 1] - W[None, :, 1])
+    return bool(np.min(edge_distances(b.q_ref, W)) > 0 and np.min(edge_distances(X, W)) > 1e-6 * size
+                and np.min(to_winder) > WINDER_BAND * size)
 
+
+def _rays_reason(cl: ClosedLoop, why: Exception) -> Exception:
+    """Why a level takes the rays path: the stability reaching the workspace when it does (the precheck's
+    finding comes first, as in :func:`.artifact.compute_domain`), else ``why`` (the trace's failure)."""
+    reaches = stability_reaches_workspace(cl)
+    return BoundaryError(reaches) if reaches is not None else why
+
+
+def _rays_level(cl: ClosedLoop, gamma_min: float, why: Exception) -> dict:
+    rd = compute_ray_domain(cl, n_theta=N_THETA, gamma_min=gamma_min, dr=DR)
+    e = ray_direction(rd.theta)
+    q_stable = rd.r_stable_cap[:, None] * e
+    X, _ok = connected_equilibria(cl, q_stable * (1 - 1e-9), n_steps=12)
+    usable = rd.r[:, None] * e
+    return dict(path="rays", rays_because=f"{type(why).__name__}: {why}", curve="rays", closed=True,
+                star_shaped=True, q_ref=q_stable, q_eq=X[:, 0:2].copy(), kinds=rd.stable_kinds.copy(),
+                area=polygon_area(q_stable), usable_q_ref=usable, usable_kinds=rd.kinds.copy(),
+                usable_area=polygon_area(usable), codim2=[])
+
+
+def _level_domain(cl: ClosedLoop, gamma_min: float) -> dict:
+    """One level's stability isoline and usable boundary (module docstring: the traced or the rays path).
+
+    The curve is traced first (~0.1 s); the precheck's march (:func:`.radial.stability_reaches_workspace`)
+    runs only where the curve does not answer it (:func:`curve_inside_workspace`) or the level goes to the
+    rays anyway (for its reason), so the path and the reason are those of precheck-then-trace."""
     try:
+        b = compute_stability_boundary(cl, detect_gh=False)
+    except (BoundaryError, ContinuationError) as why:
+        return _rays_level(cl, gamma_min, _rays_reason(cl, why))
+    if not b.star_shaped:
+        why = NonStarShapedDomainError("the stability boundary is not star-shaped about the centre")
+        return _rays_level(cl, gamma_min, _rays_reason(cl, why))
+    if not curve_inside_workspace(cl, b):
         reaches = stability_reaches_workspace(cl)
         if reaches is not None:
-            raise BoundaryError(reaches)
-        b = compute_stability_boundary(cl, detect_gh=False)
-        if not b.star_shaped:
-            raise NonStarShapedDomainError("the stability boundary is not star-shaped about the centre")
-    except (BoundaryError, ContinuationError, NonStarShapedDomainError) as why:
-        from .certify import connected_equilibria
-
-        rd = compute_ray_domain(cl, n_theta=N_THETA, gamma_min=gamma_min, dr=DR)
-        e = ray_direction(rd.theta)
-        q_stable = rd.r_stable_cap[:, None] * e
-        X, _ok = connected_equilibria(cl, q_stable * (1 - 1e-9), n_steps=12)
-        usable = rd.r[:, None] * e
-        return dict(path="rays", rays_because=f"{type(why).__name__}: {why}", curve="rays", closed=True,
-                    star_shaped=True, q_ref=q_stable, q_eq=X[:, 0:2].copy(), kinds=rd.stable_kinds.copy(),
-                    area=polygon_area(q_stable), usable_q_ref=usable, usable_kinds=rd.kinds.copy(),
-                    usable_area=polygon_area(usable), codim2=[])
+            return _rays_level(cl, gamma_min, BoundaryError(reaches))
     u, _scan = compute_usable(cl, b, n_theta=N_THETA, gamma_min=gamma_min, dr=DR)
     return dict(path="traced", curve=b.curve_kind, closed=b.closed, star_shaped=b.star_shaped, q_ref=b.q_ref,
                 q_eq=b.q_eq, kinds=b.kinds, area=polygon_area(b.q_ref), usable_q_ref=u.vertices,

@@ -4,7 +4,8 @@ S is traced by continuation (:mod:`.boundary`); it must be star-shaped about the
 ray crosses the closed polyline once, :func:`.boundary.ray_crossings`), otherwise
 :class:`NonStarShapedDomainError` is raised — a radial description would then be wrong, and the
 monitor refuses every reference while it has no domain (fail-safe).  T and W are found as the FIRST
-violation along each ray of the connected branch.  U is described by the radial function
+violation along each ray of the connected branch (no march where neither can bind before S ends:
+:func:`clipping_impossible`, closed form on the traced curve's equilibria).  U is described by the radial function
   r_U(θ) = min(r_S(θ), r_T(θ), r_W(θ)),  kind(θ) = argmin,
 on a θ grid = uniform grid ∪ polar angles of the stability-boundary vertices (cusps and the
 continuation's own vertices kept exactly) ∪ the corners where the binding constraint switches.
@@ -180,7 +181,11 @@ def _active(cl: ClosedLoop, kind: int, theta: float, r: float, gamma_min: float)
 # ----------------------------------------------------------------------------- usable domain
 def _radial_min(cl, b, theta, gamma_min, dr):
     r_s = polyline_radial(b.q_ref, theta)
-    scan = scan_feasibility(cl, theta, r_cap=r_s, dr=dr, gamma_min=gamma_min)
+    if clipping_impossible(cl, b, gamma_min):
+        inf = np.full(theta.size, np.inf)
+        scan = RadialScan(theta, inf, inf.copy(), r_s.copy())
+    else:
+        scan = scan_feasibility(cl, theta, r_cap=r_s, dr=dr, gamma_min=gamma_min)
     r_t = np.where(scan.r_tension <= r_s, scan.r_tension, np.inf)
     r_w = np.where(scan.r_workspace <= r_s, scan.r_workspace, np.inf)
     stack = np.stack([r_s, r_t, r_w])
@@ -224,10 +229,50 @@ def _corners(cl, b, theta, r, kinds, gamma_min):
     return out
 
 
+#: The workspace test on the boundary's equilibria keeps this margin [relative to the triangle's size] on
+#: top of twice the largest step between consecutive ones (the chords' equilibria lie between them)
+CLIP_MARGIN = 1e-3
+
+
+def torque_sum_is_constant(cl: ClosedLoop) -> bool:
+    """Whether Σ_k Γ_k(x, q_r) is one positive constant (three cables).  Γ is affine in (x, q_r), so it is
+    checked exactly (to rounding) at the centre and at each unit vector of (x, q_r): for the designed
+    controllers Γ = C_moy·1 + P(…) with P = −pinv(J0ᵀ), whose range is orthogonal to 1 (Σ Γ_k = 3 C_moy)."""
+    n = cl.n_states
+    if cl.winders.shape[0] != 3:
+        return False
+    Z = np.vstack([np.zeros(n + 2), np.eye(n + 2)])
+    total = np.sum(cl.winding_torques(Z[:, :n], Z[:, n:]), axis=1)
+    return bool(total[0] > 0 and np.all(np.abs(total - total[0]) <= 1e-12 * abs(total[0])))
+
+
+def clipping_impossible(cl: ClosedLoop, b: StabilityBoundary, gamma_min: float) -> bool:
+    """Whether neither the tension floor nor the workspace can bind anywhere inside the traced boundary
+    (then U = S and no ray needs marching), decided in closed form on the boundary's equilibria:
+
+    * at an equilibrium (q̇ = 0) the cables balance, Σ_k Γ_k u_k(x) = 0; inside the triangle Δ the three
+      directions u_k positively span the plane, so Γ = λ n(x) with n(x) > 0 the null vector, and with
+      Σ_k Γ_k a positive constant (:func:`torque_sum_is_constant`) λ > 0: Γ_k > 0 ⇔ x ∈ int Δ, so a floor
+      Γ_min ≤ 0 binds only where the workspace W(x) = min_j edge_j(x) ≤ 0 does;
+    * W > CLIP_MARGIN·size + 2 max_k |x_{k+1} − x_k| at every vertex equilibrium x_k (the chords' equilibria
+      lie within a step of them): x(∂S) ⊂ int Δ.  The equilibrium is single-valued in q_r along the
+      connected branch and continuous on S, so x(S) is the disc bounded by x(∂S), inside the convex Δ:
+      no ray meets W ≤ 0 before r_S.
+    False (the rays are marched, :func:`.feasibility.scan_feasibility`) whenever either does not hold."""
+    if gamma_min > 0 or not torque_sum_is_constant(cl):
+        return False
+    X = np.asarray(b.q_eq, dtype=float)
+    size = float(np.max(np.hypot(*np.asarray(cl.winders, float).T)))
+    step = float(np.max(np.hypot(*(np.roll(X, -1, axis=0) - X).T))) if len(X) > 1 else np.inf
+    return bool(np.min(edge_distances(X, cl.winders)) > CLIP_MARGIN * size + 2.0 * step)
+
+
 def compute_usable(cl: ClosedLoop, b: StabilityBoundary, *, n_theta: int = 720, gamma_min: float = 0.0,
                    dr: float = 0.004, refine_corners: bool = True) -> tuple[UsableDomain, RadialScan]:
     """r_U on θ = uniform(n_theta) ∪ boundary vertex angles ∪ exact corners (see the module docstring).
-    ``gamma_min`` is a winding torque [N m] (tension × R)."""
+    ``gamma_min`` is a winding torque [N m] (tension × R).  Where :func:`clipping_impossible` (no tension
+    floor, the boundary's equilibria well inside the triangle) U = S on that grid without a march: the
+    scan returned then has r_tension = r_workspace = inf and r_end = r_S."""
     if not b.star_shaped:
         raise NonStarShapedDomainError(
             f"the {b.curve_kind} boundary of the stable set is not star-shaped about the centre "
