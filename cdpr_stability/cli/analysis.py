@@ -37,21 +37,22 @@ FIELD_OPTION["omega0"] = "--omega0"
 FIELD_OPTION["winders"] = "--params (winders)"
 COMMON_JSON_KEYS = ("controller (pd|pid), omega0 [rad/s], params {m [kg], inertia [kg m²], radius [m], b [N s/m], "
                     "xi [-], c_moy [N m], winders [[x, y] m]}, min_tension [N] (the requested minimum)")
-def _plot_file(text: str) -> str:
-    if not text.lower().endswith((".png", ".svg")):
-        raise argparse.ArgumentTypeError(f"plot file must end in .png or .svg, got {text!r}")
-    # a figure is written where asked, never into folders created on the way
-    if not Path(text).expanduser().parent.is_dir():
-        raise argparse.ArgumentTypeError(f"the folder of {text!r} does not exist")
-    return text
 
 
-def _export_file(text: str) -> str:
-    if not text.lower().endswith((".csv", ".npz")):
-        raise argparse.ArgumentTypeError(f"export file must end in .csv or .npz, got {text!r}")
-    if not Path(text).expanduser().parent.is_dir():
-        raise argparse.ArgumentTypeError(f"the folder of {text!r} does not exist")
-    return text
+def _output_file(kind: str, suffixes: tuple[str, ...]):
+    """An argparse type for a file the command writes: one of ``suffixes``, in a folder that exists."""
+    def check(text: str) -> str:
+        if not text.lower().endswith(suffixes):
+            raise argparse.ArgumentTypeError(f"{kind} file must end in {' or '.join(suffixes)}, got {text!r}")
+        # a file is written where asked, never into folders created on the way
+        if not Path(text).expanduser().parent.is_dir():
+            raise argparse.ArgumentTypeError(f"the folder of {text!r} does not exist")
+        return text
+    return check
+
+
+_plot_file = _output_file("plot", (".png", ".svg"))
+_export_file = _output_file("export", (".csv", ".npz"))
 
 
 def count(text: str) -> int:
