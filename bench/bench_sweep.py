@@ -4,11 +4,14 @@
     PYTHONPATH=. .venv/bin/python bench/bench_sweep.py [--repeat 3] [--levels 20] [--baseline REV | --no-baseline]
 
 For each controller (PID: ω0 in [0.2, 0.65], PD: [0.1, 1.0], ``--levels`` equally spaced levels):
-wall time of the whole sweep on 1 and 2 workers (best of ``--repeat``), the 2-core/1-core ratio, the
-summed per-level compute time and the time per level; then the wall time vs the number of levels
-(2 workers).  ``--baseline REV`` (default: 8c4b04f, the tree before the engine speed-ups of this
-series) exports ``cdpr_stability/`` at that commit with ``git archive`` into a temporary directory
-and times the same sweep there in a subprocess, in the same run (no assertion on times: a report).
+wall time of the whole sweep on 1 and 2 workers, the 2-core/1-core ratio, its CPU time (this process
+and the pool's workers, ``RUSAGE_CHILDREN``) and the CPU time per level, also per path (traced / rays,
+1 core), each the best of ``--repeat`` runs; then the wall time vs the number of levels (2 workers).
+``--baseline REV`` (default: 8c4b04f, the tree before the engine speed-ups of this series) exports
+``cdpr_stability/`` at that commit with ``git archive`` into a temporary directory and times the same
+sweeps there, each in its own subprocess, alternated with the current tree's within each repetition
+(a change of the machine's load hits both); the area of the levels both trace is compared (no
+assertion on times: a report).
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
+
+import numpy as np
 
 from cdpr_stability.rosenv import child_environment
 
@@ -29,32 +33,64 @@ RANGES = {"pid": (0.2, 0.65), "pd": (0.1, 1.0)}
 DEFAULT_BASELINE = "8c4b04f"
 
 _CHILD = r"""
-import json, sys, time
+import json, resource, sys, time
 import numpy as np
 from cdpr_stability.domain import sweep as sw
 from cdpr_stability.model import CDPRParams
-kind, lo, hi, levels, workers, repeat = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]), int(sys.argv[6])
+kind, lo, hi, levels, workers = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
 om = np.linspace(lo, hi, levels)
-best = None
-for _ in range(repeat):
-    t0 = time.perf_counter()
-    out = sw.sweep_omega0(CDPRParams(), kind, om, max_workers=workers)
-    wall = time.perf_counter() - t0
-    if best is None or wall < best[0]:
-        best = (wall, sum(r.get("elapsed_s", 0.0) for r in out), sum("error" in r for r in out),
-                [float(r.get("area", float("nan"))) for r in out])
-print(json.dumps({"wall": best[0], "cpu": best[1], "errors": best[2], "areas": best[3]}))
+level_cpu = {}
+real_one = sw._one
+
+def timed_one(job):
+    # CPU time of one level (the 1-worker sweep runs the levels in this process)
+    c0 = time.process_time()
+    out = real_one(job)
+    level_cpu[job[2]] = time.process_time() - c0
+    return out
+
+sw._one = timed_one
+children = lambda: sum(getattr(resource.getrusage(resource.RUSAGE_CHILDREN), f) for f in ("ru_utime", "ru_stime"))
+c0, k0, t0 = time.process_time(), children(), time.perf_counter()
+out = sw.sweep_omega0(CDPRParams(), kind, om, max_workers=workers)
+wall = time.perf_counter() - t0
+# the pool's workers are joined when the sweep returns: their CPU time is in RUSAGE_CHILDREN
+cpu = time.process_time() - c0 + children() - k0
+print(json.dumps({"wall": wall, "cpu": cpu, "errors": sum("error" in r for r in out),
+                  "areas": [float(r.get("area", float("nan"))) for r in out],
+                  "paths": [r.get("path", "traced") for r in out],
+                  "level_cpu": [level_cpu.get(float(w), float("nan")) for w in om]}))
 """
 
 
-def run_sweep(pythonpath: str, kind: str, levels: int, workers: int, repeat: int) -> dict:
+def _by_path(r: dict) -> str:
+    """'n traced, s/level; n rays, s/level' of one sweep (a tree without paths: every level traced)."""
+    out = []
+    for path in ("traced", "rays"):
+        t = [s for s, p in zip(r["level_cpu"], r["paths"]) if p == path]
+        out.append(f"{len(t)}, {sum(t) / len(t):.3f}" if t else "0, -")
+    return "; ".join(out)
+
+
+def run_sweep(pythonpath: str, kind: str, levels: int, workers: int) -> dict:
     lo, hi = RANGES[kind]
     env = dict(child_environment(0), PYTHONPATH=pythonpath)
-    proc = subprocess.run([sys.executable, "-c", _CHILD, kind, str(lo), str(hi), str(levels), str(workers), str(repeat)],
+    proc = subprocess.run([sys.executable, "-c", _CHILD, kind, str(lo), str(hi), str(levels), str(workers)],
                           capture_output=True, text=True, env=env, cwd=pythonpath)
     if proc.returncode != 0:
         raise RuntimeError(proc.stderr[-2000:])
     return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def best_of(runs: list[dict]) -> dict:
+    """The best wall time and the best CPU time of repeated runs (each its own minimum), the rest
+    (areas, paths, per-level CPU: the minimum per level) from the runs."""
+    out = dict(runs[0])
+    out["wall"] = min(r["wall"] for r in runs)
+    out["cpu"] = min(r["cpu"] for r in runs)
+    out["errors"] = max(r["errors"] for r in runs)
+    out["level_cpu"] = np.nanmin(np.array([r["level_cpu"] for r in runs], dtype=float), axis=0).tolist()
+    return out
 
 
 def export_tree(rev: str) -> pathlib.Path:
@@ -75,33 +111,48 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     kinds = args.kinds.split(",")
     base = None if args.no_baseline else export_tree(args.baseline)
-    hdr = f"{'impl':<10} {'ctrl':<4} {'levels':>6} {'1 core s':>9} {'2 cores s':>10} {'2c/1c':>6} {'cpu s':>7} {'s/level':>8} {'errors':>6}"
+    hdr = (f"{'impl':<10} {'ctrl':<4} {'levels':>6} {'1 core s':>9} {'2 cores s':>10} {'2c/1c':>6} {'cpu 1c s':>8} "
+           f"{'cpu 2c s':>8} {'cpu/level':>9} {'errors':>6}  traced: n, cpu s/level; rays: n, cpu s/level")
     print(hdr)
     print("-" * len(hdr))
-    res = {}
     impls = [("current", str(ROOT))] + ([(f"@{args.baseline}", str(base))] if base else [])
-    for name, path in impls:
+    runs: dict = {}
+    # the implementations alternate within each repetition: a change of the machine's load hits both
+    for _ in range(args.repeat):
+        for name, path in impls:
+            for kind in kinds:
+                for workers in (1, 2):
+                    runs.setdefault((name, kind, workers), []).append(run_sweep(path, kind, args.levels, workers))
+    res = {}
+    for name, _path in impls:
         for kind in kinds:
-            r1 = run_sweep(path, kind, args.levels, 1, args.repeat)
-            r2 = run_sweep(path, kind, args.levels, 2, args.repeat)
+            r1, r2 = best_of(runs[(name, kind, 1)]), best_of(runs[(name, kind, 2)])
             res[(name, kind)] = (r1, r2)
             print(f"{name:<10} {kind:<4} {args.levels:6d} {r1['wall']:9.2f} {r2['wall']:10.2f} {r2['wall'] / r1['wall']:6.2f} "
-                  f"{r1['cpu']:7.2f} {r1['cpu'] / args.levels:8.3f} {r1['errors'] + r2['errors']:6d}", flush=True)
+                  f"{r1['cpu']:8.2f} {r2['cpu']:8.2f} {r1['cpu'] / args.levels:9.3f} {r1['errors'] + r2['errors']:6d}  "
+                  f"{_by_path(r1)}", flush=True)
     if base:
         print("-" * len(hdr))
         for kind in kinds:
             (c1, c2), (b1, b2) = res[("current", kind)], res[(f"@{args.baseline}", kind)]
-            dA = max(abs(a - b) / abs(b) for a, b in zip(c2["areas"], b2["areas"]))
-            print(f"{kind}: speed-up vs @{args.baseline}: 1 core {b1['wall'] / c1['wall']:.2f}x, 2 cores "
-                  f"{b2['wall'] / c2['wall']:.2f}x; max relative area difference {dA:.1e}")
+            # the stability isoline of the levels both trace (a rays level's is the part the rays verified)
+            both = [(a, b) for a, b, pa, pb in zip(c2["areas"], b2["areas"], c2["paths"], b2["paths"])
+                    if pa == pb == "traced"]
+            dA = max((abs(a - b) / abs(b) for a, b in both), default=float("nan"))
+            print(f"{kind}: speed-up vs @{args.baseline}: wall 1 core {b1['wall'] / c1['wall']:.2f}x, 2 cores "
+                  f"{b2['wall'] / c2['wall']:.2f}x, CPU {b1['cpu'] / c1['cpu']:.2f}x; max relative area difference "
+                  f"{dA:.1e} ({len(both)} levels traced by both)")
     print("-" * len(hdr))
     print("time vs levels (current, 2 cores):")
     for kind in kinds:
         pts = []
         for lv in (5, 10, args.levels):
-            pts.append(f"{lv} -> {run_sweep(str(ROOT), kind, lv, 2, args.repeat)['wall']:.2f} s")
+            best = best_of([run_sweep(str(ROOT), kind, lv, 2) for _ in range(args.repeat)])
+            pts.append(f"{lv} -> {best['wall']:.2f} s")
         print(f"  {kind}: " + ", ".join(pts))
-    print(f"best of {args.repeat}; wall time of sweep_omega0 (process pool start included, interpreter start not)")
+    print(f"best of {args.repeat} (implementations alternated); wall time of sweep_omega0 (process pool start "
+          f"included, interpreter start not); CPU: this process and the pool's workers (RUSAGE_CHILDREN), per "
+          f"level on 1 core")
     if base:
         shutil.rmtree(base, ignore_errors=True)
     return 0
