@@ -50,6 +50,7 @@ class KDTreeIndex:
         self.mi._a = np.concatenate([ang[o], [ang[o][0] + 2 * np.pi]])
         self.mi._P = np.vstack([V[o], V[o][:1]])
         self.mi.N = self.N
+        self.mi.star_shaped = True                           # the domains' polygons: the radial sign
         self.mi.rmax = float(np.max(np.hypot(V[:, 0], V[:, 1])))
 
     def query(self, Q):

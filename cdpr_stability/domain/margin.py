@@ -20,7 +20,25 @@ segments, and ties are resolved to the lowest segment index as in a brute force.
 query uses chunks of ⌈√N⌉ consecutive segments with bounding circles (lower bound |q−c|−ρ against the
 distance to a chunk's first vertex), then the exact distance over the surviving chunks.
 
-The sign is the inside test on the segment of the ray's bin (exact for a star-shaped polyline).
+The sign.  The boundary is a closed simple polygon; its orientation o = sign(signed area) (+1
+counter-clockwise) is taken from the shoelace formula, so either orientation is accepted.  At construction
+the index detects whether the polygon is *star-shaped about the origin*: every vertex off the origin and the
+vertex angles strictly monotone once around (each wrapped increment Δ_i = arg(v_{i+1}) − arg(v_i) ∈ (0, π),
+or all in (−π, 0), summing to ±2π).  Then every ray from the origin crosses the boundary once, the polygon is
+simple, and the sign is the fast inside test on the segment of the ray's bin (q on the origin's side of it).
+Otherwise (a notch toward the centre, a spiral, a comb, …) the polygon is checked to be simple — no two
+non-adjacent edges touch, no two adjacent edges fold back onto each other (x-sweep over edge bounding boxes,
+floating-point orientation tests), else ``ValueError`` — and the sign comes, in O(1), from the nearest segment
+s = [A, A + E] and its clamped parameter t, with cross(a, b) = a_x b_y − a_y b_x:
+    0 < t < 1 (nearest point interior to s):  inside ⇔ o · cross(E, q − A) > 0;
+    t ∈ {0, 1} (nearest point a vertex v, incoming edge e⁻, outgoing edge e⁺, zero-length edges skipped):
+        convex or straight vertex (o · cross(e⁻, e⁺) ≥ 0):  inside ⇔ o · cross(e⁻, q − v) > 0 ∧ o · cross(e⁺, q − v) > 0,
+        reflex vertex (o · cross(e⁻, e⁺) < 0):             inside ⇔ o · cross(e⁻, q − v) > 0 ∨ o · cross(e⁺, q − v) > 0.
+This is exact for any simple polygon because the nearest point is exact (q lies in the normal cone of its
+nearest point, where the rule decides unambiguously).  Ties: several nearest points (q on the medial axis)
+give the same answer, the lowest segment index is used; a point on the boundary (d = 0, all crosses 0) is
+*not* inside (margin −0.0), as on the star-shaped path.  On both paths ``inside`` and the sign of the margin agree,
+and every point with |q| ≥ max|v| is outside.
 
 Persistence.  The cell decomposition is the only costly part of the build (0.15 s PID / 0.3 s PD); it is a
 pure function of (vertices, kinds, leaf size, radius factor), so :meth:`MarginIndex.state` exports it as a
@@ -73,7 +91,9 @@ def _seg_d2(px, py, ax, ay, ex, ey, ie2):
 
 
 class MarginIndex:
-    """Precomputed structure for :meth:`query` over one closed star-shaped polyline with kinds.
+    """Precomputed structure for :meth:`query` over one closed simple polygon with kinds (star-shaped about
+    the origin: the fast radial sign; any other simple polygon: the nearest segment's sign rule, see the
+    module docstring; a self-intersecting one raises ``ValueError``).
 
     ``k`` is accepted for backward compatibility and ignored; ``leaf_size`` is the number of candidate
     segment groups at which a cell stops being split (default max(10, 10 √(N/1000))).  ``_cells`` (the
@@ -99,11 +119,76 @@ class MarginIndex:
         self.K = int(leaf_size) if leaf_size else max(10, int(math.ceil(10 * math.sqrt(N / 1000.0))))
         self.radius_factor = float(radius_factor)
         self._cols = np.ascontiguousarray(np.stack([V[:, 0], V[:, 1], self.E[:, 0], self.E[:, 1], self.ie2]))
+        #: True: star-shaped about the origin, the radial sign; False: the nearest segment's sign rule
+        self.star_shaped = _star_shaped(V)
+        if not self.star_shaped:
+            self._setup_general_sign()
         if _cells is None:
             _cells = self._build_cells()
         self._set_cells(*_cells)
         self._build_chunks()
         self._build_python()
+
+    def _setup_general_sign(self) -> None:
+        """Orientation, per-vertex incident edges (zero-length edges skipped) and convexity for the sign
+        rule of a simple polygon that is not star-shaped; refuses a polygon that is not simple."""
+        V, E, N = self.V, self.E, self.N
+        nonzero = np.sum(E * E, axis=1) > 0.0
+        if int(nonzero.sum()) < 3:
+            raise ValueError(f"boundary polygon is degenerate: {int(nonzero.sum())} distinct vertices (need 3)")
+        area2 = float(np.sum(V[:, 0] * np.roll(V[:, 1], -1) - np.roll(V[:, 0], -1) * V[:, 1]))
+        if not (math.isfinite(area2) and area2 != 0.0):
+            raise ValueError("boundary polygon has no orientation (zero or non-finite signed area)")
+        _check_simple(V[nonzero])
+        #: +1 counter-clockwise, −1 clockwise (sign of the shoelace area)
+        self.orientation = 1.0 if area2 > 0.0 else -1.0
+        idx = np.arange(N)
+        nz = np.flatnonzero(nonzero)
+        # outgoing edge of vertex i: the first non-zero edge j ≥ i (cyclically); incoming: the last j < i
+        pos = np.searchsorted(nz, idx, side="left")
+        e_out = nz[pos % len(nz)]
+        e_in = nz[(np.searchsorted(nz, idx, side="left") - 1) % len(nz)]
+        o = self.orientation
+        ein, eout = E[e_in], E[e_out]
+        self._ein = np.ascontiguousarray(o * ein)      # orientation folded in: "left" is o·cross > 0
+        self._eout = np.ascontiguousarray(o * eout)
+        self._reflex = o * (ein[:, 0] * eout[:, 1] - ein[:, 1] * eout[:, 0]) < 0.0
+        self._oE = np.ascontiguousarray(o * E)
+        self._vert_l = list(zip(V[:, 0].tolist(), V[:, 1].tolist(), self._ein[:, 0].tolist(),
+                                self._ein[:, 1].tolist(), self._eout[:, 0].tolist(), self._eout[:, 1].tolist(),
+                                self._reflex.tolist()))
+        self._oE_l = self._oE.tolist()
+        # the general path replaces the radial sign (instance attributes: the star path pays no branch)
+        self.star_shaped = False
+        self._query1 = self._query1_general
+
+    def _sides(self, x: np.ndarray, y: np.ndarray, seg: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Inside mask of points whose nearest boundary point is V[seg] + t E[seg] (the sign rule)."""
+        A = self.V[seg]
+        oE = self._oE[seg]
+        u, v = x - A[:, 0], y - A[:, 1]
+        inside = oE[:, 0] * v - oE[:, 1] * u > 0.0
+        at_vertex = (t <= 0.0) | (t >= 1.0)
+        if at_vertex.any():
+            w = np.flatnonzero(at_vertex)
+            vi = np.where(t[w] <= 0.0, seg[w], (seg[w] + 1) % self.N)
+            px, py = x[w] - self.V[vi, 0], y[w] - self.V[vi, 1]
+            left_in = self._ein[vi, 0] * py - self._ein[vi, 1] * px > 0.0
+            left_out = self._eout[vi, 0] * py - self._eout[vi, 1] * px > 0.0
+            inside[w] = np.where(self._reflex[vi], left_in | left_out, left_in & left_out)
+        return inside
+
+    def _side1(self, x: float, y: float, s: int, t: float) -> bool:
+        """:meth:`_sides` of one point in Python floats."""
+        if 0.0 < t < 1.0:
+            ax, ay = self._seg_l[s][0], self._seg_l[s][1]
+            ex, ey = self._oE_l[s]
+            return ex * (y - ay) - ey * (x - ax) > 0.0
+        vx, vy, ix, iy, ox, oy, reflex = self._vert_l[s if t <= 0.0 else (s + 1) % self.N]
+        px, py = x - vx, y - vy
+        left_in = ix * py - iy * px > 0.0
+        left_out = ox * py - oy * px > 0.0
+        return (left_in or left_out) if reflex else (left_in and left_out)
 
     # ------------------------------------------------------------------------------------ persistence
     def state(self) -> dict[str, np.ndarray]:
@@ -152,11 +237,16 @@ class MarginIndex:
         pick = np.linspace(0, self.N - 1, n).astype(np.int64)
         Q = np.vstack([self.V[pick], self.V[pick] + 0.5 * self.E[pick],
                        rng.uniform(-1.2 * self.rmax, 1.2 * self.rmax, (2 * n, 2))])
-        d = np.abs(self.query(Q)[0])
+        sd = self.query(Q)[0]
+        d = np.abs(sd)
         brute = np.sqrt(np.min(_seg_d2(Q[:, :1], Q[:, 1:], self.V[None, :, 0], self.V[None, :, 1],
                                        self.E[None, :, 0], self.E[None, :, 1], self.ie2[None])[0], axis=1))
         if not np.all(np.abs(d - brute) <= 1e-12 * max(self.rmax, 1e-300)):
             raise IndexStateError("margin index disagrees with a brute force (spot check)")
+        # the sign (either path) against the crossing number, where the point is clearly off the boundary
+        off = brute > 1e-9 * max(self.rmax, 1e-300)
+        if not np.array_equal(sd[off] > 0.0, _crossing_inside(self.V, Q[off])):
+            raise IndexStateError("margin index sign disagrees with a crossing-number test (spot check)")
 
     # ------------------------------------------------------------------------------------------ build
     def _groups(self) -> np.ndarray:
@@ -324,8 +414,11 @@ class MarginIndex:
 
     # ------------------------------------------------------------------------------------------ inside
     def inside(self, Q: np.ndarray) -> np.ndarray:
-        """|q| < r_U(θ_q) with r_U the polyline's exact radial function (O(log N) per point)."""
+        """q strictly inside the polygon (O(log N) per point): star-shaped, |q| < r_U(θ_q) with r_U the
+        polygon's exact radial function; otherwise the sign of :meth:`query` (the nearest segment's rule)."""
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        if not self.star_shaped:
+            return self.query(Q)[0] > 0.0
         return self._inside_bins(Q[:, 0], Q[:, 1])[0]
 
     def _inside_bins(self, x, y):
@@ -334,6 +427,12 @@ class MarginIndex:
         with np.errstate(over="ignore", invalid="ignore"):
             inside, k = self._inside_bins_raw(x, y)
             return inside & (np.hypot(x, y) < self.rmax), k
+
+    def _bins(self, x, y):
+        """Vertex bin of the ray through each point (sorted vertex angles a_k ≤ θ_q < a_{k+1})."""
+        t = np.arctan2(y, x)
+        t = np.where(t < self._a[0], t + 2 * np.pi, t)
+        return np.clip(np.searchsorted(self._a, t, side="right") - 1, 0, self.N - 1)
 
     def _inside_bins_raw(self, x, y):
         t = np.arctan2(y, x)
@@ -377,7 +476,22 @@ class MarginIndex:
         magnitude: beyond ``rmax`` a point is outside without a test)."""
         if not math.hypot(x, y) < self.rmax:
             return False
+        if not self.star_shaped:
+            return self._query1_general(x, y)[0] > 0.0
         return self._bin_inside1(x, y)[1]
+
+    def _bin1(self, x: float, y: float) -> int:
+        """Vertex bin k of the ray through (x, y) (as :meth:`_bin_inside1`, without its side test)."""
+        a = self._a_l
+        t = math.atan2(y, x)
+        if t < a[0]:
+            t += _TWO_PI
+        k = bisect_right(a, t) - 1
+        if k > self.N - 1:
+            k = self.N - 1
+        elif k < 0:
+            k = 0
+        return k
 
     def _bin_inside1(self, x: float, y: float) -> tuple[int, bool]:
         """(vertex bin k of the ray through (x, y), q on the origin's side of the bin's segment)."""
@@ -426,6 +540,39 @@ class MarginIndex:
         d = math.sqrt(best)
         return (d if inside else -d), kind, ax + bt * ex, ay + bt * ey
 
+    def _query1_general(self, x: float, y: float):
+        """:meth:`_query1` of a polygon that is not star-shaped: the same nearest segment, the sign from
+        :meth:`_side1` (bit-identical to the vectorised general path)."""
+        r = math.hypot(x, y)
+        if not r < self.R:                       # far (outside any simple polygon in the disc), or not finite
+            if not math.isfinite(x) or not math.isfinite(y):
+                return math.nan, int(BoundaryKind.NONE), math.nan, math.nan
+            return self._far1(x, y, r)
+        k = self._bin1(x, y)
+        j = bisect_right(self._bp_l, r, self._binoff_l[k], self._binoff_l[k + 1]) - 1
+        leaf = self._bpleaf_l[j]
+        seg = self._seg_l
+        best, bs, bt = math.inf, 0, 0.0
+        for s in self._cand_l[self._off_l[leaf]:self._off_l[leaf + 1]]:
+            ax, ay, ex, ey, ie = seg[s]
+            u = x - ax
+            v = y - ay
+            t = (u * ex + v * ey) * ie
+            if t < 0.0:
+                t = 0.0
+            elif t > 1.0:
+                t = 1.0
+            dx = u - t * ex
+            dy = v - t * ey
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best, bs, bt = d2, s, t
+        ax, ay, ex, ey, _ = seg[bs]
+        kind = self._kinds_l[bs] if bt < 0.5 else self._kinds_l[(bs + 1) % self.N]
+        d = math.sqrt(best)
+        inside = r < self.rmax and self._side1(x, y, bs, bt)
+        return (d if inside else -d), kind, ax + bt * ex, ay + bt * ey
+
     def _far1(self, x: float, y: float, r: float):
         """One point outside the cell disc (it is outside the domain): the exact nearest segment by one
         vectorised pass over all of them, min_k dist(q, s_k) with ties to the lowest k (as :meth:`_far`),
@@ -452,7 +599,12 @@ class MarginIndex:
     def _query_many(self, Q: np.ndarray):
         M = len(Q)
         x, y = np.ascontiguousarray(Q[:, 0]), np.ascontiguousarray(Q[:, 1])
-        inside, k = self._inside_bins(x, y)
+        star = self.star_shaped
+        if star:
+            inside, k = self._inside_bins(x, y)
+        else:
+            with np.errstate(invalid="ignore"):
+                k = self._bins(x, y)
         with np.errstate(over="ignore"):
             r = np.hypot(x, y)
         best = np.full(M, np.nan)
@@ -489,6 +641,10 @@ class MarginIndex:
         if bad.any():
             kind[bad] = int(BoundaryKind.NONE)
             nearp[bad] = np.nan
+        if not star:     # the nearest segment's rule, only where a point can be inside (|q| < max|v|)
+            inside = r < self.rmax
+            ins = np.flatnonzero(inside)
+            inside[ins] = self._sides(x[ins], y[ins], bseg[ins], bt[ins])
         return np.where(inside, d, -d), kind, nearp
 
     def _locate(self, k: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -541,6 +697,83 @@ class MarginIndex:
         o = np.lexsort((pseg, pd2, qi))
         first = o[np.r_[True, qi[o][1:] != qi[o][:-1]]]
         return pd2[first], pseg[first], pt[first]
+
+
+def _star_shaped(V: np.ndarray) -> bool:
+    """Every vertex off the origin and the vertex angles strictly monotone once around: the wrapped
+    increments Δ_i = arg(v_{i+1}) − arg(v_i) ∈ (−π, π] all in (0, π) (or all in (−π, 0)) with Σ Δ_i = ±2π.
+    Each edge then lies in its own open angular sector, so the polygon is simple, contains the origin, and
+    every ray from the origin crosses it exactly once."""
+    if len(V) < 3 or not np.all(np.isfinite(V)) or np.any(np.hypot(V[:, 0], V[:, 1]) == 0.0):
+        return False
+    ang = np.arctan2(V[:, 1], V[:, 0])
+    d = np.angle(np.exp(1j * (np.roll(ang, -1) - ang)))       # wrapped to (−π, π]
+    turns = float(np.sum(d)) / _TWO_PI
+    if np.all((d > 0.0) & (d < np.pi)):
+        return abs(turns - 1.0) < 1e-6
+    if np.all((d < 0.0) & (d > -np.pi)):
+        return abs(turns + 1.0) < 1e-6
+    return False
+
+
+def _check_simple(W: np.ndarray) -> None:
+    """ValueError (one line) unless the closed polygon W (no repeated consecutive vertices) is simple:
+    two non-adjacent edges must not touch (closed segments; orientation tests in floating point), two
+    adjacent edges must not fold back onto each other (collinear and opposite).  Candidate pairs come from
+    an x-sweep over the edges' bounding boxes, in chunks (memory bounded)."""
+    M = len(W)
+    A = W
+    B = np.roll(W, -1, axis=0)
+    E = B - A
+    # adjacent edges i, i+1 share W[i+1]: they overlap iff collinear and backtracking
+    En = np.roll(E, -1, axis=0)
+    fold = (E[:, 0] * En[:, 1] - E[:, 1] * En[:, 0] == 0.0) & (np.sum(E * En, axis=1) < 0.0)
+    if fold.any():
+        i = int(np.flatnonzero(fold)[0])
+        x, y = W[(i + 1) % M]
+        raise ValueError(f"boundary polygon is not simple: edges {i} and {(i + 1) % M} fold back at ({x:.6g}, {y:.6g})")
+    xlo, xhi = np.minimum(A[:, 0], B[:, 0]), np.maximum(A[:, 0], B[:, 0])
+    ylo, yhi = np.minimum(A[:, 1], B[:, 1]), np.maximum(A[:, 1], B[:, 1])
+    order = np.argsort(xlo, kind="stable")
+    xs = xlo[order]
+    hi = np.searchsorted(xs, xhi[order], side="right")         # sorted positions p < q < hi[p] overlap in x
+    count = np.maximum(hi - np.arange(M) - 1, 0)
+    start = 0
+    while start < M:
+        stop = start + 1
+        budget = int(count[start])
+        while stop < M and budget + int(count[stop]) <= 2_000_000:
+            budget += int(count[stop])
+            stop += 1
+        p = np.repeat(np.arange(start, stop), count[start:stop])
+        if len(p):
+            first = np.repeat(np.cumsum(np.r_[0, count[start:stop]])[:-1], count[start:stop])
+            q = p + 1 + (np.arange(len(p)) - first)
+            i, j = order[p], order[q]
+            i, j = np.minimum(i, j), np.maximum(i, j)
+            keep = (j - i != 1) & ~((i == 0) & (j == M - 1)) & (ylo[i] <= yhi[j]) & (ylo[j] <= yhi[i])
+            i, j = i[keep], j[keep]
+
+            def orient(P, Q, R):
+                return np.sign((Q[:, 0] - P[:, 0]) * (R[:, 1] - P[:, 1]) - (Q[:, 1] - P[:, 1]) * (R[:, 0] - P[:, 0]))
+
+            hit = ((orient(A[i], B[i], A[j]) * orient(A[i], B[i], B[j]) <= 0)
+                   & (orient(A[j], B[j], A[i]) * orient(A[j], B[j], B[i]) <= 0))
+            if hit.any():
+                a, b = int(i[hit][0]), int(j[hit][0])
+                raise ValueError(f"boundary polygon is not simple: edges {a} and {b} intersect "
+                                 f"(near ({A[a, 0]:.6g}, {A[a, 1]:.6g}))")
+        start = stop
+
+
+def _crossing_inside(V: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Even-odd crossing number of the horizontal ray to +x from each point over all edges (O(M N))."""
+    A, B = V[None, :, :], np.roll(V, -1, axis=0)[None, :, :]
+    qx, qy = Q[:, None, 0], Q[:, None, 1]
+    straddle = (A[..., 1] > qy) != (B[..., 1] > qy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xc = A[..., 0] + (qy - A[..., 1]) * (B[..., 0] - A[..., 0]) / (B[..., 1] - A[..., 1])
+    return (np.sum(straddle & (xc > qx), axis=1) % 2) == 1
 
 
 def _fingerprint(V: np.ndarray, kinds: np.ndarray, leaf_size: int, radius_factor: float) -> str:
