@@ -158,9 +158,8 @@ class MarginIndex:
                                 self._ein[:, 1].tolist(), self._eout[:, 0].tolist(), self._eout[:, 1].tolist(),
                                 self._reflex.tolist()))
         self._oE_l = self._oE.tolist()
-        # the general path replaces the radial sign (instance attributes: the star path pays no branch)
+        # from here on the sign comes from _sides / _side1 (the bin's radial test is not used)
         self.star_shaped = False
-        self._query1 = self._query1_general
 
     def _sides(self, x: np.ndarray, y: np.ndarray, seg: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Inside mask of points whose nearest boundary point is V[seg] + t E[seg] (the sign rule)."""
@@ -477,21 +476,8 @@ class MarginIndex:
         if not math.hypot(x, y) < self.rmax:
             return False
         if not self.star_shaped:
-            return self._query1_general(x, y)[0] > 0.0
+            return self._query1(x, y)[0] > 0.0
         return self._bin_inside1(x, y)[1]
-
-    def _bin1(self, x: float, y: float) -> int:
-        """Vertex bin k of the ray through (x, y) (as :meth:`_bin_inside1`, without its side test)."""
-        a = self._a_l
-        t = math.atan2(y, x)
-        if t < a[0]:
-            t += _TWO_PI
-        k = bisect_right(a, t) - 1
-        if k > self.N - 1:
-            k = self.N - 1
-        elif k < 0:
-            k = 0
-        return k
 
     def _bin_inside1(self, x: float, y: float) -> tuple[int, bool]:
         """(vertex bin k of the ray through (x, y), q on the origin's side of the bin's segment)."""
@@ -510,7 +496,8 @@ class MarginIndex:
         return k, (ex * (y - Ay) - ey * (x - Ax)) * (ex * (-Ay) - ey * (-Ax)) > 0
 
     def _query1(self, x: float, y: float):
-        """Scalar path in Python floats (same formulas as the vectorised path, bit-identical results)."""
+        """Scalar path in Python floats (same formulas as the vectorised path, bit-identical results; on the
+        general path the bin's radial test is computed and overridden by :meth:`_side1`)."""
         r = math.hypot(x, y)
         if not r < self.R:                       # far, or not finite
             if not math.isfinite(x) or not math.isfinite(y):
@@ -538,39 +525,8 @@ class MarginIndex:
         ax, ay, ex, ey, _ = seg[bs]
         kind = self._kinds_l[bs] if bt < 0.5 else self._kinds_l[(bs + 1) % self.N]
         d = math.sqrt(best)
-        return (d if inside else -d), kind, ax + bt * ex, ay + bt * ey
-
-    def _query1_general(self, x: float, y: float):
-        """:meth:`_query1` of a polygon that is not star-shaped: the same nearest segment, the sign from
-        :meth:`_side1` (bit-identical to the vectorised general path)."""
-        r = math.hypot(x, y)
-        if not r < self.R:                       # far (outside any simple polygon in the disc), or not finite
-            if not math.isfinite(x) or not math.isfinite(y):
-                return math.nan, int(BoundaryKind.NONE), math.nan, math.nan
-            return self._far1(x, y, r)
-        k = self._bin1(x, y)
-        j = bisect_right(self._bp_l, r, self._binoff_l[k], self._binoff_l[k + 1]) - 1
-        leaf = self._bpleaf_l[j]
-        seg = self._seg_l
-        best, bs, bt = math.inf, 0, 0.0
-        for s in self._cand_l[self._off_l[leaf]:self._off_l[leaf + 1]]:
-            ax, ay, ex, ey, ie = seg[s]
-            u = x - ax
-            v = y - ay
-            t = (u * ex + v * ey) * ie
-            if t < 0.0:
-                t = 0.0
-            elif t > 1.0:
-                t = 1.0
-            dx = u - t * ex
-            dy = v - t * ey
-            d2 = dx * dx + dy * dy
-            if d2 < best:
-                best, bs, bt = d2, s, t
-        ax, ay, ex, ey, _ = seg[bs]
-        kind = self._kinds_l[bs] if bt < 0.5 else self._kinds_l[(bs + 1) % self.N]
-        d = math.sqrt(best)
-        inside = r < self.rmax and self._side1(x, y, bs, bt)
+        if not self.star_shaped:      # the nearest segment's rule replaces the bin's radial test
+            inside = r < self.rmax and self._side1(x, y, bs, bt)
         return (d if inside else -d), kind, ax + bt * ex, ay + bt * ey
 
     def _far1(self, x: float, y: float, r: float):
