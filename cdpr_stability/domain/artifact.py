@@ -428,8 +428,13 @@ def _compute_from_rays(params, kind, omega0, inputs, closed_loop, gamma_min, set
     t1 = time.perf_counter()
     stages.check("the rejection radii")
     sym = detect_symmetry(closed_loop)
-    r_tension_ray, r_workspace_ray = scan_rejection_radii(closed_loop, rd.theta, gamma_min, dr=settings["dr"],
-                                                          symmetry=sym)
+    # a ray the rays domain marched clear to the cap (tension and workspace held at every march point,
+    # steps ≤ dr) has no rejection radius (inf): only the others are marched again
+    r_tension_ray, r_workspace_ray = np.full(len(rd.theta), np.inf), np.full(len(rd.theta), np.inf)
+    again = np.flatnonzero(~rd.clear)
+    if again.size:
+        r_tension_ray[again], r_workspace_ray[again] = scan_rejection_radii(
+            closed_loop, rd.theta[again], gamma_min, dr=settings["dr"], symmetry=sym)
     t2 = time.perf_counter()
     stages.check("the certification")
     vertices = rd.r[:, None] * ray_direction(rd.theta)

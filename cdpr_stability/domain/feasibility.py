@@ -60,6 +60,12 @@ def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | f
     e = ray_direction(theta)
     r_cap = np.broadcast_to(np.asarray(r_cap, dtype=float), (N,)).copy()
     X = np.zeros((N, cl.n_states))
+    # dx/dr from the last two march points: the marching rows' Newton starts from the secant predictor
+    # x + V dr (an O(dr²) error: fewer iterations than from x(r_prev)); the end searches do not use it
+    # (near a fold it can overshoot to the sibling branch), and a marching row it fails is solved again
+    # from x(r_prev) in the next round (``plain``), so a predictor's failure never counts as the branch's end
+    V = np.zeros_like(X)
+    plain = np.zeros(N, dtype=bool)
     r_prev = np.zeros(N)
     r_fail = np.full(N, np.inf)       # the branch is known to end before this radius (inf: not yet)
     alive = np.ones(N, dtype=bool)
@@ -82,8 +88,11 @@ def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | f
                 rcs.append(r_prev[ii, None] + (r_fail[ii] - r_prev[ii])[:, None] * frac[None, :])
         # one batched Newton for the marching rays and the end searches together
         rows = np.concatenate([np.repeat(ii, C) for ii, C in groups])
-        Qc = np.concatenate([rc.reshape(-1) for rc in rcs])[:, None] * e[rows]
-        Xn, ok = batch_newton(cl, X[rows], Qc, max_step=dr * 5, max_iter=NEWTON_ITER)
+        rflat = np.concatenate([rc.reshape(-1) for rc in rcs])
+        Qc = rflat[:, None] * e[rows]
+        predicted = np.concatenate([np.full(ii.size * C, C == 1) for ii, C in groups]) & ~plain[rows]
+        X0 = np.where(predicted[:, None], X[rows] + V[rows] * (rflat - r_prev[rows])[:, None], X[rows])
+        Xn, ok = batch_newton(cl, X0, Qc, max_step=dr * 5, max_iter=NEWTON_ITER)
         ok &= np.hypot(Xn[:, 0] - X[rows, 0], Xn[:, 1] - X[rows, 1]) < 20 * dr
         # same branch: det ∂f/∂x keeps the sign it has at the centre (it changes at the fold where the
         # connected branch ends, and is opposite on the sibling branch beyond it)
@@ -110,8 +119,16 @@ def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | f
                     open_[key][rr] = False
             nk = on.sum(axis=1)
             k = np.flatnonzero(nk > 0)
-            X[ii[k]], r_prev[ii[k]] = Xc[k, nk[k] - 1], rc[k, nk[k] - 1]
+            rk = rc[k, nk[k] - 1]
+            plain[ii[k]] = False
+            V[ii[k]] = (Xc[k, nk[k] - 1] - X[ii[k]]) / (rk - r_prev[ii[k]])[:, None]
+            X[ii[k]], r_prev[ii[k]] = Xc[k, nk[k] - 1], rk
             k = np.flatnonzero(nk < C)
+            if C == 1:
+                # a failure from the predictor: the same step again from x(r_prev), not yet an end
+                retry = predicted[sl][k]
+                plain[ii[k[retry]]] = True
+                k = k[~retry]
             r_fail[ii[k]] = rc[k, nk[k]]
         reached = idx[np.isinf(r_fail[idx]) & (r_prev[idx] >= r_cap[idx])]
         alive[reached] = False
@@ -119,23 +136,35 @@ def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | f
         r_end[dead] = r_prev[dead]
         alive[dead] = False
         alive &= open_["t"] | open_["w"]
+    # both bisections in one batched Newton per round (rows are independent: the same iterates as two
+    # separate loops); each key stops when its own widest bracket is below tol, as it would alone
+    bis = {}
+    for key in ("t", "w"):
+        ii = np.flatnonzero(np.isfinite(brackets[key][0]))
+        if ii.size:
+            bis[key] = [ii, brackets[key][0][ii].copy(), brackets[key][1][ii].copy(), X_lo[key][ii].copy()]
+    while True:
+        keys = [key for key, (ii, a, b, Xa) in bis.items() if np.max(b - a) > tol]
+        if not keys:
+            break
+        ii = np.concatenate([bis[key][0] for key in keys])
+        c = np.concatenate([0.5 * (bis[key][1] + bis[key][2]) for key in keys])
+        Qb = c[:, None] * e[ii]
+        Xc, ok = batch_newton(cl, np.concatenate([bis[key][3] for key in keys]), Qb, max_step=dr, max_iter=NEWTON_ITER)
+        t, w = _constraints(cl, Xc, Qb, gamma_min)
+        at = 0
+        for key in keys:
+            _ii, a, b, Xa = bis[key]
+            sl = slice(at, at + a.size)
+            at += a.size
+            feas = ok[sl] & ((t if key == "t" else w)[sl] > 0)
+            bis[key][1] = np.where(feas, c[sl], a)
+            bis[key][3] = np.where(feas[:, None], Xc[sl], Xa)
+            bis[key][2] = np.where(feas, b, c[sl])
     out = {}
     for key in ("t", "w"):
-        lo, hi = brackets[key]
-        res = np.full(N, np.inf)
-        m = np.isfinite(lo)
-        if m.any():
-            ii = np.flatnonzero(m)
-            a, b, Xa = lo[ii].copy(), hi[ii].copy(), X_lo[key][ii].copy()
-            while np.max(b - a) > tol:
-                c = 0.5 * (a + b)
-                Xc, ok = batch_newton(cl, Xa, c[:, None] * e[ii], max_step=dr, max_iter=NEWTON_ITER)
-                t, w = _constraints(cl, Xc, c[:, None] * e[ii], gamma_min)
-                val = t if key == "t" else w
-                feas = ok & (val > 0)
-                a = np.where(feas, c, a)
-                Xa = np.where(feas[:, None], Xc, Xa)
-                b = np.where(feas, b, c)
-            res[ii] = 0.5 * (a + b)
-        out[key] = res
+        out[key] = np.full(N, np.inf)
+        if key in bis:
+            ii, a, b, _Xa = bis[key]
+            out[key][ii] = 0.5 * (a + b)
     return RadialScan(theta, out["t"], out["w"], r_end)

@@ -80,6 +80,10 @@ class RayDomain:
     r_workspace: np.ndarray   # r* where WORKSPACE binds, else inf
     stable_kinds: np.ndarray  # stability kind per direction (the nearest direction's where none binds)
     r_stable_cap: np.ndarray  # first loss of stability or branch end, capped at the triangle (stable polygon)
+    #: the ray was marched from the centre and every march point up to the cap (1.001 × the triangle's exit
+    #: radius) was good: the tension and the workspace hold on the whole ray, so its rejection radii
+    #: r_T^ray = r_W^ray = inf (:func:`.margin.scan_rejection_radii` need not march it again)
+    clear: np.ndarray
 
 
 def _good(cl: ClosedLoop, X, Q, ok, gamma_min, sign0):
@@ -257,6 +261,7 @@ def classify_ends(cl: ClosedLoop, theta: np.ndarray, r_lo: np.ndarray, r_hi: np.
 
 
 def _scan(cl, theta, gamma_min, dr, r_start=None):
+    """(r*, kinds, branch lost at r*, clear: marched from r = 0 and good up to the cap)"""
     r_lo, r_hi, X = march_rays(cl, theta, gamma_min, dr=dr, r_start=r_start)
     kinds, lost = classify_ends(cl, theta, r_lo, r_hi, X, gamma_min)
     exit_r = triangle_exit_radius(cl.winders, theta)
@@ -264,7 +269,9 @@ def _scan(cl, theta, gamma_min, dr, r_start=None):
     # r_lo, not the bracket's middle: each vertex is itself a verified good point (conservative by 1e-9 r)
     r = np.minimum(np.where(np.isfinite(r_hi), r_lo, exit_r), exit_r)
     at_exit = r >= exit_r
-    return r, np.where(at_exit, int(BoundaryKind.WORKSPACE), kinds), lost & ~at_exit
+    # a ray started at r_start > 0 has not itself been marched over [0, r_start): not clear
+    clear = np.isinf(r_hi) if r_start is None else np.zeros(len(theta), dtype=bool)
+    return r, np.where(at_exit, int(BoundaryKind.WORKSPACE), kinds), lost & ~at_exit, clear
 
 
 def compute_ray_domain(cl: ClosedLoop, *, n_theta: int = 720, gamma_min: float = 0.0, dr: float = 0.004,
@@ -277,7 +284,7 @@ def compute_ray_domain(cl: ClosedLoop, *, n_theta: int = 720, gamma_min: float =
         theta = np.linspace(lo, hi, max(n_theta // 6, 8) + 1)
     else:
         theta = np.linspace(-np.pi, np.pi, n_theta, endpoint=False)
-    r, kinds, lost = _scan(cl, theta, gamma_min, dr)
+    r, kinds, lost, clear = _scan(cl, theta, gamma_min, dr)
     for _ in range(refine):
         if sym is None:
             tn, kn = np.concatenate([theta, [theta[0] + 2 * np.pi]]), np.concatenate([kinds, kinds[:1]])
@@ -293,15 +300,16 @@ def compute_ray_domain(cl: ClosedLoop, *, n_theta: int = 720, gamma_min: float =
         frac = np.arange(1, KIND_SPLIT) / KIND_SPLIT
         tm = (tn[sw, None] + (tn[sw + 1] - tn[sw])[:, None] * frac[None, :]).ravel()
         r0 = np.repeat(0.8 * np.minimum(rn[sw], rn[sw + 1]), KIND_SPLIT - 1)
-        rm, km, lm = _scan(cl, tm, gamma_min, dr, r_start=r0)
+        rm, km, lm, cm = _scan(cl, tm, gamma_min, dr, r_start=r0)
         if sym is None:
             tm = (tm + np.pi) % (2 * np.pi) - np.pi
         theta = np.concatenate([theta, tm])
         r = np.concatenate([r, rm])
         kinds = np.concatenate([kinds, km])
         lost = np.concatenate([lost, lm])
+        clear = np.concatenate([clear, cm])
         o = np.argsort(theta, kind="stable")
-        theta, r, kinds, lost = theta[o], r[o], kinds[o], lost[o]
+        theta, r, kinds, lost, clear = theta[o], r[o], kinds[o], lost[o], clear[o]
     stab = np.isin(kinds, (BoundaryKind.FOLD, BoundaryKind.HOPF, BoundaryKind.BRANCH_POINT))
     r_stable = np.where(stab, r, np.inf)
     # a WORKSPACE end where the branch itself ends (at a winder): the stable branch ends there too, which
@@ -322,7 +330,7 @@ def compute_ray_domain(cl: ClosedLoop, *, n_theta: int = 720, gamma_min: float =
     sk = np.where(stab, kinds, sk)
     r_t = np.where(kinds == BoundaryKind.TENSION, r, np.inf)
     r_w = np.where(kinds == BoundaryKind.WORKSPACE, r, np.inf)
-    arrays = (r, kinds, r_stable, r_t, r_w, sk.astype(int), r_cap)
+    arrays = (r, kinds, r_stable, r_t, r_w, sk.astype(int), r_cap, clear)
     if sym is not None:
         from .usable import _unfold
         theta, *arrays = _unfold(sym, theta, *arrays)
