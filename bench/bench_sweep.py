@@ -89,7 +89,8 @@ def best_of(runs: list[dict]) -> dict:
     out["wall"] = min(r["wall"] for r in runs)
     out["cpu"] = min(r["cpu"] for r in runs)
     out["errors"] = max(r["errors"] for r in runs)
-    out["level_cpu"] = np.nanmin(np.array([r["level_cpu"] for r in runs], dtype=float), axis=0).tolist()
+    level_cpu = np.array([r["level_cpu"] for r in runs], dtype=float)      # NaN: not measured (2 workers)
+    out["level_cpu"] = (np.nanmin(level_cpu, axis=0) if np.isfinite(level_cpu).any() else level_cpu[0]).tolist()
     return out
 
 
