@@ -142,12 +142,11 @@ class MarginIndex:
         _check_simple(V[nonzero])
         #: +1 counter-clockwise, −1 clockwise (sign of the shoelace area)
         self.orientation = 1.0 if area2 > 0.0 else -1.0
-        idx = np.arange(N)
         nz = np.flatnonzero(nonzero)
         # outgoing edge of vertex i: the first non-zero edge j ≥ i (cyclically); incoming: the last j < i
-        pos = np.searchsorted(nz, idx, side="left")
+        pos = np.searchsorted(nz, np.arange(N), side="left")
         e_out = nz[pos % len(nz)]
-        e_in = nz[(np.searchsorted(nz, idx, side="left") - 1) % len(nz)]
+        e_in = nz[(pos - 1) % len(nz)]
         o = self.orientation
         ein, eout = E[e_in], E[e_out]
         self._ein = np.ascontiguousarray(o * ein)      # orientation folded in: "left" is o·cross > 0

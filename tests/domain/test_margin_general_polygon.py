@@ -215,6 +215,18 @@ def test_star_shaped_keep_the_radial_path_and_the_general_rule_agrees():
                 assert general.query_point(*Q[i])[0] == b[0][i]
 
 
+def test_repeated_vertices_are_zero_length_edges_skipped_by_the_vertex_rule():
+    """Each vertex of a non-star polygon doubled (zero-length edges, incl. at reflex vertices): the same
+    distances and signs as the polygon without the repeats, against the brute force."""
+    rng = np.random.default_rng(3)
+    for V in (notched_disc(80), comb(4), u_shape()):
+        doubled = np.repeat(V, 2, axis=0)
+        ix, plain = MarginIndex(doubled, np.ones(len(doubled), np.int64)), MarginIndex(V, np.ones(len(V), np.int64))
+        for what, Q in query_points(V, rng).items():
+            _check(ix, V, Q, f"doubled / {what}")
+            assert np.array_equal(ix.query(Q)[0], plain.query(Q)[0]), what
+
+
 def test_state_round_trip_on_the_general_path():
     V = notched_disc()
     K = np.arange(len(V)) % 3 + 1
