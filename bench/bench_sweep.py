@@ -6,7 +6,9 @@
 For each controller (PID: ω0 in [0.2, 0.65], PD: [0.1, 1.0], ``--levels`` equally spaced levels):
 wall time of the whole sweep on 1 and 2 workers, the 2-core/1-core ratio, its CPU time (this process
 and the pool's workers, ``RUSAGE_CHILDREN``) and the CPU time per level, also per path (traced / rays,
-1 core), each the best of ``--repeat`` runs; then the wall time vs the number of levels (2 workers).
+1 core), each the best of ``--repeat`` runs, and from those the sweep's length on 2 dedicated cores
+(:func:`makespan`: what the wall time is without other jobs); then the wall time vs the number of
+levels (2 workers).
 ``--baseline REV`` (default: 8c4b04f, the tree before the engine speed-ups of this series) exports
 ``cdpr_stability/`` at that commit with ``git archive`` into a temporary directory and times the same
 sweeps there, each in its own subprocess, alternated with the current tree's within each repetition
@@ -72,6 +74,17 @@ def _by_path(r: dict) -> str:
     return "; ".join(out)
 
 
+def makespan(level_cpu: list[float], omegas: np.ndarray, workers: int = 2) -> float:
+    """The sweep's length on ``workers`` dedicated cores from the per-level CPU times: the levels in the
+    pool's order (highest ω0 first), each to the worker free first (load-independent; pool start and
+    the workers' imports not included)."""
+    free = [0.0] * workers
+    for i in sorted(range(len(omegas)), key=lambda i: -omegas[i]):
+        k = free.index(min(free))
+        free[k] += level_cpu[i]
+    return max(free)
+
+
 def run_sweep(pythonpath: str, kind: str, levels: int, workers: int) -> dict:
     lo, hi = RANGES[kind]
     env = dict(child_environment(0), PYTHONPATH=pythonpath)
@@ -129,8 +142,8 @@ def main(argv=None) -> int:
         for kind in kinds:
             r1, r2 = best_of(runs[(name, kind, 1)]), best_of(runs[(name, kind, 2)])
             res[(name, kind)] = (r1, r2)
-            print(f"{name:<10} {kind:<4} {args.levels:6d} {r1['wall']:9.2f} {r2['wall']:10.2f} {r2['wall'] / r1['wall']:6.2f} "
-                  f"{r1['cpu']:8.2f} {r2['cpu']:8.2f} {r1['cpu'] / args.levels:9.3f} {r1['errors'] + r2['errors']:6d}  "
+            print(f"{name:<10} {kind:<4} {args.levels:6d} {r1['wall']:9.2f} {r2['wall']:10.2f} "
+                  f"{r2['wall'] / r1['wall']:6.2f} {r1['cpu']:8.2f} {r2['cpu']:8.2f} {r1['cpu'] / args.levels:9.3f} {r1['errors'] + r2['errors']:6d}  "
                   f"{_by_path(r1)}", flush=True)
     if base:
         print("-" * len(hdr))
@@ -143,6 +156,11 @@ def main(argv=None) -> int:
             print(f"{kind}: speed-up vs @{args.baseline}: wall 1 core {b1['wall'] / c1['wall']:.2f}x, 2 cores "
                   f"{b2['wall'] / c2['wall']:.2f}x, CPU {b1['cpu'] / c1['cpu']:.2f}x; max relative area difference "
                   f"{dA:.1e} ({len(both)} levels traced by both)")
+    print("-" * len(hdr))
+    for (name, kind), (r1, _r2) in res.items():
+        om = np.linspace(*RANGES[kind], args.levels)
+        print(f"{name:<10} {kind:<4}: on 2 dedicated cores (the pool's order, per-level CPU) "
+              f"{makespan(r1['level_cpu'], om):.2f} s")
     print("-" * len(hdr))
     print("time vs levels (current, 2 cores):")
     for kind in kinds:
