@@ -23,9 +23,14 @@ on one core.  ``--spread-only`` skips the paper table.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+# the checkout this script is in, not the (non-editable) installed package: the bench measures this tree
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from cdpr_stability.domain import (certify_interior, certify_pointwise, compute_stability_boundary,
                                    compute_usable, polyline_radial)
