@@ -143,8 +143,8 @@ def main(argv=None) -> int:
             r1, r2 = best_of(runs[(name, kind, 1)]), best_of(runs[(name, kind, 2)])
             res[(name, kind)] = (r1, r2)
             print(f"{name:<10} {kind:<4} {args.levels:6d} {r1['wall']:9.2f} {r2['wall']:10.2f} "
-                  f"{r2['wall'] / r1['wall']:6.2f} {r1['cpu']:8.2f} {r2['cpu']:8.2f} {r1['cpu'] / args.levels:9.3f} {r1['errors'] + r2['errors']:6d}  "
-                  f"{_by_path(r1)}", flush=True)
+                  f"{r2['wall'] / r1['wall']:6.2f} {r1['cpu']:8.2f} {r2['cpu']:8.2f} {r1['cpu'] / args.levels:9.3f} "
+                  f"{r1['errors'] + r2['errors']:6d}  {_by_path(r1)}", flush=True)
     if base:
         print("-" * len(hdr))
         for kind in kinds:
