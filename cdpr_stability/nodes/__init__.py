@@ -21,7 +21,10 @@ def _started_as_a_node_program() -> bool:
 
 
 def _exit_quietly(_signum, _frame) -> None:
-    raise SystemExit(0)
+    # os._exit, not SystemExit: an exception raised by the handler inside an import can be re-raised as
+    # another one by the machinery it interrupts (a class body's __set_name__ wraps it in RuntimeError: a
+    # traceback and exit 1, seen in CI); before run_node nothing is open that would need cleaning up
+    os._exit(0)
 
 
 if (_started_as_a_node_program() and threading.current_thread() is threading.main_thread()
