@@ -154,18 +154,13 @@ def _vertex_directions(V: np.ndarray, at_least: int, at_most: int) -> np.ndarray
     return th
 
 
-def sample_points(V: np.ndarray, r_of, *, n_rays: int, n_radial: int, grid_step: float, shrink: float):
-    """(ray samples (n_rays, n_radial, 2), grid samples inside (M, 2), θ of the rays, r_U on the rays)."""
-    th = np.linspace(-np.pi, np.pi, n_rays, endpoint=False)
-    rU = r_of(th)
-    fr = np.linspace(0.0, shrink, n_radial + 1)[1:]
-    P1 = rU[:, None, None] * fr[None, :, None] * ray_direction(th)[:, None, :]
+def grid_inside(V: np.ndarray, r_of, grid_step: float, shrink: float) -> np.ndarray:
+    """The points (M, 2) of the Cartesian grid of step ``grid_step`` with |q| < shrink · r_of(arg q),
+    on a square that covers the polyline V."""
     lim = float(np.max(np.abs(V))) + grid_step
     g = np.arange(-lim, lim + grid_step, grid_step)
     G = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
-    rg = np.hypot(G[:, 0], G[:, 1])
-    inside = rg < shrink * r_of(np.arctan2(G[:, 1], G[:, 0]))
-    return P1, G[inside], th, rU, fr
+    return G[np.hypot(G[:, 0], G[:, 1]) < shrink * r_of(np.arctan2(G[:, 1], G[:, 0]))]
 
 
 #: at most this many boundary-vertex directions are marched (the rays domain's own 0.5° grid)
@@ -187,10 +182,7 @@ def certify_interior(cl: ClosedLoop, boundary_vertices: np.ndarray, *, n_rays: i
     rU = polyline_radial(V, th)
     fr = np.linspace(0.0, shrink, n_radial + 1)[1:]
     points, worst, worst_q, Xr, okr = march_vertex_rays(cl, th, rU, fr)
-    lim = float(np.max(np.abs(V))) + grid_step
-    g = np.arange(-lim, lim + grid_step, grid_step)
-    G = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
-    G = G[np.hypot(G[:, 0], G[:, 1]) < shrink * polyline_radial(V, np.arctan2(G[:, 1], G[:, 0]))]
+    G = grid_inside(V, lambda t: polyline_radial(V, t), grid_step, shrink)
     # grid points: Newton from the nearest checkpoint (nearest direction, nearest radial fraction)
     if len(G):
         tg = np.arctan2(G[:, 1], G[:, 0])
