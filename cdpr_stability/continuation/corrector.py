@@ -269,18 +269,12 @@ def hyperplane_newton(resjac: ResJac, z_pred: np.ndarray, d: np.ndarray, tol: fl
             best = (fn, z.copy(), F, J, chord)
         rhs[:-1] = F
         rhs[-1] = d @ (z - z_pred)
-        if type(J) is np.ndarray:
-            A[:-1] = J
-            try:
-                dz = solve(A, rhs)
-            except np.linalg.LinAlgError:
-                dz = np.linalg.lstsq(A, rhs, rcond=None)[0]
-        else:
-            try:
-                dz = J.bordered(d).solve(rhs)
-            except np.linalg.LinAlgError:
+        try:
+            dz = _bordered(J, d, A, True, rhs)[0]
+        except np.linalg.LinAlgError:
+            if type(J) is not np.ndarray:   # (a dense J is in A already)
                 A[:-1] = np.asarray(J)
-                dz = np.linalg.lstsq(A, rhs, rcond=None)[0]
+            dz = np.linalg.lstsq(A, rhs, rcond=None)[0]
         z = z - dz
         dn = norm(dz)
         if dn < tol * (1.0 + norm(z)):
