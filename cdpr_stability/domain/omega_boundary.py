@@ -340,11 +340,10 @@ def omega_boundary(params: CDPRParams, controller: str, phi: float, *, omega0_ra
                                   B.omega0 if upward else A.omega0, upward)
             if hit is not None:
                 w, r, k = hit
-                limit = "tension" if k == "tension" else k
                 other = B if upward else A
                 reason_kind = other.kind if other.kind not in STABILITY_KINDS else (
                     BoundaryKind.TENSION if k == "tension" else BoundaryKind.WORKSPACE)
-                reason, detail = _reason(reason_kind, limit, "")
+                reason, detail = _reason(reason_kind, k, "")
                 sw = KindSwitch(w, r, kind_a, kind_b, reason, detail, "curve", (w, w))
                 break
             end = cur.ends[1] if upward else cur.ends[0]
@@ -406,7 +405,7 @@ def omega_boundary(params: CDPRParams, controller: str, phi: float, *, omega0_ra
             samples = list(inner)
             vals = [lv.r for lv in samples]
             varies = len(vals) < 2 or (max(vals) - min(vals)) > 1e-6 * max(vals)
-            if kind not in STABILITY_KINDS and varies and w_hi > w_lo:
+            if varies and w_hi > w_lo:
                 # r* moves with ω0 (PD: the static error): more levels of the march inside the piece
                 have = {lv.omega0 for lv in samples}
                 for w in np.geomspace(w_lo, w_hi, LIMIT_SAMPLES)[1:-1]:
