@@ -53,6 +53,9 @@ MODEL_PARAMETERS = {
     "mean_torque": "c_moy",
 }
 DYNAMIC_PARAMETERS = {"controller", "omega0", "unilateral_cables", *MODEL_PARAMETERS}
+# The parameters the design-point check reads: a change of no other one (rate_hz, time_scale, unilateral_cables)
+# leaves the running, already checked configuration as it is, so it is not checked again.
+DESIGN_PARAMETERS = DYNAMIC_PARAMETERS - {"unilateral_cables"}
 # How the design-point check names the model's fields in a reason: by their ROS parameter names.
 CHECK_NAMES = {"omega0": "omega0", **{field: name for name, field in MODEL_PARAMETERS.items()}}
 
@@ -231,6 +234,8 @@ class PlantNode(Node):
         return parameters
 
     def _validate_parameters(self, parameters) -> SetParametersResult:
+        if not any(p.name in DESIGN_PARAMETERS for p in parameters):
+            return SetParametersResult(successful=True)
         values = self._current_values()
         for parameter in parameters:
             values[parameter.name] = parameter.value
