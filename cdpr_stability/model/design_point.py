@@ -42,6 +42,7 @@ import numpy as np
 from .closed_loop import ClosedLoop
 from .controllers import ControllerKind
 from .errors import EquilibriumNotFoundError, ModelError
+from .geometry import edge_distances
 from .parameters import CDPRParams
 
 #: the position of the centre equilibrium may differ from (0, 0) by this fraction of the winders' scale
@@ -204,7 +205,6 @@ def near_centre_failure(closed_loop: ClosedLoop, x_centre: np.ndarray, radius: f
     reach = radius / math.cos(math.pi / n_rays)
     floor = reach / DISC_FLOOR_STEPS
     eps = _DERIVATIVE_STEP * scale
-    normals, offsets = _inward_edges(winders)
     n = closed_loop.n_states
     omega0 = float(closed_loop.omega0)
     unit = np.full(n, scale)
@@ -244,7 +244,7 @@ def near_centre_failure(closed_loop: ClosedLoop, x_centre: np.ndarray, radius: f
                     finite[k] = False
         torques = eq.torques(x, q)
         tensions = torques / params.radius
-        edges = x[:, :2] @ normals.T + offsets
+        edges = edge_distances(x[:, :2], winders)
         with np.errstate(invalid="ignore"):
             usable = finite & (np.max(lam.real, axis=1) < 0.0) & (np.min(tensions, axis=1) > 0.0) \
                 & (np.min(edges, axis=1) > 0.0)
@@ -262,7 +262,7 @@ def near_centre_failure(closed_loop: ClosedLoop, x_centre: np.ndarray, radius: f
                 bound = np.min(np.where(rates > 0.0, -lam[g].real / rates, np.inf), axis=1)
                 dT = (eq.torques(x[g] + tg, q[g] + u[g]) - torques[g]) / params.radius
                 bound = np.minimum(bound, np.min(np.where(dT < 0.0, tensions[g] / -dT, np.inf), axis=1))
-                de = tg[:, :2] @ normals.T
+                de = edge_distances(x[g, :2] + tg[:, :2], winders) - edges[g]   # affine: exact
                 bound = np.minimum(bound, np.min(np.where(de < 0.0, edges[g] / -de, np.inf), axis=1))
             tangent[g], step[g] = tg, 0.5 * np.nan_to_num(bound, nan=0.0)
         return _MarchPoints(usable, tangent, step, lam, tensions, edges, finite)
@@ -371,19 +371,6 @@ class _Failures:
         if not self.tensions[ray, k] > 0.0:
             return f"cable {k + 1} slack", f"T{k + 1} = {self.tensions[ray, k]:.2g} N"
         return "the equilibrium leaves the winder triangle", f"edge distance {float(np.min(self.edges[ray])):.2g} m"
-
-
-def _inward_edges(winders: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(normals (3, 2), offsets (3,)): n_k·p + o_k is the distance of p to edge k, > 0 inside the triangle."""
-    normals, offsets = [], []
-    for k in range(3):
-        a, b, opposite = winders[k], winders[(k + 1) % 3], winders[(k + 2) % 3]
-        normal = np.array([a[1] - b[1], b[0] - a[0]]) / math.hypot(*(b - a))
-        if float(np.dot(opposite - a, normal)) < 0.0:
-            normal = -normal
-        normals.append(normal)
-        offsets.append(-float(np.dot(normal, a)))
-    return np.array(normals), np.array(offsets)
 
 
 def _one_line(error: BaseException) -> str:
