@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
-from cdpr_stability.domain.kinds import KIND_NAMES
+from cdpr_stability.domain.kinds import KIND_NAMES, BoundaryKind
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -471,7 +471,7 @@ def _change_words(change: dict) -> str:
 
 def _limit_parts(ax, V: np.ndarray, kinds: np.ndarray, seen: set) -> None:
     """The runs of a usable boundary where a limit binds (tension, workspace), in the kind's colour."""
-    for k in (4, 5):                     # BoundaryKind.TENSION, BoundaryKind.WORKSPACE
+    for k in (BoundaryKind.TENSION, BoundaryKind.WORKSPACE):
         on = kinds == k
         if not on.any():
             continue
@@ -497,13 +497,12 @@ def _limit_parts(ax, V: np.ndarray, kinds: np.ndarray, seen: set) -> None:
 def _omega_boundaries(ax, boundaries: list[dict], levels: list[dict]) -> None:
     """Panel (d): each direction's r*(ω0) piece by piece, coloured by the piece's kind (line style per
     direction), the switches marked and named, the levels where the sweep's kinds change as vertical lines."""
-    kind_code = {"fold": 1, "hopf": 2, "branch_point": 3, "tension": 4, "workspace": 5}
     named: set = set()
     for n, bd in enumerate(boundaries):
         style = DIRECTION_STYLES[n % len(DIRECTION_STYLES)]
         ax.plot([], [], style, color="0.3", label=f"φ = {bd['phi_deg']:.0f}°")
         for piece in bd["pieces"]:
-            k = kind_code[piece["kind"]]
+            k = BoundaryKind[piece["kind"].upper()]   # the piece's kind by its name (BoundaryKind's, lower case)
             ax.plot(piece["omega0"], piece["r"], style, color=KIND_COLOURS[k], lw=1.5,
                     label=None if k in named else KIND_NAMES[k])
             named.add(k)
