@@ -64,9 +64,8 @@ def ray_end(params: CDPRParams, controller: str, phi: float, omega0: float, gamm
             dr: float = 0.004) -> RayEnd:
     """The domain's ray path on one ray at one ω0: r* = the last verified good radius (capped at the
     triangle's exit r_exit(φ)), the kind classified 1e-6 r beyond it (:func:`.radial.classify_ends`)."""
-    from ..model.geometry import edge_distances
     from .margin import triangle_exit_radius
-    from .radial import WINDER_BAND, classify_ends, march_rays
+    from .radial import classify_ends, march_rays, workspace_contact
 
     cl = ClosedLoop(params, controller, float(omega0))
     th = np.array([float(phi)])
@@ -79,12 +78,9 @@ def ray_end(params: CDPRParams, controller: str, phi: float, omega0: float, gamm
     kind = BoundaryKind(int(kinds[0]))
     limit = ""
     if kind is BoundaryKind.WORKSPACE:
-        W = np.asarray(cl.winders, float)
-        size = float(np.max(np.hypot(*W.T)))
-        near = float(np.min(np.hypot(*(x[0:2] - W).T))) < WINDER_BAND * size
-        limit = "winder" if near else "edge"
-        if not near and float(np.min(edge_distances(x[None, 0:2], W))) > 1e-6 * size:
-            limit = "winder"      # the branch is lost short of an edge: at a winder by classify_ends' band
+        on_edge, at_winder = workspace_contact(cl, x[None])
+        # off an edge the branch is lost short of it: at a winder by classify_ends' band
+        limit = "edge" if on_edge[0] and not at_winder[0] else "winder"
     elif kind is BoundaryKind.TENSION:
         limit = "tension"
     return RayEnd(float(omega0), float(r_lo[0]), kind, limit, x)

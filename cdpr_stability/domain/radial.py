@@ -64,6 +64,8 @@ PROBE = 1e-6
 #: ray is followed to 4e-8 of A1 alone and lost at 2.3e-3 of it in a batch), and a fold that close to a
 #: winder is within the same distance of the workspace's end anyway
 WINDER_BAND = 1e-2
+#: an equilibrium closer than this to an edge (relative to the triangle's size) is on it
+EDGE_TOL = 1e-6
 #: |Im λ| above which the crossing eigenvalue is complex (Hopf) [rad/s]
 IM_TOL = 1e-6
 
@@ -84,6 +86,21 @@ class RayDomain:
     #: radius) was good: the tension and the workspace hold on the whole ray, so its rejection radii
     #: r_T^ray = r_W^ray = inf (:func:`.margin.scan_rejection_radii` need not march it again)
     clear: np.ndarray
+
+
+def workspace_contact(cl: ClosedLoop, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(on an edge, at a winder) per equilibrium row of X (N, ≥ 2), with size = max_k |A_k|:
+
+        min_j edge_j(x) < EDGE_TOL · size,   min_k |x − A_k| < WINDER_BAND · size.
+
+    The model is singular at a winder (d_k → 0: u_k = (q − A_k)/d_k): a branch that ends there, or on an
+    edge, ends at the workspace's limit, not at a fold of the interior (:func:`classify_ends`)."""
+    W = np.asarray(cl.winders, float)
+    size = float(np.max(np.hypot(*W.T)))
+    P = np.asarray(X, float)[:, 0:2]
+    on_edge = np.min(edge_distances(P, W), axis=1) < EDGE_TOL * size
+    to_winder = np.min(np.hypot(P[:, None, 0] - W[None, :, 0], P[:, None, 1] - W[None, :, 1]), axis=1)
+    return on_edge, to_winder < WINDER_BAND * size
 
 
 def _good(cl: ClosedLoop, X, Q, ok, gamma_min, sign0):
@@ -228,14 +245,9 @@ def classify_ends(cl: ClosedLoop, theta: np.ndarray, r_lo: np.ndarray, r_hi: np.
     _, ok, re, im, t, w, _m = _good(cl, Xh, Q, conv, gamma_min, sign0)
     k = np.full(ii.size, int(BoundaryKind.FOLD))
     # lost branch (det sign flipped or no root): a fold, unless it ends at a winder / on an edge
-    w_lo = np.min(edge_distances(X_lo[ii, 0:2], cl.winders), axis=1)
     t_lo = np.min(cl.winding_torques(X_lo[ii], r_lo[ii, None] * e[ii]), axis=1) - gamma_min
-    size = float(np.max(np.hypot(*np.asarray(cl.winders, float).T)))
-    # the model is singular at a winder (d_k → 0: u_k = (q − A_k)/d_k): a branch that ends there, or on
-    # an edge, ends at the workspace's limit, not at a fold of the interior
-    d_min = np.min(np.hypot(X_lo[ii, None, 0] - cl.winders[None, :, 0], X_lo[ii, None, 1] - cl.winders[None, :, 1]),
-                   axis=1)
-    near_edge = (w_lo < 1e-6 * size) | (d_min < WINDER_BAND * size)
+    on_edge, at_winder = workspace_contact(cl, X_lo[ii])
+    near_edge = on_edge | at_winder
     # on the branch at r_hi with nothing violated: the march's Newton failed there (near a winder it
     # is slow to converge), so the branch counts as lost, like a det-sign flip
     gone = ~(ok & ((re >= 0) | (t <= 0) | (w <= 0)))

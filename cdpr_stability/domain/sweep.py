@@ -37,7 +37,7 @@ from ..model.geometry import edge_distances
 from .boundary import BoundaryError, StabilityBoundary, compute_stability_boundary
 from .certify import connected_equilibria
 from .kinds import BoundaryKind, ray_direction
-from .radial import WINDER_BAND, compute_ray_domain, stability_reaches_workspace
+from .radial import compute_ray_domain, stability_reaches_workspace, workspace_contact
 from .usable import NonStarShapedDomainError, compute_usable, polygon_area
 
 #: θ grid and march step of each level's usable domain: the domain artefact's march step, a third of its
@@ -65,16 +65,12 @@ def kinds_in_order(kinds) -> list[str]:
 def curve_inside_workspace(cl: ClosedLoop, b: StabilityBoundary) -> bool:
     """Whether the traced curve answers :func:`.radial.stability_reaches_workspace` (None) by itself: every
     vertex's reference strictly inside the triangle, every vertex's equilibrium off the edges by more than
-    the march's edge tolerance (1e-6·size) and off the winders by more than its :data:`.radial.WINDER_BAND`.
+    the march's edge tolerance and off the winders by more than its band (:func:`.radial.workspace_contact`).
     Traced from the first loss of stability on a ray (the ray oracle), the closed curve is where each ray
     loses it; inside the triangle, and with its equilibria where the march would not call the loss the
     workspace's, no ray stays stable up to the workspace's limit.  False: the march decides (it is run)."""
-    W = np.asarray(cl.winders, float)
-    size = float(np.max(np.hypot(*W.T)))
-    X = np.asarray(b.q_eq, float)
-    to_winder = np.hypot(X[:, None, 0] - W[None, :, 0], X[:, None, 1] - W[None, :, 1])
-    return bool(np.min(edge_distances(b.q_ref, W)) > 0 and np.min(edge_distances(X, W)) > 1e-6 * size
-                and np.min(to_winder) > WINDER_BAND * size)
+    on_edge, at_winder = workspace_contact(cl, b.q_eq)
+    return bool(np.min(edge_distances(b.q_ref, cl.winders)) > 0 and not np.any(on_edge | at_winder))
 
 
 def _rays_reason(cl: ClosedLoop, why: Exception) -> Exception:
