@@ -13,8 +13,8 @@ import argparse
 import math
 import sys
 
-from cdpr_stability.cli.analysis import (EXIT_BAD_INPUT, PAPER_OMEGA0_RANGE, _angle_option, _degrees, _saved,
-                                         add_command, count, emit, export_option, guarded, json_epilog,
+from cdpr_stability.cli.analysis import (EXIT_BAD_INPUT, PAPER_OMEGA0_RANGE, _angle_option, _degrees, _kind_name,
+                                         _saved, add_command, count, emit, export_option, guarded, json_epilog,
                                          json_header, model_from_args, positive)
 
 CURVE_END_KEYS = ("{reason (omega0_bound|workspace|tension|other_instability|codim2|step_too_small|max_points|"
@@ -169,14 +169,12 @@ def _kind_change_text(change: dict | None) -> str:
 def _level_json(lv: dict) -> dict:
     import numpy as np
 
-    from cdpr_stability.domain.kinds import BoundaryKind
-
     skip = ("q_ref", "q_eq", "kinds", "worker", "codim2", "usable_q_ref", "usable_kinds")
     d = {k: v for k, v in lv.items() if k not in skip}
     if "q_ref" in lv:
         U = np.asarray(lv["usable_q_ref"])
         d.update(n_vertices=len(lv["q_ref"]), q_ref=np.asarray(lv["q_ref"]).tolist(),
-                 usable_boundary=[[float(x), float(y), BoundaryKind(int(k)).name.lower()]
+                 usable_boundary=[[float(x), float(y), _kind_name(k)]
                                   for (x, y), k in zip(U, lv["usable_kinds"])],
                  codim2=_codim2_json(lv["codim2"]))
     return d
