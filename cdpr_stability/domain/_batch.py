@@ -27,6 +27,12 @@ Q_STEPS = 2.0
 RETRY_CUT = 0.25
 
 
+def centre_det_sign(cl: ClosedLoop) -> float:
+    """sign det ∂f/∂x at the centre (x = 0, q_r = 0): the sign of the centre-connected branch (it changes
+    at the fold where the branch ends and is opposite on the sibling branch beyond it)."""
+    return float(np.sign(np.linalg.det(cl.jacobian_state(np.zeros(cl.n_states), np.zeros(2)))))
+
+
 def batch_rhs(cl: ClosedLoop, X: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """f(x_i, q_i) for stacked states X (N, n) and references Q (N, 2)."""
     return cl.rhs(X, Q)

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..model import ClosedLoop, EquilibriumNotFoundError
 from ._batch import (H_MIN, RETRY_CUT, STEP_FRACTION, batch_jacobian, batch_newton, batch_real_parts,
-                     sorted_real_parts, step_rule)
+                     centre_det_sign, sorted_real_parts, step_rule)
 from .kinds import ray_direction
 
 
@@ -85,7 +85,7 @@ def march_vertex_rays(cl: ClosedLoop, theta: np.ndarray, r_end: np.ndarray, frac
     fr = np.asarray(fractions, float)
     N, n, F = theta.size, cl.n_states, fr.size
     e = ray_direction(theta)
-    sign0 = np.sign(np.linalg.det(cl.jacobian_state(np.zeros(n), np.zeros(2))))
+    sign0 = centre_det_sign(cl)
     h_max = r_end * fr[0]
     h_min = H_MIN * r_end
     X, V = np.zeros((N, n)), np.zeros((N, n))

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..model import ClosedLoop
 from ..model.geometry import edge_distances
-from ._batch import batch_newton, newton_jacobian
+from ._batch import batch_newton, centre_det_sign, newton_jacobian
 from .kinds import ray_direction
 
 
@@ -73,7 +73,7 @@ def scan_feasibility(cl: ClosedLoop, theta: np.ndarray, *, r_cap: np.ndarray | f
     brackets = {"t": [np.full(N, np.nan), np.full(N, np.nan)], "w": [np.full(N, np.nan), np.full(N, np.nan)]}
     X_lo = {"t": np.zeros_like(X), "w": np.zeros_like(X)}
     open_ = {"t": np.ones(N, dtype=bool), "w": np.ones(N, dtype=bool)}
-    sign0 = np.sign(np.linalg.det(cl.jacobian_state(np.zeros(cl.n_states), np.zeros(2))))
+    sign0 = centre_det_sign(cl)
     end_tol = 1e-9 * max(float(np.max(r_cap)), 1e-12)
     frac = np.arange(1, END_SPLIT) / END_SPLIT
     while alive.any():

@@ -35,8 +35,8 @@ import numpy as np
 
 from ..model import ClosedLoop
 from ..model.geometry import edge_distances
-from ._batch import (H_MIN, Q_STEPS, RETRY_CUT, STEP_FRACTION, batch_max_real, batch_newton, newton_jacobian,
-                     sorted_real_parts, step_rule)
+from ._batch import (H_MIN, Q_STEPS, RETRY_CUT, STEP_FRACTION, batch_max_real, batch_newton, centre_det_sign,
+                     newton_jacobian, sorted_real_parts, step_rule)
 from .kinds import BoundaryKind, ray_direction
 from .margin import triangle_exit_radius
 from .rays import ORACLE_RESIDUAL
@@ -148,7 +148,7 @@ def march_rays(cl: ClosedLoop, theta: np.ndarray, gamma_min: float, *, dr: float
     e = ray_direction(theta)
     cap = 1.001 * triangle_exit_radius(cl.winders, theta)
     n = cl.n_states
-    sign0 = np.sign(np.linalg.det(cl.jacobian_state(np.zeros(n), np.zeros(2))))
+    sign0 = centre_det_sign(cl)
     X = np.zeros((N, n))
     r_lo = np.zeros(N)
     r_hi = np.full(N, np.nan)
@@ -229,8 +229,7 @@ def classify_ends(cl: ClosedLoop, theta: np.ndarray, r_lo: np.ndarray, r_hi: np.
     failing (r_hi = inf) is WORKSPACE."""
     N = len(theta)
     e = ray_direction(theta)
-    n = cl.n_states
-    sign0 = np.sign(np.linalg.det(cl.jacobian_state(np.zeros(n), np.zeros(2))))
+    sign0 = centre_det_sign(cl)
     kinds = np.full(N, int(BoundaryKind.WORKSPACE), dtype=int)
     lost_out = np.zeros(N, dtype=bool)
     f = np.isfinite(r_hi)
