@@ -70,30 +70,36 @@ def register(subparsers, common: argparse.ArgumentParser) -> None:
     sur.set_defaults(handler=guarded(run_surface))
 
 
-def _omega_boundaries(params, controller: str, angles: list[float], rng, jobs: int, min_tension: float):
-    """The boundary r*(ω0) per direction, with a progress line per direction as it finishes."""
+def _run_all(function, tasks: list, jobs: int, bar, note=lambda i: "") -> list:
+    """[function(task) for task in tasks]: in this process for one job or one task, else on a pool of
+    min(jobs, len(tasks)) workers; ``bar`` (a Progress) advances as each finishes, with ``note(i)``."""
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
+    out = [None] * len(tasks)
+    if jobs <= 1 or len(tasks) == 1:
+        for i, task in enumerate(tasks):
+            out[i] = function(task)
+            bar(i + 1, note(i))
+    else:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) as ex:
+            futures = {ex.submit(function, task): i for i, task in enumerate(tasks)}
+            for done, fut in enumerate(as_completed(futures), start=1):
+                i = futures[fut]
+                out[i] = fut.result()
+                bar(done, note(i))
+    bar.close()
+    return out
+
+
+def _omega_boundaries(params, controller: str, angles: list[float], rng, jobs: int, min_tension: float):
+    """The boundary r*(ω0) per direction, with a progress line per direction as it finishes."""
     from cdpr_stability.domain import omega_boundary as ob
 
     from .progress import Progress
 
-    bar = Progress(len(angles), "surface: (ω0, r) continuation")
     tasks = [(params.to_dict(), controller, math.radians(a), tuple(rng), min_tension) for a in angles]
-    out = [None] * len(tasks)
-    if jobs <= 1 or len(tasks) == 1:
-        for i, task in enumerate(tasks):
-            out[i] = ob._one_direction(task)
-            bar(i + 1, f"φ={angles[i]:g}°")
-    else:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) as ex:
-            futures = {ex.submit(ob._one_direction, task): i for i, task in enumerate(tasks)}
-            for done, fut in enumerate(as_completed(futures), start=1):
-                i = futures[fut]
-                out[i] = fut.result()
-                bar(done, f"φ={angles[i]:g}°")
-    bar.close()
-    return out
+    return _run_all(ob._one_direction, tasks, jobs, Progress(len(angles), "surface: (ω0, r) continuation"),
+                    lambda i: f"φ={angles[i]:g}°")
 
 
 def _gh_of_level(task) -> list[dict] | str:
@@ -111,28 +117,14 @@ def _gh_of_level(task) -> list[dict] | str:
 
 
 def _add_gh(params, controller: str, levels: list[dict], jobs: int) -> None:
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     from .progress import Progress
 
     hopf = [i for i, lv in enumerate(levels) if lv.get("curve") == "hopf"]
     if not hopf:
         return
-    bar = Progress(len(hopf), "surface: GH points on the Hopf boundaries")
-    tasks = {i: (params.to_dict(), controller, float(levels[i]["omega0"])) for i in hopf}
-    results = {}
-    if jobs <= 1 or len(hopf) == 1:
-        for done, i in enumerate(hopf, start=1):
-            results[i] = _gh_of_level(tasks[i])
-            bar(done)
-    else:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(hopf))) as ex:
-            futures = {ex.submit(_gh_of_level, tasks[i]): i for i in hopf}
-            for done, fut in enumerate(as_completed(futures), start=1):
-                results[futures[fut]] = fut.result()
-                bar(done)
-    bar.close()
-    for i, gh in results.items():
+    tasks = [(params.to_dict(), controller, float(levels[i]["omega0"])) for i in hopf]
+    found = _run_all(_gh_of_level, tasks, jobs, Progress(len(hopf), "surface: GH points on the Hopf boundaries"))
+    for i, gh in zip(hopf, found):
         if isinstance(gh, str):
             levels[i]["gh_error"] = gh
         else:
