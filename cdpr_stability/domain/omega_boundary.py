@@ -442,6 +442,5 @@ def _one_direction(args) -> OmegaBoundary:
     ob = omega_boundary(CDPRParams.from_dict(params_dict), controller, phi, omega0_range=rng,
                         min_tension=min_tension)
     for cur in ob.curves:
-        cur.low_end()                                 # needs the problem: computed before it is dropped
-        cur.branch = cur.problem = cur.systems = None
+        cur.detach()
     return ob

@@ -241,6 +241,14 @@ class OmegaCurve:
             z = np.append(z, float(np.max(np.abs(ev[np.argsort(np.abs(ev.real))[:2]].imag))) ** 2)
         return z
 
+    def detach(self) -> OmegaCurve:
+        """This curve without its engine objects (closures, not picklable: a worker's result carries
+        arrays only, :meth:`point_at` then needs an in-process curve); :meth:`low_end` is computed first,
+        while the problem is there."""
+        self.low_end()
+        self.branch = self.problem = self.systems = None
+        return self
+
     def low_end(self) -> dict:
         """Codim-2 test quantities at the lowest ω0 of the curve and the power law r ≈ c ω0^k there."""
         if self._low_end is None:
@@ -461,10 +469,7 @@ def continue_omega_ray(params: CDPRParams, kind: str, phi: float, *, omega0_rang
 
 def _one_direction(args) -> OmegaCurve:
     params_dict, kind, phi, rng = args
-    cur = continue_omega_ray(CDPRParams.from_dict(params_dict), kind, phi, omega0_range=rng)
-    cur.low_end()                                     # needs the problem: computed before it is dropped
-    cur.branch = cur.problem = cur.systems = None     # not picklable (closures); the arrays are kept
-    return cur
+    return continue_omega_ray(CDPRParams.from_dict(params_dict), kind, phi, omega0_range=rng).detach()
 
 
 def omega_study(params: CDPRParams, kind: str, phis: Sequence[float] | None = None, *,
